@@ -1,0 +1,44 @@
+"""The paper's deployment controller (Abaunza & Castillo), pure numerics.
+
+Imports nothing from ``flightlog`` or ``cli``.  Public API::
+
+    from controller import DeploymentController, ControllerInputs, ControllerParams
+    trace = DeploymentController(ControllerParams(variant="paper")).run(inputs)
+"""
+
+from controller.core import ControllerInputs, DeploymentController, StepOutput, run
+from controller.errors import FlightlogError, FlightlogWarning, InputError, ParameterError
+from controller.layout import TRACE_COLUMNS
+from controller.params import (
+    VARIANTS,
+    ActuatorScaling,
+    Airframe,
+    ControllerParams,
+    Gains,
+    Recovery,
+    airframe_preset,
+    ardrone2,
+)
+from controller.trace import Events, Trace
+
+__all__ = [
+    "TRACE_COLUMNS",
+    "VARIANTS",
+    "ActuatorScaling",
+    "Airframe",
+    "ControllerInputs",
+    "ControllerParams",
+    "DeploymentController",
+    "Events",
+    "FlightlogError",
+    "FlightlogWarning",
+    "Gains",
+    "InputError",
+    "ParameterError",
+    "Recovery",
+    "StepOutput",
+    "Trace",
+    "airframe_preset",
+    "ardrone2",
+    "run",
+]

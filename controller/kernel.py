@@ -1,0 +1,199 @@
+"""One controller tick, compiled: the single implementation behind ``step`` and ``run``.
+
+:func:`step_kernel` advances the state by one sample and writes every
+intermediate signal into one Trace row; :func:`run_kernel` loops it over a
+logged series; the closed-loop simulator calls :func:`step_kernel` from its own
+compiled loop.  Integrals use the actual time step between ticks (right-hand
+rectangle rule: the sample at ``t_k`` weighs ``t_k - t_(k-1)``; the first tick
+weighs 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from controller import layout as L
+from controller._jit import jit
+from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
+from controller.quaternion import Quat, axis_angle, qconj, qmul, qpositive, rotate, rotation_angle
+from controller.reference import E3, blend_references, recovery_quaternion, user_reference
+from controller.switches import (
+    below_switch,
+    free_fall_switch,
+    launch_integrand,
+    saturating_integral,
+)
+
+Array = npt.NDArray[np.float64]
+
+
+@jit
+def reset_state(s: Array) -> None:
+    """Clear every integral and latch (a new deployment, section VI); keep the clock."""
+    s[L.S_I_MU] = 0.0
+    s[L.S_I_R] = 0.0
+    s[L.S_TZ0] = np.nan
+    s[L.S_Z0] = np.nan
+    s[L.S_FF_SEEN] = 0.0
+    s[L.S_LAND_T] = 0.0
+
+
+@jit
+def new_state() -> Array:
+    """A controller state waiting on the ground (``t_0`` is its first tick)."""
+    s = np.zeros(L.N_STATE)
+    reset_state(s)
+    return s
+
+
+@jit
+def step_kernel(
+    p: Array,
+    s: Array,
+    t: float,
+    ax: float,
+    ay: float,
+    az: float,
+    wx: float,
+    wy: float,
+    wz: float,
+    q: Quat,
+    z: float,
+    z_dot: float,
+    q_usr: Quat,
+    z_usr: float,
+    out: Array,
+) -> None:
+    """Advance the controller state ``s`` to time ``t`` [s] and fill Trace row ``out``.
+
+    Inputs: specific force ``a`` [m/s^2] and body rate ``w`` [rad/s] (body FLU),
+    unit attitude ``q`` (body to world ENU), altitude ``z`` and ``z_dot`` [m, m/s]
+    (NaN when not measured), pilot attitude ``q_usr`` and altitude ``z_usr`` [m].
+    """
+    if s[L.S_STARTED] == 0.0:
+        dt = 0.0
+        s[L.S_STARTED] = 1.0
+    else:
+        dt = t - s[L.S_T_PREV]
+    s[L.S_T_PREV] = t
+    w = (wx, wy, wz)
+
+    # switches on the accelerometer: (35), (46)
+    acc_norm = math.sqrt(ax * ax + ay * ay + az * az)
+    gamma_a = free_fall_switch(acc_norm, p[L.P_ALPHA_A], p[L.P_BETA_A])  # (35)
+    s[L.S_I_MU] += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
+    gamma_mu = saturating_integral(s[L.S_I_MU], p[L.P_ZETA_MU])  # (46)
+
+    # references: (28)-(31)
+    cos_xy = rotate(q, E3)[2]  # (5)
+    q_r = recovery_quaternion(q)  # (28)-(30)
+    q_j = user_reference(q_usr, q)  # (31)
+
+    # handover: (38)-(40)
+    theta_err = rotation_angle(qmul(qconj(q_r), q))  # ||2 ln(q_re)||
+    gamma_theta = below_switch(theta_err, p[L.P_ALPHA_TH], p[L.P_BETA_TH])  # (38)
+    gamma_Omega = below_switch(
+        math.sqrt(wx * wx + wy * wy + wz * wz), p[L.P_ALPHA_OM], p[L.P_BETA_OM]
+    )  # (39)
+    gate = 1.0
+    if p[L.P_GATED_HANDOVER] != 0.0:
+        if gamma_mu >= 0.5 and gamma_a < 0.5:
+            s[L.S_FF_SEEN] = 1.0
+        gate = s[L.S_FF_SEEN]
+    s[L.S_I_R] += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
+    gamma_R = saturating_integral(s[L.S_I_R], p[L.P_BETA_R])  # (40)
+
+    # blended reference and attitude error: (32)-(34), (37)
+    short = p[L.P_SHORT_BLEND] != 0.0
+    q_d = blend_references(q_r, q_j, gamma_R, short)  # (32)
+    q_e = qmul(qconj(q_d), q)
+    if short:
+        q_e = qpositive(q_e)
+    err = axis_angle(q_e)  # 2 ln(q_d* (x) q)
+    tau = attitude_torque(p, gamma_a, err, w)  # (37)
+
+    # altitude: (49)-(51), (8)
+    if math.isnan(s[L.S_TZ0]) and gamma_R >= 0.5:  # (49)
+        s[L.S_TZ0] = t
+        z_meas = p[L.P_ZMIN] if math.isnan(z) else z
+        s[L.S_Z0] = max(z_meas, max(p[L.P_ZMIN], z_usr))  # (50)
+    z_d = altitude_reference(t, s[L.S_TZ0], s[L.S_Z0], p[L.P_VZR], z_usr)  # (51)
+    F = thrust(p, z, z_d, z_dot, cos_xy)  # (8)
+
+    f = mix(p, tau, F)  # (42)
+    omega = motor_speeds(f, gamma_mu, p[L.P_KF])  # (47)
+
+    out[L.C_T] = t
+    out[L.C_ACC_NORM] = acc_norm
+    out[L.C_GAMMA_A] = gamma_a
+    out[L.C_GAMMA_MU] = gamma_mu
+    out[L.C_GAMMA_TH] = gamma_theta
+    out[L.C_GAMMA_OM] = gamma_Omega
+    out[L.C_GAMMA_R] = gamma_R
+    for k in range(4):
+        out[L.C_Q + k] = q[k]
+        out[L.C_QR + k] = q_r[k]
+        out[L.C_QJ + k] = q_j[k]
+        out[L.C_QD + k] = q_d[k]
+        out[L.C_FM + k] = f[k]
+        out[L.C_OMEGA + k] = omega[k]
+    for k in range(3):
+        out[L.C_ERR + k] = err[k]
+        out[L.C_TAU + k] = tau[k]
+        out[L.C_GYRO + k] = w[k]
+    out[L.C_F] = F
+    out[L.C_Z] = z
+    out[L.C_ZD] = z_d
+    out[L.C_COS] = cos_xy
+    out[L.C_ZDOT] = z_dot
+
+    # reset after landing (section VI): deployed, pilot asks for the ground, vehicle on it
+    landed = (
+        not math.isnan(s[L.S_TZ0])
+        and z_usr <= p[L.P_Z_LAND]
+        and not math.isnan(z)
+        and z <= p[L.P_Z_LAND]
+        and (math.isnan(z_dot) or abs(z_dot) <= p[L.P_V_LAND])
+    )
+    s[L.S_LAND_T] = s[L.S_LAND_T] + dt if landed else 0.0
+    if s[L.S_LAND_T] >= p[L.P_T_LAND]:
+        reset_state(s)
+        s[L.S_RESETS] += 1.0
+
+
+@jit
+def run_kernel(
+    p: Array,
+    s: Array,
+    t: Array,
+    acc: Array,
+    gyro: Array,
+    q: Array,
+    z: Array,
+    z_dot: Array,
+    q_usr: Array,
+    z_usr: Array,
+    out: Array,
+) -> None:
+    """:func:`step_kernel` over ``N`` samples; ``out`` is ``(N, N_COLS)``."""
+    for i in range(t.shape[0]):
+        step_kernel(
+            p,
+            s,
+            t[i],
+            acc[i, 0],
+            acc[i, 1],
+            acc[i, 2],
+            gyro[i, 0],
+            gyro[i, 1],
+            gyro[i, 2],
+            (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
+            z[i],
+            z_dot[i],
+            (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
+            z_usr[i],
+            out[i],
+        )
