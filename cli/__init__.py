@@ -1,0 +1,1 @@
+"""The ``flightlog`` command line: a thin layer over :mod:`flightlog`."""

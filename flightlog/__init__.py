@@ -1,0 +1,26 @@
+"""flightlog: data, I/O, replay and reports around the deployment controller."""
+
+from flightlog.align import Alignment, align, controller_inputs
+from flightlog.errors import FlightlogError, LogFormatError, MissingStreamError
+from flightlog.importers import ImportOptions, open_log
+from flightlog.replay import ReplayResult, replay, replay_log
+from flightlog.trace_io import read_trace, write_trace
+from flightlog.types import FlightLog, LogMetadata
+
+__all__ = [
+    "Alignment",
+    "FlightLog",
+    "FlightlogError",
+    "ImportOptions",
+    "LogFormatError",
+    "LogMetadata",
+    "MissingStreamError",
+    "ReplayResult",
+    "align",
+    "controller_inputs",
+    "open_log",
+    "read_trace",
+    "replay",
+    "replay_log",
+    "write_trace",
+]

@@ -1,0 +1,96 @@
+"""Importer registry and the :func:`open_log` facade.
+
+Each format is one module exposing an object that satisfies :class:`Importer`.
+:func:`open_log` asks every registered importer, in order, whether it
+recognises the file *by its content* (magic bytes, directory layout); the first
+that does reads it.  Third-party errors are translated at the boundary into
+:class:`~flightlog.errors.LogFormatError`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+from flightlog.errors import LogFormatError
+from flightlog.types import FlightLog
+
+
+@dataclass(frozen=True)
+class ImportOptions:
+    """What the user may tell an importer.
+
+    Attributes
+    ----------
+    topics : role -> topic (or column group) overrides, e.g. ``{"imu": "/mavros/imu/data"}``.
+    time_source : ``"log"`` (record time) or ``"header"`` (message stamps).
+    mapping : path of a TOML column/unit map (CSV) or topic map (bags).
+    progress : show a progress bar on a TTY.
+    """
+
+    topics: Mapping[str, str] = field(default_factory=dict)
+    time_source: str = "log"
+    mapping: Path | None = None
+    progress: bool = True
+
+
+class Importer(Protocol):
+    """One log format."""
+
+    name: str
+
+    def sniff(self, path: Path) -> bool:
+        """True when ``path``'s content looks like this format (cheap: header bytes only)."""
+        ...
+
+    def read(self, path: Path, options: ImportOptions) -> FlightLog:
+        """Read the whole log into canonical streams."""
+        ...
+
+
+# name -> "module:attribute"; imported lazily so heavy optional dependencies load on demand.
+REGISTRY: dict[str, str] = {
+    "mcap": "flightlog.importers.mcap:IMPORTER",
+    "ros1bag": "flightlog.importers.rosbag:ROS1_IMPORTER",
+    "ros2bag": "flightlog.importers.rosbag:ROS2_IMPORTER",
+    "ulog": "flightlog.importers.ulog:IMPORTER",
+    "csv": "flightlog.importers.csv:IMPORTER",
+}
+
+
+def get_importer(name: str) -> Importer:
+    """The registered importer ``name``."""
+    module, attr = REGISTRY[name].split(":")
+    imp: Importer = getattr(importlib.import_module(module), attr)
+    return imp
+
+
+def detect_format(path: Path) -> str:
+    """Name of the importer that recognises ``path`` by content."""
+    if not path.exists():
+        raise LogFormatError(path, "no such file or directory")
+    if path.is_file() and path.stat().st_size == 0:
+        raise LogFormatError(path, "the file is empty (0 bytes)")
+    for name in REGISTRY:
+        try:
+            importer = get_importer(name)
+        except ModuleNotFoundError:
+            continue
+        if importer.sniff(path):
+            return name
+    kind = "directory" if path.is_dir() else "file"
+    raise LogFormatError(
+        path, f"not a recognised flight log {kind} (MCAP, ROS 1 bag, ROS 2 bag, CSV or PX4 ULog)"
+    )
+
+
+def open_log(path: str | Path, options: ImportOptions | None = None, fmt: str | None = None) -> FlightLog:
+    """Read any supported log into a :class:`~flightlog.types.FlightLog`."""
+    p = Path(path)
+    name = fmt or detect_format(p)
+    if name not in REGISTRY:
+        raise LogFormatError(p, f"unknown format {name!r} (known: {', '.join(REGISTRY)})")
+    return get_importer(name).read(p, options or ImportOptions())

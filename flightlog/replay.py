@@ -1,0 +1,111 @@
+"""Open-loop replay: a recorded log drives the controller; the Trace says what it would do."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controller import ControllerInputs, ControllerParams, DeploymentController, Trace
+from flightlog.align import Alignment, controller_inputs
+from flightlog.importers import ImportOptions, open_log
+from flightlog.types import FlightLog
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file, or of a directory's files in name order."""
+    h = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for f in files:
+        with f.open("rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+@dataclass
+class ReplayResult:
+    """What a replay produced: the Trace, the log it came from and how it was aligned."""
+
+    trace: Trace
+    log: FlightLog
+    inputs: ControllerInputs
+    alignment: Alignment
+    comparison: dict[str, float] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary: source, events, warnings, logged-output comparison."""
+        t = self.trace.time
+        return {
+            "source": self.log.metadata.source,
+            "format": self.log.metadata.format,
+            "samples": len(self.trace),
+            "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+            "events": self.trace.events.to_dict(),
+            "variant": self.trace.metadata.get("variant"),
+            "scaling": self.trace.metadata.get("scaling"),
+            "warnings": list(self.log.metadata.warnings),
+            "logged_output_max_abs_diff": dict(self.comparison),
+        }
+
+
+def compare_logged(trace: Trace, log: FlightLog) -> dict[str, float]:
+    """Largest |computed - logged| per signal the log has its own record of.
+
+    The logged controller stream is sampled onto the Trace's ticks causally.
+    """
+    if "controller" not in log:
+        return {}
+    logged = log["controller"]
+    out: dict[str, float] = {}
+    t = trace.time
+    tl = logged["t"].to_numpy()
+    idx = np.searchsorted(tl, t, side="right") - 1
+    ok = idx >= 0
+    for name in logged.columns:
+        if name == "t" or name not in trace.columns:
+            continue
+        vals = logged[name].to_numpy(dtype=np.float64)[idx[ok]]
+        diff = np.abs(trace[name][ok] - vals)
+        if np.isfinite(diff).any():
+            out[name] = float(np.nanmax(diff))
+    return out
+
+
+def replay_log(
+    log: FlightLog,
+    params: ControllerParams | None = None,
+    rate: float | None = None,
+) -> ReplayResult:
+    """Replay an already opened log."""
+    inputs, alignment = controller_inputs(log, rate=rate)
+    ctl = DeploymentController(params)
+    trace = ctl.run(inputs)
+    trace.metadata.update(
+        {
+            "source": log.metadata.source,
+            "format": log.metadata.format,
+            "mode": "open-loop",
+            "rate": rate,
+            "conversions": list(log.metadata.conversions),
+            "warnings": list(log.metadata.warnings),
+            "topic_map": dict(log.metadata.topic_map),
+        }
+    )
+    return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
+
+
+def replay(
+    path: str | Path,
+    params: ControllerParams | None = None,
+    options: ImportOptions | None = None,
+    rate: float | None = None,
+) -> ReplayResult:
+    """Open any supported log and replay it open-loop through the controller."""
+    p = Path(path)
+    result = replay_log(open_log(p, options), params, rate)
+    result.trace.metadata["source_sha256"] = file_digest(p)
+    return result

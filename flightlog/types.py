@@ -1,0 +1,117 @@
+"""The canonical in-memory flight log that every importer produces and every writer takes.
+
+A :class:`FlightLog` holds named streams at their native rates, each a pandas
+DataFrame whose first column is ``t`` [s from the log's first sample] followed by
+the canonical columns of its role (:data:`STREAM_COLUMNS`), in SI units, world
+ENU, body FLU, quaternions scalar first.  Its :class:`LogMetadata` records where
+the data came from and every conversion made on the way in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+STREAM_COLUMNS: dict[str, tuple[str, ...]] = {
+    "imu": ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"),
+    "attitude": ("q_w", "q_x", "q_y", "q_z"),
+    "altitude": ("z",),  # optional "z_dot"
+    "pilot": (),  # any of q_usr_w..q_usr_z, z_usr
+    "controller": (),  # logged controller outputs, Trace column names
+    "truth": (),  # simulated true state: x, y, z, vx, vy, vz, q_*, w_*
+}
+"""Required columns per role (after ``t``); a stream may carry more."""
+
+OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
+    "altitude": ("z_dot",),
+    "pilot": ("q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z", "z_usr"),
+}
+
+ROLES = tuple(STREAM_COLUMNS)
+
+
+@dataclass
+class LogMetadata:
+    """Where a log came from and what was done to it on import.
+
+    Attributes
+    ----------
+    source : path of the input.
+    format : importer name (``mcap``, ``ros1bag``, ``ros2bag``, ``csv``, ``ulog``).
+    topic_map : role -> source topic, message type or column group it came from.
+    conversions : human lines, one per frame/unit conversion applied.
+    time_source : ``log`` (record/receive time) or ``header`` (message stamps).
+    start_ns : absolute time of ``t = 0`` [ns since the Unix epoch], 0 if unknown.
+    warnings : human lines about what was repaired, lost or looks wrong.
+    extra : importer-specific details (JSON-ready).
+    """
+
+    source: str = ""
+    format: str = ""
+    topic_map: dict[str, str] = field(default_factory=dict)
+    conversions: list[str] = field(default_factory=list)
+    time_source: str = "log"
+    start_ns: int = 0
+    warnings: list[str] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {
+            "source": self.source,
+            "format": self.format,
+            "topic_map": dict(self.topic_map),
+            "conversions": list(self.conversions),
+            "time_source": self.time_source,
+            "start_ns": self.start_ns,
+            "warnings": list(self.warnings),
+            "extra": dict(self.extra),
+        }
+
+
+@dataclass
+class FlightLog:
+    """Named canonical streams plus metadata (see the module docstring)."""
+
+    streams: dict[str, pd.DataFrame] = field(default_factory=dict)
+    metadata: LogMetadata = field(default_factory=LogMetadata)
+
+    def __contains__(self, role: str) -> bool:
+        return role in self.streams and len(self.streams[role]) > 0
+
+    def __getitem__(self, role: str) -> pd.DataFrame:
+        return self.streams[role]
+
+    @property
+    def duration(self) -> float:
+        """Span from the earliest to the latest sample of any stream [s]."""
+        spans = [(float(df["t"].iloc[0]), float(df["t"].iloc[-1])) for df in self.streams.values() if len(df)]
+        if not spans:
+            return 0.0
+        return max(b for _, b in spans) - min(a for a, _ in spans)
+
+    def warn(self, message: str) -> None:
+        """Record a warning in the metadata (shown by ``flightlog info`` and reports)."""
+        if message not in self.metadata.warnings:
+            self.metadata.warnings.append(message)
+
+    def rebase_time(self) -> None:
+        """Shift every stream so the earliest sample is ``t = 0`` (keeps ``start_ns`` true)."""
+        starts = [float(df["t"].iloc[0]) for df in self.streams.values() if len(df)]
+        if not starts:
+            return
+        t0 = min(starts)
+        if t0 != 0.0:
+            for df in self.streams.values():
+                df["t"] = df["t"] - t0
+            self.metadata.start_ns += int(round(t0 * 1e9))
+
+
+def make_stream(t: np.ndarray | list[float], **columns: np.ndarray | list[float]) -> pd.DataFrame:
+    """A stream DataFrame with ``t`` first, float64 columns."""
+    data = {"t": np.asarray(t, dtype=np.float64)}
+    data.update({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
+    return pd.DataFrame(data)

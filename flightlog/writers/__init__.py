@@ -1,0 +1,52 @@
+"""Writers: a :class:`~flightlog.types.FlightLog` to MCAP, ROS 1 bag, ROS 2 bag or CSV.
+
+:func:`write_log` picks the writer from ``fmt`` or the output name
+(``.mcap``, ``.bag``, ``.csv``; a name without extension, or ending in ``/``,
+is a ROS 2 bag directory, sqlite3 storage unless ``fmt="ros2bag-mcap"``).
+Every writer writes atomically and refuses to overwrite its input.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Protocol
+
+from flightlog.errors import OutputError
+from flightlog.types import FlightLog
+
+
+class Writer(Protocol):
+    """One output format."""
+
+    name: str
+
+    def write(self, log: FlightLog, path: Path) -> Path:
+        """Write ``log`` to ``path`` (atomically); return the path written."""
+        ...
+
+
+REGISTRY: dict[str, str] = {
+    "mcap": "flightlog.writers.mcap:WRITER",
+    "bag": "flightlog.writers.rosbag:ROS1_WRITER",
+    "ros2bag": "flightlog.writers.rosbag:ROS2_SQLITE_WRITER",
+    "ros2bag-mcap": "flightlog.writers.rosbag:ROS2_MCAP_WRITER",
+    "csv": "flightlog.writers.csv:WRITER",
+}
+
+
+def format_for(path: Path) -> str:
+    """Writer name implied by an output path."""
+    suffix = path.suffix.lower()
+    return {".mcap": "mcap", ".bag": "bag", ".csv": "csv"}.get(suffix, "ros2bag" if not suffix else "")
+
+
+def write_log(log: FlightLog, path: str | Path, fmt: str | None = None) -> Path:
+    """Write ``log`` in format ``fmt`` (default: from the path)."""
+    p = Path(path)
+    name = fmt or format_for(p)
+    if name not in REGISTRY:
+        raise OutputError(p, f"cannot tell the output format (use one of {', '.join(REGISTRY)})")
+    module, attr = REGISTRY[name].split(":")
+    writer: Writer = getattr(importlib.import_module(module), attr)
+    return writer.write(log, p)

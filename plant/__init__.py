@@ -1,0 +1,1 @@
+"""The simulated quadrotor (plant): pure numerics, imports nothing from flightlog or cli."""
