@@ -43,7 +43,9 @@ def import_options(args: argparse.Namespace, progress: bool = True) -> ImportOpt
 
 def add_param_options(p: argparse.ArgumentParser) -> None:
     """``--params``, ``--airframe``, ``--variant``."""
-    p.add_argument("--params", type=Path, help="controller parameter TOML (defaults: Table I, fl-air)")
+    p.add_argument(
+        "--params", type=Path, help="controller parameter TOML (defaults: Table I, fl-air)"
+    )
     p.add_argument("--airframe", help="airframe preset (default ardrone2)")
     p.add_argument(
         "--variant",

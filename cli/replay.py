@@ -45,8 +45,10 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    print(f"{summary['source']} ({summary['format']}): {summary['samples']} ticks, "
-          f"{summary['duration_s']:.2f} s, variant {summary['variant']}, scaling {summary['scaling']}")
+    print(
+        f"{summary['source']} ({summary['format']}): {summary['samples']} ticks, "
+        f"{summary['duration_s']:.2f} s, variant {summary['variant']}, scaling {summary['scaling']}"
+    )
     print(result.trace.events.summary())
     for w in summary["warnings"]:
         print(f"warning: {w}")

@@ -57,7 +57,8 @@ def _convert(key: str, default: Any, value: Any) -> Any:
         if len(value) != len(default):
             raise ParameterError(key, f"expected {len(default)} values, got {len(value)}")
         return tuple(
-            _convert(f"{key}[{i}]", d, v) for i, (d, v) in enumerate(zip(default, value, strict=True))
+            _convert(f"{key}[{i}]", d, v)
+            for i, (d, v) in enumerate(zip(default, value, strict=True))
         )
     raise ParameterError(key, f"unsupported field type {type(default).__name__}")
 

@@ -37,7 +37,11 @@ UNIT_TOLERANCE = 1e-6
 
 def _column(x: npt.ArrayLike | None, n: int, width: int, fill: Sequence[float]) -> FloatArray:
     if x is None:
-        return np.tile(np.asarray(fill, dtype=np.float64), (n, 1)) if width > 1 else np.full(n, fill[0])
+        return (
+            np.tile(np.asarray(fill, dtype=np.float64), (n, 1))
+            if width > 1
+            else np.full(n, fill[0])
+        )
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1 and width == 1 and a.shape[0] == n:
         return np.ascontiguousarray(a)
@@ -191,8 +195,11 @@ class DeploymentController:
 
     def metadata(self) -> dict[str, object]:
         """Parameters, scaling and variant, for a Trace's metadata."""
-        return {"params": self.params.to_mapping(), "scaling": self.params.actuator_scaling.name,
-                "variant": self.params.variant}
+        return {
+            "params": self.params.to_mapping(),
+            "scaling": self.params.actuator_scaling.name,
+            "variant": self.params.variant,
+        }
 
     def step(
         self,

@@ -60,14 +60,14 @@ def thrust(p: Params, z: float, z_d: float, z_dot: float, cos_xy: float) -> floa
     as "hold thrust".
     """
     if cos_xy <= p[L.P_COS_MIN]:
-        return p[L.P_FMIN]  # (8), otherwise branch
+        return float(p[L.P_FMIN])  # (8), otherwise branch
     u = p[L.P_MASS] * p[L.P_G] / p[L.P_FSCALE]
     if not math.isnan(z):
         u -= p[L.P_KPZ] * (z - z_d)
     if not math.isnan(z_dot):
         u -= p[L.P_KDZ] * z_dot
     f = p[L.P_FSCALE] * u / cos_xy  # (8)
-    return min(max(f, p[L.P_FMIN]), p[L.P_FMAX])
+    return float(min(max(f, p[L.P_FMIN]), p[L.P_FMAX]))
 
 
 @jit
@@ -129,7 +129,7 @@ def motor_speeds(f: Motors, gamma_mu: float, k_f: float) -> Motors:
 
 @jit
 def altitude_reference(t: float, t_z0: float, z0: float, v_zr: float, z_usr: float) -> float:
-    """z_d (51) [m]: ``z_usr`` before ``t_z0``; then a ramp from ``z0`` down at ``v_zr`` to ``z_usr``.
+    """z_d (51) [m]: ``z_usr`` before ``t_z0``, then from ``z0`` down at ``v_zr`` to ``z_usr``.
 
     ``t_z0`` is NaN until the vehicle is recovered (49).
     """

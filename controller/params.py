@@ -246,7 +246,8 @@ def airframe_preset(name: str) -> Airframe:
     try:
         return AIRFRAMES[name]()
     except KeyError:
-        raise ParameterError("airframe", f"unknown preset {name!r} (known: {sorted(AIRFRAMES)})")
+        known = sorted(AIRFRAMES)
+        raise ParameterError("airframe", f"unknown preset {name!r} (known: {known})") from None
 
 
 @dataclass(frozen=True, slots=True)

@@ -131,8 +131,10 @@ def axis_angle(q: Quat) -> Vec3:
 
 @jit
 def rotation_angle(q: Quat) -> float:
-    """``||2 ln q||`` [rad], the angle of rotation ``q`` in ``[0, 2 pi]``."""
+    """``||2 ln q||`` [rad] in ``[0, 2 pi)``; 0 when ``|q_vec| = 0`` as in (3), even for -1."""
     n = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if n == 0.0:
+        return 0.0
     return 2.0 * math.atan2(n, q[0])
 
 

@@ -38,8 +38,8 @@ def _intervals_below(t: FloatArray, x: FloatArray, level: float) -> list[tuple[f
     if not below.any():
         return []
     edges = np.diff(below.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1))
+    starts = [int(i) for i in np.flatnonzero(edges == 1) + 1]
+    ends = [int(i) for i in np.flatnonzero(edges == -1)]
     if below[0]:
         starts.insert(0, 0)
     if below[-1]:
@@ -108,7 +108,9 @@ class Events:
             )
         else:
             lines.append("free fall (gamma_a < 0.5):  none")
-        lines.append(f"recovered (gamma_R >= 0.5): {', '.join(map(fmt, self.recoveries)) or 'none'}")
+        lines.append(
+            f"recovered (gamma_R >= 0.5): {', '.join(map(fmt, self.recoveries)) or 'none'}"
+        )
         return "\n".join(lines)
 
 
@@ -134,7 +136,10 @@ class Trace:
         """Wrap kernel output rows and detect the events in them."""
         col = {n: i for i, n in enumerate(TRACE_COLUMNS)}
         events = Events.detect(
-            data[:, col["t"]], data[:, col["gamma_mu"]], data[:, col["gamma_a"]], data[:, col["gamma_R"]]
+            data[:, col["t"]],
+            data[:, col["gamma_mu"]],
+            data[:, col["gamma_a"]],
+            data[:, col["gamma_R"]],
         )
         return cls(data=data, events=events, metadata=dict(metadata or {}))
 

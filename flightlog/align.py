@@ -114,7 +114,9 @@ def align(
         stale = (age > limit).to_numpy()
         if stale.any():
             edges = np.diff(np.concatenate([[0], stale.astype(np.int8), [0]]))
-            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True):
+            for a, b in zip(
+                np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True
+            ):
                 gaps.append(Gap(role, float(ticks["t"].iloc[a]), float(ticks["t"].iloc[b])))
     return Alignment(frame=frame, gaps=gaps, staleness=limits)
 

@@ -43,11 +43,11 @@ def progress(description: str, total: float | None, enabled: bool = True) -> Ite
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
-        Progress as RichProgress,
         TaskProgressColumn,
         TextColumn,
         TimeRemainingColumn,
     )
+    from rich.progress import Progress as RichProgress
 
     with RichProgress(
         TextColumn("{task.description}"),

@@ -116,7 +116,9 @@ def synthetic_session(duration: float, rate: float = 1000.0, seed: int = 0) -> p
     k = 0
     while t0 < duration:
         spin = tuple(rng.uniform(-8.0, 8.0, 3))
-        df = synthetic_throw(rate=rate, t_ground=2.0, t_hover=3.0, spin=spin, noise=0.2, seed=seed + k)  # type: ignore[arg-type]
+        df = synthetic_throw(
+            rate=rate, t_ground=2.0, t_hover=3.0, spin=spin, noise=0.2, seed=seed + k
+        )  # type: ignore[arg-type]
         df["t"] += t0
         parts.append(df)
         t0 = float(df["t"].iloc[-1]) + 1.0 / rate

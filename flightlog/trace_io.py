@@ -48,7 +48,9 @@ def write_trace(trace: Trace, path: str | Path) -> Path:
         with atomic_path(_sidecar(p)) as tmp:
             tmp.write_text(json.dumps(meta, indent=1, default=str))
     else:
-        raise LogFormatError(p, f"a Trace is written as .csv or .parquet, not {p.suffix or 'no extension'!r}")
+        raise LogFormatError(
+            p, f"a Trace is written as .csv or .parquet, not {p.suffix or 'no extension'!r}"
+        )
     return p
 
 
@@ -74,7 +76,9 @@ def read_trace(path: str | Path) -> Trace:
         raise LogFormatError(p, f"not a readable Trace: {err}") from err
     missing = [c for c in TRACE_COLUMNS if c not in df.columns]
     if missing:
-        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
+        shown = ", ".join(missing[:5]) + (
+            f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        )
         raise LogFormatError(p, f"not a Trace: missing column(s) {shown}")
     try:
         data = df[list(TRACE_COLUMNS)].to_numpy(dtype=np.float64)

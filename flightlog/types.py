@@ -88,7 +88,11 @@ class FlightLog:
     @property
     def duration(self) -> float:
         """Span from the earliest to the latest sample of any stream [s]."""
-        spans = [(float(df["t"].iloc[0]), float(df["t"].iloc[-1])) for df in self.streams.values() if len(df)]
+        spans = [
+            (float(df["t"].iloc[0]), float(df["t"].iloc[-1]))
+            for df in self.streams.values()
+            if len(df)
+        ]
         if not spans:
             return 0.0
         return max(b for _, b in spans) - min(a for a, _ in spans)
@@ -107,7 +111,7 @@ class FlightLog:
         if t0 != 0.0:
             for df in self.streams.values():
                 df["t"] = df["t"] - t0
-            self.metadata.start_ns += int(round(t0 * 1e9))
+            self.metadata.start_ns += round(t0 * 1e9)
 
 
 def make_stream(t: np.ndarray | list[float], **columns: np.ndarray | list[float]) -> pd.DataFrame:

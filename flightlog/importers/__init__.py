@@ -87,7 +87,9 @@ def detect_format(path: Path) -> str:
     )
 
 
-def open_log(path: str | Path, options: ImportOptions | None = None, fmt: str | None = None) -> FlightLog:
+def open_log(
+    path: str | Path, options: ImportOptions | None = None, fmt: str | None = None
+) -> FlightLog:
     """Read any supported log into a :class:`~flightlog.types.FlightLog`."""
     p = Path(path)
     name = fmt or detect_format(p)

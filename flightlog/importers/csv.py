@@ -17,7 +17,7 @@ import pandas as pd
 from controller.layout import TRACE_COLUMNS
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
-from flightlog.types import FlightLog, LogMetadata, STREAM_COLUMNS
+from flightlog.types import STREAM_COLUMNS, FlightLog, LogMetadata
 
 REQUIRED = ("t", *STREAM_COLUMNS["imu"])
 GROUPS = {
@@ -28,13 +28,15 @@ GROUPS = {
 
 
 def check_time(path: Path, t: np.ndarray, what: str = "t") -> None:
-    """Raise naming the first row where ``t`` does not strictly increase (row 1 = first data row)."""
+    """Raise naming the first row where ``t`` does not strictly increase (1 = first data row)."""
     steps = np.diff(t)
     bad = np.flatnonzero(steps <= 0)
     if len(bad):
         i = int(bad[0]) + 1
         kind = "duplicate" if steps[bad[0]] == 0 else "decreasing"
-        raise LogFormatError(path, f"{kind} timestamp in column {what!r} at data row {i + 1} ({t[i]!r})")
+        raise LogFormatError(
+            path, f"{kind} timestamp in column {what!r} at data row {i + 1} ({t[i]!r})"
+        )
 
 
 def frame_to_log(path: Path, df: pd.DataFrame, fmt: str = "csv") -> FlightLog:

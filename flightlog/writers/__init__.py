@@ -38,7 +38,9 @@ REGISTRY: dict[str, str] = {
 def format_for(path: Path) -> str:
     """Writer name implied by an output path."""
     suffix = path.suffix.lower()
-    return {".mcap": "mcap", ".bag": "bag", ".csv": "csv"}.get(suffix, "ros2bag" if not suffix else "")
+    return {".mcap": "mcap", ".bag": "bag", ".csv": "csv"}.get(
+        suffix, "ros2bag" if not suffix else ""
+    )
 
 
 def write_log(log: FlightLog, path: str | Path, fmt: str | None = None) -> Path:
