@@ -1,0 +1,366 @@
+"""PX4 ULog importer (pyulog), NED/FRD converted to ENU/FLU at the boundary.
+
+Streams and the PX4 topics they come from (instance 0 unless overridden):
+
+* ``imu`` <- ``sensor_combined``: ``gyro_rad[0..2]`` [rad/s] and
+  ``accelerometer_m_s2[0..2]`` [m/s^2, specific force], body FRD -> FLU
+  (y and z negated).  ``accelerometer_clipping`` samples are reported.
+* ``attitude`` <- ``vehicle_attitude``: ``q[0..3]`` (w, x, y, z; FRD body ->
+  NED world) becomes ``q_enu_flu = Q_ENU_NED (x) q_ned_frd (x) Q_FRD_FLU``
+  (:mod:`flightlog.frames`).
+* ``altitude`` <- ``vehicle_local_position``: ``z = -z_ned`` [m] relative to
+  the EKF origin and ``z_dot = -vz``; rows with ``z_valid = 0`` are dropped.
+  That is the default because it is always estimated; ``dist_bottom`` (height
+  above ground from a range sensor or terrain estimate, rows with
+  ``dist_bottom_valid = 0`` dropped) is chosen with
+  ``--topic altitude=vehicle_local_position.dist_bottom``.
+* ``pilot`` <- ``manual_control_setpoint`` (old ``x, y, z, r`` or new ``roll,
+  pitch, yaw, throttle`` fields): the raw sticks are kept as ``stick_roll,
+  stick_pitch, stick_yaw, throttle``, and ``q_usr`` is what a PX4 stabilised
+  mode asks for: roll = ``stick_roll * tilt_max``, pitch (FRD) =
+  ``-stick_pitch * tilt_max`` with ``tilt_max`` the log's ``MPC_MAN_TILT_MAX``
+  (or ``MPC_MAN_R_MAX``/``_P_MAX``; 35 deg default), yaw held at the vehicle's
+  yaw (last attitude sample), composed ZYX in NED/FRD and converted like the
+  attitude.
+
+``--topic ROLE=TOPIC[:INSTANCE][.FIELD]`` picks another topic (with the same
+fields) for a role.  Timestamps are microseconds since boot: ``timestamp``
+with ``--time-source log``, ``timestamp_sample`` (where a topic has it) with
+``--time-source header``.  The absolute start comes from GPS UTC time
+(``sensor_gps``/``vehicle_gps_position``, fix >= 2) when the log has it.
+Logging dropouts and a file cut inside a record are warnings; anything pyulog
+cannot parse is a :class:`~flightlog.errors.LogFormatError`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from controller._jit import jit
+from flightlog.errors import LogFormatError, MissingStreamError
+from flightlog.frames import euler_to_quat, frd_to_flu, ned_frd_to_enu_flu, normalize_quats
+from flightlog.importers import ImportOptions
+from flightlog.progress import progress
+from flightlog.types import FlightLog, LogMetadata, make_stream
+
+MAGIC = b"ULog\x01\x12\x35"
+DEFAULT_TOPICS = {
+    "imu": "sensor_combined",
+    "attitude": "vehicle_attitude",
+    "altitude": "vehicle_local_position.z",
+    "pilot": "manual_control_setpoint",
+}
+GPS_TOPICS = ("sensor_gps", "vehicle_gps_position")
+DEFAULT_TILT_MAX_DEG = 35.0
+_RECORD_TYPES = np.zeros(256, dtype=np.bool_)
+_RECORD_TYPES[[ord(c) for c in "BFIMPQARDLCSO"]] = True
+
+Data = dict[str, npt.NDArray[Any]]
+
+
+@jit
+def _walk_records(buf: npt.NDArray[np.uint8], valid: npt.NDArray[np.bool_]) -> int:
+    """Bytes left over after the last whole record; -1 when the chain of records breaks."""
+    n: int = buf.shape[0]
+    pos = 16  # magic (7), version (1), timestamp (8)
+    while pos + 3 <= n:
+        size = int(buf[pos]) | (int(buf[pos + 1]) << 8)
+        if not valid[buf[pos + 2]] or size == 0:
+            return -1  # corruption or an unknown record: pyulog resyncs, we cannot tell
+        if pos + 3 + size > n:
+            return n - pos
+        pos += 3 + size
+    return n - pos
+
+
+def truncated_bytes(path: Path) -> int:
+    """Size of a partial record at the end of ``path`` (0: ends cleanly, -1: unknown)."""
+    buf = np.memmap(path, dtype=np.uint8, mode="r")
+    try:
+        return int(_walk_records(np.asarray(buf), _RECORD_TYPES))
+    finally:
+        del buf
+
+
+def _parse(path: Path, names: list[str] | None) -> tuple[Any, list[str]]:
+    """``pyulog.ULog`` of ``path`` and whatever pyulog printed (it reports on stdout)."""
+    from pyulog import ULog
+
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            ulog = ULog(str(path), message_name_filter_list=names)
+    except (OSError, ValueError, IndexError, KeyError, OverflowError, struct.error) as err:
+        raise LogFormatError(path, f"not a readable PX4 ULog: {err}") from err
+    except Exception as err:  # pyulog raises its own ULogException and bare Exceptions
+        raise LogFormatError(path, f"not a readable PX4 ULog: {err}") from err
+    return ulog, [line.strip() for line in out.getvalue().splitlines() if line.strip()]
+
+
+def _split_topic(spec: str) -> tuple[str, int, str]:
+    """``TOPIC[:INSTANCE][.FIELD]`` -> (topic, instance, field)."""
+    name, _, fld = spec.partition(".")
+    name, _, inst = name.partition(":")
+    return name, int(inst) if inst.isdigit() else 0, fld
+
+
+def _dataset(ulog: Any, topic: str, instance: int) -> Data | None:
+    for d in ulog.data_list:
+        if d.name == topic and d.multi_id == instance:
+            data: Data = d.data
+            return data
+    return None
+
+
+def _times(path: Path, data: Data, time_source: str) -> npt.NDArray[np.float64]:
+    key = (
+        "timestamp_sample"
+        if time_source == "header" and "timestamp_sample" in data
+        else "timestamp"
+    )
+    t = data[key].astype(np.float64) * 1e-6
+    if np.any(np.diff(t) < 0):
+        i = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
+        raise LogFormatError(path, f"{key} decreases at sample {i}")
+    return t
+
+
+def _vector(path: Path, data: Data, field: str, topic: str, n: int = 3) -> npt.NDArray[np.float64]:
+    keys = [f"{field}[{i}]" for i in range(n)]
+    missing = [k for k in keys if k not in data]
+    if missing:
+        raise MissingStreamError(path, topic, f"topic has no field {missing[0]}")
+    return np.column_stack([data[k].astype(np.float64) for k in keys])
+
+
+def _imu(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.DataFrame:
+    gyro = frd_to_flu(_vector(path, data, "gyro_rad", topic))
+    acc = frd_to_flu(_vector(path, data, "accelerometer_m_s2", topic))
+    clip = data.get("accelerometer_clipping")
+    if clip is not None and np.count_nonzero(clip):
+        log.warn(f"{topic}: accelerometer_clipping set in {np.count_nonzero(clip)} sample(s)")
+    log.metadata.conversions.append(
+        f"imu: {topic} gyro_rad, accelerometer_m_s2 body FRD -> FLU (y, z negated)"
+    )
+    return make_stream(
+        _times(path, data, ts), acc_x=acc[:, 0], acc_y=acc[:, 1], acc_z=acc[:, 2],
+        gyro_x=gyro[:, 0], gyro_y=gyro[:, 1], gyro_z=gyro[:, 2],
+    )  # fmt: skip
+
+
+def _attitude(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.DataFrame:
+    q, off = normalize_quats(_vector(path, data, "q", topic, 4))
+    if off:
+        log.warn(f"{topic}: {off} quaternion(s) with |q| off 1 by more than 1e-3 (normalised)")
+    q = ned_frd_to_enu_flu(q)
+    log.metadata.conversions.append(
+        f"attitude: {topic} q (wxyz, NED <- FRD) -> ENU <- FLU as Q_ENU_NED (x) q (x) Q_FRD_FLU"
+    )
+    return make_stream(_times(path, data, ts), q_w=q[:, 0], q_x=q[:, 1], q_y=q[:, 2], q_z=q[:, 3])
+
+
+def _altitude(
+    path: Path, data: Data, topic: str, fld: str, log: FlightLog, ts: str
+) -> pd.DataFrame:
+    fld = fld or "z"
+    if fld not in ("z", "dist_bottom") or fld not in data:
+        raise MissingStreamError(
+            path, "altitude", f"{topic} has no field {fld!r} (use z or dist_bottom)"
+        )
+    valid_key = "z_valid" if fld == "z" else "dist_bottom_valid"
+    ok = data[valid_key].astype(bool) if valid_key in data else np.ones(len(data[fld]), bool)
+    if not ok.all():
+        log.warn(
+            f"altitude: {np.count_nonzero(~ok)} {topic} sample(s) with {valid_key} = 0 dropped"
+        )
+    t = _times(path, data, ts)[ok]
+    raw = data[fld].astype(np.float64)[ok]
+    cols = {"z": -raw if fld == "z" else raw}  # z is a NED coordinate, dist_bottom a height
+    if fld == "dist_bottom" and "dist_bottom_rate" in data:
+        cols["z_dot"] = data["dist_bottom_rate"].astype(np.float64)[ok]
+        rate = "z_dot = dist_bottom_rate"
+    elif "vz" in data:
+        cols["z_dot"] = -data["vz"].astype(np.float64)[ok]
+        rate = "z_dot = -vz"
+    else:
+        rate = "no z_dot"
+    what = "z = -z (NED, EKF origin)" if fld == "z" else "z = dist_bottom (height above ground)"
+    log.metadata.conversions.append(f"altitude: {topic} {what}, {rate}")
+    return make_stream(t, **cols)
+
+
+def _tilt_max(ulog: Any) -> tuple[float, str]:
+    params = ulog.initial_parameters
+    for name in ("MPC_MAN_TILT_MAX", "MPC_MAN_R_MAX", "MPC_MAN_P_MAX"):
+        if name in params:
+            return float(params[name]), name
+    return DEFAULT_TILT_MAX_DEG, "default"
+
+
+def _pilot(
+    path: Path, data: Data, topic: str, ulog: Any, log: FlightLog, ts: str,
+    attitude: Data | None,
+) -> pd.DataFrame:  # fmt: skip
+    new = "roll" in data
+    keys = ("roll", "pitch", "yaw", "throttle") if new else ("y", "x", "r", "z")
+    if any(k not in data for k in keys):
+        raise MissingStreamError(path, "pilot", f"{topic} has no stick fields {', '.join(keys)}")
+    roll_s, pitch_s, yaw_s, thr = (data[k].astype(np.float64) for k in keys)
+    t = _times(path, data, ts)
+    tilt_deg, source = _tilt_max(ulog)
+    tilt = math.radians(tilt_deg)
+    yaw = np.zeros_like(t)
+    if attitude is not None:
+        qa = _vector(path, attitude, "q", "vehicle_attitude", 4)
+        w, x, y, z = qa.T
+        yaw_a = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # NED yaw
+        idx = np.searchsorted(_times(path, attitude, ts), t, side="right") - 1
+        yaw = np.where(idx >= 0, yaw_a[np.clip(idx, 0, None)], yaw_a[0])
+    q_ned = euler_to_quat(np.column_stack([yaw, -pitch_s * tilt, roll_s * tilt]), "ZYX")
+    q = ned_frd_to_enu_flu(q_ned)
+    log.metadata.conversions.append(
+        f"pilot: {topic} sticks -> q_usr: roll = stick_roll * {tilt_deg:g} deg, pitch (FRD) = "
+        f"-stick_pitch * {tilt_deg:g} deg ({source}), yaw held at the vehicle's, NED/FRD -> ENU/FLU"
+    )
+    return make_stream(
+        t, q_usr_w=q[:, 0], q_usr_x=q[:, 1], q_usr_y=q[:, 2], q_usr_z=q[:, 3],
+        stick_roll=roll_s, stick_pitch=pitch_s, stick_yaw=yaw_s, throttle=thr,
+    )  # fmt: skip
+
+
+def _utc_offset_us(ulog: Any) -> float | None:
+    """Median UTC minus boot time [us] from GPS fixes, None without a fix."""
+    for name in GPS_TOPICS:
+        d = _dataset(ulog, name, 0)
+        if d is None or "time_utc_usec" not in d:
+            continue
+        ok = d["time_utc_usec"] > 0
+        if "fix_type" in d:
+            ok &= d["fix_type"] >= 2
+        if ok.any():
+            boot = d["timestamp"].astype(np.float64)
+            if "timestamp_time_relative" in d:
+                boot = boot + d["timestamp_time_relative"].astype(np.float64)
+            return float(np.median(d["time_utc_usec"][ok].astype(np.float64) - boot[ok]))
+    return None
+
+
+def _choose_topics(path: Path, topics: dict[str, str]) -> dict[str, str]:
+    unknown = [r for r in topics if r not in DEFAULT_TOPICS]
+    if unknown:
+        raise MissingStreamError(
+            path, unknown[0], f"not a ULog stream role (known: {', '.join(DEFAULT_TOPICS)})"
+        )
+    return {**DEFAULT_TOPICS, **topics}
+
+
+class UlogImporter:
+    """PX4 ULog files (see the module docstring for topics and conversions)."""
+
+    name = "ulog"
+
+    def sniff(self, path: Path) -> bool:
+        """A file starting with the ULog magic ``ULog\\x01\\x12\\x35``."""
+        if not path.is_file():
+            return False
+        with path.open("rb") as fh:
+            return fh.read(len(MAGIC)) == MAGIC
+
+    def read(self, path: Path, options: ImportOptions) -> FlightLog:
+        """Read ``path`` into canonical streams."""
+        chosen = _choose_topics(path, dict(options.topics))
+        names = sorted({_split_topic(s)[0] for s in chosen.values()} | set(GPS_TOPICS))
+        with progress(f"reading {path.name}", total=1, enabled=options.progress) as bar:
+            ulog, printed = _parse(path, names)
+            bar.advance()
+        ts = options.time_source
+        log = FlightLog(metadata=LogMetadata(source=str(path), format="ulog", time_source=ts))
+        for line in printed:
+            log.warn(f"pyulog: {line}")
+        found: dict[str, Data] = {}
+        for role, spec in chosen.items():
+            topic, inst, _ = _split_topic(spec)
+            d = _dataset(ulog, topic, inst)
+            if d is None and role in options.topics:
+                everything, _ = _parse(path, None)
+                have = sorted({f"{x.name}:{x.multi_id}" for x in everything.data_list})
+                raise MissingStreamError(
+                    path, role, f"topic {spec!r} is not in the log (it has {', '.join(have)})"
+                )
+            if d is not None:
+                found[role] = d
+                log.metadata.topic_map[role] = f"{topic}:{inst}" + (
+                    f".{_split_topic(spec)[2]}" if role == "altitude" else ""
+                )
+        self._build(path, ulog, found, chosen, log, ts)
+        self._report(path, ulog, log)
+        return log
+
+    def _build(
+        self, path: Path, ulog: Any, found: dict[str, Data], chosen: dict[str, str],
+        log: FlightLog, ts: str,
+    ) -> None:  # fmt: skip
+        if "imu" in found:
+            log.streams["imu"] = _imu(path, found["imu"], chosen["imu"], log, ts)
+        else:
+            log.warn(f"no {chosen['imu']} topic: the log has no IMU stream")
+        if "attitude" in found:
+            log.streams["attitude"] = _attitude(
+                path, found["attitude"], chosen["attitude"], log, ts
+            )
+        if "altitude" in found:
+            topic, _, fld = _split_topic(chosen["altitude"])
+            alt = _altitude(path, found["altitude"], topic, fld, log, ts)
+            if len(alt):
+                log.streams["altitude"] = alt
+        if "pilot" in found:
+            log.streams["pilot"] = _pilot(
+                path, found["pilot"], chosen["pilot"], ulog, log, ts, found.get("attitude")
+            )
+        log.metadata.conversions.append(
+            "time: PX4 microseconds since boot -> s from the first sample"
+        )
+        starts = [float(df["t"].iloc[0]) for df in log.streams.values() if len(df)]
+        t0 = min(starts) if starts else 0.0
+        log.rebase_time()
+        offset = _utc_offset_us(ulog)
+        log.metadata.start_ns = 0 if offset is None else round(t0 * 1e9 + offset * 1e3)
+        log.metadata.extra["boot_time_at_t0_s"] = t0
+        log.metadata.extra["start_time_source"] = "GPS UTC" if offset is not None else "unknown"
+
+    def _report(self, path: Path, ulog: Any, log: FlightLog) -> None:
+        info = ulog.msg_info_dict
+        log.metadata.extra.update(
+            {k: str(info[k]) for k in ("ver_hw", "ver_sw", "sys_name") if k in info}
+        )
+        t0 = float(log.metadata.extra["boot_time_at_t0_s"])
+        log.metadata.extra["messages"] = [
+            f"{m.timestamp * 1e-6 - t0:.3f} s {m.log_level_str()}: {m.message}"
+            for m in ulog.logged_messages[:200]
+        ]
+        drops = [float(d.duration) for d in ulog.dropouts]
+        if drops:
+            log.warn(
+                f"{len(drops)} logging dropout(s), {sum(drops) / 1e3:.3f} s in total "
+                f"(longest {max(drops):.0f} ms): data missing there"
+            )
+        if ulog.file_corruption:
+            log.warn("pyulog found corrupt records and skipped them (data around them is lost)")
+        cut = truncated_bytes(path)
+        if cut > 0:
+            log.warn(
+                f"the file ends inside a record ({cut} bytes): it looks truncated; "
+                f"what was logged after t = {log.duration:.3f} s is lost"
+            )
+
+
+IMPORTER = UlogImporter()
