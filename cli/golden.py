@@ -1,0 +1,73 @@
+"""``flightlog golden check|update [DIR]``: regression against stored golden Traces."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from cli.common import add_param_options, controller_params
+from controller.errors import ParameterError
+from flightlog import golden
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``golden`` parser."""
+    p = sub.add_parser(
+        "golden",
+        help="compare replays of the sample logs with their golden Traces",
+        description=(
+            "check: replay every log that has a NAME.golden.parquet beside it and compare "
+            "per signal (exit 1 when any departs). update: rewrite the goldens from the "
+            "current controller, showing what changed."
+        ),
+    )
+    p.add_argument("action", choices=("check", "update"))
+    p.add_argument("directory", nargs="?", type=Path, default=Path("sample_logs"))
+    p.add_argument(
+        "--tolerance",
+        action="append",
+        default=[],
+        metavar="SIGNAL=ATOL",
+        help="absolute tolerance for a signal or glob (e.g. 'omega_*=0.01'); repeatable",
+    )
+    p.add_argument("--all", action="store_true", help="list every signal, not only the worst")
+    add_param_options(p)
+    p.set_defaults(func=run)
+
+
+def _overrides(items: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ParameterError("--tolerance", f"expected SIGNAL=NUMBER, got {item!r}") from None
+        if not sep:
+            raise ParameterError("--tolerance", f"expected SIGNAL=NUMBER, got {item!r}")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``golden``."""
+    if not args.directory.is_dir():
+        raise ParameterError("directory", f"{args.directory} is not a directory")
+    params = controller_params(args)
+    overrides = _overrides(args.tolerance)
+    if args.action == "update":
+        changes = golden.update(args.directory, params, overrides)
+        if not changes:
+            print(f"no goldens under {args.directory}")
+            return 1
+        print(golden.format_table(changes, only_departing=not args.all))
+        changed = sum(not c.passed for c in changes)
+        print(f"{len(changes)} golden(s) rewritten; {changed} changed beyond tolerance")
+        return 0
+    results = golden.check(args.directory, params, overrides)
+    if not results:
+        print(f"no golden logs under {args.directory}")
+        return 1
+    failing = [r for r in results if not r.passed]
+    print(golden.format_table(results if args.all else failing or results, only_departing=False))
+    print(f"{len(results) - len(failing)} of {len(results)} replays match their goldens")
+    return 1 if failing else 0

@@ -1,0 +1,206 @@
+"""Golden-log regression: replay sample logs and compare their Traces with stored goldens.
+
+Layout: a golden ``NAME.golden.parquet`` covers every sibling log whose name is
+``NAME.<anything>`` (``NAME.mcap``, ``NAME.bag``, ``NAME.csv``, ``NAME.ros2-sqlite/``,
+...) that an importer recognises.  Every format of the same throw must replay to
+the same Trace, so each is compared with the one golden.
+
+Tolerances are absolute, per signal group (:data:`DEFAULT_TOLERANCES`), chosen
+far above float64 noise from a different libm or CPU and far below any change
+of behaviour a controller edit would make.  A signal *departs* where
+``|replayed - golden| > tolerance`` (NaN against non-NaN departs too); the
+report gives each signal's worst difference and the first time it departs.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from controller import ControllerParams, Trace
+from flightlog.errors import FlightlogError
+from flightlog.importers import detect_format
+from flightlog.replay import replay
+from flightlog.trace_io import read_trace, write_trace
+
+GOLDEN_SUFFIX = ".golden.parquet"
+
+DEFAULT_TOLERANCES: dict[str, float] = {
+    "t": 1e-9,
+    "acc_norm": 1e-9,
+    "gamma_*": 1e-7,
+    "q_*": 1e-7,
+    "err_*": 1e-6,
+    "tau_*": 1e-6,
+    "F": 1e-6,
+    "f_*": 1e-6,
+    "omega_*": 1e-3,
+    "z": 1e-6,
+    "z_d": 1e-6,
+    "z_dot": 1e-6,
+    "cos_xy": 1e-7,
+    "gyro_*": 1e-9,
+}
+"""Absolute tolerance per signal (glob patterns), in the signal's SI unit."""
+
+
+def tolerance_for(name: str, overrides: dict[str, float] | None = None) -> float:
+    """Tolerance of signal ``name``: the first matching override, then the defaults."""
+    for table in (overrides or {}, DEFAULT_TOLERANCES):
+        for pattern, tol in table.items():
+            if fnmatch.fnmatchcase(name, pattern):
+                return tol
+    return 1e-6
+
+
+@dataclass(frozen=True)
+class SignalDiff:
+    """How one signal of a replay compares with its golden."""
+
+    name: str
+    worst: float
+    t_worst: float
+    first_departure: float | None
+    tolerance: float
+
+    @property
+    def departs(self) -> bool:
+        """True when the signal exceeds its tolerance anywhere."""
+        return self.first_departure is not None
+
+
+@dataclass
+class Comparison:
+    """A replayed log against its golden."""
+
+    log: Path
+    golden: Path
+    signals: list[SignalDiff] = field(default_factory=list)
+    error: str | None = None
+
+    @property
+    def passed(self) -> bool:
+        """No error and no signal departs."""
+        return self.error is None and not any(s.departs for s in self.signals)
+
+
+def compare_traces(
+    trace: Trace, golden: Trace, overrides: dict[str, float] | None = None
+) -> list[SignalDiff]:
+    """Per-signal comparison; a length mismatch departs at the first missing tick."""
+    n = min(len(trace), len(golden))
+    t = golden.time[:n]
+    out: list[SignalDiff] = []
+    for name in golden.columns:
+        a = trace[name][:n]
+        b = golden[name][:n]
+        tol = tolerance_for(name, overrides)
+        diff = np.abs(a - b)
+        nan_mismatch = np.isnan(a) != np.isnan(b)
+        diff = np.where(np.isnan(a) & np.isnan(b), 0.0, diff)
+        diff = np.where(nan_mismatch, np.inf, diff)
+        bad = np.flatnonzero(diff > tol)
+        first = float(t[bad[0]]) if len(bad) else None
+        if len(trace) != len(golden) and first is None:
+            first = float(golden.time[n]) if len(golden) > n else float(trace.time[n])
+        i = int(np.argmax(diff)) if n else 0
+        out.append(
+            SignalDiff(name, float(diff[i]) if n else 0.0, float(t[i]) if n else 0.0, first, tol)
+        )
+    return out
+
+
+def golden_pairs(directory: Path) -> list[tuple[Path, Path]]:
+    """Every (log, golden) pair under ``directory``."""
+    pairs: list[tuple[Path, Path]] = []
+    for golden in sorted(directory.rglob(f"*{GOLDEN_SUFFIX}")):
+        stem = golden.name[: -len(GOLDEN_SUFFIX)]
+        for entry in sorted(golden.parent.iterdir()):
+            if entry == golden or not entry.name.startswith(stem + "."):
+                continue
+            if entry.name.endswith((".json", ".md", ".toml", GOLDEN_SUFFIX)):
+                continue
+            try:
+                detect_format(entry)
+            except FlightlogError:
+                continue
+            pairs.append((entry, golden))
+    return pairs
+
+
+def check(
+    directory: Path,
+    params: ControllerParams | None = None,
+    overrides: dict[str, float] | None = None,
+) -> list[Comparison]:
+    """Replay every sample log under ``directory`` and compare with its golden."""
+    results: list[Comparison] = []
+    for log, golden_path in golden_pairs(directory):
+        comp = Comparison(log, golden_path)
+        try:
+            golden = read_trace(golden_path)
+            trace = replay(log, params).trace
+            comp.signals = compare_traces(trace, golden, overrides)
+        except FlightlogError as err:
+            comp.error = str(err)
+        results.append(comp)
+    return results
+
+
+def primary_log(golden: Path, pairs: list[tuple[Path, Path]]) -> Path:
+    """The log a golden is regenerated from: MCAP first, then CSV, then any."""
+    logs = [log for log, g in pairs if g == golden]
+    for suffix in (".mcap", ".csv"):
+        for log in logs:
+            if log.suffix == suffix:
+                return log
+    return logs[0]
+
+
+def update(
+    directory: Path,
+    params: ControllerParams | None = None,
+    overrides: dict[str, float] | None = None,
+) -> list[Comparison]:
+    """Rewrite every golden from its primary log; returns what changed (old vs new)."""
+    pairs = golden_pairs(directory)
+    changes: list[Comparison] = []
+    for golden_path in sorted({g for _, g in pairs}):
+        log = primary_log(golden_path, pairs)
+        new = replay(log, params).trace
+        comp = Comparison(log, golden_path)
+        try:
+            comp.signals = compare_traces(new, read_trace(golden_path), overrides)
+        except FlightlogError as err:
+            comp.error = f"old golden unreadable: {err}"
+        write_trace(new, golden_path)
+        changes.append(comp)
+    return changes
+
+
+def format_table(results: list[Comparison], only_departing: bool = False) -> str:
+    """A plain-text table: per log, the worst difference and first departure of each signal."""
+    lines: list[str] = []
+    for comp in results:
+        status = "ok" if comp.passed else ("ERROR" if comp.error else "DEPARTS")
+        lines.append(f"{status:8} {comp.log}  (golden {comp.golden.name})")
+        if comp.error:
+            lines.append(f"         {comp.error}")
+            continue
+        shown = [s for s in comp.signals if s.departs] if only_departing else comp.signals
+        shown = sorted(shown, key=lambda s: -s.worst / s.tolerance)[
+            : 8 if not only_departing else None
+        ]
+        if not shown:
+            continue
+        pad = " " * 9
+        head = f"{'worst |diff|':>14}{'at t [s]':>10}{'tolerance':>11}{'departs':>12}"
+        lines.append(f"{pad}{'signal':<12}{head}")
+        for s in shown:
+            dep = "-" if s.first_departure is None else f"{s.first_departure:.3f} s"
+            worst = f"{s.worst:>14.3g}{s.t_worst:>10.3f}"
+            lines.append(f"{pad}{s.name:<12}{worst}{s.tolerance:>11.1g}{dep:>12}")
+    return "\n".join(lines)
