@@ -1,0 +1,114 @@
+"""Batch replay: every log of a directory (or a glob) through the controller, one summary table.
+
+A team's day of recorded throws replays in one command, on this machine's cores
+or on a Dask cluster (:mod:`flightlog.sweep.backend`); a log that cannot be
+read is a row with its error, not a failed batch.
+"""
+
+from __future__ import annotations
+
+import glob as globlib
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from controller import ControllerParams
+from flightlog.errors import FlightlogError
+from flightlog.importers import detect_format
+from flightlog.progress import progress
+
+
+def find_logs(target: str | Path) -> list[Path]:
+    """Logs named by a directory (searched recursively) or a glob pattern.
+
+    A ROS 2 bag directory counts as one log; files inside it are not listed again.
+    """
+    text = str(target)
+    if any(c in text for c in "*?["):
+        candidates = [Path(p) for p in sorted(globlib.glob(text, recursive=True))]
+    else:
+        root = Path(target)
+        candidates = sorted(p for p in root.rglob("*") if p.name[0] != ".")
+    logs: list[Path] = []
+    for path in candidates:
+        if any(parent in logs for parent in path.parents):
+            continue  # inside a bag directory already listed
+        if path.name.endswith((".json", ".md", ".toml", ".parquet", ".py", ".yaml")):
+            continue
+        try:
+            detect_format(path)
+        except FlightlogError:
+            continue
+        logs.append(path)
+    return logs
+
+
+def summarise(
+    path: Path, params: ControllerParams | None, label: str | None = None
+) -> dict[str, Any]:
+    """Replay one log and summarise it as one table row (errors become a row too)."""
+    from flightlog.replay import replay
+
+    row: dict[str, Any] = {"log": label or str(path)}
+    try:
+        result = replay(path, params)
+    except FlightlogError as err:
+        row["error"] = str(err)
+        return row
+    ev = result.trace.events
+    t = result.trace.time
+    row.update(
+        {
+            "format": result.log.metadata.format,
+            "ticks": len(t),
+            "duration_s": float(t[-1] - t[0]),
+            "t_launch": ev.t_launch,
+            "launches": len(ev.launches),
+            "free_falls": len(ev.free_falls),
+            "first_free_fall_s": (ev.free_falls[0][1] - ev.free_falls[0][0])
+            if ev.free_falls
+            else None,
+            "t_recovered": ev.t_recovered,
+            "recovery_after_launch_s": (
+                ev.t_recovered - ev.t_launch
+                if ev.t_recovered is not None and ev.t_launch is not None
+                else None
+            ),
+            "warnings": len(result.log.metadata.warnings),
+            "warning_text": " | ".join(result.log.metadata.warnings),
+            "error": None,
+        }
+    )
+    return row
+
+
+def replay_many(
+    logs: list[Path],
+    params: ControllerParams | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    show_progress: bool = True,
+) -> pd.DataFrame:
+    """Replay ``logs`` on the chosen backend (``"inline"``: in this process, in order)."""
+    rows: list[dict[str, Any]] = []
+    with progress("logs", len(logs), enabled=show_progress) as bar:
+        if scheduler == "inline" or len(logs) <= 1:
+            for path in logs:
+                rows.append(summarise(path, params))
+                bar.advance()
+        else:
+            from distributed import as_completed
+
+            from flightlog.sweep.backend import dask_client
+
+            with dask_client(scheduler, workers) as client:
+                futures = [
+                    client.submit(summarise, p.resolve(), params, str(p), pure=False) for p in logs
+                ]
+                for fut in as_completed(futures):
+                    rows.append(fut.result())
+                    bar.advance()
+    order = {str(p): i for i, p in enumerate(logs)}
+    rows.sort(key=lambda r: order[r["log"]])
+    return pd.DataFrame(rows)

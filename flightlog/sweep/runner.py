@@ -1,0 +1,122 @@
+"""Running a sweep: chunks out to the backend, finished chunks kept on disk, one table back.
+
+Output directory layout::
+
+    OUT/sweep.json            what ran: the sweep file's text, its digest, contenders
+    OUT/chunks/chunk-00007.parquet   one finished work unit (kept for --resume)
+    OUT/results.parquet       one row per (throw, contender): drawn parameters + outcome
+    OUT/report/index.html     the envelope report (see flightlog.sweep.report)
+
+A chunk is written (atomically) as soon as it finishes, so an interrupted sweep
+loses only the chunks that were running; ``resume=True`` reuses every finished
+chunk of the *same* sweep (same digest) and computes only the rest.  A worker
+that dies mid-chunk costs only that chunk: the scheduler reruns it elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+
+from flightlog.errors import OutputError
+from flightlog.fileio import atomic_path
+from flightlog.progress import progress
+from flightlog.sweep.backend import dask_client
+from flightlog.sweep.spec import SweepSpec
+
+ChunkFn = Callable[[SweepSpec, int], pd.DataFrame]
+
+
+def chunk_path(out: Path, k: int) -> Path:
+    """Where chunk ``k`` is kept."""
+    return out / "chunks" / f"chunk-{k:05d}.parquet"
+
+
+def _prepare(spec: SweepSpec, out: Path, resume: bool, force: bool) -> None:
+    meta = out / "sweep.json"
+    if out.exists() and any(out.iterdir()):
+        if resume:
+            if not meta.is_file():
+                raise OutputError(out, "cannot resume: no sweep.json (not a sweep directory)")
+            old = json.loads(meta.read_text())
+            if old.get("digest") != spec.digest():
+                raise OutputError(out, "cannot resume: it holds a different sweep (digest differs)")
+            return
+        if not force:
+            raise OutputError(
+                out, "exists and is not empty (use --resume to continue it, --force to replace)"
+            )
+        shutil.rmtree(out)
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
+    with atomic_path(meta) as tmp:
+        tmp.write_text(
+            json.dumps(
+                {
+                    "digest": spec.digest(),
+                    "throws": spec.throws,
+                    "chunk": spec.chunk,
+                    "seed": spec.seed,
+                    "contenders": [c.label for c in spec.contenders],
+                    "sweep_file": spec.source_text,
+                    "created_unix": time.time(),
+                },
+                indent=1,
+            )
+        )
+
+
+def _store(out: Path, k: int, df: pd.DataFrame) -> None:
+    with atomic_path(chunk_path(out, k)) as tmp:
+        df.to_parquet(tmp, index=False)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    chunk_fn: ChunkFn,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    force: bool = False,
+    show_progress: bool = True,
+) -> pd.DataFrame:
+    """Run every chunk of ``spec`` not already on disk; return (and write) the full table.
+
+    ``scheduler="inline"`` runs the chunks one after the other in this process
+    (no Dask), which tests and debugging like.
+    """
+    _prepare(spec, out, resume, force)
+    todo = [k for k in range(spec.n_chunks) if not chunk_path(out, k).is_file()]
+    done_throws = spec.throws - sum(len(spec.chunk_range(k)) for k in todo)
+    with progress("throws", spec.throws, enabled=show_progress) as bar:
+        bar.advance(done_throws)
+        if todo and scheduler == "inline":
+            for k in todo:
+                _store(out, k, chunk_fn(spec, k))
+                bar.advance(len(spec.chunk_range(k)))
+        elif todo:
+            from distributed import as_completed
+
+            with dask_client(scheduler, workers) as client:
+                futures = {
+                    client.submit(
+                        chunk_fn, spec, k, key=f"sweep-{spec.digest()}-{k}", pure=False, retries=2
+                    ): k
+                    for k in todo
+                }
+                for fut in as_completed(futures):
+                    k = futures[fut]
+                    _store(out, k, fut.result())
+                    bar.advance(len(spec.chunk_range(k)))
+    table = pd.concat(
+        [pd.read_parquet(chunk_path(out, k)) for k in range(spec.n_chunks)], ignore_index=True
+    )
+    table = table.sort_values(["throw", "contender"], kind="stable").reset_index(drop=True)
+    with atomic_path(out / "results.parquet") as tmp:
+        table.to_parquet(tmp, index=False)
+    return table
