@@ -1,0 +1,1 @@
+"""Monte Carlo throw sweeps (issue 6): spec, backends, chunked runner, report."""
