@@ -95,4 +95,8 @@ def open_log(
     name = fmt or detect_format(p)
     if name not in REGISTRY:
         raise LogFormatError(p, f"unknown format {name!r} (known: {', '.join(REGISTRY)})")
-    return get_importer(name).read(p, options or ImportOptions())
+    log = get_importer(name).read(p, options or ImportOptions())
+    from flightlog.sanity import check_log
+
+    check_log(log)  # gravity self-test: frame/unit warnings into the metadata
+    return log

@@ -1,0 +1,222 @@
+"""Gravity self-test: do a log's frames and units look right?
+
+Run by :func:`flightlog.importers.open_log` after every import.  On *still*
+segments of the IMU (0.5 s windows in which every accelerometer component
+varies by less than 3 % of ``|a|`` and ``|gyro|`` stays under 0.15) the
+accelerometer reads gravity alone, so in canonical units and frames:
+
+* ``|a|`` is about 9.81 m/s^2 (about 1 suggests g units, about 1000 milli-g);
+* the specific force points *up*: ``(0, 0, +9.81)`` on body z when level,
+  and, turned into the world with the log's attitude, ``+9.81`` on world z
+  (about ``-9.81`` suggests NED/FRD data read as ENU/FLU); without an attitude
+  stream the body test is used when every still segment is level;
+* the attitude's up axis matches the accelerometer's direction (a
+  disagreement of more than 25 deg suggests a wrong quaternion order, Euler
+  sequence or frame).
+
+The gyro is checked against the attitude's own rotation rate where the log
+has both (a ratio near 57.3 means deg/s read as rad/s), and against the range
+of real MEMS gyros (over 40 "rad/s" is more than +-2000 deg/s: probably deg/s).
+Each finding is a warning naming the fix; the figures go to
+``metadata.extra["gravity_self_test"]``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from controller.params import G
+from flightlog.frames import quat_multiply, rotate_vectors
+from flightlog.types import FlightLog
+
+FloatArray = npt.NDArray[np.float64]
+
+WINDOW = 0.5
+"""Length of a still window [s]."""
+ACC_STEADY = 0.03
+"""Largest per-component accelerometer standard deviation in a still window, relative to |a|."""
+GYRO_STILL = 0.15
+"""Largest |gyro| in a still window (in the gyro's own units, rad/s when right)."""
+GYRO_RANGE = 40.0
+"""|gyro| above this [rad/s] is beyond a +-2000 deg/s MEMS gyro: probably deg/s."""
+DISAGREE_DEG = 25.0
+"""Attitude-vs-accelerometer tilt disagreement on still segments that is reported [deg]."""
+
+
+@dataclass
+class GravityCheck:
+    """What the self-test measured (NaN / None where it could not)."""
+
+    still_seconds: float = 0.0
+    acc_norm: float = math.nan
+    body_mean: tuple[float, float, float] | None = None
+    world_z: float | None = None
+    tilt_disagreement_deg: float | None = None
+    gyro_max: float = math.nan
+    gyro_to_attitude_rate: float | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return asdict(self)
+
+
+def still_mask(imu: pd.DataFrame, window: float = WINDOW) -> npt.NDArray[np.bool_]:
+    """Per IMU sample: does it lie in a still window (see the module docstring)?"""
+    t = imu["t"].to_numpy(dtype=np.float64)
+    if len(t) == 0:
+        return np.zeros(0, dtype=bool)
+    acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
+    gyro = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
+    frame = pd.DataFrame(acc, columns=["x", "y", "z"])
+    frame["g"] = gyro
+    frame["bin"] = np.floor((t - t[0]) / window).astype(np.int64)
+    grouped = frame.groupby("bin")
+    stats = grouped[["x", "y", "z"]].agg(["mean", "std"])
+    count = grouped.size()
+    norm = np.sqrt(sum(stats[(c, "mean")] ** 2 for c in "xyz"))
+    spread = pd.concat([stats[(c, "std")] for c in "xyz"], axis=1).max(axis=1)
+    ok = (count >= 5) & (spread < ACC_STEADY * norm) & (grouped["g"].max() < GYRO_STILL)
+    return ok.reindex(frame["bin"]).fillna(False).to_numpy(dtype=bool)
+
+
+def _held_attitude(log: FlightLog, t: FloatArray) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    att = log["attitude"]
+    ta = att["t"].to_numpy(dtype=np.float64)
+    idx = np.searchsorted(ta, t, side="right") - 1
+    ok = idx >= 0
+    q = att[["q_w", "q_x", "q_y", "q_z"]].to_numpy(dtype=np.float64)[np.clip(idx, 0, None)]
+    return q, ok & np.isfinite(q).all(axis=1)
+
+
+def _check_norm(res: GravityCheck, n: float) -> None:
+    if abs(n - 1.0) < 0.15:
+        res.warnings.append(
+            f"|a| ≈ {n:.2f} on still segments: the accelerometer looks like it is in g; "
+            'set acc unit = "g" in the map (m/s^2 expected)'
+        )
+    elif abs(n - 1000.0) < 150.0:
+        res.warnings.append(
+            f"|a| ≈ {n:.0f} on still segments: the accelerometer looks like it is in milli-g; "
+            'set acc unit = "mg" in the map (m/s^2 expected)'
+        )
+    elif abs(n - G) > 1.0:
+        res.warnings.append(
+            f"|a| ≈ {n:.3g} on still segments, expected about {G}: check the accelerometer unit"
+        )
+
+
+def _check_vertical(log: FlightLog, res: GravityCheck, t: FloatArray, acc: FloatArray) -> None:
+    fix = 'this looks like NED/FRD; use frame = "NED" in the map'
+    n = np.linalg.norm(acc, axis=1)
+    if "attitude" in log:
+        q, ok = _held_attitude(log, t)
+        if ok.any():
+            world = rotate_vectors(q[ok], acc[ok])
+            res.world_z = float(np.mean(world[:, 2]))
+            cos = np.clip(world[:, 2] / n[ok], -1.0, 1.0)
+            angle = float(np.degrees(np.median(np.arccos(cos))))
+            res.tilt_disagreement_deg = angle
+            if np.median(cos) < -0.9:
+                res.warnings.append(
+                    f"specific force points down in the world on still segments "
+                    f"(world z ≈ {res.world_z:.1f} m/s^2 with the log's attitude): {fix}"
+                )
+            elif angle > DISAGREE_DEG:
+                res.warnings.append(
+                    f"attitude and accelerometer disagree by {angle:.0f} deg on still segments: "
+                    "check the quaternion order (xyzw/wxyz), the Euler sequence and the frames"
+                )
+            return
+    level = np.abs(acc[:, 2]) > 0.9 * n
+    if level.all() and np.all(acc[:, 2] < 0):
+        res.warnings.append(f"acc_z ≈ {np.median(acc[:, 2]):.1f} on still segments: {fix}")
+
+
+def _attitude_rate_ratio(log: FlightLog) -> float | None:
+    """Median |mean gyro| / attitude rotation rate over intervals turning faster than 0.5 rad/s."""
+    imu, att = log["imu"], log["attitude"]
+    t = imu["t"].to_numpy(dtype=np.float64)
+    w = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
+    ta = att["t"].to_numpy(dtype=np.float64)
+    q = att[["q_w", "q_x", "q_y", "q_z"]].to_numpy(dtype=np.float64)
+    if len(t) < 10 or len(ta) < 10:
+        return None
+    # integral of the gyro (trapezoid) at the attitude times -> mean body rate per interval
+    cum = np.vstack([np.zeros(3), np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t)[:, None], axis=0)])
+    at = np.column_stack([np.interp(ta, t, cum[:, k]) for k in range(3)])
+    dt = np.diff(ta)
+    inside = (ta[:-1] >= t[0]) & (ta[1:] <= t[-1]) & (dt > 0) & (dt < 0.1)
+    rel = quat_multiply(q[:-1] * np.array([1.0, -1.0, -1.0, -1.0]), q[1:])
+    angle = 2.0 * np.arctan2(np.linalg.norm(rel[:, 1:], axis=1), np.abs(rel[:, 0]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = angle / dt
+        gyro_rate = np.linalg.norm(np.diff(at, axis=0), axis=1) / dt
+    use = inside & (rate > 0.5) & np.isfinite(gyro_rate)
+    if np.count_nonzero(use) < 5:
+        return None
+    return float(np.median(gyro_rate[use] / rate[use]))
+
+
+def _check_gyro(log: FlightLog, res: GravityCheck) -> None:
+    w = log["imu"][["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
+    res.gyro_max = float(np.nanmax(np.linalg.norm(w, axis=1))) if len(w) else math.nan
+    hint = 'set gyro unit = "deg/s" in the map'
+    if "attitude" in log:
+        ratio = _attitude_rate_ratio(log)
+        res.gyro_to_attitude_rate = ratio
+        if ratio is not None:
+            if abs(ratio / math.degrees(1.0) - 1.0) < 0.2:
+                res.warnings.append(
+                    f"the gyro reads {ratio:.1f} x the attitude's rotation rate: "
+                    f"it looks like deg/s; {hint}"
+                )
+            elif not 0.5 < ratio < 2.0:
+                res.warnings.append(
+                    f"the gyro reads {ratio:.2g} x the attitude's rotation rate: "
+                    "check the gyro unit (rad/s expected)"
+                )
+            return
+    if res.gyro_max > GYRO_RANGE:
+        res.warnings.append(
+            f"|gyro| reaches {res.gyro_max:.0f}, beyond a +-2000 deg/s gyro if that were rad/s: "
+            f"it looks like deg/s; {hint}"
+        )
+
+
+def gravity_self_test(log: FlightLog) -> GravityCheck:
+    """Run the checks of the module docstring on ``log`` (no side effects)."""
+    res = GravityCheck()
+    if "imu" not in log:
+        return res
+    imu = log["imu"]
+    still = still_mask(imu)
+    t = imu["t"].to_numpy(dtype=np.float64)[still]
+    acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)[still]
+    res.still_seconds = (
+        float(len(np.unique(np.floor((t - float(imu["t"].iloc[0])) / WINDOW)))) * WINDOW
+    )
+    if len(acc):
+        n = float(np.median(np.linalg.norm(acc, axis=1)))
+        res.acc_norm = n
+        m = acc.mean(axis=0)
+        res.body_mean = (float(m[0]), float(m[1]), float(m[2]))
+        _check_norm(res, n)
+        _check_vertical(log, res, t, acc)
+    _check_gyro(log, res)
+    return res
+
+
+def check_log(log: FlightLog) -> GravityCheck:
+    """:func:`gravity_self_test`, with its warnings appended to the log's metadata."""
+    res = gravity_self_test(log)
+    for w in res.warnings:
+        log.warn(f"gravity self-test: {w}")
+    log.metadata.extra["gravity_self_test"] = res.to_dict()
+    return res
