@@ -70,6 +70,14 @@ def main() -> None:
         del trace
     t_run = min(runs)
 
+    buf = np.empty((n, len(trace_columns())))
+    reused = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        DeploymentController().run(inputs, out=buf)
+        reused.append(time.perf_counter() - t0)
+    t_reused = min(reused)
+
     m = min(args.step_samples, n)
     ctl = DeploymentController()
     t0 = time.perf_counter()
@@ -81,12 +89,23 @@ def main() -> None:
     print(f"first call, cold numba cache: {cold:.2f} s; next process, warm cache: {warm:.2f} s")
     print(f"{'entry point':<28}{'samples':>12}{'time [s]':>11}{'samples/s':>14}")
     print(f"{'run (whole series)':<28}{n:>12,}{t_run:>11.3f}{n / t_run:>14,.0f}")
+    print(f"{'run, reused Trace buffer':<28}{n:>12,}{t_reused:>11.3f}{n / t_reused:>14,.0f}")
     print(f"{'step loop (Python calls)':<28}{m:>12,}{t_step:>11.3f}{m / t_step:>14,.0f}")
     print(f"run / step speed ratio: {(n / t_run) / (m / t_step):.0f}x")
     print(f"run times of 3 repeats [s]: {', '.join(f'{r:.3f}' for r in runs)}")
     verdict = "met" if n / t_run >= 3.6e6 else "MISSED"
     print(f"target >= 3.6 M samples/s for run: {verdict} ({n / t_run / 1e6:.2f} M samples/s)")
-    _ = np  # numpy is imported for users extending the script
+    print(
+        "(run allocates a fresh 1.3 GB Trace per hour; its first touch is operating-system "
+        "time, which the reused-buffer line leaves out)"
+    )
+
+
+def trace_columns() -> tuple[str, ...]:
+    """The Trace's column names."""
+    from controller import TRACE_COLUMNS
+
+    return TRACE_COLUMNS
 
 
 if __name__ == "__main__":

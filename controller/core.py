@@ -231,11 +231,21 @@ class DeploymentController:
         self._t_last = float(t)
         return StepOutput(out)
 
-    def run(self, inputs: ControllerInputs) -> Trace:
-        """Every sample of ``inputs`` through the controller, continuing from its state."""
+    def run(self, inputs: ControllerInputs, out: FloatArray | None = None) -> Trace:
+        """Every sample of ``inputs`` through the controller, continuing from its state.
+
+        ``out``: an optional ``(len(inputs), N_COLS)`` float64 buffer to write the
+        Trace into (the Trace then views it).  An hour at 1 kHz is 1.3 GB of
+        Trace; the first touch of that much fresh memory costs the operating
+        system more time than the controller itself, so batch jobs may reuse one.
+        """
         if len(inputs) and inputs.t[0] <= self._t_last:
             raise InputError("t", 0, f"time {inputs.t[0]!r} does not follow {self._t_last!r}")
-        out = np.empty((len(inputs), L.N_COLS))
+        shape = (len(inputs), L.N_COLS)
+        if out is None:
+            out = np.empty(shape)
+        elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise InputError("out", None, f"expected a C-contiguous float64 array of shape {shape}")
         run_kernel(
             self._p, self._s, inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z,
             inputs.z_dot, inputs.q_usr, inputs.z_usr, out,
