@@ -1,0 +1,45 @@
+"""``flightlog info LOG``: streams, rates, gaps, conversions and warnings of a log."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cli.common import add_import_options, import_options
+from flightlog.importers import open_log
+from flightlog.info import describe, format_text, render_rich
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``info`` parser."""
+    p = sub.add_parser(
+        "info",
+        help="what is in a log: streams, rates, gaps, conversions, warnings",
+        description=(
+            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) and print its "
+            "streams with their source topic, sample counts, rates (median and min/max "
+            "time step), duration and gaps, the frame and unit conversions applied, the "
+            "warnings (including the gravity self-test), the time source and start time."
+        ),
+    )
+    p.add_argument("log", type=Path, help="the log file or ROS 2 bag directory")
+    p.add_argument("--json", action="store_true", help="print the full summary as JSON")
+    add_import_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``info``."""
+    log = open_log(args.log, import_options(args, sys.stderr.isatty()))
+    info = describe(log)
+    if args.json:
+        print(json.dumps(info, indent=2))
+    elif sys.stdout.isatty():
+        from rich.console import Console
+
+        render_rich(info, Console())
+    else:
+        print(format_text(info))
+    return 0

@@ -1,0 +1,177 @@
+"""What is in a log: the facts behind ``flightlog info``.
+
+:func:`describe` turns a :class:`~flightlog.types.FlightLog` into a JSON-ready
+dict (streams with their source, sample counts, rates, time steps and gaps;
+conversions, warnings, time source and start time); :func:`format_text` and
+:func:`render_rich` print it for people, plain or as rich tables.
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+
+from flightlog.align import stream_gaps
+from flightlog.types import FlightLog
+
+SHOWN_GAPS = 10
+"""Largest gaps listed in the text views (JSON lists them all)."""
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python, tuples -> lists."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def stream_info(log: FlightLog, role: str) -> dict[str, Any]:
+    """Counts, rate, time steps and gaps of one stream (times in s, steps in s)."""
+    df = log[role]
+    t = df["t"].to_numpy(dtype=np.float64)
+    out: dict[str, Any] = {
+        "role": role,
+        "source": log.metadata.topic_map.get(role, ""),
+        "columns": [c for c in df.columns if c != "t"],
+        "count": len(t),
+        "t_first": float(t[0]) if len(t) else None,
+        "t_last": float(t[-1]) if len(t) else None,
+        "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+        "rate_hz": None,
+        "dt_median_s": None,
+        "dt_min_s": None,
+        "dt_max_s": None,
+    }
+    if len(t) >= 2:
+        dt = np.diff(t)
+        med = float(np.median(dt))
+        out.update(
+            rate_hz=1.0 / med if med > 0 else None,
+            dt_median_s=med,
+            dt_min_s=float(dt.min()),
+            dt_max_s=float(dt.max()),
+        )
+    gaps = stream_gaps(role, t)
+    out["gaps"] = [{"start": g.start, "end": g.end, "duration": g.duration} for g in gaps]
+    out["gap_total_s"] = float(sum(g.duration for g in gaps))
+    return out
+
+
+def start_time_text(start_ns: int) -> str | None:
+    """ISO 8601 UTC of an absolute start [ns since the epoch], None when unknown (0)."""
+    if not start_ns:
+        return None
+    stamp = datetime.fromtimestamp(start_ns / 1e9, tz=UTC)
+    return stamp.isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def describe(log: FlightLog) -> dict[str, Any]:
+    """JSON-ready summary of ``log`` (see the module docstring)."""
+    md = log.metadata
+    info = {
+        "source": md.source,
+        "format": md.format,
+        "time_source": md.time_source,
+        "start_ns": md.start_ns,
+        "start_utc": start_time_text(md.start_ns),
+        "duration_s": log.duration,
+        "streams": [stream_info(log, r) for r in log.streams if r in log],
+        "topic_map": dict(md.topic_map),
+        "conversions": list(md.conversions),
+        "warnings": list(md.warnings),
+        "extra": dict(md.extra),
+    }
+    cleaned: dict[str, Any] = _clean(info)
+    return cleaned
+
+
+def _ms(x: float | None) -> str:
+    return "-" if x is None else f"{x * 1e3:.1f}"
+
+
+def _row(s: dict[str, Any]) -> list[str]:
+    rate = "-" if s["rate_hz"] is None else f"{s['rate_hz']:.1f}"
+    steps = f"{_ms(s['dt_median_s'])}/{_ms(s['dt_min_s'])}/{_ms(s['dt_max_s'])}"
+    gaps = str(len(s["gaps"])) + (f" ({s['gap_total_s']:.2f} s)" if s["gaps"] else "")
+    return [s["role"], s["source"], str(s["count"]), rate, steps, f"{s['duration_s']:.3f}", gaps]
+
+
+HEADER = ["stream", "source", "samples", "rate Hz", "dt ms med/min/max", "span s", "gaps"]
+
+
+def _largest_gaps(info: dict[str, Any]) -> list[str]:
+    gaps = [(g["duration"], s["role"], g["start"]) for s in info["streams"] for g in s["gaps"]]
+    gaps.sort(reverse=True)
+    return [
+        f"{role}: {d:.3f} s without data at t = {t0:.3f} s" for d, role, t0 in gaps[:SHOWN_GAPS]
+    ]
+
+
+def _heading(info: dict[str, Any]) -> list[tuple[str, str]]:
+    how = info["extra"].get("start_time_source")
+    start = info["start_utc"] or "unknown"
+    if info["start_utc"] and how:
+        start += f" ({how})"
+    return [
+        ("format", info["format"]),
+        ("start", start),
+        ("duration", f"{info['duration_s']:.3f} s"),
+        ("time source", info["time_source"]),
+    ]
+
+
+def format_text(info: dict[str, Any]) -> str:
+    """Plain-text view of :func:`describe`'s output."""
+    lines = [info["source"]]
+    lines += [f"  {k:<12}{v}" for k, v in _heading(info)]
+    rows = [HEADER] + [_row(s) for s in info["streams"]]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(HEADER))]
+    lines.append("streams")
+    lines += [
+        "  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows
+    ]
+    for title, items in (
+        ("largest gaps", _largest_gaps(info)),
+        ("conversions", info["conversions"]),
+        ("warnings", info["warnings"]),
+    ):
+        lines.append(f"{title}" + ("" if items else ": none"))
+        lines += [f"  - {x}" for x in items]
+    return "\n".join(lines)
+
+
+def render_rich(info: dict[str, Any], console: Any) -> None:
+    """Print :func:`describe`'s output as rich tables on a ``rich.console.Console``."""
+    from rich.table import Table
+
+    head = Table.grid(padding=(0, 2))
+    for k, v in _heading(info):
+        head.add_row(f"[bold]{k}", v)
+    console.print(f"[bold]{info['source']}")
+    console.print(head)
+    table = Table(title="streams", title_justify="left")
+    for i, name in enumerate(HEADER):
+        numeric = 2 <= i <= 5
+        table.add_column(
+            name, justify="right" if numeric else "left", no_wrap=i != 1, overflow="fold"
+        )
+    for s in info["streams"]:
+        table.add_row(*_row(s))
+    console.print(table)
+    for title, items, style in (
+        ("largest gaps", _largest_gaps(info), ""),
+        ("conversions", info["conversions"], ""),
+        ("warnings", info["warnings"], "yellow"),
+    ):
+        console.print(f"[bold]{title}[/]" + ("" if items else ": none"))
+        for x in items:
+            console.print(f"  - {x}", style=style or None, markup=False, highlight=False)
