@@ -30,7 +30,7 @@ uniformly; a single number fixes the value)::
 
     [sensors]
     gyro_noise = [0.0, 0.02]  # white noise std [rad/s]
-    gyro_bias = [0.0, 0.05]   # per-axis bias bound [rad/s]
+    gyro_bias = [0.0, 0.05]   # std of each vehicle's constant gyro bias [rad/s]
     acc_noise = [0.0, 0.3]    # [m/s^2]
 
     [airframe]                # relative spread: value * (1 + U(-s, s))
@@ -133,7 +133,7 @@ def _range(key: str, value: Any) -> Range:
     if isinstance(value, (int, float)):
         return (float(value), float(value))
     if (
-        isinstance(value, list)
+        isinstance(value, (list, tuple))
         and len(value) == 2
         and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
     ):
@@ -298,7 +298,6 @@ def draw_throw(spec: SweepSpec, index: int) -> dict[str, float]:
     for k in SPREAD_KEYS:
         s = spec.spread.get(k, 0.0)
         row[f"scale_{k}"] = float(1.0 + rng.uniform(-s, s))
-    row["noise_seed"] = float(rng.integers(0, 2**31 - 1))
     row["spin_norm"] = math.sqrt(row["spin_x"] ** 2 + row["spin_y"] ** 2 + row["spin_z"] ** 2)
     return row
 

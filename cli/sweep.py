@@ -1,0 +1,64 @@
+"""``flightlog sweep SWEEP.toml --out DIR``: Monte Carlo throws, locally or on a Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from flightlog.sweep.chunk import run_chunk
+from flightlog.sweep.report import summary_table, write_report
+from flightlog.sweep.runner import run_sweep
+from flightlog.sweep.spec import load_spec
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``sweep`` parser."""
+    p = sub.add_parser(
+        "sweep",
+        help="simulate many throws drawn from distributions; recovery envelope report",
+        description=(
+            "Draw throws from the distributions in SWEEP.toml (see flightlog.sweep.spec for "
+            "the format), fly each with every controller configuration it compares, and "
+            "write one row per throw (OUT/results.parquet) and an envelope report "
+            "(OUT/report/index.html). Results depend only on the file: not on the backend, "
+            "the number of workers or the chunking."
+        ),
+    )
+    p.add_argument("sweep", type=Path, help="the sweep TOML file")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument(
+        "--scheduler",
+        help="address of a running Dask scheduler (tcp://HOST:PORT); default: a local cluster",
+    )
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in OUT")
+    p.add_argument("--force", action="store_true", help="replace OUT if it holds something else")
+    p.add_argument("--no-report", action="store_true", help="write the table only")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``sweep``."""
+    spec = load_spec(args.sweep)
+    t0 = time.perf_counter()
+    table = run_sweep(
+        spec,
+        args.out,
+        run_chunk,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        resume=args.resume,
+        force=args.force,
+        show_progress=sys.stderr.isatty(),
+    )
+    wall = time.perf_counter() - t0
+    print(f"{spec.throws} throws x {len(spec.contenders)} contender(s) in {wall:.1f} s")
+    print(summary_table(table).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    print(f"table: {args.out / 'results.parquet'}")
+    if not args.no_report:
+        print(
+            f"report: {write_report(table, args.out / 'report', title=f'sweep {args.sweep.name}')}"
+        )
+    return 0

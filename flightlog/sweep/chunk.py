@@ -1,0 +1,152 @@
+"""One work unit of a sweep: draw its throws, fly them as one batch, tabulate the outcomes.
+
+Runs on a Dask worker (or inline).  Each drawn throw becomes a
+:class:`plant.scenario.Scenario` and a perturbed :class:`controller.Airframe`;
+every contender flies the same throws with the same per-throw noise seed, so
+differences between contenders are the controller's alone.  A throw that
+diverges is an outcome row (``diverged``, ``reason``), never an exception.
+
+Mapping of the drawn parameters onto the scenario (documented choices):
+
+* the drawn attitude is the hand's attitude before the push (``hand.hold_attitude``);
+* the push direction has the drawn elevation above the horizon, towards +x;
+* the timeline is compressed for sweeps: grab at 0.2 s, lift 0.5 s, push at
+  0.8 s, and the run lasts ``duration`` seconds in all; the pilot does not land
+  within it;
+* the airframe's mass, inertia and thrust coefficient are scaled by the drawn
+  factors; ``f_max`` scales with ``k_f`` (same rotor speed limit).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from controller import Airframe
+from flightlog.sim import outcome as O
+from flightlog.sweep.spec import SweepSpec, draw_chunk
+
+FAULT_ENV = "FLIGHTLOG_SWEEP_KILL_CHUNK"
+"""Test hook: ``"K:MARKER"`` makes the worker running chunk ``K`` die (``os._exit``)
+the first time, creating file ``MARKER`` so the rerun succeeds.  Used by the
+test that a dead worker costs only its chunk."""
+
+OUTCOME_COLUMNS = (
+    "recovered",
+    "time_to_recover",
+    "altitude_lost",
+    "min_height",
+    "crashed",
+    "impact_speed",
+    "settled_error",
+    "diverged",
+    "reason",
+    "free_fall_duration",
+    "t_release",
+    "max_rate",
+)
+
+
+def _maybe_die(k: int) -> None:
+    spec = os.environ.get(FAULT_ENV)
+    if not spec:
+        return
+    chunk, _, marker = spec.partition(":")
+    if int(chunk) == k and not os.path.exists(marker):
+        with open(marker, "w") as fh:
+            fh.write("killed once\n")
+        os._exit(17)
+
+
+def _scenario(base: Any, row: pd.Series, duration: float) -> Any:
+    """The drawn throw as a Scenario."""
+    elev = math.radians(row["push_elevation"])
+    q = (row["q_w"], row["q_x"], row["q_y"], row["q_z"])
+    hand = dataclasses.replace(
+        base.hand,
+        t_grab=0.2,
+        t_lift=0.5,
+        t_push=0.8,
+        hold_attitude=q,
+        push_duration=row["push_duration"],
+        push_acc=row["push_acceleration"],
+        push_direction=(math.cos(elev), 0.0, math.sin(elev)),
+        spin=(row["spin_x"], row["spin_y"], row["spin_z"]),
+        release_height=row["release_height"],
+    )
+    sensors = dataclasses.replace(
+        base.sensors,
+        gyro_noise=row["sensors_gyro_noise"],
+        gyro_bias=row["sensors_gyro_bias"],
+        acc_noise=row["sensors_acc_noise"],
+    )
+    pilot = dataclasses.replace(base.pilot, t_land=duration + 100.0)
+    return base.replace(duration=duration, hand=hand, sensors=sensors, pilot=pilot)
+
+
+def _airframe(base: Airframe, row: pd.Series) -> Airframe:
+    return dataclasses.replace(
+        base,
+        mass=base.mass * row["scale_mass"],
+        inertia=tuple(j * row["scale_inertia"] for j in base.inertia),  # type: ignore[arg-type]
+        k_f=base.k_f * row["scale_k_f"],
+        f_max=base.f_max * row["scale_k_f"],
+    )
+
+
+def outcome_columns(vectors: np.ndarray) -> dict[str, Any]:
+    """Outcome vectors ``(N, N_OUT)`` as table columns."""
+    v = vectors
+    ff = v[:, O.O_FF_END] - v[:, O.O_FF_START]
+    return {
+        "recovered": v[:, O.O_RECOVERED] > 0,
+        "time_to_recover": v[:, O.O_T_RECOVERY],
+        "altitude_lost": v[:, O.O_ALT_LOST],
+        "min_height": v[:, O.O_MIN_HEIGHT],
+        "crashed": v[:, O.O_CRASHED] > 0,
+        "impact_speed": v[:, O.O_IMPACT_SPEED],
+        "settled_error": v[:, O.O_SETTLED_ERR],
+        "diverged": v[:, O.O_DIVERGED] > 0,
+        "reason": [O.REASONS[int(r)] for r in v[:, O.O_REASON]],
+        "free_fall_duration": ff,
+        "t_release": v[:, O.O_T_RELEASE],
+        "max_rate": v[:, O.O_MAX_RATE],
+    }
+
+
+def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
+    """Fly every throw of chunk ``k`` with every contender; one row per (throw, contender)."""
+    from flightlog.sim.kernel import run_batch
+    from plant.builtin import load_scenario
+    from plant.params import pack_airframe
+    from plant.rng import vehicle_seeds
+
+    _maybe_die(k)
+    draws = draw_chunk(spec, k)
+    base = load_scenario(spec.scenario)
+    seeds = vehicle_seeds(spec.seed, draws["throw"].astype(np.int64).to_numpy())
+    frames = []
+    for contender in spec.contenders:
+        params = contender.params
+        P, PP, SC = [], [], []
+        for _, row in draws.iterrows():
+            airframe = _airframe(params.airframe, row)
+            scenario = _scenario(base, row, spec.duration)
+            P.append(params.replace(airframe=airframe).pack())
+            PP.append(pack_airframe(airframe))
+            SC.append(scenario.pack(airframe))
+        out = np.full((len(draws), O.N_OUT), np.nan)
+        run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out)
+        frame = draws.copy()
+        frame.insert(1, "contender", contender.label)
+        for name, col in outcome_columns(out).items():
+            frame[name] = col
+        frames.append(frame)
+    table = pd.concat(frames, ignore_index=True)
+    table["throw"] = table["throw"].astype(np.int64)
+    return table
