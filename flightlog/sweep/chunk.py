@@ -129,7 +129,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     _maybe_die(k)
     draws = draw_chunk(spec, k)
     base = load_scenario(spec.scenario)
-    seeds = vehicle_seeds(spec.seed, draws["throw"].astype(np.int64).to_numpy())
+    seeds = vehicle_seeds(spec.seed, [int(i) for i in draws["throw"]])
     frames = []
     for contender in spec.contenders:
         params = contender.params

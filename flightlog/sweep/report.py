@@ -118,7 +118,11 @@ def distribution_figure(table: pd.DataFrame, column: str, xlabel: str):  # type:
         edges = np.histogram_bin_edges(values, bins=30)
         for label, g in rec.groupby("contender", sort=False):
             ax.hist(
-                g[column].dropna(), bins=edges, histtype="step", linewidth=1.6, label=str(label)
+                g[column].dropna(),
+                bins=list(edges),
+                histtype="step",
+                linewidth=1.6,
+                label=str(label),
             )
         ax.legend(title="contender")
     ax.set_xlabel(xlabel)
