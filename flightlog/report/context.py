@@ -1,0 +1,180 @@
+"""What a report is drawn from: one or two labelled runs and their shared axes.
+
+A :class:`Run` is a Trace with a label and, for closed-loop runs, the plant's
+true trajectory.  :class:`ReportContext` gathers the runs of one report (one
+for ``flightlog report``, two for ``flightlog compare``), their common time
+span and their event marks, and draws decimated lines in the run's style.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from matplotlib.axes import Axes
+
+from controller import Trace
+from flightlog.report.decimate import envelope, window
+from flightlog.report.style import (
+    DESIRED_STYLES,
+    RUN_STYLES,
+    EventMark,
+    draw_events,
+    event_marks,
+    set_time_axis,
+    shade_free_falls,
+)
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A vehicle's path: position and attitude over time (closed loop: the plant's truth).
+
+    Attributes
+    ----------
+    t : ``(N,)`` time [s], on the Trace's clock.
+    position : ``(N, 3)`` position in the world frame (ENU) [m].
+    attitude : ``(N, 4)`` attitude quaternions, scalar first, body to world.
+    """
+
+    t: FloatArray
+    position: FloatArray
+    attitude: FloatArray
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        if self.position.shape != (n, 3) or self.attitude.shape != (n, 4):
+            raise ValueError(
+                f"trajectory shapes: t {self.t.shape}, position {self.position.shape} "
+                f"(want ({n}, 3)), attitude {self.attitude.shape} (want ({n}, 4))"
+            )
+
+    @classmethod
+    def from_truth(cls, truth: pd.DataFrame) -> Trajectory | None:
+        """From a FlightLog ``truth`` stream (``t, x, y, z, q_w..q_z``); None when incomplete."""
+        need = ["t", "x", "y", "z", "q_w", "q_x", "q_y", "q_z"]
+        if any(c not in truth.columns for c in need) or len(truth) == 0:
+            return None
+        arr = truth[need].to_numpy(dtype=np.float64)
+        return cls(arr[:, 0].copy(), arr[:, 1:4].copy(), arr[:, 4:8].copy())
+
+    def at(self, t: FloatArray) -> FloatArray:
+        """Position ``(len(t), 3)`` [m] at times ``t``, linearly interpolated."""
+        return np.stack([np.interp(t, self.t, self.position[:, k]) for k in range(3)], axis=1)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One labelled controller run in a report."""
+
+    label: str
+    trace: Trace
+    trajectory: Trajectory | None = None
+
+
+def unique_labels(labels: Sequence[str]) -> list[str]:
+    """``labels`` with duplicates told apart by an ``A``/``B`` suffix."""
+    out = [lab or f"run {chr(65 + k)}" for k, lab in enumerate(labels)]
+    if len(set(out)) < len(out):
+        out = [f"{lab} ({chr(65 + k)})" for k, lab in enumerate(out)]
+    return out
+
+
+@dataclass
+class ReportContext:
+    """The runs of one report, their common time span and their event marks."""
+
+    runs: tuple[Run, ...]
+    t0: float = 0.0
+    t1: float = 0.0
+    marks: list[EventMark] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.runs or len(self.runs) > 2:
+            raise ValueError(f"a report shows one or two runs, got {len(self.runs)}")
+        if any(len(r.trace) == 0 for r in self.runs):
+            raise ValueError("a report needs a Trace with at least one tick")
+        self.t0 = min(float(r.trace.time[0]) for r in self.runs)
+        self.t1 = max(float(r.trace.time[-1]) for r in self.runs)
+        self.marks = sorted(
+            (m for k, r in enumerate(self.runs) for m in event_marks(r.trace, k)),
+            key=lambda m: m.t,
+        )
+
+    @property
+    def labels(self) -> list[str]:
+        """Run labels, in order."""
+        return [r.label for r in self.runs]
+
+    @property
+    def compare(self) -> bool:
+        """True when two runs are overlaid."""
+        return len(self.runs) > 1
+
+    def has(self, name: str) -> bool:
+        """True when any run has a finite value of signal ``name``."""
+        return any(bool(np.isfinite(r.trace[name]).any()) for r in self.runs)
+
+    def same_signal(self, names: Sequence[str]) -> bool:
+        """True when every run has identical values of ``names`` (e.g. the logged attitude)."""
+        if not self.compare:
+            return True
+        a, b = (r.trace for r in self.runs)
+        if len(a) != len(b):
+            return False
+        return all(np.array_equal(a[n], b[n], equal_nan=True) for n in names)
+
+    def line(
+        self,
+        ax: Axes,
+        run: int,
+        y: FloatArray,
+        *,
+        colour: str,
+        label: str | None = None,
+        desired: bool = False,
+        span: tuple[float, float] | None = None,
+        **kw: Any,
+    ) -> None:
+        """Plot ``y`` of run ``run`` against its time, decimated, in the run's style.
+
+        ``desired`` draws a reference signal (dashed); ``span`` restricts to a
+        time window [s] before decimating (for zoomed figures).
+        """
+        t = self.runs[run].trace.time
+        if span is not None:
+            sl = window(t, *span)
+            t, y = t[sl], y[sl]
+        td, yd = envelope(t, y)
+        styles = DESIRED_STYLES if desired else RUN_STYLES
+        if self.compare and label is not None:
+            label = f"{label} [{self.runs[run].label}]"
+        ax.plot(td, yd, color=colour, ls=styles[run], label=label, **kw)
+
+    def decorate(
+        self,
+        axes: Sequence[Axes],
+        letters_on: Sequence[Axes] = (),
+        span: tuple[float, float] | None = None,
+    ) -> None:
+        """Time limits, free-fall shading and event lines on ``axes``; letters above ``letters_on``.
+
+        Call after the data are drawn.  ``span`` [s] zooms in (default: the
+        whole common span); only the x label of bottom-row axes is shown.
+        """
+        t0, t1 = span if span is not None else (self.t0, self.t1)
+        for ax in axes:
+            spec = ax.get_subplotspec()
+            set_time_axis(ax, t0, t1, label=spec is None or spec.is_last_row())
+            for k, run in enumerate(self.runs):
+                shade_free_falls(ax, run.trace, k)
+        marks = [m for m in self.marks if t0 <= m.t <= t1]
+        draw_events(axes, marks)
+        for ax in letters_on:
+            draw_events([], marks, letters_on=ax)

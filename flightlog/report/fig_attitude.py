@@ -1,0 +1,169 @@
+"""Attitude figures: references (Figs. 7-9), q against q_d (10-13, 17-20), Euler (14, 21-23).
+
+Quaternions are scalar first; components are coloured w grey, x red, y green,
+z blue in every figure.  The measured attitude ``q`` is solid in the component
+colour, the desired ``q_d`` (32) black dashed.  Euler angles (ZYX, degrees,
+plots only) come from :func:`controller.quaternion.euler_zyx_array`, wrapped
+to (-180, 180] on the left and unwrapped on the right, where the paper's
+"discontinuities" (Figs. 14, 23) disappear.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator, MultipleLocator
+
+from controller.quaternion import euler_zyx_array
+from flightlog.report.context import ReportContext
+from flightlog.report.style import (
+    COMPONENT,
+    SIGNAL,
+    MultiHandle,
+    event_handles,
+    legend_above,
+    run_handles,
+)
+
+_SUB = {"w": "₀", "x": "₁", "y": "₂", "z": "₃"}
+_REFERENCES = (
+    ("q_r", "recovery q_r (30)"),
+    ("q_j", "user q_j (31)"),
+    ("q_d", "desired q_d (32)"),
+)
+_EULER = (("roll", "x"), ("pitch", "y"), ("yaw", "z"))
+
+
+def _finish(
+    ctx: ReportContext, fig: Figure, axes: list[Axes], extra: list[Any], ncols: int
+) -> None:
+    """Time axes, event lines (letters on the first axis) and the legend above."""
+    ctx.decorate(axes, letters_on=axes[:1])
+    handles = extra + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels)
+    legend_above(fig, handles, ncols=ncols)
+
+
+def _component_handle(label: str, comps: str = "wxyz") -> Any:
+    """Legend entry: the component colours side by side, one label."""
+    return MultiHandle(tuple(Line2D([], [], color=COMPONENT[c], lw=1.4) for c in comps), label)
+
+
+def _unit_axis(ax: Axes) -> None:
+    ax.set_ylim(-1.08, 1.08)
+    ax.set_yticks([-1.0, -0.5, 0.0, 0.5, 1.0])
+
+
+def references(ctx: ReportContext) -> Figure:
+    """Figs. 7-9: the components of q_r, q_j and their blend q_d."""
+    fig = Figure(figsize=(10.0, 7.4), layout="constrained")
+    axes = list(fig.subplots(3, 1, sharex=True))
+    for ax, (prefix, title) in zip(axes, _REFERENCES, strict=True):
+        names = [f"{prefix}_{c}" for c in "wxyz"]
+        runs = range(1) if ctx.same_signal(names) else range(len(ctx.runs))
+        for k in runs:
+            q = ctx.runs[k].trace.quaternion(prefix)
+            for i, c in enumerate("wxyz"):
+                ctx.line(ax, k, q[:, i], colour=COMPONENT[c], lw=1.1)
+        _unit_axis(ax)
+        ax.set_ylabel(f"{prefix} [-]")
+        ax.set_title(title, loc="left", fontsize=10.5)
+    comps = [Line2D([], [], color=COMPONENT[c], label=f"{c} (q{_SUB[c]})") for c in "wxyz"]
+    _finish(ctx, fig, axes, comps, ncols=4)
+    return fig
+
+
+def attitude(ctx: ReportContext) -> Figure:
+    """Figs. 10-13 and 17-20: each component of the attitude q against the desired q_d."""
+    fig = Figure(figsize=(10.0, 8.2), layout="constrained")
+    axes = list(fig.subplots(4, 1, sharex=True))
+    q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else range(len(ctx.runs))
+    for i, (ax, c) in enumerate(zip(axes, "wxyz", strict=True)):
+        for k in q_runs:
+            ctx.line(ax, k, ctx.runs[k].trace.quaternion("q")[:, i], colour=COMPONENT[c], lw=1.4)
+        for k, run in enumerate(ctx.runs):
+            ctx.line(ax, k, run.trace[f"q_d_{c}"], colour=SIGNAL["desired"], desired=True, lw=1.1)
+        _unit_axis(ax)
+        axis = "scalar part" if c == "w" else f"{c} axis"
+        ax.set_ylabel(f"q{_SUB[c]} ({axis}) [-]", color=COMPONENT[c])
+    extra = [
+        _component_handle("q attitude"),
+        Line2D([], [], color=SIGNAL["desired"], ls="--", lw=1.1, label="q_d desired (32)"),
+    ]
+    if ctx.compare:
+        extra.append(
+            Line2D(
+                [],
+                [],
+                color=SIGNAL["desired"],
+                ls=":",
+                lw=1.1,
+                label=f"q_d desired [{ctx.labels[1]}]",
+            )
+        )
+    _finish(ctx, fig, axes, extra, ncols=3)
+    return fig
+
+
+def _angle_ticks(ax: Axes, wrapped: bool, pitch: bool) -> None:
+    if wrapped:
+        lim = 90.0 if pitch else 180.0
+        ax.set_ylim(-lim * 1.08, lim * 1.08)
+        ax.yaxis.set_major_locator(MultipleLocator(45.0 if pitch else 90.0))
+        return
+    lo, hi = ax.get_ylim()
+    if hi - lo < 180.0:  # a flat angle: show it on a readable scale
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 100.0, mid + 100.0
+        ax.set_ylim(lo, hi)
+    if hi - lo > 1080.0:
+        ax.yaxis.set_major_locator(MaxNLocator(nbins=6, steps=[3.6, 7.2, 10]))
+    elif hi - lo > 360.0:
+        ax.yaxis.set_major_locator(MultipleLocator(180.0))
+    else:
+        ax.yaxis.set_major_locator(MultipleLocator(90.0 if hi - lo > 180.0 else 45.0))
+
+
+def euler(ctx: ReportContext) -> Figure:
+    """Figs. 14 and 21-23: roll, pitch, yaw of q (and q_d), wrapped and unwrapped [deg]."""
+    fig = Figure(figsize=(12.0, 7.6), layout="constrained")
+    grid = fig.subplots(3, 2, sharex=True)
+    q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else range(len(ctx.runs))
+    for col, unwrap in enumerate((False, True)):
+        series: list[tuple[int, bool, np.ndarray[Any, Any]]] = []
+        for k in q_runs:
+            series.append(
+                (k, False, np.degrees(euler_zyx_array(ctx.runs[k].trace.quaternion("q"), unwrap)))
+            )
+        for k, run in enumerate(ctx.runs):
+            series.append(
+                (k, True, np.degrees(euler_zyx_array(run.trace.quaternion("q_d"), unwrap)))
+            )
+        for row, (name, c) in enumerate(_EULER):
+            ax = grid[row, col]
+            for k, desired, ang in series:
+                colour = SIGNAL["desired"] if desired else COMPONENT[c]
+                ctx.line(
+                    ax, k, ang[:, row], colour=colour, desired=desired, lw=1.1 if desired else 1.4
+                )
+            _angle_ticks(ax, wrapped=not unwrap, pitch=name == "pitch")
+            ax.set_ylabel(f"{name} ({c} axis) [°]", color=COMPONENT[c])
+    grid[0, 0].set_title(
+        "wrapped: roll, yaw in (−180°, 180°], pitch in [−90°, 90°]", loc="left", fontsize=10.5
+    )
+    grid[0, 1].set_title(
+        "unwrapped: roll and yaw continuous (pitch as left)", loc="left", fontsize=10.5
+    )
+    extra = [
+        _component_handle("from attitude q (ZYX)", "xyz"),
+        Line2D([], [], color=SIGNAL["desired"], ls="--", lw=1.1, label="from desired q_d"),
+    ]
+    axes = [grid[r, c] for r in range(3) for c in range(2)]
+    ctx.decorate(axes, letters_on=[grid[0, 0], grid[0, 1]])
+    legend_above(
+        fig, extra + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), ncols=4
+    )
+    return fig

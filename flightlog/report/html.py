@@ -1,0 +1,226 @@
+"""The report page: one self-contained ``index.html``.
+
+Everything is inside the file: the figures as base64 PNG, the style sheet
+inline, no scripts, no links to other files or the network, so the page can
+be mailed or archived alone.  Sections: the input(s) and their SHA-256, the
+events, the metrics table (side by side for a comparison), warnings and notes,
+the figures with captions, the parameters (differences first in a
+comparison), the conversions made on import.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from flightlog.report.context import ReportContext
+from flightlog.report.metrics import Metric
+
+_CSS = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;
+       max-width: 1180px; padding: 0 1.2rem 3rem; color: #222; line-height: 1.45; }
+h1 { font-size: 1.5rem; margin-top: 1.4rem; }
+h2 { font-size: 1.2rem; border-bottom: 1px solid #ddd; padding-bottom: .2rem; margin-top: 2rem; }
+h3 { font-size: 1.05rem; margin-bottom: .3rem; }
+table { border-collapse: collapse; font-size: .9rem; margin: .4rem 0 1rem; }
+th, td { border: 1px solid #ddd; padding: .25rem .6rem; text-align: left; vertical-align: top; }
+th { background: #f4f4f4; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+tr.diff td { background: #fff6e0; }
+code, .mono { font-family: ui-monospace, 'SFMono-Regular', Menlo, monospace; font-size: .85rem; }
+figure { margin: 1rem 0 2rem; }
+figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
+figcaption { font-size: .9rem; color: #444; margin-top: .3rem; }
+.note { background: #f3f6fb; border-left: 4px solid #7aa7d8; padding: .4rem .8rem; }
+.warn { background: #fff4e5; border-left: 4px solid #e59b2e; padding: .4rem .8rem; }
+pre { background: #f7f7f7; padding: .5rem .8rem; overflow-x: auto; font-size: .85rem; }
+details { margin: .4rem 0 1rem; }
+"""
+
+
+@dataclass(frozen=True)
+class FigureEntry:
+    """A figure as the page shows it: heading, caption, PNG bytes and the files written."""
+
+    name: str
+    title: str
+    caption: str
+    png: bytes | None
+    files: tuple[str, ...] = ()
+    skipped: str | None = None
+
+
+def _e(x: object) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """Nested parameters as ``{"gains.alpha_a": "4.905", ...}``."""
+    out: dict[str, str] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        elif isinstance(v, float):
+            out[key] = f"{v:.6g}"
+        elif isinstance(v, list | tuple):
+            out[key] = (
+                "[" + ", ".join(f"{x:.6g}" if isinstance(x, float) else str(x) for x in v) + "]"
+            )
+        else:
+            out[key] = str(v)
+    return out
+
+
+def _inputs(ctx: ReportContext) -> str:
+    rows = []
+    for run in ctx.runs:
+        md = run.trace.metadata
+        src = md.get("source") or md.get("trace_file") or "unknown"
+        rows.append(
+            "<tr>"
+            f"<td>{_e(run.label)}</td><td class='mono'>{_e(Path(str(src)).name)}</td>"
+            f"<td class='mono'>{_e(md.get('source_sha256', 'not recorded'))}</td>"
+            f"<td>{_e(md.get('format', '—'))}</td><td>{_e(md.get('mode', '—'))}</td>"
+            f"<td>{_e(md.get('variant', '—'))}</td><td>{_e(md.get('scaling', '—'))}</td>"
+            f"<td class='num'>{len(run.trace)}</td></tr>"
+        )
+    head = (
+        "<tr><th>run</th><th>input file</th><th>SHA-256</th><th>format</th><th>mode</th>"
+        "<th>variant</th><th>scaling</th><th>ticks</th></tr>"
+    )
+    return f"<table>{head}{''.join(rows)}</table>"
+
+
+def _events(ctx: ReportContext) -> str:
+    parts = []
+    for run in ctx.runs:
+        title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
+        parts.append(f"{title}<pre>{_e(run.trace.events.summary())}</pre>")
+    return "".join(parts)
+
+
+def _metrics(ctx: ReportContext, metrics: Sequence[Sequence[Metric]]) -> str:
+    head = (
+        "<tr><th>metric</th>"
+        + "".join(f"<th>{_e(lab)}</th>" for lab in ctx.labels)
+        + "<th>unit</th></tr>"
+    )
+    rows = []
+    for i, m in enumerate(metrics[0]):
+        cells = "".join(f"<td class='num'>{_e(ms[i].text())}</td>" for ms in metrics)
+        rows.append(f"<tr><td>{_e(m.label)}</td>{cells}<td>{_e(m.unit)}</td></tr>")
+    return f"<table>{head}{''.join(rows)}</table>"
+
+
+def _notes(ctx: ReportContext, figures: Sequence[FigureEntry]) -> str:
+    items = []
+    for k, run in enumerate(ctx.runs):
+        who = f"[{_e(run.label)}] " if ctx.compare else ""
+        for w in run.trace.metadata.get("warnings", []) or []:
+            items.append(f"<li class='warn'>{who}{_e(w)}</li>")
+        if k == 0 and not run.trace.metadata.get("params"):
+            items.append(
+                f"<li class='note'>{who}the Trace carries no parameters; Table I defaults "
+                "are assumed for the thresholds drawn.</li>"
+            )
+    for f in figures:
+        if f.skipped:
+            items.append(f"<li class='note'>{_e(f.title)}: not drawn, {_e(f.skipped)}.</li>")
+    if not items:
+        return "<p>None.</p>"
+    return "<ul style='list-style:none;padding:0'>" + "".join(items) + "</ul>"
+
+
+def _figures(figures: Sequence[FigureEntry]) -> str:
+    parts = []
+    for f in figures:
+        if f.png is None:
+            continue
+        data = base64.b64encode(f.png).decode("ascii")
+        files = ", ".join(f"<span class='mono'>{_e(n)}</span>" for n in f.files)
+        parts.append(
+            f"<figure id='{_e(f.name)}'><h3>{_e(f.title)}</h3>"
+            f"<img alt='{_e(f.title)}' src='data:image/png;base64,{data}'>"
+            f"<figcaption>{_e(f.caption)} <br>Files: {files}</figcaption></figure>"
+        )
+    return "".join(parts)
+
+
+def _parameters(ctx: ReportContext) -> str:
+    flat = [flatten(r.trace.metadata.get("params", {}) or {}) for r in ctx.runs]
+    keys = sorted(set().union(*flat))
+    if not keys:
+        return "<p>Not recorded in the Trace.</p>"
+
+    def row(k: str) -> str:
+        vals = [f.get(k, "—") for f in flat]
+        cls = " class='diff'" if ctx.compare and len(set(vals)) > 1 else ""
+        return (
+            f"<tr{cls}><td class='mono'>{_e(k)}</td>"
+            + "".join(f"<td class='mono'>{_e(v)}</td>" for v in vals)
+            + "</tr>"
+        )
+
+    head = "<tr><th>parameter</th>" + "".join(f"<th>{_e(lab)}</th>" for lab in ctx.labels) + "</tr>"
+    if not ctx.compare:
+        return f"<table>{head}{''.join(row(k) for k in keys)}</table>"
+    diff = [k for k in keys if len({f.get(k, "—") for f in flat}) > 1]
+    same = [k for k in keys if k not in diff]
+    out = "<h3>Differences</h3>"
+    out += (
+        f"<table>{head}{''.join(row(k) for k in diff)}</table>"
+        if diff
+        else "<p>None: both runs used the same parameters.</p>"
+    )
+    out += f"<details><summary>All {len(same)} shared parameters</summary><table>{head}"
+    return out + "".join(row(k) for k in same) + "</table></details>"
+
+
+def _conversions(ctx: ReportContext) -> str:
+    parts = []
+    for run in ctx.runs:
+        md = run.trace.metadata
+        conv = md.get("conversions") or []
+        topics = md.get("topic_map") or {}
+        title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
+        body = "".join(f"<li>{_e(c)}</li>" for c in conv) or "<li>none recorded</li>"
+        tm = "".join(
+            f"<tr><td>{_e(k)}</td><td class='mono'>{_e(v)}</td></tr>" for k, v in topics.items()
+        )
+        parts.append(
+            f"{title}<ul>{body}</ul>"
+            + (f"<table><tr><th>stream</th><th>from</th></tr>{tm}</table>" if tm else "")
+        )
+    return "".join(parts)
+
+
+def render_html(
+    ctx: ReportContext,
+    figures: Sequence[FigureEntry],
+    metrics: Sequence[Sequence[Metric]],
+    title: str,
+) -> str:
+    """The whole page as a string."""
+    toc = " · ".join(
+        f"<a href='#{_e(f.name)}'>{_e(f.title)}</a>" for f in figures if f.png is not None
+    )
+    return (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
+        f"<h1>{_e(title)}</h1>"
+        f"<h2>Input</h2>{_inputs(ctx)}"
+        f"<h2>Events</h2>{_events(ctx)}"
+        f"<h2>Metrics</h2>{_metrics(ctx, metrics)}"
+        f"<h2>Warnings and notes</h2>{_notes(ctx, figures)}"
+        f"<h2>Figures</h2><p class='mono'>{toc}</p>{_figures(figures)}"
+        f"<h2>Parameters</h2>{_parameters(ctx)}"
+        f"<h2>Conversions on import</h2>{_conversions(ctx)}"
+        "<p style='color:#888;font-size:.8rem'>Written by flightlog.</p>"
+        "</body></html>\n"
+    )

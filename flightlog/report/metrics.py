@@ -1,0 +1,180 @@
+"""The numbers beside the figures: events, durations, peaks and saturation of one run.
+
+:func:`run_metrics` returns an ordered list of :class:`Metric` (name, value,
+unit, meaning) that the HTML shows as a table (side by side for a comparison)
+and that ``metrics.json`` holds for scripts.  A value is None when the run has
+no such event (e.g. no recovery) or signal (e.g. no altitude).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from controller import Trace
+from flightlog.report.fig_actuation import limits
+
+FloatArray = npt.NDArray[np.float64]
+
+SATURATION_TOL = 1e-6
+"""A rotor within this fraction of 0 or ``f_max`` counts as saturated."""
+
+
+@dataclass(frozen=True, slots=True)
+class Metric:
+    """One row of the metrics table."""
+
+    key: str
+    label: str
+    value: float | int | None
+    unit: str = ""
+    digits: int = 3
+
+    def text(self) -> str:
+        """The value formatted for the table ('—' when undefined)."""
+        if self.value is None or (isinstance(self.value, float) and not np.isfinite(self.value)):
+            return "—"
+        if isinstance(self.value, int):
+            return str(self.value)
+        return f"{self.value:.{self.digits}f}"
+
+
+def _max(x: FloatArray) -> float | None:
+    finite = x[np.isfinite(x)]
+    return float(finite.max()) if finite.size else None
+
+
+def _min(x: FloatArray) -> float | None:
+    finite = x[np.isfinite(x)]
+    return float(finite.min()) if finite.size else None
+
+
+def _norm(tr: Trace, prefix: str) -> FloatArray:
+    return np.sqrt(sum(tr[f"{prefix}_{c}"] ** 2 for c in "xyz"))
+
+
+def _first_fall_after(tr: Trace, t: float | None) -> tuple[float, float] | None:
+    if t is None:
+        return None
+    return next(((a, b) for a, b in tr.events.free_falls if a >= t), None)
+
+
+def _saturation(tr: Trace) -> tuple[float | None, float | None]:
+    """Fractions of motors-on ticks (gamma_mu >= 0.5) with a rotor at 0 or f_max, and F at F_max."""
+    on = tr["gamma_mu"] >= 0.5
+    if not on.any():
+        return None, None
+    lim = limits(tr)
+    f = np.stack([tr[f"f_{i}"] for i in range(1, 5)], axis=1)[on]
+    tol = SATURATION_TOL * lim["f_max"]
+    rotor = (f >= lim["f_max"] - tol) | (f <= tol)
+    F = tr["F"][on]
+    return float(rotor.any(axis=1).mean()), float((lim["F_max"] * (1 - SATURATION_TOL) <= F).mean())
+
+
+def _rms_error_after(tr: Trace, t: float | None) -> float | None:
+    if t is None:
+        return None
+    sel = tr.time >= t
+    if not sel.any():
+        return None
+    e = np.degrees(_norm(tr, "err"))[sel]
+    return float(np.sqrt(np.nanmean(e**2)))
+
+
+def run_metrics(trace: Trace) -> list[Metric]:
+    """Events, durations, peaks and saturation of ``trace`` (see the module docstring)."""
+    tr, ev = trace, trace.events
+    t = tr.time
+    dt = np.diff(t)
+    fall = _first_fall_after(tr, ev.t_launch)
+    durations = [b - a for a, b in ev.free_falls]
+    t_rec = ev.t_recovered
+    rotor_sat, thrust_sat = _saturation(tr)
+    z = tr["z"]
+
+    def since(a: float | None, b: float | None) -> float | None:
+        return None if a is None or b is None else b - a
+
+    return [
+        Metric("duration", "duration", float(t[-1] - t[0]), "s", 2),
+        Metric("ticks", "controller ticks", len(tr), ""),
+        Metric(
+            "rate", "median tick rate", float(1.0 / np.median(dt)) if len(dt) else None, "Hz", 1
+        ),
+        Metric("launches", "launches detected (a)", len(ev.launches)),
+        Metric("t_launch", "first launch t_launch", ev.t_launch, "s"),
+        Metric("free_falls", "free-fall intervals (b)", len(ev.free_falls)),
+        Metric(
+            "t_free_fall",
+            "first free fall after launch: start",
+            None if fall is None else fall[0],
+            "s",
+        ),
+        Metric(
+            "free_fall_duration",
+            "first free fall after launch: duration",
+            None if fall is None else fall[1] - fall[0],
+            "s",
+        ),
+        Metric(
+            "longest_free_fall", "longest free fall", max(durations) if durations else None, "s"
+        ),
+        Metric("total_free_fall", "total free-fall time", float(sum(durations)), "s"),
+        Metric("recoveries", "recoveries (c)", len(ev.recoveries)),
+        Metric("t_recovered", "first recovery t_recovered", t_rec, "s"),
+        Metric(
+            "recovery_after_launch", "recovery time after launch", since(ev.t_launch, t_rec), "s"
+        ),
+        Metric(
+            "recovery_after_fall",
+            "recovery time after free-fall end",
+            None if fall is None else since(fall[1], t_rec),
+            "s",
+        ),
+        Metric("gamma_R_end", "γ_R at the end", float(tr["gamma_R"][-1]), ""),
+        Metric("max_acc", "max ‖a‖", _max(tr["acc_norm"]), "m/s²", 2),
+        Metric("max_rate", "max body rate ‖Ω‖", _max(np.degrees(_norm(tr, "gyro"))), "°/s", 1),
+        Metric(
+            "max_error",
+            "max attitude error ‖2 ln(q_d* q)‖",
+            _max(np.degrees(_norm(tr, "err"))),
+            "°",
+            1,
+        ),
+        Metric(
+            "rms_error_recovered",
+            "RMS attitude error after recovery",
+            _rms_error_after(tr, t_rec),
+            "°",
+            2,
+        ),
+        *[
+            Metric(f"max_tau_{c}", f"max |τ_{c}|", _max(np.abs(tr[f"tau_{c}"])), "N m", 4)
+            for c in "xyz"
+        ],
+        Metric(
+            "max_omega",
+            "max motor speed",
+            _max(np.stack([tr[f"omega_{i}"] for i in range(1, 5)])),
+            "rad/s",
+            1,
+        ),
+        Metric(
+            "rotor_saturation",
+            "rotor saturation (any f_i at 0 or f_max, motors on)",
+            rotor_sat,
+            "fraction",
+        ),
+        Metric("thrust_saturation", "thrust at F_max (motors on)", thrust_sat, "fraction"),
+        Metric("z_min", "min altitude", _min(z), "m", 2),
+        Metric("z_max", "max altitude", _max(z), "m", 2),
+    ]
+
+
+def metrics_dict(metrics: list[Metric]) -> dict[str, Any]:
+    """``{key: {"value", "unit", "label"}}`` for ``metrics.json``."""
+    return {m.key: {"value": m.value, "unit": m.unit, "label": m.label} for m in metrics}
