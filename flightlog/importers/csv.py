@@ -27,15 +27,19 @@ GROUPS = {
 }
 
 
-def check_time(path: Path, t: np.ndarray, what: str = "t") -> None:
-    """Raise naming the first row where ``t`` does not strictly increase (1 = first data row)."""
+def check_time(path: Path, t: np.ndarray, what: str = "t", rows: np.ndarray | None = None) -> None:
+    """Raise naming the first row where ``t`` does not strictly increase (1 = first data row).
+
+    ``rows`` gives each sample's 0-based data row in the file when some rows were dropped.
+    """
     steps = np.diff(t)
     bad = np.flatnonzero(steps <= 0)
     if len(bad):
         i = int(bad[0]) + 1
         kind = "duplicate" if steps[bad[0]] == 0 else "decreasing"
+        row = int(rows[i]) + 1 if rows is not None else i + 1
         raise LogFormatError(
-            path, f"{kind} timestamp in column {what!r} at data row {i + 1} ({t[i]!r})"
+            path, f"{kind} timestamp in column {what!r} at data row {row} ({float(t[i])!r})"
         )
 
 
@@ -46,6 +50,8 @@ def frame_to_log(path: Path, df: pd.DataFrame, fmt: str = "csv") -> FlightLog:
         raise LogFormatError(path, f"missing required column(s) {', '.join(missing)}")
     log = FlightLog(metadata=LogMetadata(source=str(path), format=fmt, time_source="log"))
     bad = df[list(REQUIRED)].isna().any(axis=1).to_numpy()
+    if len(bad) == 0:
+        raise LogFormatError(path, "no data rows (header only)")
     if bad.all():
         raise LogFormatError(path, "every row has a NaN in a required column")
     if bad.any():
@@ -55,8 +61,9 @@ def frame_to_log(path: Path, df: pd.DataFrame, fmt: str = "csv") -> FlightLog:
             f"(first at data row {int(rows[0]) + 1})"
         )
         df = df[~bad].reset_index(drop=True)
+    kept = np.flatnonzero(~bad)  # file data rows of what is left, for error messages
     t = df["t"].to_numpy(dtype=np.float64)
-    check_time(path, t)
+    check_time(path, t, rows=kept)
     log.streams["imu"] = df[list(REQUIRED)].astype(np.float64).reset_index(drop=True)
     log.metadata.topic_map["imu"] = "columns acc_*, gyro_*"
     for role, cols in GROUPS.items():
