@@ -97,8 +97,8 @@ def _parse(path: Path, names: list[str] | None) -> tuple[Any, list[str]]:
 
     out = io.StringIO()
     try:
-        with contextlib.redirect_stdout(out):
-            ulog = ULog(str(path), message_name_filter_list=names)
+        with path.open("rb") as fh, contextlib.redirect_stdout(out):  # closed even when it fails
+            ulog = ULog(fh, message_name_filter_list=names)
     except (OSError, ValueError, IndexError, KeyError, OverflowError, struct.error) as err:
         raise LogFormatError(path, f"not a readable PX4 ULog: {err}") from err
     except Exception as err:  # pyulog raises its own ULogException and bare Exceptions
