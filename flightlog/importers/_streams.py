@@ -1,0 +1,187 @@
+"""Per-topic accumulation of decoded rows into preallocated numpy arrays.
+
+Importers stream messages into one :class:`TopicSink` per candidate topic; a
+sink keeps its rows in growing float64 blocks (exactly preallocated when the
+message count is known from an index), never a list of message objects, so an
+import's memory is the output arrays plus one decode batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from flightlog.importers._fastimu import ImuBatcher
+from flightlog.importers._ros import (
+    KIND_COLUMNS,
+    JoyMapping,
+    array_labels,
+    extractor,
+    header_ns,
+)
+
+I64 = npt.NDArray[np.int64]
+F64 = npt.NDArray[np.float64]
+
+
+class Accumulator:
+    """Rows of ``width`` float64 values with their log time and header stamp [ns]."""
+
+    def __init__(self, width: int, capacity: int = 1024) -> None:
+        self.width = width
+        self.n = 0
+        cap = max(int(capacity), 16)
+        self.log_ns = np.empty(cap, np.int64)
+        self.stamp_ns = np.empty(cap, np.int64)
+        self.values = np.empty((cap, width), np.float64)
+
+    def reserve(self, total: int) -> None:
+        """Make room for ``total`` rows in all (one allocation instead of doublings)."""
+        if total > len(self.log_ns):
+            self.log_ns = np.resize(self.log_ns, total)
+            self.stamp_ns = np.resize(self.stamp_ns, total)
+            grown = np.empty((total, self.width), np.float64)
+            grown[: self.n] = self.values[: self.n]
+            self.values = grown
+
+    def _room(self, k: int) -> None:
+        if self.n + k > len(self.log_ns):
+            self.reserve(max(2 * len(self.log_ns), self.n + k))
+
+    def append(self, log_ns: int, stamp_ns: int, row: Sequence[float]) -> None:
+        """Add one row."""
+        self._room(1)
+        self.log_ns[self.n] = log_ns
+        self.stamp_ns[self.n] = stamp_ns
+        self.values[self.n] = row
+        self.n += 1
+
+    def extend(self, log_ns: I64, stamp_ns: I64, rows: F64) -> None:
+        """Add a block of rows (shapes (k,), (k,), (k, width))."""
+        k = len(log_ns)
+        self._room(k)
+        self.log_ns[self.n : self.n + k] = log_ns
+        self.stamp_ns[self.n : self.n + k] = stamp_ns
+        self.values[self.n : self.n + k] = rows
+        self.n += k
+
+    def arrays(self) -> tuple[I64, I64, F64]:
+        """``(log_ns, stamp_ns, values)`` of the rows added so far (views)."""
+        return self.log_ns[: self.n], self.stamp_ns[: self.n], self.values[: self.n]
+
+
+class TopicSink:
+    """Everything read from one topic, as rows of its kind's columns.
+
+    Parameters
+    ----------
+    topic, msgtype : the source topic and its (any-spelling) message type.
+    kind : see :mod:`flightlog.importers._ros`.
+    joy : axis mapping for ``sensor_msgs/Joy``.
+    expected : message count from the file's index, if known (preallocation).
+    """
+
+    def __init__(
+        self, topic: str, msgtype: str, kind: str, joy: JoyMapping, expected: int | None = None
+    ) -> None:
+        self.topic = topic
+        self.msgtype = msgtype
+        self.kind = kind
+        self.columns: tuple[str, ...] = KIND_COLUMNS[kind]
+        self._extract = extractor(kind, joy)
+        self._expected = expected
+        self.acc: Accumulator | None = None
+        if self.columns:
+            self.acc = Accumulator(len(self.columns), capacity=expected or 1024)
+        self.batcher: ImuBatcher | None = None
+        self.failed = 0
+        self.first_error = ""
+        self.mismatched = 0
+
+    @property
+    def count(self) -> int:
+        """Rows decoded so far."""
+        return 0 if self.acc is None else self.acc.n
+
+    def row(self, msg: Any) -> tuple[int, tuple[float, ...]]:
+        """``(stamp_ns, row)`` of one decoded message."""
+        return header_ns(msg), self._extract(msg)
+
+    def add(self, log_ns: int, msg: Any) -> None:
+        """Add one decoded message received at ``log_ns``."""
+        try:
+            stamp, row = self.row(msg)
+        except Exception as err:
+            self.fail(err)
+            return
+        if self.acc is None:  # array kind: columns from the first message
+            self.columns = array_labels(msg)
+            self.acc = Accumulator(len(self.columns), capacity=self._expected or 1024)
+        if len(row) != self.acc.width:
+            self.mismatched += 1
+            return
+        self.acc.append(log_ns, stamp, row)
+
+    def fail(self, err: BaseException) -> None:
+        """Count a message that could not be decoded."""
+        self.failed += 1
+        if not self.first_error:
+            self.first_error = f"{type(err).__name__}: {err}"
+
+    def use_fast_imu(self, encoding: str, decode: Callable[[bytes], Any]) -> ImuBatcher:
+        """Switch this (Imu) sink to batched raw decoding; ``decode`` is the generic fallback."""
+        acc = self.acc
+        assert acc is not None and self.kind == "imu"
+
+        def fallback(payload: bytes) -> tuple[int, tuple[float, ...]] | None:
+            try:
+                return self.row(decode(payload))
+            except Exception as err:
+                self.fail(err)
+                return None
+
+        self.batcher = ImuBatcher(encoding, acc.extend, fallback)
+        return self.batcher
+
+    def finish(self) -> None:
+        """Decode whatever is still batched."""
+        if self.batcher is not None:
+            self.batcher.flush()
+
+    def problems(self) -> list[str]:
+        """Warnings about messages that were skipped."""
+        out = []
+        if self.failed:
+            out.append(
+                f"{self.topic}: {self.failed} message(s) could not be decoded and were skipped "
+                f"(first: {self.first_error})"
+            )
+        if self.mismatched:
+            out.append(
+                f"{self.topic}: {self.mismatched} message(s) with a different number of values "
+                f"than the first ({len(self.columns)}) were skipped"
+            )
+        return out
+
+
+def raw_handler(
+    sink: TopicSink, decode: Callable[[bytes], Any], fast: str | None
+) -> Callable[[int, bytes], None]:
+    """``handler(log_ns, payload)`` feeding ``sink``: batched fast Imu decoding when ``fast``
+    names the payload encoding (``"cdr"``, ``"ros1"``), else ``decode`` then extraction.
+    """
+    if fast is not None:
+        return sink.use_fast_imu(fast, decode).add
+
+    def handle(log_ns: int, data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except Exception as err:
+            sink.fail(err)
+            return
+        sink.add(log_ns, msg)
+
+    return handle

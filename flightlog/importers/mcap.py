@@ -1,0 +1,193 @@
+"""MCAP importer: ROS 2 CDR, ROS 1, protobuf (incl. Foxglove schemas) and JSON channels.
+
+Decoders come from factories, tried in order, each of which may decline
+(``mcap`` style): mcap-ros2-support for ``cdr``/``ros2msg``, rosbags' ROS 1
+deserializer for ``ros1``/``ros1msg``, mcap-protobuf-support for
+``protobuf``, and :func:`json.loads` for ``json`` (fields taken by their ROS
+names; Foxglove's ``PoseInFrame`` and ``FrameTransform`` by their own).  A
+channel no factory accepts is skipped with a warning.  Standard
+``sensor_msgs/Imu`` channels (schema hash checked) are decoded in batches by
+:mod:`._fastimu`.
+
+Foxglove has no IMU schema; ``foxglove.PoseInFrame`` (``pose``) and
+``foxglove.FrameTransform`` (``rotation``, ``translation``) give attitude, and
+altitude from their z when named with ``--topic altitude=TOPIC``.
+
+The file is read front to back by :class:`._mcap_scan.McapScan`, so a
+truncated or damaged file yields every intact chunk, plus one warning saying
+how many messages and what time range were lost (exact when the file's
+statistics or flightlog's own metadata record survive, an estimate from the
+lost chunk's header otherwise).  ``metadata.extra["lost"]`` holds the numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Metadata, Schema
+
+from flightlog.errors import LogFormatError
+from flightlog.importers import ImportOptions
+from flightlog.importers._assemble import Plan, build_log, make_plan
+from flightlog.importers._fastimu import ROS1_IMU_MD5, ROS2_IMU_RIHS01
+from flightlog.importers._mcap_loss import describe_loss
+from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan
+from flightlog.importers._ros import kind_of, normalize_type, wrap_json
+from flightlog.importers._streams import TopicSink, raw_handler
+from flightlog.progress import progress
+from flightlog.types import FlightLog
+
+Decoder = Callable[[bytes], Any]
+
+
+def ros_typename(name: str) -> str:
+    """Any spelling -> rosbags' ``pkg/msg/Type``."""
+    pkg, _, typ = normalize_type(name).rpartition("/")
+    return f"{pkg}/msg/{typ}"
+
+
+def _ros1_decoder(schema: Schema) -> tuple[Decoder, bool]:
+    """A rosbags ROS 1 decoder for ``schema``; True when it is the standard sensor_msgs/Imu."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    name = ros_typename(schema.name)
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(schema.data.decode(), name))
+    standard = name == "sensor_msgs/msg/Imu" and store.generate_msgdef(name)[1] == ROS1_IMU_MD5
+    return (lambda data: store.deserialize_ros1(data, name)), standard
+
+
+def _is_standard_ros2_imu(schema: Schema) -> bool:
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    name = ros_typename(schema.name)
+    if name != "sensor_msgs/msg/Imu":
+        return False
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(schema.data.decode(), name))
+    return bool(store.hash_rihs01(name) == ROS2_IMU_RIHS01)
+
+
+def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, str | None] | None:
+    """The first factory accepting ``(encoding, schema)``: (decoder, fast-Imu encoding or None)."""
+    if schema is None:
+        return None
+    if encoding == "cdr" and schema.encoding == "ros2msg":
+        from mcap_ros2.decoder import DecoderFactory as Ros2Factory
+
+        dec = Ros2Factory().decoder_for(encoding, schema)
+        return (dec, "cdr" if _is_standard_ros2_imu(schema) else None) if dec else None
+    if encoding == "ros1" and schema.encoding == "ros1msg":
+        dec1, standard = _ros1_decoder(schema)
+        return dec1, "ros1" if standard else None
+    if encoding == "protobuf" and schema.encoding == "protobuf":
+        from mcap_protobuf.decoder import DecoderFactory as ProtoFactory
+
+        decp = ProtoFactory().decoder_for(encoding, schema)
+        return (decp, None) if decp else None
+    if encoding == "json":
+        return (lambda data: wrap_json(json.loads(data))), None
+    return None
+
+
+class _Reader:
+    """Channel -> sink wiring for one import."""
+
+    def __init__(self, path: Path, plan: Plan) -> None:
+        self.path = path
+        self.plan = plan
+        self.sinks: dict[str, TopicSink] = {}
+        self.types: dict[str, str] = {}
+        self.warnings: list[str] = []
+        self.expected: dict[int, int] = {}
+
+    def on_metadata(self, md: Metadata) -> None:
+        """flightlog's writer records its role -> topic map; use it as the default choice."""
+        if md.name == "flightlog" and "roles" in md.metadata:
+            try:
+                roles = json.loads(md.metadata["roles"])
+            except ValueError:
+                return
+            self.plan.embedded.update({str(k): str(v) for k, v in roles.items()})
+
+    def on_channel(self, ch: Channel, schema: Schema | None) -> Handler | None:
+        """Decide how (and whether) to decode a channel."""
+        msgtype = schema.name if schema is not None else ch.metadata.get("type", "")
+        self.types.setdefault(ch.topic, msgtype)
+        kind = kind_of(msgtype)
+        if kind is None or not self.plan.wants(ch.topic, msgtype) or ch.topic in self.sinks:
+            return None
+        try:
+            found = decoder_for(ch.message_encoding, schema)
+        except (McapError, ValueError, KeyError, TypeError, AttributeError) as err:
+            self.warnings.append(
+                f"{ch.topic}: schema {msgtype!r} could not be parsed ({err}); skipped"
+            )
+            return None
+        if found is None:
+            self.warnings.append(
+                f"{ch.topic}: message encoding {ch.message_encoding!r} with schema encoding "
+                f"{schema.encoding if schema else 'none'!r} is not supported; skipped"
+            )
+            return None
+        decode, fast = found
+        sink = TopicSink(ch.topic, msgtype, kind, self.plan.joy, self.expected.get(ch.id))
+        self.sinks[ch.topic] = sink
+        return raw_handler(sink, decode, fast)
+
+
+class McapImporter:
+    """MCAP files (any profile); see the module docstring."""
+
+    name = "mcap"
+
+    def sniff(self, path: Path) -> bool:
+        """A file starting with the MCAP magic ``\\x89MCAP0\\r\\n``."""
+        if not path.is_file():
+            return False
+        with path.open("rb") as fh:
+            return fh.read(8) == MAGIC
+
+    def read(self, path: Path, options: ImportOptions) -> FlightLog:
+        """Read every decodable channel, recovering what is intact in a damaged file."""
+        plan = make_plan(path, options)
+        reader = _Reader(path, plan)
+        size = path.stat().st_size
+        try:
+            with (
+                path.open("rb") as fh,
+                progress(f"reading {path.name}", size, options.progress) as bar,
+            ):
+                scan = McapScan(reader.on_channel, reader.on_metadata, bar.advance)
+                report = scan.run(fh, size)
+        except OSError as err:
+            raise LogFormatError(path, f"cannot read: {err.strerror or err}") from err
+        except (McapError, ValueError, struct.error, UnicodeDecodeError) as err:
+            raise LogFormatError(path, f"damaged MCAP record: {err}") from err
+        for sink in reader.sinks.values():
+            sink.finish()
+        if not scan.channels and (report.truncated or not report.footer):
+            raise LogFormatError(
+                path, f"truncated MCAP: the file ends at byte {size} before any channel or message"
+            )
+        log = build_log(path, "mcap", reader.sinks, reader.types, plan)
+        log.metadata.warnings.extend(reader.warnings)
+        loss = describe_loss(report, scan.channels, log.metadata.start_ns)
+        if loss is not None:
+            text, numbers = loss
+            log.metadata.warnings.insert(0, text)
+            log.metadata.extra["lost"] = numbers
+        log.metadata.extra["mcap"] = {
+            "chunks": report.chunks,
+            "messages": report.messages,
+            "footer": report.footer,
+        }
+        return log
+
+
+IMPORTER = McapImporter()

@@ -1,0 +1,201 @@
+"""ROS 1 ``.bag`` files and ROS 2 bag directories (sqlite3 and mcap storage), via rosbags.
+
+``rosbags.highlevel.AnyReader`` reads both.  Bags that embed their message
+definitions (every ROS 1 bag, ROS 2 bags from Iron on) need no typestore;
+older ROS 2 bags without definitions are read with the Humble typestore.
+Standard ``sensor_msgs/Imu`` connections (checked by the connection's MD5 /
+RIHS01 hash) are decoded in batches by :mod:`._fastimu`; everything else is
+deserialized by rosbags and shares the extractors of :mod:`._ros` with MCAP.
+
+A ROS 1 bag whose index is missing (a truncated recording) cannot be opened by
+rosbags; :mod:`._bag1_salvage` then reads its chunks front to back and keeps
+every intact one, with a warning saying what was lost.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import struct
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+from flightlog.errors import LogFormatError
+from flightlog.importers import ImportOptions
+from flightlog.importers._assemble import Plan, build_log, make_plan
+from flightlog.importers._fastimu import ROS1_IMU_MD5, ROS2_IMU_RIHS01
+from flightlog.importers._ros import kind_of
+from flightlog.importers._streams import TopicSink, raw_handler
+from flightlog.progress import progress
+from flightlog.types import FlightLog
+
+BAG1_MAGIC = b"#ROSBAG V2.0\n"
+STORAGE_SUFFIXES = (".db3", ".mcap")
+
+
+def _errors() -> tuple[type[BaseException], ...]:
+    """Everything rosbags (and what it wraps) raises on a damaged bag."""
+    import apsw
+    from rosbags.highlevel import AnyReaderError
+    from rosbags.rosbag1 import ReaderError as Reader1Error
+    from rosbags.rosbag2 import ReaderError as Reader2Error
+    from rosbags.serde import SerdeError
+    from rosbags.typesys import TypesysError
+
+    return (
+        AnyReaderError,
+        Reader1Error,
+        Reader2Error,
+        SerdeError,
+        TypesysError,
+        sqlite3.Error,
+        apsw.Error,
+        struct.error,
+        EOFError,
+        ValueError,
+        KeyError,
+    )
+
+
+class Wiring:
+    """Topic -> sink handlers for one bag import (shared with the salvage reader)."""
+
+    def __init__(self, plan: Plan) -> None:
+        self.plan = plan
+        self.sinks: dict[str, TopicSink] = {}
+        self.types: dict[str, str] = {}
+
+    def connect(
+        self,
+        topic: str,
+        msgtype: str,
+        decode: Callable[[bytes], Any],
+        fast: str | None,
+        expected: int | None = None,
+    ) -> Callable[[int, bytes], None] | None:
+        """The handler for a connection's raw messages, None to skip the connection."""
+        self.types.setdefault(topic, msgtype)
+        kind = kind_of(msgtype)
+        if kind is None or not self.plan.wants(topic, msgtype):
+            return None
+        sink = self.sinks.get(topic)
+        if sink is None:
+            sink = self.sinks[topic] = TopicSink(topic, msgtype, kind, self.plan.joy, expected)
+        elif sink.batcher is not None:
+            return sink.batcher.add
+        return raw_handler(sink, decode, fast if kind == "imu" else None)
+
+    def finish(self) -> None:
+        """Flush the batched decoders."""
+        for sink in self.sinks.values():
+            sink.finish()
+
+
+def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
+    wiring = Wiring(plan)
+    with AnyReader([path], default_typestore=default) as reader:
+        for r in reader.readers:
+            custom = getattr(getattr(r, "metadata", None), "custom", None) or {}
+            if "flightlog.roles" in custom:
+                plan.embedded.update(json.loads(custom["flightlog.roles"]))
+        handlers: dict[int, Callable[[int, bytes], None]] = {}
+        for c in reader.connections:
+            if fmt == "ros2bag":
+                fast = "cdr" if reader.typestore.hash_rihs01(c.msgtype) == ROS2_IMU_RIHS01 else None
+            else:
+                fast = "ros1" if c.digest == ROS1_IMU_MD5 else None
+            h = wiring.connect(
+                c.topic, c.msgtype, _deserializer(reader, c.msgtype), fast, c.msgcount
+            )
+            if h is not None:
+                handlers[c.id] = h
+        wanted = [c for c in reader.connections if c.id in handlers]
+        total = sum(c.msgcount for c in wanted)
+        with progress(f"reading {path.name}", total, show) as bar:
+            _pump(reader.messages(connections=wanted), handlers, bar.advance)
+        wiring.finish()
+    return build_log(path, fmt, wiring.sinks, wiring.types, plan)
+
+
+def _deserializer(reader: Any, msgtype: str) -> Callable[[bytes], Any]:
+    return lambda data: reader.deserialize(data, msgtype)
+
+
+def _pump(
+    messages: Iterable[tuple[Any, int, bytes]],
+    handlers: dict[int, Callable[[int, bytes], None]],
+    advance: Callable[[float], None],
+) -> None:
+    """The hot loop: raw messages to their handlers (progress every 4096 messages)."""
+    n = 0
+    for conn, t, raw in messages:
+        handlers[conn.id](t, raw)
+        n += 1
+        if n & 4095 == 0:
+            advance(4096)
+    advance(n & 4095)
+
+
+class RosbagImporter:
+    """ROS 1 (``version=1``) or ROS 2 (``version=2``) bags."""
+
+    def __init__(self, version: int) -> None:
+        self.version = version
+        self.name = "ros1bag" if version == 1 else "ros2bag"
+
+    def sniff(self, path: Path) -> bool:
+        """ROS 1: a file starting ``#ROSBAG V2.0``.  ROS 2: a directory with a
+        ``metadata.yaml`` or ``.db3``/``.mcap`` storage files (a missing
+        ``metadata.yaml`` is then reported by :meth:`read`), or its ``metadata.yaml``.
+        """
+        if self.version == 1:
+            if not path.is_file():
+                return False
+            with path.open("rb") as fh:
+                return fh.read(len(BAG1_MAGIC)) == BAG1_MAGIC
+        if path.is_file():
+            return path.name == "metadata.yaml"
+        return path.is_dir() and (
+            (path / "metadata.yaml").is_file()
+            or any(p.suffix in STORAGE_SUFFIXES for p in path.iterdir() if p.is_file())
+        )
+
+    def read(self, path: Path, options: ImportOptions) -> FlightLog:
+        """Read the bag; translate every rosbags error at this boundary."""
+        plan = make_plan(path, options)
+        bag = path.parent if path.is_file() and self.version == 2 else path
+        if self.version == 2 and not (bag / "metadata.yaml").is_file():
+            files = sorted(p.name for p in bag.iterdir() if p.suffix in STORAGE_SUFFIXES)
+            raise LogFormatError(
+                bag,
+                f"looks like a ROS 2 bag ({', '.join(files) or 'no storage files'}) but has no "
+                "metadata.yaml (regenerate it with 'ros2 bag reindex')",
+            )
+        try:
+            return _read_any(bag, self.name, plan, options.progress)
+        except _errors() as err:
+            reason = " ".join(str(a) for a in err.args) or type(err).__name__
+            if self.version == 1 and _index_missing(reason):
+                from flightlog.importers._bag1_salvage import salvage
+
+                return salvage(bag, plan, options.progress)
+            raise LogFormatError(
+                bag, f"unreadable {'ROS 1' if self.version == 1 else 'ROS 2'} bag: {reason}"
+            ) from err
+        except OSError as err:
+            raise LogFormatError(bag, f"cannot read: {err.strerror or err}") from err
+
+
+def _index_missing(reason: str) -> bool:
+    """rosbags' words for a bag cut short before its index was written."""
+    r = reason.lower()
+    return any(w in r for w in ("index", "header could not be read", "could not read", "got only"))
+
+
+ROS1_IMPORTER = RosbagImporter(1)
+ROS2_IMPORTER = RosbagImporter(2)
