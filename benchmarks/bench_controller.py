@@ -32,7 +32,9 @@ def compile_times() -> tuple[float, float]:
         "print(time.perf_counter()-t)"
     )
     env = dict(os.environ)
-    cold_env = dict(env, NUMBA_CACHE_DIR=os.path.join("/tmp", f"flightlog-bench-cache-{os.getpid()}"))
+    cold_env = dict(
+        env, NUMBA_CACHE_DIR=os.path.join("/tmp", f"flightlog-bench-cache-{os.getpid()}")
+    )
     cold = float(subprocess.check_output([sys.executable, "-c", code], env=cold_env).decode())
     warm = float(subprocess.check_output([sys.executable, "-c", code], env=cold_env).decode())
     return cold, warm
@@ -59,7 +61,9 @@ def main() -> None:
     )
     n = len(inputs)
     DeploymentController().run(
-        ControllerInputs.from_arrays(inputs.t[:10], inputs.acc[:10], inputs.gyro[:10], inputs.q[:10])
+        ControllerInputs.from_arrays(
+            inputs.t[:10], inputs.acc[:10], inputs.gyro[:10], inputs.q[:10]
+        )
     )  # warm-up
 
     runs = []
