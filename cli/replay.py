@@ -9,7 +9,10 @@ from pathlib import Path
 
 from cli.common import add_import_options, add_param_options, controller_params, import_options
 from flightlog.fileio import ensure_not_input
-from flightlog.replay import replay
+from flightlog.replay import ReplayResult, replay
+from flightlog.report import write_report
+from flightlog.report.sources import check_output_dir, replay_run
+from flightlog.rerun_export import export_rerun
 from flightlog.trace_io import write_trace
 
 
@@ -28,6 +31,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--out", type=Path, help="write the Trace here (.csv or .parquet)")
     p.add_argument("--rate", type=float, help="controller rate [Hz] (default: tick on IMU samples)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--report", type=Path, metavar="DIR", help="write the figure report into DIR")
+    p.add_argument(
+        "--force", action="store_true", help="replace an existing non-empty --report DIR"
+    )
+    p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="write a rerun recording")
     add_import_options(p)
     add_param_options(p)
     p.set_defaults(func=run)
@@ -36,12 +44,16 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
     params = controller_params(args)
-    if args.out is not None:
-        ensure_not_input(args.out, [args.log])
+    for out in (args.out, args.report, args.rerun):
+        if out is not None:
+            ensure_not_input(out, [args.log])
+    if args.report is not None:
+        check_output_dir(args.report, args.force)  # refuse before the replay, not after
     result = replay(args.log, params, import_options(args, sys.stderr.isatty()), rate=args.rate)
     if args.out is not None:
         write_trace(result.trace, args.out)
     summary = result.summary()
+    summary.update(_write_views(args, result))
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -54,4 +66,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {w}")
     if args.out is not None:
         print(f"trace written to {args.out}")
+    if args.report is not None:
+        print(f"report written to {summary['report']}")
+    if args.rerun is not None:
+        print(f"rerun recording written to {summary['rerun']}")
     return 0
+
+
+def _write_views(args: argparse.Namespace, result: ReplayResult) -> dict[str, str]:
+    """The ``--report`` directory and ``--rerun`` file, when asked for; their paths."""
+    written: dict[str, str] = {}
+    run = replay_run(result)
+    if args.report is not None:
+        written["report"] = str(write_report([run], args.report, force=args.force).index)
+    if args.rerun is not None:
+        written["rerun"] = str(export_rerun(result.trace, args.rerun, run.trajectory))
+    return written

@@ -76,24 +76,33 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+_INPUT_FIELDS = (
+    ("input file", lambda md: Path(str(md.get("source") or "unknown")).name),
+    ("input SHA-256", lambda md: md.get("source_sha256", "not recorded")),
+    ("format", lambda md: md.get("format", "—")),
+    ("mode", lambda md: md.get("mode", "—")),
+    ("variant", lambda md: md.get("variant", "—")),
+    ("actuator scaling", lambda md: md.get("scaling", "—")),
+    ("controller rate", lambda md: "IMU samples" if md.get("rate") is None else f"{md['rate']} Hz"),
+    ("Trace file", lambda md: Path(str(md["trace_file"])).name if md.get("trace_file") else "—"),
+    ("Trace SHA-256", lambda md: md.get("trace_sha256", "—")),
+)
+
+
 def _inputs(ctx: ReportContext) -> str:
+    head = "<tr><th></th>" + "".join(f"<th>{_e(lab)}</th>" for lab in ctx.labels) + "</tr>"
     rows = []
-    for run in ctx.runs:
-        md = run.trace.metadata
-        src = md.get("source") or md.get("trace_file") or "unknown"
+    for name, get in _INPUT_FIELDS:
+        vals = [str(get(r.trace.metadata)) for r in ctx.runs]
+        if name.startswith("Trace") and all(v == "—" for v in vals):
+            continue
         rows.append(
-            "<tr>"
-            f"<td>{_e(run.label)}</td><td class='mono'>{_e(Path(str(src)).name)}</td>"
-            f"<td class='mono'>{_e(md.get('source_sha256', 'not recorded'))}</td>"
-            f"<td>{_e(md.get('format', '—'))}</td><td>{_e(md.get('mode', '—'))}</td>"
-            f"<td>{_e(md.get('variant', '—'))}</td><td>{_e(md.get('scaling', '—'))}</td>"
-            f"<td class='num'>{len(run.trace)}</td></tr>"
+            f"<tr><th>{_e(name)}</th>"
+            + "".join(f"<td class='mono'>{_e(v)}</td>" for v in vals)
+            + "</tr>"
         )
-    head = (
-        "<tr><th>run</th><th>input file</th><th>SHA-256</th><th>format</th><th>mode</th>"
-        "<th>variant</th><th>scaling</th><th>ticks</th></tr>"
-    )
-    return f"<table>{head}{''.join(rows)}</table>"
+    ticks = "".join(f"<td class='num'>{len(r.trace)}</td>" for r in ctx.runs)
+    return f"<table>{head}{''.join(rows)}<tr><th>ticks</th>{ticks}</tr></table>"
 
 
 def _events(ctx: ReportContext) -> str:
@@ -153,7 +162,7 @@ def _figures(figures: Sequence[FigureEntry]) -> str:
 
 def _parameters(ctx: ReportContext) -> str:
     flat = [flatten(r.trace.metadata.get("params", {}) or {}) for r in ctx.runs]
-    keys = sorted(set().union(*flat))
+    keys = list(dict.fromkeys(k for f in flat for k in f))  # the Trace's own order
     if not keys:
         return "<p>Not recorded in the Trace.</p>"
 

@@ -1,0 +1,118 @@
+"""``flightlog compare A B --report DIR``: two runs overlaid in the same figures.
+
+A and B are each a Trace file or a log.  A log is replayed, with the shared
+``--params/--airframe/--variant`` overridden per side by ``--params-a``,
+``--variant-a`` (and ``-b``).  To compare two controller settings on one log,
+give the log once: ``flightlog compare LOG --variant-b robust --report DIR``
+replays it twice (B defaults to A).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cli.common import add_import_options, add_param_options, controller_params, import_options
+from controller import VARIANTS, ControllerParams
+from flightlog.errors import ParameterError
+from flightlog.fileio import ensure_not_input
+from flightlog.report import Run, unique_labels, write_report
+from flightlog.report.metrics import run_metrics
+from flightlog.report.sources import check_output_dir, is_trace_file, load_run
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``compare`` parser."""
+    p = sub.add_parser(
+        "compare",
+        help="overlay two runs (Traces or replayed logs) in one report",
+        description=(
+            "Overlay two controller runs in the report's figures, with their metrics and "
+            "parameters side by side. A and B are Trace files or logs; logs are replayed. "
+            "Per-side settings (--params-a, --variant-b, ...) apply to logs only. Give one log "
+            "and a per-side setting to compare two controller settings on the same recording, "
+            "e.g. 'flightlog compare throw.mcap --variant-b robust --report cmp/'."
+        ),
+    )
+    p.add_argument("a", type=Path, help="run A: a Trace file or a log")
+    p.add_argument("b", type=Path, nargs="?", help="run B (default: A again, with B's settings)")
+    p.add_argument("--report", type=Path, required=True, metavar="DIR", help="report directory")
+    p.add_argument("--force", action="store_true", help="replace an existing non-empty DIR")
+    p.add_argument("--labels", nargs=2, metavar=("LABEL_A", "LABEL_B"), help="names in legends")
+    p.add_argument("--rate", type=float, help="controller rate [Hz] for replayed logs")
+    p.add_argument("--title", help="page title")
+    for side in "ab":
+        p.add_argument(f"--params-{side}", type=Path, help=f"parameter TOML for {side.upper()}")
+        p.add_argument(
+            f"--variant-{side}", choices=VARIANTS, help=f"controller variant for {side.upper()}"
+        )
+    add_import_options(p)
+    add_param_options(p)
+    p.set_defaults(func=run)
+
+
+def _side_params(args: argparse.Namespace, side: str, path: Path) -> ControllerParams | None:
+    """The side's parameters: shared options, then the per-side overrides (logs only)."""
+    own_params: Path | None = getattr(args, f"params_{side}")
+    own_variant: str | None = getattr(args, f"variant_{side}")
+    if is_trace_file(path):
+        if own_params is not None or own_variant is not None:
+            raise ParameterError(
+                f"--params-{side}/--variant-{side}",
+                f"{side.upper()} ({path}) is a Trace file; settings apply to replayed logs only",
+            )
+        return None
+    params = controller_params(args)
+    if own_params is not None:
+        params = ControllerParams.from_toml(own_params)
+        if args.airframe:
+            params = params.replace(airframe=controller_params(args).airframe)
+    if own_variant is not None:
+        params = params.replace(variant=own_variant)
+    return params
+
+
+def _label(args: argparse.Namespace, side: str, path: Path, other: Path, run: Run) -> str:
+    """A legend name that tells the sides apart: the setting that differs, else the file."""
+    own_params: Path | None = getattr(args, f"params_{side}")
+    own_variant: str | None = getattr(args, f"variant_{side}")
+    if path.resolve() == other.resolve() or own_params or own_variant:
+        if own_params is not None:
+            return own_params.stem
+        return str(run.trace.metadata.get("variant") or path.stem)
+    return path.stem
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``compare``."""
+    a: Path = args.a
+    b: Path = args.b if args.b is not None else args.a
+    ensure_not_input(args.report, [a, b])
+    check_output_dir(args.report, args.force)
+    options = import_options(args, sys.stderr.isatty())
+    sides = (("a", a, b), ("b", b, a))
+    loaded = [load_run(p, _side_params(args, s, p), options, rate=args.rate) for s, p, _ in sides]
+    if args.labels:
+        labels = unique_labels(list(args.labels))
+    else:
+        labels = unique_labels(
+            [_label(args, *side, r) for side, r in zip(sides, loaded, strict=True)]
+        )
+    runs = [Run(lab, r.trace, r.trajectory) for lab, r in zip(labels, loaded, strict=True)]
+    result = write_report(runs, args.report, force=args.force, title=args.title)
+    metrics = [run_metrics(r.trace) for r in runs]
+    width = max(len(m.label) for m in metrics[0])
+    print(f"{'':{width}}  {labels[0]:>14}  {labels[1]:>14}")
+    for ma, mb in zip(*metrics, strict=True):
+        if ma.key in (
+            "t_launch",
+            "free_fall_duration",
+            "t_recovered",
+            "recovery_after_launch",
+            "max_error",
+            "rotor_saturation",
+        ):
+            print(f"{ma.label:{width}}  {ma.text():>14}  {mb.text():>14}  {ma.unit}")
+    print(f"comparison written to {result.index}")
+    return 0

@@ -1,0 +1,51 @@
+"""``flightlog report TRACE --out DIR``: the figure report of a saved Trace."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from flightlog.fileio import ensure_not_input
+from flightlog.report import write_report
+from flightlog.report.sources import check_output_dir, trace_file_run
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``report`` parser."""
+    p = sub.add_parser(
+        "report",
+        help="write the paper-style figure report of a Trace file",
+        description=(
+            "Draw the figures of the paper (Figs. 5-23: accelerometer norm and thresholds, "
+            "switching terms with the events a/b/c, references, attitude against q_d, Euler "
+            "angles, altitude, torques and motors) for a Trace written by 'flightlog replay "
+            "--out', as PNG and SVG plus a self-contained index.html with the metrics, "
+            "parameters and conversions. The directory is written atomically."
+        ),
+    )
+    p.add_argument("trace", type=Path, help="a Trace file (.csv or .parquet)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="report directory (default: <trace name>-report in the current directory)",
+    )
+    p.add_argument("--force", action="store_true", help="replace an existing non-empty --out")
+    p.add_argument("--title", help="page title (default: from the input file's name)")
+    p.add_argument("--label", help="name of the run in the legends (default: file and variant)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``report``."""
+    out: Path = args.out if args.out is not None else Path(f"{args.trace.stem}-report")
+    ensure_not_input(out, [args.trace])
+    check_output_dir(out, args.force)
+    result = write_report(
+        [trace_file_run(args.trace, args.label)], out, force=args.force, title=args.title
+    )
+    drawn = sum(1 for f in result.figures if f.skipped is None)
+    print(f"report written to {result.index} ({drawn} figures)")
+    for f in result.figures:
+        if f.skipped:
+            print(f"  not drawn: {f.name}: {f.skipped}")
+    return 0
