@@ -89,6 +89,7 @@ class _Salvage:
         self.conns: dict[int, _Conn] = {}
         self.chunks = self.messages = 0
         self.last_ns: int | None = None
+        self.first_chunk: int | None = None
 
     def connection(self, fields: dict[str, bytes], data: bytes) -> None:
         from rosbags.typesys import get_types_from_msg
@@ -138,6 +139,7 @@ def salvage(path: Path, plan: Plan, show: bool) -> FlightLog:
     s = _Salvage(path, plan)
     pos = len(BAG1_MAGIC)
     chunk_count: int | None = None
+    index_pos: int | None = None
     cut: tuple[int, int] | None = None  # (offset, messages salvaged from the cut chunk)
     try:
         with progress(f"salvaging {path.name}", len(buf), show) as bar:
@@ -146,7 +148,9 @@ def salvage(path: Path, plan: Plan, show: bool) -> FlightLog:
                 op = f.get("op", b"\x00")[0]
                 if op == 0x03 and "chunk_count" in f:
                     chunk_count = _U32.unpack(f["chunk_count"])[0] or None
+                    index_pos = struct.unpack("<Q", f["index_pos"])[0] or None
                 elif op == 0x05:
+                    s.first_chunk = pos if s.first_chunk is None else s.first_chunk
                     n, _ = s.chunk_content(_decompress(f["compression"].decode(), d, complete=True))
                     s.chunks += 1
                     s.messages += n
@@ -166,16 +170,18 @@ def salvage(path: Path, plan: Plan, show: bool) -> FlightLog:
             f"before byte {pos} of {len(buf)}",
         )
     log = build_log(path, "ros1bag", s.wiring.sinks, s.wiring.types, plan)
-    log.metadata.warnings.insert(
-        0, _loss_text(s, len(buf), pos, chunk_count, cut, log.metadata.start_ns)
-    )
+    salvaged = cut[1] if cut else 0
+    text, est = _loss(s, len(buf), pos, (chunk_count, index_pos), salvaged, log.metadata.start_ns)
+    log.metadata.warnings.insert(0, text)
     log.metadata.extra["lost"] = {
         "truncated": True,
         "end_offset": pos,
         "size": len(buf),
         "chunks_recovered": s.chunks,
         "chunks_in_header": chunk_count,
-        "messages_recovered": s.messages + (cut[1] if cut else 0),
+        "messages_recovered": s.messages + salvaged,
+        "messages_lost": est,
+        "exact": False,
         "lost_from_ns": s.last_ns,
     }
     return log
@@ -199,29 +205,30 @@ def _salvage_cut(s: _Salvage, buf: bytes, pos: int) -> int:
     return n
 
 
-def _loss_text(
-    s: _Salvage,
-    size: int,
-    pos: int,
-    chunk_count: int | None,
-    cut: tuple[int, int] | None,
-    start: int,
-) -> str:
+def _loss(
+    s: _Salvage, size: int, pos: int, header: tuple[int | None, int | None], cut: int, start: int
+) -> tuple[str, int | None]:
+    """The warning line and the estimated number of lost messages (None: unknown)."""
+    chunk_count, index_pos = header
     lost_from = "?" if s.last_ns is None else f"{(s.last_ns - start) * 1e-9:.3f}"
     text = (
-        f"truncated ROS 1 bag (no index): the data ends at byte {pos} of {size}; "
-        f"{s.messages} messages in {s.chunks} intact chunks recovered"
+        f"truncated ROS 1 bag (no index): the file has {size} bytes and its last complete "
+        f"record ends at byte {pos}; {s.messages} messages in {s.chunks} intact chunks recovered"
     )
-    if cut and cut[1]:
-        text += f", {cut[1]} more salvaged from the cut-off chunk at byte {cut[0]}"
+    if cut:
+        text += f", {cut} more salvaged from the cut-off chunk"
+    est: int | None = None
     if chunk_count:
-        lost_chunks = max(chunk_count - s.chunks, 0)
-        per = s.messages / s.chunks if s.chunks else 0.0
-        est = max(round(lost_chunks * per) - (cut[1] if cut else 0), 0)
         text += (
-            f"; lost {lost_chunks} of {chunk_count} chunks (per the bag header), "
-            f"about {est} messages (estimated from the mean chunk)"
+            f"; lost {max(chunk_count - s.chunks, 0)} of {chunk_count} chunks (per the bag header)"
         )
-    else:
-        text += "; the bag header does not say how many chunks there were: the loss is uncounted"
-    return text + f"; lost log time from t = {lost_from} s to the end of the recording"
+    if index_pos and index_pos > pos and s.messages and s.first_chunk is not None:
+        per_byte = s.messages / max(pos - s.first_chunk, 1)
+        est = max(round((index_pos - pos) * per_byte) - cut, 0)
+        text += (
+            f", about {est} messages (estimated from the {index_pos - pos} bytes missing before "
+            "the index position the bag header gives)"
+        )
+    elif not chunk_count:
+        text += "; the bag header does not say how much data there was: the loss is uncounted"
+    return text + f"; lost log time from t = {lost_from} s to the end of the recording", est

@@ -63,18 +63,20 @@ def describe_loss(
             estimate += max(0, round((ch.uncompressed_size - ch.salvaged_bytes) / per_msg))
     if t_from is None:
         t_from = last_ok
-    where = "truncated" if report.truncated else "damaged"
-    parts = [
-        f"{where} MCAP: the file ends at byte {report.end_offset} of {report.size}"
-        if report.truncated
-        else f"{where} MCAP"
-    ]
+    if report.truncated:
+        head = (
+            f"truncated MCAP: the file has {report.size} bytes and its last complete record "
+            f"ends at byte {report.end_offset}"
+        )
+    else:
+        head = "damaged MCAP"
+    parts = [head]
     for ch in report.lost:
         salv = f", {ch.salvaged_messages} messages salvaged from it" if ch.salvaged_messages else ""
         parts.append(f"chunk at byte {ch.offset}: {ch.reason}{salv}")
-    parts.append(f"{recovered} messages in {report.chunks} intact chunks recovered")
+    lost_n: int | None
     if expected is not None:
-        lost_n: int | None = max(0, expected - recovered)
+        lost_n = max(0, expected - recovered)
         count = f"lost {lost_n} of {expected} messages (exact, from {source})"
     elif estimate:
         lost_n = estimate
@@ -85,17 +87,21 @@ def describe_loss(
     else:
         lost_n = None
         count = "the number of lost messages is unknown (no index or statistics survived)"
-    parts.append(count)
 
     def rel(ns: int | None) -> str:
         return "?" if ns is None else f"{(ns - start_ns) * 1e-9:.3f}"
 
-    span = (
-        f"log time t = {rel(t_from)} s to {rel(t_to)} s"
-        if t_to is not None
-        else (f"log time from t = {rel(t_from)} s to the unknown end of the recording")
-    )
-    parts.append(f"lost {span}")
+    if lost_n == 0:
+        parts.append(f"all {recovered} messages recovered (per {source}); only the index is lost")
+    else:
+        parts.append(f"recovered {recovered} messages from {report.chunks} intact chunks")
+        parts.append(count)
+        if t_to is not None:
+            parts.append(f"lost log time t = {rel(t_from)} s to {rel(t_to)} s")
+        else:
+            parts.append(
+                f"lost log time from t = {rel(t_from)} s to the unknown end of the recording"
+            )
     topics = sorted({channels[c].topic for c in report.channels if c in channels})
     numbers: dict[str, Any] = {
         "truncated": report.truncated,

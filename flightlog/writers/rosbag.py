@@ -69,6 +69,9 @@ class Ros1BagWriter:
             except WriterError as err:
                 w.abort()
                 raise OutputError(path, f"cannot write the bag: {err}") from err
+            except BaseException:
+                w.abort()  # close the file; the staging area is removed below
+                raise
         return path
 
 
@@ -106,6 +109,9 @@ class Ros2BagWriter:
             except WriterError as err:
                 w.abort()
                 raise OutputError(path, f"cannot write the bag: {err}") from err
+            except BaseException:
+                w.abort()  # close the file; the staging area is removed below
+                raise
             if path.exists():
                 old = stage / ".replaced"
                 path.rename(old)

@@ -1,0 +1,87 @@
+"""``flightlog convert IN OUT``: any supported log to MCAP, ROS 1 bag, ROS 2 bag or CSV."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import sys
+from pathlib import Path
+
+from cli.common import add_import_options, import_options
+from flightlog.errors import OutputError
+from flightlog.fileio import ensure_not_input
+from flightlog.importers import open_log
+from flightlog.types import FlightLog
+from flightlog.writers import REGISTRY, Writer, format_for
+
+EPILOG = """\
+OUT's format comes from --format or its name: .mcap, .bag, .csv; a name without
+an extension is a ROS 2 bag directory (sqlite3; --format ros2bag-mcap for mcap
+storage).  Exit status: 0 converted; 1 converted, but the input was damaged and
+messages were lost (the warning on stderr says how many and when); 2 error,
+nothing written.
+"""
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``convert`` parser."""
+    p = sub.add_parser(
+        "convert",
+        help="convert a log to MCAP, ROS 1 bag, ROS 2 bag or canonical CSV",
+        description=(
+            "Read a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) into canonical streams "
+            "and write them as MCAP (ROS 2 messages), a ROS 1 bag, a ROS 2 bag or the "
+            "canonical CSV. A damaged input yields what is intact."
+        ),
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", type=Path, help="the log file or ROS 2 bag directory to read")
+    p.add_argument("output", type=Path, help="the file or ROS 2 bag directory to write")
+    p.add_argument("--format", choices=tuple(REGISTRY), help="output format (default: from OUT)")
+    p.add_argument("--force", action="store_true", help="replace OUT if it exists")
+    add_import_options(p)
+    p.set_defaults(func=run)
+
+
+def _writer(fmt: str, force: bool) -> Writer:
+    module, attr = REGISTRY[fmt].split(":")
+    writer: Writer = getattr(importlib.import_module(module), attr)
+    if force and dataclasses.is_dataclass(writer) and hasattr(writer, "force"):
+        writer = dataclasses.replace(writer, force=True)
+    return writer
+
+
+def check_output(inp: Path, out: Path, fmt: str, force: bool) -> None:
+    """Refuse an output that is, holds or lies inside the input, or exists without ``force``."""
+    ensure_not_input(out, [inp])
+    if out.resolve() in inp.resolve().parents:
+        raise OutputError(out, f"refusing to write over the directory that holds the input {inp}")
+    if not fmt:
+        raise OutputError(out, f"cannot tell the output format (use --format {'|'.join(REGISTRY)})")
+    if out.exists() and not force and (out.is_file() or any(out.iterdir())):
+        raise OutputError(out, "exists (use --force to replace it)")
+
+
+def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
+    """What was written: one line, then one per stream."""
+    lines = [f"wrote {out} ({fmt}) from {log.metadata.source} ({log.metadata.format})"]
+    for role, df in log.streams.items():
+        span = f"{float(df['t'].iloc[0]):.3f}-{float(df['t'].iloc[-1]):.3f} s" if len(df) else "-"
+        source = log.metadata.topic_map.get(role, "")
+        lines.append(f"  {role:<10} {len(df):>9} samples  {span:<20} {source}")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``convert``."""
+    fmt = args.format or format_for(args.output)
+    check_output(args.input, args.output, fmt, args.force)
+    log = open_log(args.input, import_options(args, sys.stderr.isatty()))
+    for w in log.metadata.warnings:
+        print(f"flightlog convert: warning: {args.input}: {w}", file=sys.stderr)
+    _writer(fmt, args.force).write(log, args.output)
+    print("\n".join(summary(log, args.output, fmt)))
+    lost = log.metadata.extra.get("lost")
+    return 1 if lost and lost.get("messages_lost") != 0 else 0
