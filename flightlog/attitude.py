@@ -101,9 +101,14 @@ def _tilt_correction(q: Quat, a: tuple[float, float, float], alpha: float) -> Qu
 
 @jit
 def _run(
-    t: FloatArray, acc: FloatArray, gyro: FloatArray, trust: FloatArray, q0: FloatArray,
-    tau: float, tau_bias: float,
-) -> FloatArray:  # fmt: skip
+    t: FloatArray,
+    acc: FloatArray,
+    gyro: FloatArray,
+    trust: FloatArray,
+    q0: FloatArray,
+    tau: float,
+    tau_bias: float,
+) -> FloatArray:
     n = t.shape[0]
     out = np.empty((n, 4))
     q = (q0[0], q0[1], q0[2], q0[3])

@@ -138,7 +138,7 @@ class _Reader:
         self.used: list[str] = []
         self.absolute: dict[str, bool] = {}
 
-    def file_of(self, role: str, table: Mapping[str, Any]) -> Path:
+    def file_of(self, table: Mapping[str, Any]) -> Path:
         if "file" not in table:
             return self.csv_path
         text = str(table["file"]).replace("{log_dir}", str(self.csv_path.parent))
@@ -167,15 +167,21 @@ class _Reader:
             raise LogFormatError(
                 path, f"missing column {name!r} for {where} (columns: {', '.join(df.columns)})"
             )
-        values = pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=np.float64)
-        bad = np.isnan(values) & df[name].notna().to_numpy()
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0]) + 1
-            raise LogFormatError(path, f"column {name!r}: non-numeric value at data row {row}")
+        values = _numeric(path, df, name).astype(np.float64)
         self.used.append(("-" if sign < 0 else "") + name)
         if sign < 0:
             self.log.metadata.conversions.append(f"{where}: column {name!r} negated (map sign)")
         return sign * values
+
+
+def _numeric(path: Path, df: pd.DataFrame, name: str) -> npt.NDArray[Any]:
+    """Column ``name`` as numbers (integers stay integers); text is an error naming the row."""
+    values = pd.to_numeric(df[name], errors="coerce").to_numpy()
+    bad = np.isnan(values.astype(np.float64)) & df[name].notna().to_numpy()
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0]) + 1
+        raise LogFormatError(path, f"column {name!r}: non-numeric value at data row {row}")
+    return values
 
 
 def _times(
@@ -191,7 +197,7 @@ def _times(
         raise LogFormatError(
             path, f"missing time column {name!r} for {role} (columns: {', '.join(df.columns)})"
         )
-    raw = pd.to_numeric(df[name], errors="coerce").to_numpy()
+    raw = _numeric(path, df, name)
     first = raw[np.flatnonzero(~np.isnan(raw.astype(np.float64)))[:1]]
     first_val = first[0] if len(first) else 0
     if np.issubdtype(raw.dtype, np.integer):  # keep every digit of integer epoch stamps
@@ -199,7 +205,10 @@ def _times(
     else:
         rel = (raw.astype(np.float64) - float(first_val)) * scale
     offset = float(tcfg.get("offset", 0.0))
-    first_ns = round(float(first_val) * scale * 1e9)
+    if np.issubdtype(raw.dtype, np.integer):
+        first_ns = int(first_val) * round(scale * 1e9)  # exact: 1 ns .. 1 s per unit
+    else:
+        first_ns = round(float(first_val) * scale * 1e9)
     reader.absolute[role] = bool(tcfg.get("absolute", False))
     if unit != "s" or offset:
         note = f"{role}: time column {name!r} [{unit}] -> s"
@@ -230,9 +239,10 @@ def _check_order(
     if policy == "error":
         i = dup[0] + 1
         raise LogFormatError(
-            path, f"{role}: duplicate timestamp at data row {rows[i] + 1} ({t[i]!r} s; set "
+            path,
+            f"{role}: duplicate timestamp at data row {rows[i] + 1} ({t[i]!r} s; set "
             'time.duplicates = "keep-first" or "keep-last" in the map to accept it)',
-        )  # fmt: skip
+        )
     keep[dup + 1 if policy == "keep-first" else dup] = False
     log.warn(
         f"{role}: {len(dup)} duplicate timestamp(s) in {path.name}, {policy} "
@@ -241,8 +251,9 @@ def _check_order(
     return keep
 
 
-def _vector(reader: _Reader, path: Path, df: pd.DataFrame, role: str, name: str, field: Any,
-            kind: str) -> FloatArray:  # fmt: skip
+def _vector(
+    reader: _Reader, path: Path, df: pd.DataFrame, role: str, name: str, field: Any, kind: str
+) -> FloatArray:
     where = f"{role}.{name}"
     f = reader.map.check(field, where, FIELD_KEYS["vector"])
     cols = f.get("columns")
@@ -255,8 +266,14 @@ def _vector(reader: _Reader, path: Path, df: pd.DataFrame, role: str, name: str,
     return np.column_stack([reader.column(path, df, c, where) for c in cols]) * scale
 
 
-def _rotation(reader: _Reader, path: Path, df: pd.DataFrame, role: str, spec: Mapping[str, Any],
-              world_ned: bool) -> FloatArray:  # fmt: skip
+def _rotation(
+    reader: _Reader,
+    path: Path,
+    df: pd.DataFrame,
+    role: str,
+    spec: Mapping[str, Any],
+    world_ned: bool,
+) -> FloatArray:
     m = reader.map
     if ("quaternion" in spec) == ("euler" in spec):
         raise m.fail(f"[{role}] needs exactly one of quaternion or euler")
@@ -294,7 +311,7 @@ def _rotation(reader: _Reader, path: Path, df: pd.DataFrame, role: str, spec: Ma
 def _stream(reader: _Reader, role: str, spec: Mapping[str, Any]) -> tuple[pd.DataFrame, int]:
     m = reader.map
     spec = m.check(spec, role, STREAM_KEYS[role])
-    path = reader.file_of(role, spec)
+    path = reader.file_of(spec)
     df = reader.table(path, str(spec.get("delimiter", ",")))
     frame = str(spec.get("frame", "ENU")).upper()
     if frame not in FRAMES:
@@ -342,8 +359,9 @@ def _stream(reader: _Reader, role: str, spec: Mapping[str, Any]) -> tuple[pd.Dat
     return out, first_ns
 
 
-def _clean(reader: _Reader, path: Path, role: str, spec: Mapping[str, Any],
-           out: pd.DataFrame) -> pd.DataFrame:  # fmt: skip
+def _clean(
+    reader: _Reader, path: Path, role: str, spec: Mapping[str, Any], out: pd.DataFrame
+) -> pd.DataFrame:
     bad = out.isna().any(axis=1).to_numpy()
     if bad.all():
         raise LogFormatError(path, f"{role}: no row without NaN in the mapped columns")

@@ -152,9 +152,14 @@ def _imu(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.Data
         f"imu: {topic} gyro_rad, accelerometer_m_s2 body FRD -> FLU (y, z negated)"
     )
     return make_stream(
-        _times(path, data, ts), acc_x=acc[:, 0], acc_y=acc[:, 1], acc_z=acc[:, 2],
-        gyro_x=gyro[:, 0], gyro_y=gyro[:, 1], gyro_z=gyro[:, 2],
-    )  # fmt: skip
+        _times(path, data, ts),
+        acc_x=acc[:, 0],
+        acc_y=acc[:, 1],
+        acc_z=acc[:, 2],
+        gyro_x=gyro[:, 0],
+        gyro_y=gyro[:, 1],
+        gyro_z=gyro[:, 2],
+    )
 
 
 def _attitude(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.DataFrame:
@@ -207,9 +212,14 @@ def _tilt_max(ulog: Any) -> tuple[float, str]:
 
 
 def _pilot(
-    path: Path, data: Data, topic: str, ulog: Any, log: FlightLog, ts: str,
+    path: Path,
+    data: Data,
+    topic: str,
+    ulog: Any,
+    log: FlightLog,
+    ts: str,
     attitude: Data | None,
-) -> pd.DataFrame:  # fmt: skip
+) -> pd.DataFrame:
     new = "roll" in data
     keys = ("roll", "pitch", "yaw", "throttle") if new else ("y", "x", "r", "z")
     if any(k not in data for k in keys):
@@ -232,9 +242,16 @@ def _pilot(
         f"-stick_pitch * {tilt_deg:g} deg ({source}), yaw held at the vehicle's, NED/FRD -> ENU/FLU"
     )
     return make_stream(
-        t, q_usr_w=q[:, 0], q_usr_x=q[:, 1], q_usr_y=q[:, 2], q_usr_z=q[:, 3],
-        stick_roll=roll_s, stick_pitch=pitch_s, stick_yaw=yaw_s, throttle=thr,
-    )  # fmt: skip
+        t,
+        q_usr_w=q[:, 0],
+        q_usr_x=q[:, 1],
+        q_usr_y=q[:, 2],
+        q_usr_z=q[:, 3],
+        stick_roll=roll_s,
+        stick_pitch=pitch_s,
+        stick_yaw=yaw_s,
+        throttle=thr,
+    )
 
 
 def _utc_offset_us(ulog: Any) -> float | None:
@@ -306,9 +323,14 @@ class UlogImporter:
         return log
 
     def _build(
-        self, path: Path, ulog: Any, found: dict[str, Data], chosen: dict[str, str],
-        log: FlightLog, ts: str,
-    ) -> None:  # fmt: skip
+        self,
+        path: Path,
+        ulog: Any,
+        found: dict[str, Data],
+        chosen: dict[str, str],
+        log: FlightLog,
+        ts: str,
+    ) -> None:
         if "imu" in found:
             log.streams["imu"] = _imu(path, found["imu"], chosen["imu"], log, ts)
         else:

@@ -39,24 +39,38 @@ def _px4_style(tmp: Path) -> tuple[Path, Path, dict[str, np.ndarray]]:
     rng = np.random.default_rng(7)
     n = 400
     t_ms = 1000.0 + np.arange(n) * 5.0  # 200 Hz in ms, starting at 1 s
-    r_ned_frd = Rotation.from_euler("ZYX", np.column_stack([
-        np.linspace(0, 2, n), 0.3 * np.sin(np.arange(n) / 40), 0.2 * np.cos(np.arange(n) / 30)
-    ]))  # fmt: skip
+    r_ned_frd = Rotation.from_euler(
+        "ZYX",
+        np.column_stack(
+            [np.linspace(0, 2, n), 0.3 * np.sin(np.arange(n) / 40), 0.2 * np.cos(np.arange(n) / 30)]
+        ),
+    )
     f_frd = r_ned_frd.inv().apply([0.0, 0.0, -STANDARD_GRAVITY])  # specific force at rest, FRD
     w_frd = rng.normal(size=(n, 3))
     q = r_ned_frd.as_quat()  # xyzw
-    imu = pd.DataFrame({
-        "stamp_ms": t_ms, "ay_g": -f_frd[:, 1] / STANDARD_GRAVITY,
-        "ax_g": f_frd[:, 0] / STANDARD_GRAVITY, "az_g": f_frd[:, 2] / STANDARD_GRAVITY,
-        "p": np.degrees(w_frd[:, 0]), "q": np.degrees(w_frd[:, 1]), "r": np.degrees(w_frd[:, 2]),
-        " qx": q[:, 0], "qy": q[:, 1], "qz": q[:, 2], "qw": q[:, 3],
-    })  # fmt: skip
+    imu = pd.DataFrame(
+        {
+            "stamp_ms": t_ms,
+            "ay_g": -f_frd[:, 1] / STANDARD_GRAVITY,
+            "ax_g": f_frd[:, 0] / STANDARD_GRAVITY,
+            "az_g": f_frd[:, 2] / STANDARD_GRAVITY,
+            "p": np.degrees(w_frd[:, 0]),
+            "q": np.degrees(w_frd[:, 1]),
+            "r": np.degrees(w_frd[:, 2]),
+            " qx": q[:, 0],
+            "qy": q[:, 1],
+            "qz": q[:, 2],
+            "qw": q[:, 3],
+        }
+    )
     csv = tmp / "imu.csv"
     imu.to_csv(csv, index=False)
     t_b = np.arange(0.9, 3.0, 0.1)  # [s] on the same clock, starts before the IMU
     down = -(5.0 + t_b)  # NED down coordinate: 5.9..7.9 m up
     (tmp / "data").mkdir()
-    pd.DataFrame({"time_s": t_b, "Down_cm": down * 100.0}).to_csv(tmp / "data" / "baro.csv", index=False)
+    pd.DataFrame({"time_s": t_b, "Down_cm": down * 100.0}).to_csv(
+        tmp / "data" / "baro.csv", index=False
+    )
     mapping = tmp / "px4.toml"
     mapping.write_text(
         """
@@ -103,11 +117,22 @@ def test_mapped_px4_style_csv(tmp_path: Path) -> None:
     want = truth["r_enu_flu"][:, [3, 0, 1, 2]]
     assert np.allclose(np.abs(np.sum(q * want, axis=1)), 1.0, atol=1e-9)
     # physical: the specific force turned into the world is +g up
-    assert np.allclose(rotate_vectors(q, imu[["acc_x", "acc_y", "acc_z"]]), [0, 0, STANDARD_GRAVITY])
+    assert np.allclose(
+        rotate_vectors(q, imu[["acc_x", "acc_y", "acc_z"]]), [0, 0, STANDARD_GRAVITY]
+    )
     assert np.allclose(alt["z"], truth["z"])
     conv = "\n".join(log.metadata.conversions)
-    for text in ("g -> m/s^2", "deg/s -> rad/s", "FRD -> FLU", "xyzw -> wxyz", "NED <- FRD",
-                 "'ay_g' negated", "[ms] -> s", "from baro.csv", "altitude.z: -value [cm]"):  # fmt: skip
+    for text in (
+        "g -> m/s^2",
+        "deg/s -> rad/s",
+        "FRD -> FLU",
+        "xyzw -> wxyz",
+        "NED <- FRD",
+        "'ay_g' negated",
+        "[ms] -> s",
+        "from baro.csv",
+        "altitude.z: -value [cm]",
+    ):
         assert text in conv
     assert log.metadata.warnings == []
     assert log.metadata.topic_map["imu"].startswith("imu.csv: ax_g, -ay_g, az_g")
@@ -124,6 +149,9 @@ def _simple(tmp: Path, rows: str, map_extra: str = "") -> tuple[Path, Path]:
     return csv, mapping
 
 
+IMU_TABLE = (
+    '[imu]\nacc = { columns = ["ax", "ay", "az"] }\ngyro = { columns = ["gx", "gy", "gz"] }\n'
+)
 GOOD = "".join(f"{i * 0.01:.2f},0,0,9.81,0,0,0\n" for i in range(6))
 
 
@@ -134,14 +162,16 @@ def test_nan_rows_are_dropped_with_a_count(tmp_path: Path) -> None:
     csv, mapping = _simple(tmp_path, "\n".join(rows) + "\n")
     log = _read(csv, mapping)
     assert len(log["imu"]) == 4
-    assert any("2 row(s) of log.csv with NaN" in w and "data row 3" in w for w in log.metadata.warnings)
+    assert any(
+        "2 row(s) of log.csv with NaN" in w and "data row 3" in w for w in log.metadata.warnings
+    )
 
 
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda r: r[:3] + [r[2]] + r[4:], "duplicate timestamp at data row 4"),
-        (lambda r: r[:3] + [r[1]] + r[4:], "decreasing timestamp at data row 4"),
+        (lambda r: [*r[:3], r[2], *r[4:]], "duplicate timestamp at data row 4"),
+        (lambda r: [*r[:3], r[1], *r[4:]], "decreasing timestamp at data row 4"),
     ],
 )
 def test_bad_timestamps_name_the_row(tmp_path: Path, edit: object, message: str) -> None:
@@ -164,17 +194,24 @@ def test_duplicate_policy(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("map_text", "message"),
     [
-        ('[imu]\nacc = { columns = ["ax", "ay", "az"] }\ngyro = { columns = ["gx", "gy", "gz"] }\n'
-         "accel_bias = 1\n", "unknown key 'imu.accel_bias'"),
-        ('[imu]\nacc = { columns = ["ax", "ay", "az"], units = "g" }\n', "unknown key 'imu.acc.units'"),
-        ('[imu]\nacc = { columns = ["ax", "ay", "az"], unit = "G" }\ngyro = { columns = ["gx", "gy", '
-         '"gz"] }\n', "unknown unit 'G'"),
+        (
+            IMU_TABLE + "accel_bias = 1\n",
+            "unknown key 'imu.accel_bias'",
+        ),
+        (
+            '[imu]\nacc = { columns = ["ax", "ay", "az"], units = "g" }\n',
+            "unknown key 'imu.acc.units'",
+        ),
+        (
+            IMU_TABLE.replace('"az"] }', '"az"], unit = "G" }'),
+            "unknown unit 'G'",
+        ),
         ('[imu]\nacc = { columns = ["ax", "ay", "az"] }\n', "needs gyro"),
         ("[attitude]\n", "no \\[imu\\] table"),
         ("[imu\n", "not a valid TOML map"),
         ('[imu]\nframe = "NWU"\nacc = { columns = ["ax", "ay", "az"] }\n', "unknown frame 'NWU'"),
     ],
-)  # fmt: skip
+)
 def test_map_errors_name_the_key(tmp_path: Path, map_text: str, message: str) -> None:
     csv, mapping = _simple(tmp_path, GOOD)
     mapping.write_text('[time]\ncolumn = "time"\n' + map_text)
@@ -186,12 +223,14 @@ def test_map_errors_name_the_key(tmp_path: Path, map_text: str, message: str) ->
 def test_missing_column_and_file_are_named(tmp_path: Path) -> None:
     csv, mapping = _simple(tmp_path, GOOD)
     mapping.write_text(mapping.read_text().replace('"gz"', '"Gyr_Z"'))
-    with pytest.raises(LogFormatError, match="missing column 'Gyr_Z' for imu.gyro") as err:
+    with pytest.raises(LogFormatError, match=r"missing column 'Gyr_Z' for imu.gyro") as err:
         _read(csv, mapping)
     assert str(csv) in str(err.value)
-    mapping.write_text(mapping.read_text() + '\n[altitude]\nfile = "nope.csv"\nz = { column = "h" }\n')
+    mapping.write_text(
+        mapping.read_text() + '\n[altitude]\nfile = "nope.csv"\nz = { column = "h" }\n'
+    )
     mapping.write_text(mapping.read_text().replace('"Gyr_Z"', '"gz"'))
-    with pytest.raises(LogFormatError, match="nope.csv: file named in the map not found"):
+    with pytest.raises(LogFormatError, match=r"nope.csv: file named in the map not found"):
         _read(csv, mapping)
 
 
@@ -203,18 +242,21 @@ CANON = "t,acc_x,acc_y,acc_z,gyro_x,gyro_y,gyro_z\n"
 def test_canonical_csv_bad_inputs(tmp_path: Path) -> None:
     p = tmp_path / "c.csv"
     p.write_text("t,acc_x,acc_y,acc_z,gyro_x,gyro_y\n0,0,0,9.8,0,0\n")
-    with pytest.raises(LogFormatError, match="missing required column.*gyro_z"):
+    with pytest.raises(LogFormatError, match=r"missing required column.*gyro_z"):
         open_log(p)
     p.write_text(CANON + "0,0,0,9.8,0,0,0\n0.01,0,,9.8,0,0,0\n0.02,0,0,9.8,0,0,0\n")
     log = open_log(p)
     assert len(log["imu"]) == 2 and any("1 row(s) with NaN" in w for w in log.metadata.warnings)
     # a NaN row before the bad one: the row named is still the file's 4th data row
     for rows, kind in (("0.01", "duplicate"), ("0.005", "decreasing")):
-        p.write_text(CANON + f"0,0,0,9.8,0,0,0\n0.01,0,,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n{rows},0,0,9.8,0,0,0\n")
+        p.write_text(
+            CANON
+            + f"0,0,0,9.8,0,0,0\n0.01,0,,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n{rows},0,0,9.8,0,0,0\n"
+        )
         with pytest.raises(LogFormatError, match=f"{kind} timestamp in column 't' at data row 4"):
             open_log(p)
     p.write_text(CANON)
-    with pytest.raises(LogFormatError, match="no data rows"):
+    with pytest.raises(LogFormatError, match=r"no data rows"):
         open_log(p)
 
 
@@ -223,13 +265,19 @@ def test_canonical_csv_bad_inputs(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("path", "n_imu", "n_gt", "z_range", "gyro_max"),
-    [("ansfl_vertical_path_1", 3901, 326, (7.7, 29.7), 2.28),
-     ("ansfl_vertical_path_7", 2796, 234, (1.0, 4.1), 2.46)],
-)  # fmt: skip
+    [
+        ("ansfl_vertical_path_1", 3901, 326, (7.7, 29.7), 2.28),
+        ("ansfl_vertical_path_7", 2796, 234, (1.0, 4.1), 2.46),
+    ],
+)
 def test_ansfl_through_the_shipped_map(
-    real_logs: Path, path: str, n_imu: int, n_gt: int, z_range: tuple[float, float],
+    real_logs: Path,
+    path: str,
+    n_imu: int,
+    n_gt: int,
+    z_range: tuple[float, float],
     gyro_max: float,
-) -> None:  # fmt: skip
+) -> None:
     folder = real_logs / path
     log = _read(folder / "IMU_1.csv", ANSFL_MAP)
     imu, att, alt = log["imu"], log["attitude"], log["altitude"]
@@ -262,8 +310,43 @@ def test_ansfl_through_the_shipped_map(
 def test_ansfl_path_7_duplicate_stamp(real_logs: Path, tmp_path: Path) -> None:
     folder = real_logs / "ansfl_vertical_path_7"
     log = _read(folder / "IMU_1.csv", ANSFL_MAP)
-    assert any("duplicate timestamp(s)" in w and "data row 2476" in w for w in log.metadata.warnings)
+    assert any(
+        "duplicate timestamp(s)" in w and "data row 2476" in w for w in log.metadata.warnings
+    )
     strict = tmp_path / "strict.toml"
     strict.write_text(ANSFL_MAP.read_text().replace('duplicates = "keep-first"', ""))
-    with pytest.raises(LogFormatError, match="duplicate timestamp at data row 2476"):
+    with pytest.raises(LogFormatError, match=r"duplicate timestamp at data row 2476"):
         _read(folder / "IMU_1.csv", strict)
+
+
+def test_epoch_times_in_two_units_with_an_offset(tmp_path: Path) -> None:
+    t0_ns = 1_700_000_000_123_456_789
+    n = 50
+    imu = pd.DataFrame({"stamp": t0_ns + np.arange(n) * 10_000_000})  # 100 Hz, ns since epoch
+    for c in ("ax", "ay", "gx", "gy", "gz"):
+        imu[c] = 0.0
+    imu["az"] = 9.81
+    imu.to_csv(tmp_path / "imu.csv", index=False)
+    # the range sensor's clock runs 0.25 s late: its stamps (us) need -0.25 s
+    rng = pd.DataFrame({"us": (t0_ns // 1000 + 250_000) + np.arange(5) * 100_000, "h": 1.5})
+    rng.to_csv(tmp_path / "range.csv", index=False)
+    mapping = tmp_path / "m.toml"
+    mapping.write_text(
+        '[time]\ncolumn = "stamp"\nunit = "ns"\nabsolute = true\n'
+        + IMU_TABLE
+        + '\n[altitude]\nfile = "range.csv"\nz = { column = "h" }\n'
+        + 'time = { column = "us", unit = "us", offset = -0.25 }\n'
+    )
+    log = _read(tmp_path / "imu.csv", mapping)
+    # the corrected range stamps start 789 ns before the IMU (us truncate the ns): t = 0 there
+    assert log.metadata.start_ns == t0_ns - 789  # every digit kept
+    assert log.metadata.extra["time_base"] == "Unix epoch"
+    assert np.allclose(log["imu"]["t"], 789e-9 + np.arange(n) * 0.01, atol=1e-12)
+    assert np.allclose(log["altitude"]["t"], np.arange(5) * 0.1, atol=1e-12)
+    assert any("[us] -> s, offset -0.25 s" in c for c in log.metadata.conversions)
+
+
+def test_text_in_a_mapped_column(tmp_path: Path) -> None:
+    csv, mapping = _simple(tmp_path, GOOD.replace("0.03,0,0,9.81", "0.03,0,oops,9.81"))
+    with pytest.raises(LogFormatError, match=r"column 'ay': non-numeric value at data row 4"):
+        _read(csv, mapping)

@@ -61,7 +61,7 @@ def test_sniff_by_magic(tmp_path: Path) -> None:
 def test_garbage_after_the_magic_is_a_format_error(tmp_path: Path) -> None:
     path = tmp_path / "noise.ulg"
     path.write_bytes(b"ULog\x01\x12\x35\x01" + np.random.default_rng(0).bytes(4000))
-    with pytest.raises(LogFormatError, match="noise.ulg"):
+    with pytest.raises(LogFormatError, match=r"noise.ulg"):
         open_log(path)
 
 
@@ -119,7 +119,9 @@ def test_test_ulg_details(real_logs: Path) -> None:
     assert log.duration == pytest.approx(8.94, abs=0.05)
     pilot = log["pilot"]
     assert pilot["throttle"].max() == pytest.approx(0.47, abs=0.01)
-    assert np.allclose(np.linalg.norm(pilot[["q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z"]], axis=1), 1)
+    assert np.allclose(
+        np.linalg.norm(pilot[["q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z"]], axis=1), 1
+    )
     assert any("Takeoff detected" in m for m in md.extra["messages"])
 
 
@@ -136,7 +138,7 @@ def test_sample_ulg_dropouts_and_dist_bottom(real_logs: Path) -> None:
 
 def test_named_topic_that_is_absent(real_logs: Path) -> None:
     opts = ImportOptions(topics={"attitude": "vehicle_attitude_groundtruth"}, progress=False)
-    with pytest.raises(MissingStreamError, match="vehicle_attitude_groundtruth.*not in the log"):
+    with pytest.raises(MissingStreamError, match=r"vehicle_attitude_groundtruth.*not in the log"):
         open_log(real_logs / "test.ulg", opts)
 
 

@@ -1,0 +1,154 @@
+"""Gravity self-test on synthetic logs with each kind of frame/unit mistake."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial.transform import Rotation
+
+from flightlog.errors import FlightlogError
+from flightlog.importers import ImportOptions, open_log
+from flightlog.sanity import gravity_self_test, still_mask
+from flightlog.types import FlightLog
+
+G = 9.81
+RATE = 100.0
+
+
+def _log(
+    acc: np.ndarray, gyro: np.ndarray, q: np.ndarray | None = None, seed: int = 0
+) -> FlightLog:
+    n = len(acc)
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / RATE
+    imu = pd.DataFrame({"t": t})
+    for k, a in enumerate("xyz"):
+        imu[f"acc_{a}"] = acc[:, k] + rng.normal(0, 0.02 * np.abs(acc).max() / G, n)
+    for k, a in enumerate("xyz"):
+        imu[f"gyro_{a}"] = gyro[:, k] + rng.normal(0, 0.002, n)
+    streams = {"imu": imu}
+    if q is not None:
+        streams["attitude"] = pd.DataFrame(
+            {"t": t, **{f"q_{a}": q[:, k] for k, a in enumerate("wxyz")}}
+        )
+    return FlightLog(streams=streams)
+
+
+def _rest(rot: Rotation, seconds: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A vehicle at rest with attitude ``rot``: specific force, zero rates, wxyz attitude."""
+    n = int(seconds * RATE)
+    acc = np.tile(rot.inv().apply([0.0, 0.0, G]), (n, 1))
+    q = np.tile(rot.as_quat()[[3, 0, 1, 2]], (n, 1))
+    return acc, np.zeros((n, 3)), q
+
+
+def _turning(seconds: float = 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Turned slowly by hand about a tilted axis at 1 rad/s (gravity only), with its attitude."""
+    n = int(seconds * RATE)
+    w = np.tile([0.6, 0.3, 0.74], (n, 1))
+    rots = Rotation.concatenate(
+        [Rotation.identity()] + [Rotation.from_rotvec(w[0] * i / RATE) for i in range(1, n)]
+    )
+    return rots.inv().apply([0.0, 0.0, G]), w, rots.as_quat()[:, [3, 0, 1, 2]]
+
+
+def _warnings(log: FlightLog) -> str:
+    return "\n".join(gravity_self_test(log).warnings)
+
+
+def test_right_frames_and_units_give_no_warning() -> None:
+    acc, gyro, q = _rest(Rotation.from_euler("xyz", [5, -8, 40], degrees=True))
+    res = gravity_self_test(_log(acc, gyro, q))
+    assert res.warnings == []
+    assert res.still_seconds == pytest.approx(2.0)
+    assert res.world_z == pytest.approx(G, abs=0.02)
+    assert res.tilt_disagreement_deg is not None and res.tilt_disagreement_deg < 1.0
+    assert _warnings(_log(acc, gyro)) == ""
+
+
+def test_ned_frd_accelerometer_without_attitude() -> None:
+    acc, gyro, _ = _rest(Rotation.identity())
+    text = _warnings(_log(acc * [1, -1, -1], gyro))
+    assert 'acc_z ≈ -9.8 on still segments: this looks like NED/FRD; use frame = "NED"' in text
+
+
+def test_ned_frd_accelerometer_with_attitude() -> None:
+    acc, gyro, q = _rest(Rotation.from_euler("z", 70, degrees=True))
+    text = _warnings(_log(acc * [1, -1, -1], gyro, q))
+    assert "world z ≈ -9.8" in text and 'use frame = "NED" in the map' in text
+
+
+def test_upside_down_is_not_a_frame_error() -> None:
+    acc, gyro, q = _rest(Rotation.from_euler("x", 180, degrees=True))
+    assert acc[0, 2] == pytest.approx(-G)
+    assert _warnings(_log(acc, gyro, q)) == ""
+    # without attitude: upright then inverted is a vehicle turned over, not NED
+    a2, g2, _ = _rest(Rotation.identity())
+    assert _warnings(_log(np.vstack([a2, acc]), np.vstack([g2, gyro]))) == ""
+
+
+def test_g_units() -> None:
+    acc, gyro, _ = _rest(Rotation.from_euler("y", 10, degrees=True))
+    res = gravity_self_test(_log(acc / G, gyro))
+    assert res.acc_norm == pytest.approx(1.0, abs=0.01)
+    assert 'set acc unit = "g"' in "\n".join(res.warnings)
+    assert 'unit = "mg"' in _warnings(_log(acc / G * 1000.0, gyro))
+
+
+def test_deg_per_s_gyro_against_the_attitude() -> None:
+    acc, gyro, q = _turning()
+    assert _warnings(_log(acc, gyro, q)) == ""
+    res = gravity_self_test(_log(acc, np.degrees(gyro), q))
+    assert res.gyro_to_attitude_rate == pytest.approx(57.3, rel=0.02)
+    assert 'it looks like deg/s; set gyro unit = "deg/s"' in "\n".join(res.warnings)
+
+
+def test_deg_per_s_gyro_without_attitude() -> None:
+    acc, gyro, _ = _turning()
+    gyro = gyro * 2.0  # 2.1 rad/s = 120 deg/s: a quiet log in deg/s goes unnoticed, this not
+    assert _warnings(_log(acc, gyro)) == ""
+    assert 'set gyro unit = "deg/s"' in _warnings(_log(acc, np.degrees(gyro)))
+
+
+def test_quaternion_order_mistake() -> None:
+    acc, gyro, q = _rest(Rotation.from_euler("ZYX", [30, 35, -20], degrees=True))
+    text = _warnings(_log(acc, gyro, q[:, [1, 2, 3, 0]]))  # xyzw read as wxyz
+    assert "attitude and accelerometer disagree" in text and "xyzw/wxyz" in text
+
+
+def test_still_mask_needs_half_a_second_of_quiet() -> None:
+    acc, gyro, _ = _rest(Rotation.identity(), 3.0)
+    acc[120:140] += [3.0, 0.0, 0.0]  # a knock inside the third window
+    mask = still_mask(_log(acc, gyro)["imu"])
+    assert mask[:100].all() and not mask[100:150].any() and mask[150:].all()
+
+
+def test_open_log_runs_the_self_test(tmp_path: Path) -> None:
+    acc, gyro, _ = _rest(Rotation.identity())
+    csv = tmp_path / "g.csv"
+    _log(acc / G, gyro)["imu"].to_csv(csv, index=False)
+    log = open_log(csv, ImportOptions(progress=False))
+    assert any(w.startswith("gravity self-test: |a| ≈ 1.00") for w in log.metadata.warnings)
+    assert log.metadata.extra["gravity_self_test"]["acc_norm"] == pytest.approx(1.0, abs=0.01)
+    # the fix it names works: the same file through a map with unit = "g"
+    mapping = tmp_path / "m.toml"
+    mapping.write_text(
+        '[imu]\nacc = { columns = ["acc_x", "acc_y", "acc_z"], unit = "g" }\n'
+        'gyro = { columns = ["gyro_x", "gyro_y", "gyro_z"] }\n'
+    )
+    fixed = open_log(csv, ImportOptions(mapping=mapping, progress=False))
+    assert not any("gravity self-test" in w for w in fixed.metadata.warnings)
+
+
+def test_real_ardrone_bag_passes(real_logs: Path) -> None:
+    try:
+        log = open_log(real_logs / "ardrone_imu.bag", ImportOptions(progress=False))
+    except FlightlogError as err:  # the ROS 1 importer is another module
+        pytest.skip(f"ROS 1 importer not available: {err}")
+    res = log.metadata.extra["gravity_self_test"]
+    assert res["warnings"] == []
+    assert res["still_seconds"] > 20.0  # it lies still for long stretches, upright and inverted
+    assert res["gyro_to_attitude_rate"] == pytest.approx(1.0, abs=0.1)
