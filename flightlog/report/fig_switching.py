@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -21,6 +22,7 @@ from matplotlib.lines import Line2D
 from controller import Trace
 from controller.params import G, Gains
 from flightlog.report.context import ReportContext
+from flightlog.report.metrics import first_fall_after
 from flightlog.report.style import (
     FIGSIZE_WIDE,
     SIGNAL,
@@ -43,6 +45,19 @@ def thresholds(trace: Trace) -> tuple[float, float]:
     )
 
 
+SPARSE_SAMPLES = 400
+"""A zoomed window with fewer samples than this shows each sample as a dot."""
+
+
+def _sample_markers(trace: Trace, span: tuple[float, float] | None) -> dict[str, Any]:
+    """Dots at the samples when a zoomed window holds few of them (a 50 Hz IMU, say)."""
+    if span is None:
+        return {}
+    t = trace.time
+    n = int(np.count_nonzero((t >= span[0]) & (t <= span[1])))
+    return {"marker": ".", "ms": 4.0} if n < SPARSE_SAMPLES else {}
+
+
 def _in_g(x: float) -> str:
     return f"{x / G:.3g} g"
 
@@ -51,7 +66,14 @@ def _acc_panel(ctx: ReportContext, ax: Axes, span: tuple[float, float] | None) -
     """Draw |a| and its thresholds on ``ax``; return the threshold legend handles."""
     for k, run in enumerate(ctx.runs):
         ctx.line(
-            ax, k, run.trace["acc_norm"], colour=SIGNAL["acc_norm"], label="‖a‖", lw=1.0, span=span
+            ax,
+            k,
+            run.trace["acc_norm"],
+            colour=SIGNAL["acc_norm"],
+            label="‖a‖",
+            lw=1.0,
+            span=span,
+            **_sample_markers(run.trace, span),
         )
     handles: list[Any] = []
     seen: set[tuple[float, float]] = set()
@@ -94,7 +116,13 @@ def _gamma_panels(
             top, k, tr["gamma_mu"], colour=SIGNAL["gamma_mu"], label="γ_μ motors (46)", span=span
         )
         ctx.line(
-            top, k, tr["gamma_a"], colour=SIGNAL["gamma_a"], label="γ_a free fall (35)", span=span
+            top,
+            k,
+            tr["gamma_a"],
+            colour=SIGNAL["gamma_a"],
+            label="γ_a free fall (35)",
+            span=span,
+            **_sample_markers(tr, span),
         )
         ctx.line(
             top,
@@ -132,7 +160,10 @@ def _gamma_panels(
 
 
 def _legend_handles(
-    ctx: ReportContext, axes: Sequence[Axes], extra: Sequence[Any] = ()
+    ctx: ReportContext,
+    axes: Sequence[Axes],
+    extra: Sequence[Any] = (),
+    span: tuple[float, float] | None = None,
 ) -> list[Any]:
     """Signal entries of ``axes`` (deduplicated), ``extra``, run styles, then events."""
     handles: list[Any] = []
@@ -142,7 +173,8 @@ def _legend_handles(
             if lab not in labels:
                 labels.add(lab)
                 handles.append(h)
-    return handles + list(extra) + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels)
+    marks = ctx.marks if span is None else [m for m in ctx.marks if span[0] <= m.t <= span[1]]
+    return handles + list(extra) + run_handles(ctx.labels) + event_handles(marks, ctx.labels)
 
 
 def acceleration(ctx: ReportContext) -> Figure:
@@ -168,15 +200,15 @@ def switching(ctx: ReportContext) -> Figure:
 def focus_window(trace: Trace) -> tuple[float, float] | None:
     """The time window [s] of the first deployment's free fall, or None without one.
 
-    The first free fall that starts after the first launch (else the longest),
-    widened to include that launch and, when it comes within 3 s, the recovery.
+    The first free fall of at least :data:`~flightlog.report.metrics.MIN_FALL`
+    that starts after the first launch (else the longest), widened to include a launch up to 3 s
+    before it and a recovery up to 3 s after it.
     """
     ev = trace.events
     if not ev.free_falls:
         return None
-    falls = list(ev.free_falls)
-    after = [iv for iv in falls if ev.t_launch is not None and iv[0] >= ev.t_launch]
-    a, b = after[0] if after else max(falls, key=lambda iv: iv[1] - iv[0])
+    first = first_fall_after(trace, ev.t_launch)
+    a, b = first if first is not None else max(ev.free_falls, key=lambda iv: iv[1] - iv[0])
     lo, hi = a, b
     launches = [t for t in ev.launches if a - 3.0 <= t <= a]
     if launches:
@@ -217,7 +249,7 @@ def free_fall_zoom(ctx: ReportContext) -> Figure:
     ctx.decorate([acc, gam], letters_on=[acc], span=span)
     for k, run in enumerate(ctx.runs):
         _mark_durations(acc, run.trace, span, 0.72 - 0.1 * k)
-    legend_above(fig, _legend_handles(ctx, [acc, gam], handles), ncols=3)
+    legend_above(fig, _legend_handles(ctx, [acc, gam], handles, span), ncols=3)
     return fig
 
 

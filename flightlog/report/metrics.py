@@ -56,10 +56,16 @@ def _norm(tr: Trace, prefix: str) -> FloatArray:
     return np.sqrt(sum(tr[f"{prefix}_{c}"] ** 2 for c in "xyz"))
 
 
-def _first_fall_after(tr: Trace, t: float | None) -> tuple[float, float] | None:
+MIN_FALL = 0.1
+"""Free falls shorter than this [s] (one low sample at an impact or a catch) are not taken
+as a deployment's free fall (they still count among the intervals)."""
+
+
+def first_fall_after(tr: Trace, t: float | None) -> tuple[float, float] | None:
+    """The first free fall of at least :data:`MIN_FALL` starting at or after ``t``."""
     if t is None:
         return None
-    return next(((a, b) for a, b in tr.events.free_falls if a >= t), None)
+    return next(((a, b) for a, b in tr.events.free_falls if a >= t and b - a >= MIN_FALL), None)
 
 
 def _saturation(tr: Trace) -> tuple[float | None, float | None]:
@@ -90,7 +96,7 @@ def run_metrics(trace: Trace) -> list[Metric]:
     tr, ev = trace, trace.events
     t = tr.time
     dt = np.diff(t)
-    fall = _first_fall_after(tr, ev.t_launch)
+    fall = first_fall_after(tr, ev.t_launch)
     durations = [b - a for a, b in ev.free_falls]
     t_rec = ev.t_recovered
     rotor_sat, thrust_sat = _saturation(tr)
@@ -110,13 +116,13 @@ def run_metrics(trace: Trace) -> list[Metric]:
         Metric("free_falls", "free-fall intervals (b)", len(ev.free_falls)),
         Metric(
             "t_free_fall",
-            "first free fall after launch: start",
+            "first free fall (≥ 0.1 s) after launch: start",
             None if fall is None else fall[0],
             "s",
         ),
         Metric(
             "free_fall_duration",
-            "first free fall after launch: duration",
+            "first free fall (≥ 0.1 s) after launch: duration",
             None if fall is None else fall[1] - fall[0],
             "s",
         ),

@@ -210,7 +210,7 @@ def event_handles(marks: Sequence[EventMark], labels: Sequence[str]) -> list[Any
         Patch(color=SIGNAL["gamma_a"], alpha=0.2, lw=0, label="free fall interval")
     ]
     seen: set[tuple[str, int]] = set()
-    for m in marks:
+    for m in sorted(marks, key=lambda m: (m.run, m.letter)):
         key = (m.letter[0], m.run)
         if key in seen:
             continue

@@ -1,0 +1,261 @@
+"""Figure reports: files, self-contained page, event markers, atomic output, comparisons."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.collections import LineCollection
+
+from controller import Trace
+from flightlog.errors import OutputError
+from flightlog.replay import replay
+from flightlog.report import (
+    FIGURES,
+    ReportContext,
+    Run,
+    Trajectory,
+    fig_switching,
+    fig_trajectory,
+    write_report,
+)
+from flightlog.report import build as report_build
+from flightlog.report.decimate import envelope
+from flightlog.report.metrics import run_metrics
+from flightlog.synthetic import synthetic_throw
+
+ALWAYS = (
+    "acceleration",
+    "switching",
+    "references",
+    "attitude",
+    "euler",
+    "rates_error",
+    "actuation",
+)
+
+
+def _trace(tmp: Path, name: str = "throw.csv", with_altitude: bool = False, **kw: object) -> Trace:
+    df = synthetic_throw(rate=400.0, **kw)  # type: ignore[arg-type]
+    if with_altitude:
+        df["z"] = 1.0 + 0.2 * np.sin(df["t"])
+        df["z_dot"] = 0.2 * np.cos(df["t"])
+    path = tmp / name
+    df.to_csv(path, index=False)
+    return replay(path).trace
+
+
+@pytest.fixture(scope="module")
+def trace(tmp_path_factory: pytest.TempPathFactory) -> Trace:
+    return _trace(tmp_path_factory.mktemp("log"))
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory, trace: Trace) -> Path:
+    out = tmp_path_factory.mktemp("rep") / "report"
+    write_report([Run("paper", trace)], out)
+    return out
+
+
+def test_every_figure_is_written_as_png_and_svg(report: Path) -> None:
+    for name in (*ALWAYS, "free_fall_zoom"):
+        for ext in ("png", "svg"):
+            f = report / f"{name}.{ext}"
+            assert f.is_file() and f.stat().st_size > 1000, f
+    assert (report / "index.html").is_file()
+    assert {p.name for p in report.iterdir() if p.name.startswith(".")} == set()
+
+
+def test_figures_without_data_are_skipped_with_a_note(report: Path) -> None:
+    assert not (report / "altitude.png").exists()
+    assert not (report / "trajectory.png").exists()
+    page = (report / "index.html").read_text()
+    assert "the log has no altitude" in page
+    assert "no vehicle position" in page
+    figures = json.loads((report / "metrics.json").read_text())["figures"]
+    assert isinstance(figures["altitude"], str) and figures["acceleration"] == [
+        "acceleration.png",
+        "acceleration.svg",
+    ]
+
+
+def test_html_is_self_contained(report: Path) -> None:
+    page = (report / "index.html").read_text()
+    assert "http://" not in page and "https://" not in page
+    assert "<link" not in page and "<script" not in page and "@import" not in page
+    srcs = re.findall(r"src=['\"]([^'\"]*)", page)
+    assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
+    assert all(h.startswith("#") for h in re.findall(r"href=['\"]([^'\"]*)", page))
+    assert len(srcs) == sum(1 for _ in report.glob("*.png"))
+
+
+def test_html_shows_input_hash_parameters_and_metrics(report: Path, trace: Trace) -> None:
+    page = (report / "index.html").read_text()
+    assert trace.metadata["source_sha256"] in page
+    assert "throw.csv" in page
+    assert "gains.alpha_a" in page and "recovery time after launch" in page
+    data = json.loads((report / "metrics.json").read_text())
+    m = data["runs"][0]["metrics"]
+    assert m["recovery_after_launch"]["value"] == pytest.approx(
+        trace.events.t_recovered - trace.events.t_launch  # type: ignore[operator]
+    )
+
+
+def test_event_letters_and_lines_are_drawn(trace: Trace) -> None:
+    assert trace.events.launches and trace.events.free_falls and trace.events.recoveries
+    fig = fig_switching.switching(ReportContext((Run("paper", trace),)))
+    top = fig.axes[0]
+    letters = sorted(t.get_text() for t in top.texts)
+    assert letters == ["a", "b", "c"]
+    lines = [c for c in top.collections if isinstance(c, LineCollection)]
+    assert sum(len(c.get_segments()) for c in lines) == 3
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert any(t.startswith("a: tossing detected") for t in legend)
+    assert any(t.startswith("c: recovery achieved") for t in legend)
+
+
+def test_svg_carries_the_event_letters(report: Path) -> None:
+    svg = (report / "switching.svg").read_text()
+    assert "tossing detected" in svg and "recovery achieved" in svg
+
+
+def test_no_events_no_letters_and_no_zoom(tmp_path: Path) -> None:
+    t = np.arange(600) / 200.0
+    zero = np.zeros_like(t)
+    df = pd.DataFrame(
+        {
+            "t": t,
+            "acc_x": zero,
+            "acc_y": zero,
+            "acc_z": zero + 9.81,
+            "gyro_x": zero,
+            "gyro_y": zero,
+            "gyro_z": zero,
+            "q_w": zero + 1.0,
+            "q_x": zero,
+            "q_y": zero,
+            "q_z": zero,
+        }
+    )
+    df.to_csv(tmp_path / "rest.csv", index=False)
+    tr = replay(tmp_path / "rest.csv").trace
+    ctx = ReportContext((Run("rest", tr),))
+    assert ctx.marks == []
+    assert fig_switching.zoom_reason(ctx) is not None
+    fig = fig_switching.switching(ctx)
+    assert [t.get_text() for t in fig.axes[0].texts] == []
+
+
+def test_refuses_a_non_empty_directory_unless_forced(tmp_path: Path, trace: Trace) -> None:
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    with pytest.raises(OutputError, match="not empty"):
+        write_report([Run("paper", trace)], out)
+    assert (out / "keep.txt").read_text() == "mine"
+    write_report([Run("paper", trace)], out, force=True)
+    assert (out / "index.html").is_file() and not (out / "keep.txt").exists()
+
+
+def test_a_failure_mid_report_leaves_nothing_half_written(
+    tmp_path: Path, trace: Trace, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def boom(ctx: ReportContext) -> object:
+        raise RuntimeError("disk full")
+
+    failing = (*FIGURES[:3], dataclasses.replace(FIGURES[3], draw=boom), *FIGURES[4:])  # type: ignore[arg-type]
+    monkeypatch.setattr(report_build, "FIGURES", failing)
+    out = tmp_path / "rep"
+    with pytest.raises(RuntimeError, match="disk full"):
+        write_report([Run("paper", trace)], out)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []  # no temporary directory left behind
+    out.mkdir()
+    (out / "old.txt").write_text("previous report")
+    with pytest.raises(RuntimeError):
+        write_report([Run("paper", trace)], out, force=True)
+    assert [p.name for p in out.iterdir()] == ["old.txt"]
+
+
+def test_compare_overlays_both_runs(tmp_path: Path, trace: Trace) -> None:
+    other = _trace(tmp_path, "spin.csv", spin=(2.0, 0.0, 4.0))
+    out = tmp_path / "cmp"
+    write_report([Run("paper", trace), Run("robust", other)], out)
+    page = (out / "index.html").read_text()
+    assert page.count("<th>paper</th>") >= 2 and page.count("<th>robust</th>") >= 2
+    fig = fig_switching.switching(ReportContext((Run("paper", trace), Run("robust", other))))
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "paper" in legend and "robust" in legend
+    letters = {t.get_text() for t in fig.axes[0].texts}
+    assert {"a", "a′"} <= letters
+    styles = {line.get_linestyle() for line in fig.axes[0].lines}
+    assert {"-", "--"} <= styles
+
+
+def test_altitude_figure_when_the_log_has_altitude(tmp_path: Path) -> None:
+    tr = _trace(tmp_path, with_altitude=True)
+    out = tmp_path / "rep"
+    write_report([Run("alt", tr)], out)
+    assert (out / "altitude.png").is_file() and (out / "altitude.svg").is_file()
+
+
+def test_envelope_keeps_spikes_and_extremes() -> None:
+    t = np.arange(200_000) / 1000.0
+    y = np.sin(t)
+    y[123_457] = 50.0
+    y[5] = -40.0
+    y[1000:1100] = np.nan
+    td, yd = envelope(t, y, 500)
+    assert len(yd) <= 2 * 500 + 2
+    assert np.nanmax(yd) == 50.0 and np.nanmin(yd) == -40.0
+    assert np.all(np.diff(td) >= 0)
+    short_t, short_y = envelope(t[:100], y[:100], 500)
+    assert short_t is t[:100].base or len(short_y) == 100
+
+
+def test_long_traces_are_decimated_for_plotting(trace: Trace) -> None:
+    reps = 60
+    data = np.concatenate([trace.data] * reps)
+    dt = float(trace.time[-1] - trace.time[0]) + 1.0 / 400.0
+    data[:, 0] = np.concatenate([trace.time + k * dt for k in range(reps)])
+    long = Trace.from_array(data, trace.metadata)
+    fig = fig_switching.switching(ReportContext((Run("long", long),)))
+    assert len(long) > 100_000
+    assert max(len(line.get_xdata()) for line in fig.axes[0].lines) <= 2 * 1600 + 2  # type: ignore[arg-type]
+
+
+def test_trajectory_figure_from_position_and_attitude_arrays(trace: Trace) -> None:
+    t = trace.time
+    pos = np.stack([0.5 * t, 0.1 * t, 1.0 + np.sin(t)], axis=1)
+    traj = Trajectory(t, pos, trace.quaternion("q"))
+    ctx = ReportContext((Run("sim", trace, traj),))
+    assert fig_trajectory.trajectory_reason(ctx) is None
+    fig = fig_trajectory.trajectory(ctx)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "x east [m]" and ax.get_zlabel() == "z up [m]"  # type: ignore[attr-defined]
+    assert len(ax.collections) >= 3  # one quiver per body axis
+    R = fig_trajectory.rotation_matrices(np.array([[np.cos(0.5), 0, 0, np.sin(0.5)]]))
+    assert R[0] @ np.array([1.0, 0, 0]) == pytest.approx([np.cos(1.0), np.sin(1.0), 0.0])
+    with pytest.raises(ValueError, match="trajectory shapes"):
+        Trajectory(t, pos[:, :2], trace.quaternion("q"))
+
+
+def test_trajectory_is_drawn_in_the_report(tmp_path: Path, trace: Trace) -> None:
+    t = trace.time
+    pos = np.stack([0.3 * t, 0.0 * t, 1.0 + 0.1 * t], axis=1)
+    out = tmp_path / "rep"
+    write_report([Run("sim", trace, Trajectory(t, pos, trace.quaternion("q")))], out)
+    assert (out / "trajectory.png").is_file()
+
+
+def test_metrics_of_a_throw(trace: Trace) -> None:
+    m = {x.key: x for x in run_metrics(trace)}
+    assert m["launches"].value == 1
+    assert m["free_fall_duration"].value == pytest.approx(0.8, abs=0.02)
+    assert 0.0 <= m["rotor_saturation"].value <= 1.0  # type: ignore[operator]
+    assert m["z_max"].value is None and m["z_max"].text() == "—"
