@@ -85,7 +85,7 @@ class Hand:
     """
 
     t_grab: float = 4.0
-    t_lift: float = 1.0
+    t_lift: float = 2.0
     ground_yaw: float = 0.0
     hold_attitude: QuatT = (1.0, 0.0, 0.0, 0.0)
     t_push: float = 7.0

@@ -11,8 +11,12 @@ noise, clipped at ``gyro_range``.
 
 Altimeter: an ultrasonic range along body -z to the ground plane,
 ``r = z / cos(tilt)``, valid only while ``cos(tilt) >= cos(cone)`` and
-``range_min <= r <= range_max``; the filter receives ``r cos(tilt)`` with the
-estimated tilt.
+``r <= range_max``; the filter receives ``r cos(tilt)`` with the estimated
+tilt.  ``range_min`` (0.2 m on the AR.Drone) is *not* modelled as a blind zone:
+the AR.Drone firmware reports heights down to the ground (about 0 when
+landed), and the controller's landing reset (``z <= z_land = 0.1`` m) needs
+them; with a blind zone the filter, on the accelerometer alone, drifts after
+touchdown and the vehicle lifts off again.
 
 Kalman filter for ``(z, z_dot)`` (the paper's Fig. 15 filter; the paper does
 not print it, so this is our choice, documented): a constant-acceleration-input
@@ -102,9 +106,9 @@ def sonar_range(pp: Array, z: float, q: Quat) -> float:
     if cos_t < pp[X.PP_ALT_COS_CONE] or cos_t <= 0.0:
         return np.nan
     r = z / cos_t
-    if r < pp[X.PP_ALT_MIN] or r > pp[X.PP_ALT_MAX]:
+    if r > pp[X.PP_ALT_MAX]:
         return np.nan
-    return r
+    return max(r, 0.0)
 
 
 @jit

@@ -189,6 +189,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
     kf = np.empty(N_KF)
     ctr = np.zeros(1, dtype=np.uint64)
     acc_err = np.zeros(2)
+    sf_sum = np.zeros(4)  # specific force summed over the IMU period, and the count
     bias = draw_bias(sc, seed, ctr)
     t_rel = release_time(sc)
     from_log = sc[X.SC_FROM_LOG] != 0.0
@@ -231,10 +232,14 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
         else:
             sf = resting_specific_force(pp, x)
         q_true = _quat(x, X.X_Q)
-        if k % n_imu == 0:
-            acc, gyro = sample_imu(
-                pp, sc, sf, (x[X.X_W], x[X.X_W + 1], x[X.X_W + 2]), bias, seed, ctr
-            )
+        for i in range(3):
+            sf_sum[i] += sf[i]
+        sf_sum[3] += 1.0
+        if k % n_imu == 0:  # the IMU's anti-aliasing: the mean over its sample period
+            sf_mean = (sf_sum[0] / sf_sum[3], sf_sum[1] / sf_sum[3], sf_sum[2] / sf_sum[3])
+            w_now = (x[X.X_W], x[X.X_W + 1], x[X.X_W + 2])
+            acc, gyro = sample_imu(pp, sc, sf_mean, w_now, bias, seed, ctr)
+            sf_sum[:] = 0.0
         if k % n_alt == 0:
             r = sonar_range(pp, x[X.X_P + 2], q_true)
             if not math.isnan(r):
@@ -275,8 +280,13 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
             out[O.O_T_THRUST] = t
         rk4_step(pp, x, g, dt, MODE_FLIGHT if phase == X.PHASE_FLIGHT else MODE_MOTORS_ONLY, work)
         if phase == X.PHASE_FLIGHT:
+            v_before = (x[X.X_V], x[X.X_V + 1], x[X.X_V + 2])
             ph, speed = touchdown(sc, x)
             if ph != X.PHASE_FLIGHT:
+                # the ground's impulse as the accelerometer integrates it: -v / dt in one step
+                imp = rotate(qconj(_quat(x, X.X_Q)), v_before)
+                for i in range(3):
+                    sf_sum[i] -= imp[i] / dt
                 if math.isnan(out[O.O_T_CONTACT]):
                     out[O.O_T_CONTACT] = t + dt
                     out[O.O_IMPACT_SPEED] = speed

@@ -1,0 +1,174 @@
+"""Closed-loop simulation from Python: one throw with everything recorded, or a batch of outcomes.
+
+>>> from plant import load_scenario
+>>> from flightlog.sim import simulate
+>>> result = simulate(load_scenario("paper-test-1"))   # Table I, ardrone2, fl-air
+>>> result.outcome.recovered, result.trace.events.t_recovered
+(True, 8.395)
+
+The controller is :func:`controller.kernel.step_kernel`, the tick behind
+:class:`controller.DeploymentController` and open-loop replay; the plant is
+:mod:`plant`.  The controller's airframe is also the plant's unless
+``plant_airframe`` is given (a sweep perturbs the real vehicle, not what the
+controller believes about it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from controller import ControllerParams, Trace
+from controller import layout as L
+from controller.params import Airframe
+from flightlog.sim import kernel as K
+from flightlog.sim.outcome import N_OUT, O_N_TICKS, Outcome
+from plant import layout as X
+from plant.params import pack_airframe
+from plant.rng import vehicle_seeds
+from plant.scenario import Scenario
+
+FloatArray = npt.NDArray[np.float64]
+
+PLANT_COLUMNS: tuple[str, ...] = (
+    "x", "y", "z", "vx", "vy", "vz", "q_w", "q_x", "q_y", "q_z", "w_x", "w_y", "w_z",
+    "rotor_1", "rotor_2", "rotor_3", "rotor_4", "phase",
+    "acc_x", "acc_y", "acc_z", "q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z", "z_usr",
+    "sonar", "sf_x", "sf_y", "sf_z",
+)  # fmt: skip
+"""Names of the recorded plant row (:data:`flightlog.sim.kernel.N_REC` values per tick):
+true position [m], velocity [m/s], attitude, body rate [rad/s], rotor speeds
+[rad/s], phase (:mod:`plant.layout` ``PHASE_*``), then what the controller was
+fed besides the Trace's own columns (accelerometer sample [m/s^2], pilot
+references), the sonar sample [m] (NaN: no echo) and the true specific force."""
+assert len(PLANT_COLUMNS) == K.N_REC
+
+
+@dataclass
+class SimResult:
+    """One simulated throw: the controller's Trace, the plant's rows and the outcome.
+
+    Attributes
+    ----------
+    trace : every controller signal per tick (``metadata["mode"] = "closed-loop"``).
+    plant : ``(n_ticks, N_REC)`` recorded plant rows, named by :data:`PLANT_COLUMNS`.
+    outcome : what the throw came to.
+    scenario, params, seed : what was run.
+    """
+
+    trace: Trace
+    plant: FloatArray
+    outcome: Outcome
+    scenario: Scenario
+    params: ControllerParams
+    seed: int
+    airframe: Airframe = field(default_factory=Airframe)
+
+    def plant_frame(self) -> pd.DataFrame:
+        """The plant rows as a DataFrame, ``t`` first."""
+        df = pd.DataFrame(self.plant, columns=list(PLANT_COLUMNS))
+        df.insert(0, "t", self.trace.time)
+        return df
+
+    def __getitem__(self, name: str) -> FloatArray:
+        """A plant column by name (``"z"`` is the *true* height; the Trace has the filtered one)."""
+        return self.plant[:, PLANT_COLUMNS.index(name)]
+
+
+def _n_ticks(sc: FloatArray) -> int:
+    n_steps = round(sc[X.SC_DURATION] / sc[X.SC_DT])
+    return int(n_steps // int(sc[X.SC_N_CTRL]) + 1)
+
+
+def _metadata(
+    scenario: Scenario, params: ControllerParams, seed: int, plant: Airframe
+) -> dict[str, Any]:
+    return {
+        "mode": "closed-loop",
+        "scenario": scenario.to_mapping(),
+        "seed": seed,
+        "params": params.to_mapping(),
+        "plant_airframe": plant.name,
+        "scaling": params.actuator_scaling.name,
+        "variant": params.variant,
+    }
+
+
+def run_packed(
+    params: ControllerParams,
+    plant: Airframe,
+    sc: FloatArray,
+    seed: int,
+    overrides: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Run one packed scenario recording everything: ``(trace rows, plant rows, outcome)``."""
+    n = _n_ticks(sc)
+    rows = np.zeros((n, L.N_COLS))
+    rec = np.zeros((n, K.N_REC))
+    out = np.zeros(N_OUT)
+    ov = np.zeros((0, K.N_OV)) if overrides is None else np.ascontiguousarray(overrides)
+    s = vehicle_seeds(seed, [0])[0]
+    K.run_vehicle(params.pack(), pack_airframe(plant), sc, s, ov, rows, rec, out)
+    k = int(out[O_N_TICKS])
+    return rows[:k], rec[:k], out
+
+
+def simulate(
+    scenario: Scenario,
+    params: ControllerParams | None = None,
+    seed: int = 0,
+    plant_airframe: Airframe | None = None,
+) -> SimResult:
+    """Simulate one throw closed loop, recording every tick."""
+    params = params if params is not None else ControllerParams()
+    plant = plant_airframe if plant_airframe is not None else params.airframe
+    rows, rec, out = run_packed(params, plant, scenario.pack(plant), seed)
+    trace = Trace.from_array(rows, _metadata(scenario, params, seed, plant))
+    return SimResult(trace, rec, Outcome.from_vector(out), scenario, params, seed, plant)
+
+
+def _broadcast(x: Any, n: int) -> list[Any]:
+    if isinstance(x, Sequence) and not isinstance(x, str):
+        if len(x) != n:
+            raise ValueError(f"expected {n} entries, got {len(x)}")
+        return list(x)
+    return [x] * n
+
+
+def simulate_batch(
+    scenarios: Scenario | Sequence[Scenario],
+    params: ControllerParams | Sequence[ControllerParams] | None = None,
+    seed: int = 0,
+    indices: Sequence[int] | None = None,
+    plant_airframes: Airframe | Sequence[Airframe] | None = None,
+) -> FloatArray:
+    """Outcomes of N throws, run in parallel without per-tick records: ``(N, N_OUT)``.
+
+    Throw ``i`` draws its noise from ``SeedSequence([seed, indices[i]])`` (default
+    ``indices = range(N)``), so its outcome does not depend on the batch it is in.
+    Read a row with :meth:`Outcome.from_vector`.
+    """
+    given = (scenarios, params, plant_airframes, indices)
+    lengths = [len(x) for x in given if isinstance(x, Sequence)]
+    n = lengths[0] if lengths else 1
+    scs = _broadcast(scenarios, n)
+    ps = _broadcast(params if params is not None else ControllerParams(), n)
+    air = _broadcast(plant_airframes, n)
+    idx = list(indices) if indices is not None else list(range(n))
+    plants = [a if a is not None else p.airframe for a, p in zip(air, ps, strict=True)]
+    P = np.stack([p.pack() for p in ps])
+    PP = np.stack([pack_airframe(a) for a in plants])
+    SC = np.stack([s.pack(a) for s, a in zip(scs, plants, strict=True)])
+    out = np.zeros((n, N_OUT))
+    K.run_batch(P, PP, SC, vehicle_seeds(seed, idx), out)
+    return out
+
+
+def outcomes(table: FloatArray) -> list[Outcome]:
+    """Each row of :func:`simulate_batch`'s table as an :class:`Outcome`."""
+    return [Outcome.from_vector(row) for row in table]
