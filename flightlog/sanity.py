@@ -46,6 +46,8 @@ GYRO_STILL = 0.15
 GYRO_RANGE = 40.0
 """|gyro| above this [rad/s] is beyond a +-2000 deg/s MEMS gyro: probably deg/s."""
 DISAGREE_DEG = 25.0
+MAX_SAMPLES = 200_000
+"""Still samples and attitude intervals used at most (evenly thinned beyond; keeps imports fast)."""
 """Attitude-vs-accelerometer tilt disagreement on still segments that is reported [deg]."""
 
 
@@ -151,13 +153,14 @@ def _attitude_rate_ratio(log: FlightLog) -> float | None:
     # integral of the gyro (trapezoid) at the attitude times -> mean body rate per interval
     cum = np.vstack([np.zeros(3), np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t)[:, None], axis=0)])
     at = np.column_stack([np.interp(ta, t, cum[:, k]) for k in range(3)])
-    dt = np.diff(ta)
-    inside = (ta[:-1] >= t[0]) & (ta[1:] <= t[-1]) & (dt > 0) & (dt < 0.1)
-    rel = quat_multiply(q[:-1] * np.array([1.0, -1.0, -1.0, -1.0]), q[1:])
+    i = np.arange(0, len(ta) - 1, max(1, (len(ta) - 1) // MAX_SAMPLES))  # interval i: i -> i+1
+    dt = ta[i + 1] - ta[i]
+    inside = (ta[i] >= t[0]) & (ta[i + 1] <= t[-1]) & (dt > 0) & (dt < 0.1)
+    rel = quat_multiply(q[i] * np.array([1.0, -1.0, -1.0, -1.0]), q[i + 1])
     angle = 2.0 * np.arctan2(np.linalg.norm(rel[:, 1:], axis=1), np.abs(rel[:, 0]))
     with np.errstate(invalid="ignore", divide="ignore"):
         rate = angle / dt
-        gyro_rate = np.linalg.norm(np.diff(at, axis=0), axis=1) / dt
+        gyro_rate = np.linalg.norm(at[i + 1] - at[i], axis=1) / dt
     use = inside & (rate > 0.5) & np.isfinite(gyro_rate)
     if np.count_nonzero(use) < 5:
         return None
@@ -202,6 +205,9 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
     res.still_seconds = (
         float(len(np.unique(np.floor((t - float(imu["t"].iloc[0])) / WINDOW)))) * WINDOW
     )
+    if len(t) > MAX_SAMPLES:
+        keep = slice(None, None, len(t) // MAX_SAMPLES + 1)
+        t, acc = t[keep], acc[keep]
     if len(acc):
         n = float(np.median(np.linalg.norm(acc, axis=1)))
         res.acc_norm = n

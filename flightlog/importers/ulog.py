@@ -4,7 +4,9 @@ Streams and the PX4 topics they come from (instance 0 unless overridden):
 
 * ``imu`` <- ``sensor_combined``: ``gyro_rad[0..2]`` [rad/s] and
   ``accelerometer_m_s2[0..2]`` [m/s^2, specific force], body FRD -> FLU
-  (y and z negated).  ``accelerometer_clipping`` samples are reported.
+  (y and z negated), stamped with ``timestamp`` (``accelerometer_timestamp_relative``
+  is 0 in both real logs and is ignored).  ``accelerometer_clipping`` samples are
+  reported.
 * ``attitude`` <- ``vehicle_attitude``: ``q[0..3]`` (w, x, y, z; FRD body ->
   NED world) becomes ``q_enu_flu = Q_ENU_NED (x) q_ned_frd (x) Q_FRD_FLU``
   (:mod:`flightlog.frames`).

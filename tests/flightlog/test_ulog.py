@@ -150,3 +150,13 @@ def test_truncated_ulog_keeps_what_is_intact(real_logs: Path, tmp_path: Path) ->
     log = open_log(cut, ImportOptions(progress=False))
     assert 0 < len(log["imu"]) < 1737
     assert any("looks truncated" in w for w in log.metadata.warnings)
+
+
+def test_header_time_source_uses_timestamp_sample(real_logs: Path) -> None:
+    log_t = open_log(real_logs / "test.ulg", ImportOptions(progress=False))
+    hdr = open_log(real_logs / "test.ulg", ImportOptions(time_source="header", progress=False))
+    assert hdr.metadata.time_source == "header"
+    # vehicle_attitude has timestamp_sample (a little before publication); sensor_combined has not
+    lag = (log_t["attitude"]["t"] - hdr["attitude"]["t"]).to_numpy()
+    shift = float(log_t["imu"]["t"].iloc[0] - hdr["imu"]["t"].iloc[0])
+    assert np.all(lag - shift >= 0) and 0 < np.median(lag - shift) < 0.01
