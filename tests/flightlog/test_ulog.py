@@ -160,3 +160,28 @@ def test_header_time_source_uses_timestamp_sample(real_logs: Path) -> None:
     lag = (log_t["attitude"]["t"] - hdr["attitude"]["t"]).to_numpy()
     shift = float(log_t["imu"]["t"].iloc[0] - hdr["imu"]["t"].iloc[0])
     assert np.all(lag - shift >= 0) and 0 < np.median(lag - shift) < 0.01
+
+
+def test_pilot_reference_matches_px4_attitude_setpoint(real_logs: Path) -> None:
+    """Stabilised mode: PX4's own vehicle_attitude_setpoint is the sticks times MPC_MAN_TILT_MAX."""
+    from pyulog import ULog
+
+    from controller.quaternion import euler_zyx_array
+
+    path = real_logs / "test.ulg"
+    log = open_log(path, ImportOptions(progress=False))
+    sp = ULog(str(path), message_name_filter_list=["vehicle_attitude_setpoint"])
+    d = sp.get_dataset("vehicle_attitude_setpoint").data
+    t = d["timestamp"] * 1e-6 - log.metadata.extra["boot_time_at_t0_s"]
+    q_sp = ned_frd_to_enu_flu(np.column_stack([d[f"q_d[{i}]"] for i in range(4)]))
+    pilot = log["pilot"]
+    i = np.searchsorted(pilot["t"].to_numpy(), t, side="right") - 1
+    ok = i >= 0
+    q_usr = pilot[["q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z"]].to_numpy()[i[ok]]
+    roll_sp, pitch_sp, _ = np.degrees(euler_zyx_array(q_sp[ok])).T
+    roll, pitch, _ = np.degrees(euler_zyx_array(q_usr)).T
+    assert roll_sp.max() > 4.0  # the pilot rolled right by about 5 deg once
+    err = np.abs(roll - roll_sp)
+    assert np.median(err) < 0.01  # the same formula: equal whenever the sticks were current
+    assert err.max() < 1.5  # otherwise a stick sample late, or the landed (zero) setpoint
+    assert np.abs(pitch - pitch_sp).max() < 0.5
