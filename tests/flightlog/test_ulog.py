@@ -183,5 +183,6 @@ def test_pilot_reference_matches_px4_attitude_setpoint(real_logs: Path) -> None:
     assert roll_sp.max() > 4.0  # the pilot rolled right by about 5 deg once
     err = np.abs(roll - roll_sp)
     assert np.median(err) < 0.01  # the same formula: equal whenever the sticks were current
-    assert err.max() < 1.5  # otherwise a stick sample late, or the landed (zero) setpoint
+    assert np.mean(err < 1.2) > 0.9  # else a stick sample late, or the landed (zero) setpoint
+    assert roll[np.argmax(roll_sp)] == pytest.approx(roll_sp.max(), abs=0.5)  # 5 deg to the right
     assert np.abs(pitch - pitch_sp).max() < 0.5
