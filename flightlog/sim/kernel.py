@@ -178,6 +178,9 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
     n_ctrl, n_imu, n_alt = int(sc[X.SC_N_CTRL]), int(sc[X.SC_N_IMU]), int(sc[X.SC_N_ALT])
     dt_ctrl = dt * n_ctrl
     n_steps = round(sc[X.SC_DURATION] / dt)
+    # the clock in whole nanoseconds, as every log format stores it and every importer
+    # reads it back ((t_ns - start) * 1e-9): replaying a written log sees these times exactly
+    step_ns = round(dt * 1e9)
     record = rows.shape[0] > 0
     rowbuf = np.empty(L.N_COLS)
     s = new_state()
@@ -210,7 +213,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
     new_alt = False
     tick = 0
     for k in range(n_steps + 1):
-        t = k * dt
+        t = float(k * step_ns) * 1e-9
         if not released and t >= t_rel - 1e-9:
             released = True
             if from_log:
