@@ -142,15 +142,16 @@ def build_log(
     imu_sink: TopicSink | None = None
     for role in ROLES:
         cands = _ranked(role, sinks, plan)
-        if role == "attitude" and role not in plan.overrides and imu_sink is not None:
-            cands.append(imu_sink)
+        fallback = imu_sink if role == "attitude" and role not in plan.overrides else None
+        if fallback is not None:
+            cands.append(fallback)
         for sink in cands:
             rf = role_frame(role, sink, plan.joy)
             if rf is not None:
                 frames.append(rf)
                 if role == "imu":
                     imu_sink = sink
-                others = [c.topic for c in cands if c is not sink and c.kind != "imu"]
+                others = [c.topic for c in cands if c is not sink and c is not fallback]
                 if others and role not in plan.overrides:
                     meta.warnings.append(
                         f"{role}: using {sink.topic}; also found {', '.join(others)} "
