@@ -167,14 +167,16 @@ def build_log(
     start = min(int(t.min()) for t in times if len(t))
     log = FlightLog(metadata=meta)
     for rf, t in zip(frames, times, strict=True):
-        order = np.argsort(t, kind="stable")
-        if np.any(np.diff(t) < 0):
+        backwards = int(np.sum(np.diff(t) < 0))
+        df = rf.frame
+        if backwards:
+            order = np.argsort(t, kind="stable")
+            t, df = t[order], df.iloc[order].reset_index(drop=True)
             meta.warnings.append(
-                f"{rf.role}: {int(np.sum(np.diff(t) < 0))} sample(s) of {rf.topic} were out "
+                f"{rf.role}: {backwards} sample(s) of {rf.topic} were out "
                 "of time order and were sorted"
             )
-        df = rf.frame.iloc[order].reset_index(drop=True)
-        df.insert(0, "t", (t[order] - start).astype(np.float64) * 1e-9)
+        df.insert(0, "t", (t - start).astype(np.float64) * 1e-9)
         log.streams[rf.role] = df
         meta.topic_map[rf.role] = rf.source
         meta.conversions.extend(c for c in rf.conversions if c not in meta.conversions)

@@ -159,5 +159,8 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
         data = dict(col)
     if not keep.any():
         return None
+    if keep.all():  # the common case: no masked copies, the frame is built from the columns
+        frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in data.items()})
+        return RoleFrame(role, sink.topic, source, frame, log_ns, stamp_ns, conv, warn)
     frame = pd.DataFrame({k: np.asarray(v, np.float64)[keep] for k, v in data.items()})
     return RoleFrame(role, sink.topic, source, frame, log_ns[keep], stamp_ns[keep], conv, warn)

@@ -73,6 +73,20 @@ def _is_standard_ros2_imu(schema: Schema) -> bool:
     return bool(store.hash_rihs01(name) == ROS2_IMU_RIHS01)
 
 
+def summary_counts(path: Path) -> dict[int, int]:
+    """Per-channel message counts from an intact file's statistics (for preallocation), else {}."""
+    from mcap.reader import SeekingReader
+
+    try:
+        with path.open("rb") as fh:
+            summary = SeekingReader(fh).get_summary()
+    except (McapError, OSError, ValueError, struct.error, UnicodeDecodeError):
+        return {}  # no (readable) summary: a truncated file, or one written without
+    if summary is None or summary.statistics is None:
+        return {}
+    return dict(summary.statistics.channel_message_counts)
+
+
 def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, str | None] | None:
     """The first factory accepting ``(encoding, schema)``: (decoder, fast-Imu encoding or None)."""
     if schema is None:
@@ -157,6 +171,7 @@ class McapImporter:
         """Read every decodable channel, recovering what is intact in a damaged file."""
         plan = make_plan(path, options)
         reader = _Reader(path, plan)
+        reader.expected = summary_counts(path)
         size = path.stat().st_size
         try:
             with (
