@@ -249,7 +249,8 @@ class Scenario:
     sim: SimSettings = field(default_factory=SimSettings)
 
     def __post_init__(self) -> None:
-        _positive(self, "scenario", ("duration",))
+        if self.duration <= 0.0:
+            raise ParameterError("duration", f"must be > 0, got {self.duration!r}")
         if self.hand.t_release >= self.duration:
             raise ParameterError("duration", f"ends before the release at {self.hand.t_release} s")
 
