@@ -186,8 +186,12 @@ def test_batched_step_equals_single_vehicle() -> None:
     xs = np.zeros((n, X.N_X))
     for i in range(n):
         q = rng.normal(size=4)
-        xs[i] = _state(q=tuple(q / np.linalg.norm(q)), w=tuple(rng.normal(0, 5, 3)),
-                       v=tuple(rng.normal(0, 2, 3)), rotors=tuple(rng.uniform(0, 400, 4)))  # fmt: skip
+        xs[i] = _state(
+            q=tuple(q / np.linalg.norm(q)),
+            w=tuple(rng.normal(0, 5, 3)),
+            v=tuple(rng.normal(0, 2, 3)),
+            rotors=tuple(rng.uniform(0, 400, 4)),
+        )
     cmds = rng.uniform(0, 450, (n, 4))
     single = xs.copy()
     for i in range(n):

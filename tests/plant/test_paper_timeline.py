@@ -99,7 +99,7 @@ def test_paper_timeline(variant: str) -> None:
     assert n["z_d_max_after_handover"] == pytest.approx(z_min, abs=0.02)
     assert n["z_d_end"] == pytest.approx(0.5)
     lo, hi = n["z_true_hover"]
-    assert 0.4 < lo and hi < 0.6
+    assert lo > 0.4 and hi < 0.6
     # no ground contact before the pilot lands; then landed and reset (section VI)
     assert n["t_contact"] is not None and n["t_contact"] > n["t_land"]
     assert not n["crashed"] and o.landed and n["resets"] >= 1
@@ -107,7 +107,7 @@ def test_paper_timeline(variant: str) -> None:
 
 @pytest.mark.parametrize("variant", FAILING)
 def test_paper_law_as_written_tips_over_with_identity_q_usr(variant: str) -> None:
-    """The documented failure: q_d = -q_r once q's scalar part is negative (see module docstring)."""
+    """The documented failure: q_d = -q_r once q's scalar part is negative (module docstring)."""
     r = run(variant)
     print(f"\n{variant}: {timeline(r)}")
     tr = r.trace

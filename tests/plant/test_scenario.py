@@ -15,8 +15,18 @@ from controller.params import Airframe
 from plant import layout as X
 from plant.builtin import BUILTIN, load_scenario
 from plant.ground import lifts_off, touchdown
-from plant.hand import H_A, H_P, H_Q, H_V, H_W, N_H, hand_series, hand_specific_force, hand_state
-from plant.hand import pilot_reference
+from plant.hand import (
+    H_A,
+    H_P,
+    H_Q,
+    H_V,
+    H_W,
+    N_H,
+    hand_series,
+    hand_specific_force,
+    hand_state,
+    pilot_reference,
+)
 from plant.params import pack_airframe
 from plant.scenario import Hand, JoystickKey, Pilot, Scenario
 
@@ -133,13 +143,15 @@ def test_imu_reads_the_hands_specific_force() -> None:
     assert hand_specific_force(out) == pytest.approx((0.0, 0.0, G))
     hand_state(sc, 7.15, out)  # mid-push, level attitude: a + g e3 rotated into the body
     f = np.asarray(hand_specific_force(out))
-    assert np.linalg.norm(f) == pytest.approx(np.linalg.norm(out[H_A : H_A + 3] + (0, 0, G)))
+    assert np.linalg.norm(f) == pytest.approx(
+        np.linalg.norm(out[H_A : H_A + 3] + np.array([0.0, 0.0, G]))
+    )
     assert np.linalg.norm(f) > 2 * G  # above the launch threshold alpha_mu
 
 
 def test_pilot_landing_and_joystick() -> None:
-    s = Scenario(pilot=Pilot(z_usr=0.5, t_land=10.0, v_land=0.25,
-                             joystick=(JoystickKey(t=2.0), JoystickKey(t=4.0, yaw=math.pi / 2))))  # fmt: skip
+    keys = (JoystickKey(t=2.0), JoystickKey(t=4.0, yaw=math.pi / 2))
+    s = Scenario(pilot=Pilot(z_usr=0.5, t_land=10.0, v_land=0.25, joystick=keys))
     sc = s.pack(AIR)
     assert pilot_reference(sc, 9.0)[1] == 0.5
     assert pilot_reference(sc, 11.0)[1] == pytest.approx(0.25)

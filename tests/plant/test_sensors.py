@@ -114,7 +114,7 @@ def test_kalman_filter_predicts_free_fall_exactly() -> None:
 def test_random_streams_are_standard_and_independent_of_batch() -> None:
     seed = vehicle_seeds(5, [3])[0]
     u = np.array([uniform(seed, np.uint64(k)) for k in range(20000)])
-    assert 0.0 < u.min() and u.max() < 1.0
+    assert u.min() > 0.0 and u.max() < 1.0
     assert u.mean() == pytest.approx(0.5, abs=0.01)
     z = np.array([normal(seed, np.uint64(k)) for k in range(20000)])
     assert z.mean() == pytest.approx(0.0, abs=0.03)
