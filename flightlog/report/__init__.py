@@ -6,15 +6,16 @@
     write_report([Run("paper", trace)], "report/")            # flightlog report
     write_report([Run("paper", a), Run("robust", b)], "cmp/")  # flightlog compare
 
-The figure set mirrors the paper's Figs. 5-23 (see :data:`build.FIGURES`);
+The figure set mirrors the paper's Figs. 5-23 (see :data:`figures.FIGURES`);
 modules by topic: :mod:`.fig_switching` (detection), :mod:`.fig_attitude`
 (quaternions, Euler), :mod:`.fig_actuation` (altitude, rates, motors),
 :mod:`.fig_trajectory` (3-D path); :mod:`.metrics` and :mod:`.html` make the
 page, :mod:`.decimate` keeps long logs fast.
 """
 
-from flightlog.report.build import FIGURES, FigureSpec, ReportResult, write_report
+from flightlog.report.build import ReportResult, write_report
 from flightlog.report.context import ReportContext, Run, Trajectory, unique_labels
+from flightlog.report.figures import FIGURES, FigureSpec
 from flightlog.report.metrics import Metric, run_metrics
 
 __all__ = [

@@ -94,6 +94,7 @@ class ReportContext:
     t0: float = 0.0
     t1: float = 0.0
     marks: list[EventMark] = field(default_factory=list)
+    _decimated: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if not self.runs or len(self.runs) > 2:
@@ -130,32 +131,60 @@ class ReportContext:
             return False
         return all(np.array_equal(a[n], b[n], equal_nan=True) for n in names)
 
+    def decimated(self, run: int) -> tuple[FloatArray, FloatArray]:
+        """Run ``run``'s whole Trace decimated for drawing: times ``(M,)``, rows ``(M, ncol)``.
+
+        Computed once per run, in one pass over the Trace (see :mod:`.decimate`).
+        """
+        if run not in self._decimated:
+            tr = self.runs[run].trace
+            self._decimated[run] = envelope(tr.time, tr.data)
+        return self._decimated[run]
+
+    def quaternion(self, run: int, prefix: str) -> FloatArray:
+        """``(N, 4)`` contiguous quaternion ``prefix`` (``q``, ``q_d``, ...) of run ``run``."""
+        tr = self.runs[run].trace
+        i = tr.columns.index(f"{prefix}_w")
+        if tr.columns[i : i + 4] == tuple(f"{prefix}_{c}" for c in "wxyz"):
+            return np.ascontiguousarray(tr.data[:, i : i + 4])  # one pass over the rows
+        return tr.quaternion(prefix)
+
     def line(
         self,
         ax: Axes,
         run: int,
-        y: FloatArray,
+        y: str | FloatArray,
         *,
         colour: str,
         label: str | None = None,
         desired: bool = False,
         span: tuple[float, float] | None = None,
+        scale: float = 1.0,
         **kw: Any,
     ) -> None:
-        """Plot ``y`` of run ``run`` against its time, decimated, in the run's style.
+        """Plot ``y`` of run ``run``: a Trace column name, or an ``(N,)`` array on its ticks.
 
-        ``desired`` draws a reference signal (dashed); ``span`` restricts to a
-        time window [s] before decimating (for zoomed figures).
+        Decimated for drawing, in the run's line style; ``desired`` draws a
+        reference (dashed); ``span`` [s] restricts to a window first (zoomed
+        figures); ``scale`` multiplies the values (e.g. rad to degrees, > 0).
         """
-        t = self.runs[run].trace.time
-        if span is not None:
-            sl = window(t, *span)
-            t, y = t[sl], y[sl]
-        td, yd = envelope(t, y)
+        trace = self.runs[run].trace
+        if isinstance(y, str) and span is None:
+            td, rows = self.decimated(run)
+            yd = rows[:, trace.columns.index(y)]
+        else:
+            t = trace.time
+            values = trace[y] if isinstance(y, str) else y
+            if span is not None:
+                sl = window(t, *span)
+                t, values = t[sl], values[sl]
+            td, yd = envelope(t, values)
         styles = DESIRED_STYLES if desired else RUN_STYLES
         if self.compare and label is not None:
             label = f"{label} [{self.runs[run].label}]"
-        ax.plot(td, yd, color=colour, ls=styles[run], label=label, **kw)
+        ax.plot(
+            td, yd * scale if scale != 1.0 else yd, color=colour, ls=styles[run], label=label, **kw
+        )
 
     def decorate(
         self,

@@ -2,10 +2,14 @@
 
 A 10-minute log at 1 kHz has 600 000 samples per signal, far more than the
 pixel columns of a figure.  :func:`envelope` splits the samples into about
-``bins`` consecutive groups and keeps, from each, the sample with the smallest
-and the one with the largest value, in their time order.  Drawn as a line,
-the result covers exactly the pixels the full series would (every extreme,
-every single-sample spike), at a few thousand points.
+``bins`` consecutive groups and keeps, from each, its smallest and its largest
+value (NaN ignored), placed at the group's first and last time in the order
+the signal moves (rising groups minimum first, falling groups maximum first).
+Drawn as a line, the result covers the pixels the full series would, every
+extreme and single-sample spike included, at a few thousand points.
+
+It works on a whole ``(N, k)`` table at once with two reductions, so the
+Trace's 45 signals are decimated in one pass over its memory.
 """
 
 from __future__ import annotations
@@ -19,40 +23,40 @@ DEFAULT_BINS = 1600
 """Groups per line: about 1.5 per pixel column of an 1100 px wide figure."""
 
 
+def _groups(t: FloatArray, y: FloatArray, size: int) -> tuple[FloatArray, FloatArray]:
+    """Envelope of ``y`` (``(n, ...)``, ``n`` a multiple of ``size``) in groups of ``size``."""
+    m = len(y) // size
+    block = y.reshape(m, size, *y.shape[1:])
+    lo = np.fmin.reduce(block, axis=1)
+    hi = np.fmax.reduce(block, axis=1)
+    rising = ~(block[:, -1] < block[:, 0])
+    out = np.empty((2 * m, *y.shape[1:]))
+    out[0::2] = np.where(rising, lo, hi)
+    out[1::2] = np.where(rising, hi, lo)
+    tt = np.empty(2 * m)
+    tt[0::2] = t[0::size]
+    tt[1::2] = t[size - 1 :: size]
+    return tt, out
+
+
 def envelope(
     t: FloatArray, y: FloatArray, bins: int = DEFAULT_BINS
 ) -> tuple[FloatArray, FloatArray]:
-    """Decimate ``(t, y)`` (both ``(N,)``) to at most ``2 * bins`` points.
+    """Decimate ``(t, y)`` to at most ``2 * bins + 2`` rows; ``t`` (N,), ``y`` (N,) or (N, k).
 
-    Returns the input unchanged when it is already that short.  NaN samples
-    are ignored within a group; a group of only NaN yields NaN (a gap in the
-    line, as in the full series).
+    Returns the input unchanged when it is already that short.  A group of
+    only NaN gives NaN (a gap in the line, as in the full series).
     """
     n = len(y)
     if n <= 2 * bins or bins < 1:
         return t, y
     size = -(-n // bins)  # ceil
-    m = n // size  # full groups
-    full = y[: m * size].reshape(m, size)
-    imin = np.argmin(np.where(np.isnan(full), np.inf, full), axis=1)
-    imax = np.argmax(np.where(np.isnan(full), -np.inf, full), axis=1)
-    base = np.arange(m) * size
-    first = base + np.minimum(imin, imax)
-    second = base + np.maximum(imin, imax)
-    idx = np.empty(2 * m, dtype=np.int64)
-    idx[0::2] = first
-    idx[1::2] = second
-    if m * size < n:  # the remainder group
-        tail = np.arange(m * size, n)
-        yt = y[tail]
-        if np.isnan(yt).all():
-            extra = np.array([tail[0], tail[-1]])
-        else:
-            lo = int(tail[np.nanargmin(yt)])
-            hi = int(tail[np.nanargmax(yt)])
-            extra = np.array(sorted((lo, hi)))
-        idx = np.concatenate([idx, extra])
-    return t[idx], y[idx]
+    full = (n // size) * size
+    tt, out = _groups(t[:full], np.ascontiguousarray(y[:full]), size)
+    if full < n:  # the remainder, as one more group
+        t2, o2 = _groups(t[full:], np.ascontiguousarray(y[full:]), n - full)
+        tt, out = np.concatenate([tt, t2]), np.concatenate([out, o2])
+    return tt, out
 
 
 def window(t: FloatArray, t0: float, t1: float) -> slice:

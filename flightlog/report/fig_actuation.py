@@ -32,6 +32,7 @@ from flightlog.report.style import (
 )
 
 _LIMIT = "#7f7f7f"
+DEG = 180.0 / np.pi
 
 
 def _legend(ctx: ReportContext, fig: Figure, axes: list[Axes], ncols: int) -> None:
@@ -63,11 +64,10 @@ def altitude(ctx: ReportContext) -> Figure:
     """Fig. 15: altitude z with its reference z_d, and vertical speed."""
     fig = Figure(figsize=(10.0, 5.6), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)
-    for k, run in enumerate(ctx.runs):
-        tr = run.trace
-        ctx.line(top, k, tr["z"], colour=SIGNAL["z"], label="z altitude", lw=1.4)
-        ctx.line(top, k, tr["z_d"], colour=SIGNAL["z_d"], label="z_d reference (51)", desired=True)
-        ctx.line(bottom, k, tr["z_dot"], colour=SIGNAL["z_dot"], label="ż vertical speed", lw=1.3)
+    for k in range(len(ctx.runs)):
+        ctx.line(top, k, "z", colour=SIGNAL["z"], label="z altitude", lw=1.4)
+        ctx.line(top, k, "z_d", colour=SIGNAL["z_d"], label="z_d reference (51)", desired=True)
+        ctx.line(bottom, k, "z_dot", colour=SIGNAL["z_dot"], label="ż vertical speed", lw=1.3)
     top.set_ylabel("altitude [m]")
     bottom.set_ylabel("vertical speed [m/s]")
     bottom.axhline(0.0, color=_LIMIT, lw=0.8)
@@ -88,17 +88,19 @@ def rates_error(ctx: ReportContext) -> Figure:
             ctx.line(
                 top,
                 k,
-                np.degrees(ctx.runs[k].trace[f"gyro_{c}"]),
+                f"gyro_{c}",
+                scale=DEG,
                 colour=COMPONENT[c],
                 label=f"Ω_{c}",
                 lw=1.0,
             )
-    for k, run in enumerate(ctx.runs):
+    for k in range(len(ctx.runs)):
         for c in "xyz":
             ctx.line(
                 bottom,
                 k,
-                np.degrees(run.trace[f"err_{c}"]),
+                f"err_{c}",
+                scale=DEG,
                 colour=COMPONENT[c],
                 label=f"e_{c}",
                 lw=1.1,
@@ -130,15 +132,14 @@ def actuation(ctx: ReportContext) -> Figure:
     """Torque, total thrust, rotor thrusts and motor speeds."""
     fig = Figure(figsize=(10.0, 9.4), layout="constrained")
     tau_ax, F_ax, f_ax, w_ax = fig.subplots(4, 1, sharex=True)
-    for k, run in enumerate(ctx.runs):
-        tr = run.trace
+    for k in range(len(ctx.runs)):
         for c in "xyz":
-            ctx.line(tau_ax, k, tr[f"tau_{c}"], colour=COMPONENT[c], label=f"τ_{c}", lw=1.0)
-        ctx.line(F_ax, k, tr["F"], colour=SIGNAL["F"], label="F total thrust (8)", lw=1.2)
+            ctx.line(tau_ax, k, f"tau_{c}", colour=COMPONENT[c], label=f"τ_{c}", lw=1.0)
+        ctx.line(F_ax, k, "F", colour=SIGNAL["F"], label="F total thrust (8)", lw=1.2)
         for i in range(4):
             lw = MOTOR_WIDTHS[i]
-            ctx.line(f_ax, k, tr[f"f_{i + 1}"], colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
-            ctx.line(w_ax, k, tr[f"omega_{i + 1}"], colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
+            ctx.line(f_ax, k, f"f_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
+            ctx.line(w_ax, k, f"omega_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
     lim = limits(ctx.runs[0].trace)
     for name, y in (("F_min", lim["F_min"]), ("F_max", lim["F_max"])):
         F_ax.axhline(y, color=_LIMIT, lw=0.9, ls=(0, (4, 3)))

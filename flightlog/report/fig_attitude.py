@@ -65,9 +65,8 @@ def references(ctx: ReportContext) -> Figure:
         names = [f"{prefix}_{c}" for c in "wxyz"]
         runs = range(1) if ctx.same_signal(names) else range(len(ctx.runs))
         for k in runs:
-            q = ctx.runs[k].trace.quaternion(prefix)
-            for i, c in enumerate("wxyz"):
-                ctx.line(ax, k, q[:, i], colour=COMPONENT[c], lw=1.1)
+            for c in "wxyz":
+                ctx.line(ax, k, f"{prefix}_{c}", colour=COMPONENT[c], lw=1.1)
         _unit_axis(ax)
         ax.set_ylabel(f"{prefix} [-]")
         ax.set_title(title, loc="left", fontsize=10.5)
@@ -81,11 +80,11 @@ def attitude(ctx: ReportContext) -> Figure:
     fig = Figure(figsize=(10.0, 8.2), layout="constrained")
     axes = list(fig.subplots(4, 1, sharex=True))
     q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else range(len(ctx.runs))
-    for i, (ax, c) in enumerate(zip(axes, "wxyz", strict=True)):
+    for ax, c in zip(axes, "wxyz", strict=True):
         for k in q_runs:
-            ctx.line(ax, k, ctx.runs[k].trace.quaternion("q")[:, i], colour=COMPONENT[c], lw=1.4)
-        for k, run in enumerate(ctx.runs):
-            ctx.line(ax, k, run.trace[f"q_d_{c}"], colour=SIGNAL["desired"], desired=True, lw=1.1)
+            ctx.line(ax, k, f"q_{c}", colour=COMPONENT[c], lw=1.4)
+        for k in range(len(ctx.runs)):
+            ctx.line(ax, k, f"q_d_{c}", colour=SIGNAL["desired"], desired=True, lw=1.1)
         _unit_axis(ax)
         axis = "scalar part" if c == "w" else f"{c} axis"
         ax.set_ylabel(f"q{_SUB[c]} ({axis}) [-]", color=COMPONENT[c])
@@ -135,13 +134,9 @@ def euler(ctx: ReportContext) -> Figure:
     for col, unwrap in enumerate((False, True)):
         series: list[tuple[int, bool, np.ndarray[Any, Any]]] = []
         for k in q_runs:
-            series.append(
-                (k, False, np.degrees(euler_zyx_array(ctx.runs[k].trace.quaternion("q"), unwrap)))
-            )
-        for k, run in enumerate(ctx.runs):
-            series.append(
-                (k, True, np.degrees(euler_zyx_array(run.trace.quaternion("q_d"), unwrap)))
-            )
+            series.append((k, False, np.degrees(euler_zyx_array(ctx.quaternion(k, "q"), unwrap))))
+        for k in range(len(ctx.runs)):
+            series.append((k, True, np.degrees(euler_zyx_array(ctx.quaternion(k, "q_d"), unwrap))))
         for row, (name, c) in enumerate(_EULER):
             ax = grid[row, col]
             for k, desired, ang in series:

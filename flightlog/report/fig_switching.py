@@ -68,7 +68,7 @@ def _acc_panel(ctx: ReportContext, ax: Axes, span: tuple[float, float] | None) -
         ctx.line(
             ax,
             k,
-            run.trace["acc_norm"],
+            "acc_norm",
             colour=SIGNAL["acc_norm"],
             label="‖a‖",
             lw=1.0,
@@ -112,13 +112,11 @@ def _gamma_panels(
 ) -> None:
     for k, run in enumerate(ctx.runs):
         tr = run.trace
-        ctx.line(
-            top, k, tr["gamma_mu"], colour=SIGNAL["gamma_mu"], label="γ_μ motors (46)", span=span
-        )
+        ctx.line(top, k, "gamma_mu", colour=SIGNAL["gamma_mu"], label="γ_μ motors (46)", span=span)
         ctx.line(
             top,
             k,
-            tr["gamma_a"],
+            "gamma_a",
             colour=SIGNAL["gamma_a"],
             label="γ_a free fall (35)",
             span=span,
@@ -127,7 +125,7 @@ def _gamma_panels(
         ctx.line(
             top,
             k,
-            tr["gamma_R"],
+            "gamma_R",
             colour=SIGNAL["gamma_R"],
             label="γ_R handover (40)",
             span=span,
@@ -137,7 +135,7 @@ def _gamma_panels(
             ctx.line(
                 bottom,
                 k,
-                tr["gamma_theta"],
+                "gamma_theta",
                 colour=SIGNAL["gamma_theta"],
                 label="γ_θ attitude near level (38)",
                 span=span,
@@ -145,7 +143,7 @@ def _gamma_panels(
             ctx.line(
                 bottom,
                 k,
-                tr["gamma_Omega"],
+                "gamma_Omega",
                 colour=SIGNAL["gamma_Omega"],
                 label="γ_Ω rates low (39)",
                 span=span,

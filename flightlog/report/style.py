@@ -287,7 +287,8 @@ def save_figure(fig: Figure, directory: Path, name: str, formats: Sequence[str])
     try:
         for fmt in formats:
             path = directory / f"{name}.{fmt}"
-            fig.savefig(path, format=fmt, dpi=DPI, metadata=_metadata(fmt))
+            extra: dict[str, Any] = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
+            fig.savefig(path, format=fmt, dpi=DPI, metadata=_metadata(fmt), **extra)
             out.append(path)
             fig.set_layout_engine("none")  # laid out once: later formats reuse the positions
     finally:

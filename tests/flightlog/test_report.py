@@ -24,7 +24,7 @@ from flightlog.report import (
     fig_trajectory,
     write_report,
 )
-from flightlog.report import build as report_build
+from flightlog.report import figures as report_figures
 from flightlog.report.decimate import envelope
 from flightlog.report.metrics import run_metrics
 from flightlog.synthetic import synthetic_throw
@@ -169,7 +169,7 @@ def test_a_failure_mid_report_leaves_nothing_half_written(
         raise RuntimeError("disk full")
 
     failing = (*FIGURES[:3], dataclasses.replace(FIGURES[3], draw=boom), *FIGURES[4:])  # type: ignore[arg-type]
-    monkeypatch.setattr(report_build, "FIGURES", failing)
+    monkeypatch.setattr(report_figures, "FIGURES", failing)
     out = tmp_path / "rep"
     with pytest.raises(RuntimeError, match="disk full"):
         write_report([Run("paper", trace)], out)
@@ -215,7 +215,9 @@ def test_envelope_keeps_spikes_and_extremes() -> None:
     assert np.nanmax(yd) == 50.0 and np.nanmin(yd) == -40.0
     assert np.all(np.diff(td) >= 0)
     short_t, short_y = envelope(t[:100], y[:100], 500)
-    assert short_t is t[:100].base or len(short_y) == 100
+    assert len(short_t) == len(short_y) == 100  # short series are drawn as they are
+    _, table = envelope(t, np.stack([y, -y], axis=1), 500)
+    assert table.shape[1] == 2 and np.nanmin(table[:, 1]) == -50.0
 
 
 def test_long_traces_are_decimated_for_plotting(trace: Trace) -> None:
@@ -259,3 +261,14 @@ def test_metrics_of_a_throw(trace: Trace) -> None:
     assert m["free_fall_duration"].value == pytest.approx(0.8, abs=0.02)
     assert 0.0 <= m["rotor_saturation"].value <= 1.0  # type: ignore[operator]
     assert m["z_max"].value is None and m["z_max"].text() == "—"
+
+
+def test_parallel_workers_write_the_same_report(tmp_path: Path, trace: Trace) -> None:
+    one, two = tmp_path / "one", tmp_path / "two"
+    write_report([Run("paper", trace)], one, workers=1)
+    write_report([Run("paper", trace)], two, workers=2)
+    names = sorted(p.name for p in one.iterdir())
+    assert names == sorted(p.name for p in two.iterdir())
+    for name in names:
+        if name.endswith((".png", ".svg")):
+            assert (one / name).read_bytes() == (two / name).read_bytes(), name
