@@ -131,6 +131,14 @@ def _series_styles(rec: Any, rr: Any, groups: Sequence[str]) -> None:
         )
 
 
+def _columns(trace: Trace, names: Sequence[str]) -> FloatArray:
+    """``(N, len(names))`` C-contiguous copy of Trace columns: one pass over the rows."""
+    idx = [trace.columns.index(n) for n in names]
+    if idx == list(range(idx[0], idx[0] + len(idx))):  # adjacent columns: a slice
+        return np.ascontiguousarray(trace.data[:, idx[0] : idx[0] + len(idx)])
+    return np.ascontiguousarray(trace.data[:, idx])
+
+
 def _events(rec: Any, rr: Any, trace: Trace) -> None:
     ev = trace.events
     items = [(t, "a: tossing detected (γ_μ ≥ 0.5)") for t in ev.launches]
@@ -163,7 +171,7 @@ def export_rerun(
     out = Path(path)
     t = trace.time
     chosen = [g for g in (groups or SERIES) if g != "altitude" or np.isfinite(trace["z"]).any()]
-    q = trace.quaternion("q")
+    q = _columns(trace, ("q_x", "q_y", "q_z", "q_w"))  # rerun's order: xyzw
     position = trajectory.at(t) if trajectory is not None else np.zeros((len(t), 3))
     rec_id = str(trace.metadata.get("source_sha256") or "flightlog")
     with atomic_path(out) as tmp:
@@ -176,13 +184,10 @@ def export_rerun(
             rec.send_columns(
                 "world/vehicle",
                 indexes=[time_col],
-                columns=rr.Transform3D.columns(
-                    translation=position, quaternion=np.ascontiguousarray(q[:, [1, 2, 3, 0]])
-                ),
+                columns=rr.Transform3D.columns(translation=position, quaternion=q),
             )
             for group in chosen:
-                cols = SERIES[group][0]
-                values = np.stack([trace[c] for c in cols], axis=1)
+                values = _columns(trace, SERIES[group][0])
                 rec.send_columns(
                     f"signals/{group}",
                     indexes=[time_col],
