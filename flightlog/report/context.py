@@ -164,7 +164,8 @@ class ReportContext:
     ) -> None:
         """Plot ``y`` of run ``run``: a Trace column name, or an ``(N,)`` array on its ticks.
 
-        Decimated for drawing, in the run's line style; ``desired`` draws a
+        Decimated for drawing, in the run's line style (the legend names the
+        runs by style, so ``label`` is the signal's only); ``desired`` draws a
         reference (dashed); ``span`` [s] restricts to a window first (zoomed
         figures); ``scale`` multiplies the values (e.g. rad to degrees, > 0).
         """
@@ -180,8 +181,6 @@ class ReportContext:
                 t, values = t[sl], values[sl]
             td, yd = envelope(t, values)
         styles = DESIRED_STYLES if desired else RUN_STYLES
-        if self.compare and label is not None:
-            label = f"{label} [{self.runs[run].label}]"
         ax.plot(
             td, yd * scale if scale != 1.0 else yd, color=colour, ls=styles[run], label=label, **kw
         )

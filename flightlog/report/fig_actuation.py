@@ -41,10 +41,8 @@ def _legend(ctx: ReportContext, fig: Figure, axes: list[Axes], ncols: int) -> No
     seen: set[str] = set()
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            base = lab.split(" [")[0] if ctx.compare else lab
-            if base not in seen and isinstance(h, Line2D):
-                seen.add(base)
-                h = Line2D([], [], color=h.get_color(), ls="-", lw=h.get_linewidth(), label=base)
+            if lab not in seen and isinstance(h, Line2D):  # run A's line: solid or dashed
+                seen.add(lab)
                 handles.append(h)
     legend_above(
         fig, handles + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), ncols

@@ -52,6 +52,10 @@ def _component_handle(label: str, comps: str = "wxyz") -> Any:
     return MultiHandle(tuple(Line2D([], [], color=COMPONENT[c], lw=1.4) for c in comps), label)
 
 
+def _desired_label(ctx: ReportContext, run: int, what: str = "q_d desired (32)") -> str:
+    return f"{what} [{ctx.labels[run]}]" if ctx.compare else what
+
+
 def _unit_axis(ax: Axes) -> None:
     ax.set_ylim(-1.08, 1.08)
     ax.set_yticks([-1.0, -0.5, 0.0, 0.5, 1.0])
@@ -90,7 +94,7 @@ def attitude(ctx: ReportContext) -> Figure:
         ax.set_ylabel(f"q{_SUB[c]} ({axis}) [-]", color=COMPONENT[c])
     extra = [
         _component_handle("q attitude"),
-        Line2D([], [], color=SIGNAL["desired"], ls="--", lw=1.1, label="q_d desired (32)"),
+        Line2D([], [], color=SIGNAL["desired"], ls="--", lw=1.1, label=_desired_label(ctx, 0)),
     ]
     if ctx.compare:
         extra.append(
@@ -100,7 +104,7 @@ def attitude(ctx: ReportContext) -> Figure:
                 color=SIGNAL["desired"],
                 ls=":",
                 lw=1.1,
-                label=f"q_d desired [{ctx.labels[1]}]",
+                label=_desired_label(ctx, 1),
             )
         )
     _finish(ctx, fig, axes, extra, ncols=3)
@@ -154,8 +158,26 @@ def euler(ctx: ReportContext) -> Figure:
     )
     extra = [
         _component_handle("from attitude q (ZYX)", "xyz"),
-        Line2D([], [], color=SIGNAL["desired"], ls="--", lw=1.1, label="from desired q_d"),
+        Line2D(
+            [],
+            [],
+            color=SIGNAL["desired"],
+            ls="--",
+            lw=1.1,
+            label=_desired_label(ctx, 0, "from desired q_d"),
+        ),
     ]
+    if ctx.compare:
+        extra.append(
+            Line2D(
+                [],
+                [],
+                color=SIGNAL["desired"],
+                ls=":",
+                lw=1.1,
+                label=_desired_label(ctx, 1, "from desired q_d"),
+            )
+        )
     axes = [grid[r, c] for r in range(3) for c in range(2)]
     ctx.decorate(axes, letters_on=[grid[0, 0], grid[0, 1]])
     legend_above(

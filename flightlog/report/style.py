@@ -205,22 +205,22 @@ def draw_events(
 
 
 def event_handles(marks: Sequence[EventMark], labels: Sequence[str]) -> list[Any]:
-    """Legend entries explaining the event letters (and free-fall shading)."""
+    """Legend entries explaining the event letters (and the free-fall shading).
+
+    One entry per kind of event; in a comparison its letters name both runs
+    (``a, a′``), whose lines differ by style as every other signal does.
+    """
     handles: list[Any] = [
         Patch(color=SIGNAL["gamma_a"], alpha=0.2, lw=0, label="free fall interval")
     ]
-    seen: set[tuple[str, int]] = set()
-    for m in sorted(marks, key=lambda m: (m.run, m.letter)):
-        key = (m.letter[0], m.run)
-        if key in seen:
-            continue
-        seen.add(key)
-        text = (
-            m.meaning
-            if len(labels) == 1
-            else f"{m.meaning.replace(':', m.letter[1:] + ':', 1)} [{labels[m.run]}]"
-        )
-        handles.append(Line2D([], [], color=m.colour, lw=0.9, ls=RUN_STYLES[m.run], label=text))
+    kinds: dict[str, list[EventMark]] = {}
+    for m in marks:
+        kinds.setdefault(m.letter[0], []).append(m)
+    for kind in sorted(kinds):
+        ms = kinds[kind]
+        letters = ", ".join(sorted({m.letter for m in ms}))
+        meaning = ms[0].meaning.split(": ", 1)[1]
+        handles.append(Line2D([], [], color=ms[0].colour, lw=0.9, label=f"{letters}: {meaning}"))
     return handles
 
 
@@ -229,7 +229,8 @@ def run_handles(labels: Sequence[str]) -> list[Any]:
     if len(labels) < 2:
         return []
     return [
-        Line2D([], [], color="#303030", ls=RUN_STYLES[k], label=lab) for k, lab in enumerate(labels)
+        Line2D([], [], color="#303030", ls=RUN_STYLES[k], label=f"{lab} ({name})")
+        for k, (lab, name) in enumerate(zip(labels, ("solid", "dashed"), strict=False))
     ]
 
 
