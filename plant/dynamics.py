@@ -69,8 +69,8 @@ def body_wrench(pp: Array, x: Array) -> tuple[Vec3, Vec3]:
 def specific_force(pp: Array, x: Array) -> Vec3:
     """What an ideal accelerometer reads in flight: ``F_b / m`` [m/s^2], body axes."""
     f, _ = body_wrench(pp, x)
-    m = pp[X.PP_MASS]
-    return (f[0] / m, f[1] / m, f[2] / m)
+    inv_m = pp[X.PP_INV_MASS]
+    return (f[0] * inv_m, f[1] * inv_m, f[2] * inv_m)
 
 
 @jit
@@ -80,20 +80,20 @@ def derivative(pp: Array, x: Array, cmd: Motors, mode: int, out: Array) -> None:
     ``mode`` :data:`MODE_MOTORS_ONLY` leaves the rigid body still (its derivative
     is 0): the hand or the ground holds it.
     """
-    tau_m = pp[X.PP_TAU_M]
+    inv_tau = pp[X.PP_INV_TAU_M]
     for i in range(4):
-        out[X.X_M + i] = (cmd[i] - x[X.X_M + i]) / tau_m  # rotor lag
+        out[X.X_M + i] = (cmd[i] - x[X.X_M + i]) * inv_tau  # rotor lag
     if mode == MODE_MOTORS_ONLY:
         for i in range(X.X_M):
             out[i] = 0.0
         return
     f, tau = body_wrench(pp, x)
-    m = pp[X.PP_MASS]
+    inv_m = pp[X.PP_INV_MASS]
     q: Quat = (x[X.X_Q], x[X.X_Q + 1], x[X.X_Q + 2], x[X.X_Q + 3])
     fw = rotate(q, f)
     for k in range(3):
         out[X.X_P + k] = x[X.X_V + k]
-        out[X.X_V + k] = fw[k] / m
+        out[X.X_V + k] = fw[k] * inv_m
     out[X.X_V + 2] -= pp[X.PP_G]
     wx, wy, wz = x[X.X_W], x[X.X_W + 1], x[X.X_W + 2]
     qd = qmul(q, (0.0, wx, wy, wz))
@@ -101,9 +101,10 @@ def derivative(pp: Array, x: Array, cmd: Motors, mode: int, out: Array) -> None:
         out[X.X_Q + k] = 0.5 * qd[k]  # (4)
     jx, jy, jz = pp[X.PP_J], pp[X.PP_J + 1], pp[X.PP_J + 2]
     hx, hy, hz = jx * wx, jy * wy, jz * wz
-    out[X.X_W] = (tau[0] - (wy * hz - wz * hy)) / jx  # (4): J W_dot = tau - W x J W
-    out[X.X_W + 1] = (tau[1] - (wz * hx - wx * hz)) / jy
-    out[X.X_W + 2] = (tau[2] - (wx * hy - wy * hx)) / jz
+    ix, iy, iz = pp[X.PP_INV_J], pp[X.PP_INV_J + 1], pp[X.PP_INV_J + 2]
+    out[X.X_W] = (tau[0] - (wy * hz - wz * hy)) * ix  # (4): J W_dot = tau - W x J W
+    out[X.X_W + 1] = (tau[1] - (wz * hx - wx * hz)) * iy
+    out[X.X_W + 2] = (tau[2] - (wx * hy - wy * hx)) * iz
 
 
 @jit
@@ -113,7 +114,7 @@ def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Array
     ``work`` is scratch space of shape ``(5, N_X)``.
     """
     k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    n = x.shape[0]
+    n = X.N_X
     derivative(pp, x, cmd, mode, k1)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * dt * k1[i]
@@ -124,11 +125,12 @@ def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Array
     for i in range(n):
         tmp[i] = x[i] + dt * k3[i]
     derivative(pp, tmp, cmd, mode, k4)
+    h6 = dt / 6.0
     for i in range(n):
-        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    qn = math.sqrt(x[X.X_Q] ** 2 + x[X.X_Q + 1] ** 2 + x[X.X_Q + 2] ** 2 + x[X.X_Q + 3] ** 2)
+        x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    qn = 1.0 / math.sqrt(x[X.X_Q] ** 2 + x[X.X_Q + 1] ** 2 + x[X.X_Q + 2] ** 2 + x[X.X_Q + 3] ** 2)
     for k in range(4):
-        x[X.X_Q + k] /= qn
+        x[X.X_Q + k] *= qn
 
 
 @jit

@@ -41,7 +41,10 @@ PP_ACC_RANGE = 27
 PP_ALT_MIN = 28
 PP_ALT_MAX = 29
 PP_ALT_COS_CONE = 30  # cos of the sonar cone half-angle
-N_PP = 31
+PP_INV_MASS = 31  # 1 / mass, 1 / J (3), 1 / tau_motor: the derivative multiplies
+PP_INV_J = 32
+PP_INV_TAU_M = 35
+N_PP = 36
 
 # ---- scenario ----------------------------------------------------------------
 SC_DURATION = 0

@@ -48,6 +48,9 @@ def pack_airframe(airframe: Airframe) -> FloatArray:
     pp[X.PP_ACC_RANGE] = a.acc_range
     pp[X.PP_ALT_MIN], pp[X.PP_ALT_MAX] = a.altimeter_range
     pp[X.PP_ALT_COS_CONE] = math.cos(a.altimeter_cone)
+    pp[X.PP_INV_MASS] = 1.0 / a.mass
+    pp[X.PP_INV_J : X.PP_INV_J + 3] = 1.0 / np.asarray(a.inertia)
+    pp[X.PP_INV_TAU_M] = 1.0 / a.tau_motor
     return pp
 
 
