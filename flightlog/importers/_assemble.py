@@ -163,6 +163,8 @@ def build_log(
     if not frames:
         have = ", ".join(f"{t} ({norm(m)})" for t, m in sorted(types.items())) or "no topics"
         raise MissingStreamError(path, "imu", f"no supported stream found (the log has {have})")
+    for sink in sinks.values():
+        sink.release()  # the frames hold copies; peak memory is values + frames, not more
     times = [_time_base(rf, plan, meta.warnings) for rf in frames]
     start = min(int(t.min()) for t in times if len(t))
     log = FlightLog(metadata=meta)
@@ -176,7 +178,9 @@ def build_log(
                 f"{rf.role}: {backwards} sample(s) of {rf.topic} were out "
                 "of time order and were sorted"
             )
-        df.insert(0, "t", (t - start).astype(np.float64) * 1e-9)
+        rel = (t - start).astype(np.float64)
+        rel *= 1e-9
+        df.insert(0, "t", rel)
         log.streams[rf.role] = df
         meta.topic_map[rf.role] = rf.source
         meta.conversions.extend(c for c in rf.conversions if c not in meta.conversions)

@@ -72,7 +72,7 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
     if sink.acc is None or sink.acc.n == 0:
         return None
     log_ns, stamp_ns, vals = sink.acc.arrays()
-    col = {name: vals[:, i] for i, name in enumerate(sink.columns)}
+    col = dict(zip(sink.columns, vals, strict=True))
     typ = normalize_type(sink.msgtype)
     conv: list[str] = []
     warn: list[str] = []
@@ -80,11 +80,13 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
     data: dict[str, F64] = {}
     source = f"{sink.topic} ({typ})"
 
-    def quaternion(names: list[str], what: str) -> F64:
+    def quaternion(names: list[str], what: str) -> None:
         nonlocal keep
-        q, valid, off = _unit(np.column_stack([col[c] for c in Q]))
         if sink.kind == "imu":
-            valid &= col["q_ok"] == 1.0
+            keep = col["q_ok"] == 1.0
+            if not keep.any():  # orientation flagged absent: skip the big temporaries
+                return
+        q, valid, off = _unit(np.column_stack([col[c] for c in Q]))
         keep = keep & valid
         conv.append(
             f"{sink.topic}: {what} quaternion reordered from ROS (x, y, z, w) to (w, x, y, z)"
@@ -95,7 +97,6 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
                 "and were normalised"
             )
         data.update({n: q[:, i] for i, n in enumerate(names)})
-        return q
 
     if role == "imu":
         data = {c: col[c] for c in ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")}
@@ -159,8 +160,8 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
         data = dict(col)
     if not keep.any():
         return None
-    if keep.all():  # the common case: no masked copies, the frame is built from the columns
-        frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in data.items()})
+    if keep.all():  # the common case: the frame takes the columns as they are, no copy
+        frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in data.items()}, copy=False)
         return RoleFrame(role, sink.topic, source, frame, log_ns, stamp_ns, conv, warn)
     frame = pd.DataFrame({k: np.asarray(v, np.float64)[keep] for k, v in data.items()})
     return RoleFrame(role, sink.topic, source, frame, log_ns[keep], stamp_ns[keep], conv, warn)

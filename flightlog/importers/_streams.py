@@ -28,7 +28,11 @@ F64 = npt.NDArray[np.float64]
 
 
 class Accumulator:
-    """Rows of ``width`` float64 values with their log time and header stamp [ns]."""
+    """Rows of ``width`` float64 values with their log time and header stamp [ns].
+
+    Stored column by column (one contiguous array per field), so a finished
+    column can become a DataFrame column without a copy.
+    """
 
     def __init__(self, width: int, capacity: int = 1024) -> None:
         self.width = width
@@ -36,16 +40,14 @@ class Accumulator:
         cap = max(int(capacity), 16)
         self.log_ns = np.empty(cap, np.int64)
         self.stamp_ns = np.empty(cap, np.int64)
-        self.values = np.empty((cap, width), np.float64)
+        self.columns = [np.empty(cap, np.float64) for _ in range(width)]
 
     def reserve(self, total: int) -> None:
         """Make room for ``total`` rows in all (one allocation instead of doublings)."""
         if total > len(self.log_ns):
             self.log_ns = np.resize(self.log_ns, total)
             self.stamp_ns = np.resize(self.stamp_ns, total)
-            grown = np.empty((total, self.width), np.float64)
-            grown[: self.n] = self.values[: self.n]
-            self.values = grown
+            self.columns = [np.resize(c, total) for c in self.columns]
 
     def _room(self, k: int) -> None:
         if self.n + k > len(self.log_ns):
@@ -54,23 +56,34 @@ class Accumulator:
     def append(self, log_ns: int, stamp_ns: int, row: Sequence[float]) -> None:
         """Add one row."""
         self._room(1)
-        self.log_ns[self.n] = log_ns
-        self.stamp_ns[self.n] = stamp_ns
-        self.values[self.n] = row
+        n = self.n
+        self.log_ns[n] = log_ns
+        self.stamp_ns[n] = stamp_ns
+        for col, v in zip(self.columns, row, strict=True):
+            col[n] = v
         self.n += 1
 
     def extend(self, log_ns: I64, stamp_ns: I64, rows: F64) -> None:
         """Add a block of rows (shapes (k,), (k,), (k, width))."""
-        k = len(log_ns)
+        k, n = len(log_ns), self.n
         self._room(k)
-        self.log_ns[self.n : self.n + k] = log_ns
-        self.stamp_ns[self.n : self.n + k] = stamp_ns
-        self.values[self.n : self.n + k] = rows
+        self.log_ns[n : n + k] = log_ns
+        self.stamp_ns[n : n + k] = stamp_ns
+        for i, col in enumerate(self.columns):
+            col[n : n + k] = rows[:, i]
         self.n += k
 
-    def arrays(self) -> tuple[I64, I64, F64]:
-        """``(log_ns, stamp_ns, values)`` of the rows added so far (views)."""
-        return self.log_ns[: self.n], self.stamp_ns[: self.n], self.values[: self.n]
+    def arrays(self) -> tuple[I64, I64, list[F64]]:
+        """``(log_ns, stamp_ns, columns)`` of the rows added so far.
+
+        Trimmed copies when more than a quarter of the capacity is unused (so the
+        spare room is not kept alive by the result), views otherwise.
+        """
+        n = self.n
+        if len(self.log_ns) > n + n // 4:
+            self.log_ns, self.stamp_ns = self.log_ns[:n].copy(), self.stamp_ns[:n].copy()
+            self.columns = [c[:n].copy() for c in self.columns]
+        return self.log_ns[:n], self.stamp_ns[:n], [c[:n] for c in self.columns]
 
 
 class TopicSink:
@@ -100,11 +113,19 @@ class TopicSink:
         self.failed = 0
         self.first_error = ""
         self.mismatched = 0
+        self._released = 0
 
     @property
     def count(self) -> int:
         """Rows decoded so far."""
-        return 0 if self.acc is None else self.acc.n
+        return self._released if self.acc is None else self.acc.n
+
+    def release(self) -> None:
+        """Drop the decoded values once the role frames hold copies (keeps :attr:`count`)."""
+        if self.acc is not None:
+            self._released = self.acc.n
+            self.acc = None
+            self.batcher = None  # it holds the accumulator too
 
     def row(self, msg: Any) -> tuple[int, tuple[float, ...]]:
         """``(stamp_ns, row)`` of one decoded message."""
