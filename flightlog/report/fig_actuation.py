@@ -26,6 +26,7 @@ from flightlog.report.style import (
     MOTOR,
     MOTOR_WIDTHS,
     SIGNAL,
+    MultiHandle,
     event_handles,
     legend_above,
     run_handles,
@@ -47,6 +48,11 @@ def _legend(ctx: ReportContext, fig: Figure, axes: list[Axes], ncols: int) -> No
     legend_above(
         fig, handles + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), ncols
     )
+
+
+def _xyz(label: str) -> MultiHandle:
+    """A legend entry in the x, y, z colours."""
+    return MultiHandle(tuple(Line2D([], [], color=COMPONENT[c]) for c in "xyz"), label)
 
 
 def altitude_reason(ctx: ReportContext) -> str | None:
@@ -106,7 +112,8 @@ def rates_error(ctx: ReportContext) -> Figure:
     top.set_ylabel("body rate Ω [°/s]")
     bottom.set_ylabel("error 2 ln(q_d* ⊗ q) [°]")
     ctx.decorate([top, bottom], letters_on=[top])
-    _legend(ctx, fig, [top, bottom], ncols=6)
+    signals = [_xyz("Ω_x, Ω_y, Ω_z body rates (gyro)"), _xyz("e_x, e_y, e_z attitude error")]
+    legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 3)
     return fig
 
 
@@ -139,31 +146,14 @@ def actuation(ctx: ReportContext) -> Figure:
             ctx.line(f_ax, k, f"f_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
             ctx.line(w_ax, k, f"omega_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
     lim = limits(ctx.runs[0].trace)
-    for name, y in (("F_min", lim["F_min"]), ("F_max", lim["F_max"])):
-        F_ax.axhline(y, color=_LIMIT, lw=0.9, ls=(0, (4, 3)))
-        F_ax.annotate(
-            f"{name} = {y:.2f} N",
-            xy=(1.0, y),
-            xycoords=("axes fraction", "data"),
-            xytext=(-4, 3),
-            textcoords="offset points",
-            ha="right",
-            va="bottom",
-            color=_LIMIT,
-            fontsize=9,
-        )
+    dashes = (0, (4, 3))
+    for y in (lim["F_min"], lim["F_max"]):
+        F_ax.axhline(y, color=_LIMIT, lw=0.9, ls=dashes)
     for y in (0.0, lim["f_max"]):
-        f_ax.axhline(y, color=_LIMIT, lw=0.9, ls=(0, (4, 3)))
-    f_ax.annotate(
-        f"f_max = {lim['f_max']:.2f} N",
-        xy=(1.0, lim["f_max"]),
-        xycoords=("axes fraction", "data"),
-        xytext=(-4, 3),
-        textcoords="offset points",
-        ha="right",
-        va="bottom",
-        color=_LIMIT,
-        fontsize=9,
+        f_ax.axhline(y, color=_LIMIT, lw=0.9, ls=dashes)
+    limit = Line2D([], [], color=_LIMIT, lw=0.9, ls=dashes)
+    limit_text = (
+        f"limits F_min {lim['F_min']:.2f}, F_max {lim['F_max']:.2f}, f_max {lim['f_max']:.2f} N"
     )
     F_ax.set_ylim(bottom=0.0, top=lim["F_max"] * 1.15)
     f_ax.set_ylim(-0.05 * lim["f_max"], lim["f_max"] * 1.18)
@@ -173,5 +163,15 @@ def actuation(ctx: ReportContext) -> Figure:
     w_ax.set_ylabel("motor speed ω_i [rad/s]")
     w_ax.set_ylim(bottom=0.0)
     ctx.decorate([tau_ax, F_ax, f_ax, w_ax], letters_on=[tau_ax])
-    _legend(ctx, fig, [tau_ax, F_ax, f_ax], ncols=4)
+    motors = MultiHandle(
+        tuple(Line2D([], [], color=MOTOR[i], lw=MOTOR_WIDTHS[i]) for i in range(4)),
+        "motors 1, 2, 3, 4",
+    )
+    signals = [
+        _xyz("τ_x, τ_y, τ_z torque (37)"),
+        Line2D([], [], color=SIGNAL["F"], lw=1.2, label="F total thrust (8)"),
+        motors,
+        MultiHandle((limit,), limit_text),
+    ]
+    legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 3)
     return fig

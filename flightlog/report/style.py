@@ -142,8 +142,11 @@ def shade_free_falls(ax: Axes, trace: Trace, run: int = 0) -> None:
     )
 
 
-LETTER_PAD = 19.0
-"""Title padding [pt] on an axis that carries event letters, so they sit below the title."""
+LETTER_ROW = 11.0
+"""Height of one row of event letters above an axis [pt]."""
+
+LETTER_WIDTH = 13.0
+"""Horizontal room one event letter needs [pt]; closer letters go to the next row."""
 
 
 def draw_events(
@@ -174,14 +177,13 @@ def draw_events(
     if letters_on is None or not marks:
         return
     ax = letters_on
-    for loc in ("left", "center", "right"):
-        if ax.get_title(loc=loc):
-            ax.set_title(ax.get_title(loc=loc), loc=loc, pad=LETTER_PAD)  # type: ignore[arg-type]
     x0, x1 = ax.get_xlim()
     span = (x1 - x0) or 1.0
-    min_gap = 0.018  # axes fraction, about two letter widths
+    width_pt = ax.get_position().width * ax.get_figure().get_figwidth() * 72.0  # type: ignore[union-attr]
+    min_gap = LETTER_WIDTH / max(width_pt, 1.0)  # in axes fraction
     last: list[float] = [-1.0, -1.0, -1.0]
     trans = blended_transform_factory(ax.transData, ax.transAxes)
+    rows = 0
     for m in marks:
         f = (m.t - x0) / span
         if not 0.0 <= f <= 1.0:
@@ -190,18 +192,24 @@ def draw_events(
         if row is None:
             continue
         last[row] = f
-        ax.text(
-            m.t,
-            1.01 + 0.075 * row,
+        rows = max(rows, row + 1)
+        ax.annotate(
             m.letter,
-            transform=trans,
+            xy=(m.t, 1.0),
+            xycoords=trans,
+            xytext=(0.0, 2.0 + LETTER_ROW * row),
+            textcoords="offset points",
             ha="center",
             va="bottom",
             color=m.colour,
             fontsize=10,
             fontweight="bold",
-            clip_on=False,
+            annotation_clip=False,
         )
+    for loc in ("left", "center", "right"):  # titles above the letters
+        if ax.get_title(loc=loc):
+            pad = 4.0 + LETTER_ROW * rows
+            ax.set_title(ax.get_title(loc=loc), loc=loc, pad=pad)  # type: ignore[arg-type]
 
 
 def event_handles(marks: Sequence[EventMark], labels: Sequence[str]) -> list[Any]:
