@@ -94,7 +94,9 @@ def describe_loss(
     if lost_n == 0:
         parts.append(f"all {recovered} messages recovered (per {source}); only the index is lost")
     else:
-        parts.append(f"recovered {recovered} messages from {report.chunks} intact chunks")
+        salvaged = sum(ch.salvaged_messages for ch in report.lost)
+        extra = f" and {salvaged} salvaged from damaged ones" if salvaged else ""
+        parts.append(f"recovered {recovered} messages ({report.chunks} intact chunks{extra})")
         parts.append(count)
         if t_to is not None:
             parts.append(f"lost log time t = {rel(t_from)} s to {rel(t_to)} s")

@@ -179,16 +179,40 @@ class RosbagImporter:
         try:
             return _read_any(bag, self.name, plan, options.progress)
         except _errors() as err:
-            reason = " ".join(str(a) for a in err.args) or type(err).__name__
+            reason = _reason(err)
             if self.version == 1 and _index_missing(reason):
                 from flightlog.importers._bag1_salvage import salvage
 
                 return salvage(bag, plan, options.progress)
+            mcaps = sorted(bag.glob("*.mcap")) if self.version == 2 else []
+            if len(mcaps) == 1:
+                return _recover_mcap_storage(bag, mcaps[0], options, reason)
             raise LogFormatError(
                 bag, f"unreadable {'ROS 1' if self.version == 1 else 'ROS 2'} bag: {reason}"
             ) from err
         except OSError as err:
             raise LogFormatError(bag, f"cannot read: {err.strerror or err}") from err
+
+
+def _reason(err: BaseException) -> str:
+    """A readable reason from an exception whose message may be empty or just a key."""
+    text = " ".join(str(a) for a in err.args).strip()
+    if isinstance(err, KeyError) or not text:
+        return f"{type(err).__name__} {text}".strip()
+    return text
+
+
+def _recover_mcap_storage(bag: Path, storage: Path, options: ImportOptions, why: str) -> FlightLog:
+    """A ROS 2 bag in mcap storage that rosbags cannot open (e.g. truncated): the recovering
+    MCAP reader takes its one storage file, and the log says so."""
+    from flightlog.importers.mcap import IMPORTER as MCAP
+
+    log = MCAP.read(storage, options)
+    log.metadata.source, log.metadata.format = str(bag), "ros2bag"
+    log.metadata.warnings.insert(
+        0, f"rosbags could not open the bag ({why}); {storage.name} was read directly instead"
+    )
+    return log
 
 
 def _index_missing(reason: str) -> bool:

@@ -243,3 +243,22 @@ def test_scan_reads_forward_only(tmp_path: Path) -> None:
     report = scan.run(io.BufferedReader(_ForwardOnly(data)), len(data))
     assert report.footer and not report.truncated and not report.lost
     assert len(seen) == sum(len(m) for *_, m in intact_chunks(src)) == report.messages
+
+
+def test_truncated_ros2_bag_in_mcap_storage(tmp_path: Path) -> None:
+    """rosbags cannot open it; its storage file goes through the recovering MCAP reader."""
+    from flightlog.writers.rosbag import Ros2BagWriter
+
+    log = throw_log()
+    bag = Ros2BagWriter("mcap").write(log, tmp_path / "b")
+    storage = bag / "b.mcap"
+    storage.write_bytes(storage.read_bytes()[: storage.stat().st_size * 2 // 3])
+    got = open_log(bag, OPTS)
+    assert got.metadata.format == "ros2bag" and got.metadata.source == str(bag)
+    assert got.metadata.warnings[0].startswith("rosbags could not open the bag (")
+    assert got.metadata.warnings[1].startswith("truncated MCAP")
+    n = len(got["imu"])
+    assert 0 < n < len(log["imu"])
+    np.testing.assert_allclose(
+        got["imu"].to_numpy(), log["imu"].iloc[:n].to_numpy(), rtol=0, atol=1e-9
+    )

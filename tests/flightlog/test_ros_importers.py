@@ -658,3 +658,24 @@ def test_reading_writes_nothing_next_to_the_input(tmp_path: Path) -> None:
         assert len(open_log(p, OPTS)["imu"]) == len(log["imu"])
     assert sorted(str(p) for p in tmp_path.rglob("*")) == before
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*")} == mtimes
+
+
+def test_ros2_bag_without_definitions_uses_the_humble_typestore(tmp_path: Path) -> None:
+    """Older ROS 2 bags store no message definitions; rosbags alone refuses them."""
+    import re
+    import sqlite3
+
+    from rosbags.highlevel import AnyReader, AnyReaderError
+
+    log = _small_log()
+    bag = Ros2BagWriter().write(log, tmp_path / "old")
+    with sqlite3.connect(bag / "old.db3") as db:
+        db.execute("DELETE FROM message_definitions")
+    meta = bag / "metadata.yaml"
+    meta.write_text(
+        re.sub(r"type_description_hash: \S+", "type_description_hash: ''", meta.read_text())
+    )
+    with pytest.raises(AnyReaderError, match="no type definitions"), AnyReader([bag]):
+        pass
+    back = open_log(bag, OPTS)
+    np.testing.assert_allclose(back["imu"].to_numpy(), log["imu"].to_numpy(), rtol=0, atol=1e-9)
