@@ -38,8 +38,8 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Acceleration profile and detection thresholds (Fig. 5)",
         "Norm of the accelerometer's specific force with the free-fall threshold α_a of (35) "
         "and the launch threshold α_μ of (46). Shaded: free-fall intervals (γ_a < 0.5). "
-        "Letters: a tossing detected (γ_μ ≥ 0.5), b free fall detected, c recovery achieved "
-        "(γ_R ≥ 0.5).",
+        "Letters: a tossing detected (γ_μ ≥ 0.5), b free fall detected (each free fall of at "
+        "least 0.1 s; shorter dips are only shaded), c recovery achieved (γ_R ≥ 0.5).",
         fig_switching.acceleration,
     ),
     FigureSpec(
@@ -47,8 +47,8 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Switching terms and events (Figs. 6 and 16)",
         "Top: motor activation γ_μ (46), free-fall switch γ_a (35) and handover γ_R (40), with "
         "the events a (tossing detected), b (free fall detected) and c (recovery achieved) as "
-        "in Fig. 16. Bottom: the handover conditions γ_θ (38) and γ_Ω (39), whose product "
-        "(gated by γ_μ) is integrated into γ_R.",
+        "in Fig. 16 (b: free falls of at least 0.1 s). Bottom: the handover conditions γ_θ "
+        "(38) and γ_Ω (39), whose product (gated by γ_μ) is integrated into γ_R.",
         fig_switching.switching,
     ),
     FigureSpec(

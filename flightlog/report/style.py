@@ -101,18 +101,20 @@ _MEANING = {
     "c": ("gamma_R", "c: recovery achieved (γ_R ≥ 0.5)"),
 }
 
-MAX_MARKED_FREE_FALLS = 12
-"""At most this many free falls get a 'b' line (the longest); all are shaded."""
+MIN_MARKED_FALL = 0.1
+"""Free falls shorter than this [s] (one low sample at a catch or an impact) are shaded but
+get no 'b' line; when no free fall is that long, the longest one is marked."""
 
 
 def event_marks(trace: Trace, run: int = 0) -> list[EventMark]:
-    """The a/b/c event lines of ``trace``: every launch, free-fall start and recovery."""
+    """The a/b/c event lines of ``trace``: launches, free-fall starts, recoveries."""
     ev = trace.events
-    falls = sorted(ev.free_falls, key=lambda iv: iv[1] - iv[0], reverse=True)
-    falls = falls[:MAX_MARKED_FREE_FALLS]
+    falls = [iv for iv in ev.free_falls if iv[1] - iv[0] >= MIN_MARKED_FALL]
+    if not falls and ev.free_falls:
+        falls = [max(ev.free_falls, key=lambda iv: iv[1] - iv[0])]
     times = {
         "a": list(ev.launches),
-        "b": sorted(a for a, _ in falls),
+        "b": [a for a, _ in falls],
         "c": list(ev.recoveries),
     }
     marks = []
