@@ -67,101 +67,113 @@ def _z_dot_world(q: F64, v: F64) -> F64:
     return r
 
 
+@dataclass
+class _Cols:
+    """One sink's columns on their way to a role: what is kept, what was done."""
+
+    topic: str
+    kind: str
+    col: dict[str, F64]
+    keep: npt.NDArray[np.bool_]
+    data: dict[str, F64] = field(default_factory=dict)
+    conv: list[str] = field(default_factory=list)
+    warn: list[str] = field(default_factory=list)
+
+    def quaternion(self, names: list[str], role: str) -> None:
+        """Unit (w, x, y, z) from the ROS (x, y, z, w) columns; rows without one dropped."""
+        if self.kind == "imu":
+            self.keep = self.col["q_ok"] == 1.0
+            if not self.keep.any():  # orientation flagged absent: skip the big temporaries
+                return
+        q, valid, off = _unit(np.column_stack([self.col[c] for c in Q]))
+        self.keep &= valid
+        self.conv.append(
+            f"{self.topic}: quaternion reordered from ROS (x, y, z, w) to (w, x, y, z)"
+        )
+        if off:
+            self.warn.append(f"{role}: {off} quaternion(s) of {self.topic} were normalised")
+        self.data.update({n: q[:, i] for i, n in enumerate(names)})
+
+
+def _imu(c: _Cols) -> None:
+    c.data = {k: c.col[k] for k in ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")}
+    c.conv.append(f"{c.topic}: specific force (FLU) and body rate taken as is (REP-145)")
+
+
+def _altitude(c: _Cols) -> None:
+    if c.kind == "range":
+        z = c.col["range"].copy()
+        bad = ~np.isfinite(z) | (z < c.col["min_range"]) | (z > c.col["max_range"])
+        z[bad] = np.nan  # kept as "not measured", not dropped
+        c.data["z"] = z
+        c.conv.append(f"{c.topic}: range along body z used as height")
+        if bad.any():
+            c.warn.append(f"altitude: {int(bad.sum())} reading(s) of {c.topic} out of range: NaN")
+        return
+    c.data["z"] = c.col["value" if c.kind == "scalar" else "z"]
+    c.keep &= np.isfinite(c.data["z"])
+    if c.kind == "odom":
+        q, valid, _ = _unit(np.column_stack([c.col[k] for k in Q]))
+        v = np.column_stack([c.col["v_x"], c.col["v_y"], c.col["v_z"]])
+        z_dot = np.where(valid, _z_dot_world(np.nan_to_num(q), v), v[:, 2])
+        if np.isfinite(z_dot).any():
+            c.data["z_dot"] = z_dot
+            if valid.all():
+                how = "rotated from the child (body) frame"
+            elif not valid.any():
+                how = "taken as world-aligned (no orientation)"
+            else:
+                how = "rotated from the body frame where an orientation is given"
+            c.conv.append(f"{c.topic}: z_dot = world z of twist.linear, {how}")
+
+
+def _pilot(c: _Cols, joy: JoyMapping) -> None:
+    if c.kind == "joy":
+        c.data = {k: c.col[k] for k in (*Q_USR, "z_usr")}
+        c.conv.append(f"{c.topic}: {joy.describe()}")
+    elif c.kind == "scalar":
+        c.data["z_usr"] = c.col["value"]
+    else:
+        q, valid, _ = _unit(np.column_stack([c.col[k] for k in Q]))
+        if valid.any():
+            c.data.update({n: q[:, i] for i, n in enumerate(Q_USR)})
+            c.conv.append(f"{c.topic}: q_usr reordered from ROS (x, y, z, w) to (w, x, y, z)")
+        if np.isfinite(c.col["z"]).any():
+            c.data["z_usr"] = c.col["z"]
+    if c.data:
+        c.keep &= np.column_stack([np.isfinite(v) for v in c.data.values()]).any(axis=1)
+
+
 def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
     """The ``role`` stream from ``sink``, or None when it has no usable sample."""
     if sink.acc is None or sink.acc.n == 0:
         return None
     log_ns, stamp_ns, vals = sink.acc.arrays()
-    col = dict(zip(sink.columns, vals, strict=True))
+    c = _Cols(
+        sink.topic,
+        sink.kind,
+        dict(zip(sink.columns, vals, strict=True)),
+        np.ones(len(log_ns), bool),
+    )
     typ = normalize_type(sink.msgtype)
-    conv: list[str] = []
-    warn: list[str] = []
-    keep = np.ones(len(log_ns), bool)
-    data: dict[str, F64] = {}
     source = f"{sink.topic} ({typ})"
-
-    def quaternion(names: list[str], what: str) -> None:
-        nonlocal keep
-        if sink.kind == "imu":
-            keep = col["q_ok"] == 1.0
-            if not keep.any():  # orientation flagged absent: skip the big temporaries
-                return
-        q, valid, off = _unit(np.column_stack([col[c] for c in Q]))
-        keep = keep & valid
-        conv.append(
-            f"{sink.topic}: {what} quaternion reordered from ROS (x, y, z, w) to (w, x, y, z)"
-        )
-        if off:
-            warn.append(
-                f"{role}: {off} quaternion(s) of {sink.topic} were not unit length "
-                "and were normalised"
-            )
-        data.update({n: q[:, i] for i, n in enumerate(names)})
-
     if role == "imu":
-        data = {c: col[c] for c in ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")}
-        conv.append(
-            f"{sink.topic}: sensor_msgs/Imu acceleration (specific force, FLU) and rate "
-            "taken as is (REP-145)"
-        )
+        _imu(c)
     elif role == "attitude":
-        quaternion(Q, "orientation")
+        c.quaternion(Q, role)
         if sink.kind == "imu":
             source = f"{sink.topic} orientation ({typ})"
     elif role == "altitude":
-        if sink.kind == "range":
-            z = col["range"].copy()
-            bad = ~np.isfinite(z) | (z < col["min_range"]) | (z > col["max_range"])
-            z[bad] = np.nan
-            data["z"] = z
-            conv.append(f"{sink.topic}: range along body z used as height")
-            if bad.any():
-                warn.append(
-                    f"altitude: {int(bad.sum())} reading(s) of {sink.topic} outside "
-                    "[min_range, max_range] set to NaN"
-                )
-        else:
-            key = "value" if sink.kind == "scalar" else "z"
-            data["z"] = col[key]
-            if sink.kind == "odom":
-                q, valid, _ = _unit(np.column_stack([col[c] for c in Q]))
-                v = np.column_stack([col["v_x"], col["v_y"], col["v_z"]])
-                zd = np.where(valid, _z_dot_world(np.nan_to_num(q), v), v[:, 2])
-                if np.isfinite(zd).any():
-                    data["z_dot"] = zd
-                    how = (
-                        "rotated from the child (body) frame"
-                        if valid.all()
-                        else (
-                            "taken as world-aligned (no orientation)"
-                            if not valid.any()
-                            else "rotated from the body frame where an orientation is given"
-                        )
-                    )
-                    conv.append(f"{sink.topic}: z_dot = world z of twist.linear, {how}")
-        keep &= np.isfinite(data["z"]) | (sink.kind == "range")
+        _altitude(c)
     elif role == "pilot":
-        if sink.kind == "joy":
-            data = {c: col[c] for c in (*Q_USR, "z_usr")}
-            conv.append(f"{sink.topic}: {joy.describe()}")
-        elif sink.kind == "scalar":
-            data["z_usr"] = col["value"]
-        else:
-            q, valid, _ = _unit(np.column_stack([col[c] for c in Q]))
-            if valid.any():
-                data.update({n: q[:, i] for i, n in enumerate(Q_USR)})
-                conv.append(f"{sink.topic}: q_usr reordered from ROS (x, y, z, w) to (w, x, y, z)")
-            if np.isfinite(col["z"]).any():
-                data["z_usr"] = col["z"]
-        if not data:
-            return None
-        keep &= np.column_stack([np.isfinite(v) for v in data.values()]).any(axis=1)
+        _pilot(c, joy)
     else:  # controller, truth: labelled arrays
-        data = dict(col)
-    if not keep.any():
+        c.data = dict(c.col)
+    if not c.data or not c.keep.any():
         return None
-    if keep.all():  # the common case: the frame takes the columns as they are, no copy
-        frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in data.items()}, copy=False)
-        return RoleFrame(role, sink.topic, source, frame, log_ns, stamp_ns, conv, warn)
-    frame = pd.DataFrame({k: np.asarray(v, np.float64)[keep] for k, v in data.items()})
-    return RoleFrame(role, sink.topic, source, frame, log_ns[keep], stamp_ns[keep], conv, warn)
+    if c.keep.all():  # the common case: the frame takes the columns as they are, no copy
+        frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in c.data.items()}, copy=False)
+        return RoleFrame(role, sink.topic, source, frame, log_ns, stamp_ns, c.conv, c.warn)
+    keep = c.keep
+    frame = pd.DataFrame({k: np.asarray(v, np.float64)[keep] for k, v in c.data.items()})
+    return RoleFrame(role, sink.topic, source, frame, log_ns[keep], stamp_ns[keep], c.conv, c.warn)

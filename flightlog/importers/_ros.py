@@ -201,14 +201,9 @@ class JoyMapping:
         r = -axis(self.roll_axis) * self.max_tilt / 2
         p = axis(self.pitch_axis) * self.max_tilt / 2
         y = axis(self.yaw_axis) * self.max_yaw / 2
-        cr, sr, cp, sp, cy, sy = (
-            math.cos(r),
-            math.sin(r),
-            math.cos(p),
-            math.sin(p),
-            math.cos(y),
-            math.sin(y),
-        )
+        cr, sr = math.cos(r), math.sin(r)
+        cp, sp = math.cos(p), math.sin(p)
+        cy, sy = math.cos(y), math.sin(y)
         z = self.z_min + (axis(self.z_axis) + 1.0) / 2.0 * (self.z_max - self.z_min)
         return (
             cr * cp * cy + sr * sp * sy,
