@@ -231,8 +231,12 @@ def main() -> int:
     print(f"  with cache:  import {warm[0]:6.2f} s, first simulate {warm[1]:6.2f} s, "
           f"first simulate_batch {warm[2]:6.2f} s")  # fmt: skip
 
+    load0 = os.getloadavg()[0]
     cl = closed_loop()
     steps = cl["steps_per_throw"]
+    print(f"\n1-minute load average before/after the closed-loop runs: {load0:.2f} / "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (other work on the machine "
+          "takes cores from the 2-thread batch)")  # fmt: skip
     print(f"\nclosed loop, paper-test-1 ({steps:.0f} plant steps at 1 kHz, controller 200 Hz):")
     print(f"  1 vehicle, recording every tick   {cl['one_recording'] / 1e6:7.2f} M steps/s  "
           f"({steps / cl['one_recording'] * 1e3:.1f} ms per 20 s throw)")  # fmt: skip

@@ -16,7 +16,7 @@ def paper_test_1() -> Scenario:
     """Section VII.A: launched horizontally, smoothly spinning about yaw.
 
     On the ground from t = 0 (all initial conditions zero), grabbed at 4 s,
-    lifted in 1 s, launched at 7 s: a 0.3 s push, mostly horizontal, spinning up
+    lifted in 2 s, launched at 7 s: a 0.3 s push, mostly horizontal, spinning up
     to 9 rad/s about body z (two turns before recovery, Figs. 10 and 13), release
     at 7.3 s and 1.6 m.  The pilot holds ``z_usr = 0.5`` m and level, identity
     ``q_usr``; lands from 16.5 s (z_usr down at 0.3 m/s, on the ground near 18 s).

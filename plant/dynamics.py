@@ -34,6 +34,7 @@ from plant import layout as X
 
 Array = npt.NDArray[np.float64]
 Motors = tuple[float, float, float, float]
+Work = tuple[Array, Array, Array, Array, Array]
 
 MODE_FLIGHT = 0
 MODE_MOTORS_ONLY = 1  # held by the hand or resting: only the rotors evolve
@@ -108,12 +109,18 @@ def derivative(pp: Array, x: Array, cmd: Motors, mode: int, out: Array) -> None:
 
 
 @jit
-def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Array) -> None:
+def scratch() -> Work:
+    """Scratch space for :func:`rk4_step`: five ``(N_X,)`` arrays (no views: no refcounting)."""
+    return (np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X))
+
+
+@jit
+def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Work) -> None:
     """Advance ``x`` in place by ``dt`` [s] (classical RK4, commands held); renormalise ``q``.
 
-    ``work`` is scratch space of shape ``(5, N_X)``.
+    ``work`` is scratch space from :func:`scratch`.
     """
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
+    k1, k2, k3, k4, tmp = work
     n = X.N_X
     derivative(pp, x, cmd, mode, k1)
     for i in range(n):
@@ -163,10 +170,12 @@ def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Moto
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def _step_many(pp: Array, x: Array, cmd: Array, dt: float, n_steps: int) -> None:
     for v in numba.prange(x.shape[0]):
-        work = np.empty((5, X.N_X))
+        work = scratch()
         c = (cmd[v, 0], cmd[v, 1], cmd[v, 2], cmd[v, 3])
+        pv = pp[v]
+        xv = x[v]
         for _ in range(n_steps):
-            rk4_step(pp[v], x[v], c, dt, MODE_FLIGHT, work)
+            rk4_step(pv, xv, c, dt, MODE_FLIGHT, work)
 
 
 def step_many(pp: Array, x: Array, cmd: Array, dt: float, n_steps: int = 1) -> None:

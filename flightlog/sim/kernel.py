@@ -27,7 +27,14 @@ from controller.kernel import new_state, step_kernel
 from controller.quaternion import Quat, qconj, qmul, rotate, rotation_angle
 from flightlog.sim import outcome as O
 from plant import layout as X
-from plant.dynamics import MODE_FLIGHT, MODE_MOTORS_ONLY, gate_motors, rk4_step, specific_force
+from plant.dynamics import (
+    MODE_FLIGHT,
+    MODE_MOTORS_ONLY,
+    gate_motors,
+    rk4_step,
+    scratch,
+    specific_force,
+)
 from plant.ground import lifts_off, resting_specific_force, touchdown
 from plant.hand import N_H, hand_specific_force, hand_state, pilot_reference, release_time
 from plant.sensors import (
@@ -185,7 +192,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
     rowbuf = np.empty(L.N_COLS)
     s = new_state()
     x = np.zeros(X.N_X)
-    work = np.empty((5, X.N_X))
+    work = scratch()
     hs = np.zeros(N_H)
     esc = np.full(5, np.nan)
     esc[4] = 0.0

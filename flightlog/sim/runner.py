@@ -1,9 +1,11 @@
 """Closed-loop simulation from Python: one throw with everything recorded, or a batch of outcomes.
 
+>>> from controller import ControllerParams
 >>> from plant import load_scenario
 >>> from flightlog.sim import simulate
->>> result = simulate(load_scenario("paper-test-1"))   # Table I, ardrone2, fl-air
->>> result.outcome.recovered, result.trace.events.t_recovered
+>>> params = ControllerParams(variant="short-blend")   # Table I, ardrone2, fl-air
+>>> result = simulate(load_scenario("paper-test-1"), params)
+>>> result.outcome.recovered, round(result.trace.events.t_recovered, 3)
 (True, 8.395)
 
 The controller is :func:`controller.kernel.step_kernel`, the tick behind

@@ -17,6 +17,7 @@ from plant.dynamics import (
     body_wrench,
     gate_motors,
     rk4_step,
+    scratch,
     specific_force,
     step_many,
 )
@@ -42,7 +43,7 @@ def _state(q=(1.0, 0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0), p=(0.0, 0.0, 0.0), v=(0.0,
 
 
 def _run(pp: np.ndarray, x: np.ndarray, cmd: tuple[float, ...], dt: float, n: int) -> np.ndarray:
-    work = np.empty((5, X.N_X))
+    work = scratch()
     for _ in range(n):
         rk4_step(pp, x, cmd, dt, MODE_FLIGHT, work)
     return x
