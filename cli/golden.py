@@ -68,6 +68,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"no golden logs under {args.directory}")
         return 1
     failing = [r for r in results if not r.passed]
-    print(golden.format_table(results if args.all else failing or results, only_departing=False))
+    print(golden.format_table(results, verbose=args.all))
     print(f"{len(results) - len(failing)} of {len(results)} replays match their goldens")
     return 1 if failing else 0

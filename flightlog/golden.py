@@ -181,8 +181,10 @@ def update(
     return changes
 
 
-def format_table(results: list[Comparison], only_departing: bool = False) -> str:
-    """A plain-text table: per log, the worst difference and first departure of each signal."""
+def format_table(
+    results: list[Comparison], only_departing: bool = False, verbose: bool = False
+) -> str:
+    """Per log one line when it matches; the worst signals and first departures when not."""
     lines: list[str] = []
     for comp in results:
         status = "ok" if comp.passed else ("ERROR" if comp.error else "DEPARTS")
@@ -190,10 +192,15 @@ def format_table(results: list[Comparison], only_departing: bool = False) -> str
         if comp.error:
             lines.append(f"         {comp.error}")
             continue
-        shown = [s for s in comp.signals if s.departs] if only_departing else comp.signals
-        shown = sorted(shown, key=lambda s: -s.worst / s.tolerance)[
-            : 8 if not only_departing else None
-        ]
+        ranked = sorted(comp.signals, key=lambda s: -s.worst / s.tolerance)
+        if comp.passed and ranked and not verbose:
+            w = ranked[0]
+            if w.worst == 0.0:
+                lines[-1] += "  identical"
+            else:
+                lines[-1] += f"  worst: {w.name} {w.worst:.3g} (tolerance {w.tolerance:.1g})"
+            continue
+        shown = [s for s in ranked if s.departs] if only_departing else ranked[:8]
         if not shown:
             continue
         pad = " " * 9
