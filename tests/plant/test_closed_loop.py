@@ -133,3 +133,16 @@ def test_plant_imports_neither_flightlog_nor_cli() -> None:
                 names = [node.module]
             for n in names:
                 assert not n.startswith(("flightlog", "cli")), f"{path.name} imports {n}"
+
+
+def test_release_found_in_the_real_ardrone_bag(real_logs: Path) -> None:
+    """The AR.Drone recording's free fall (about t = 21.4 s, SOURCES.md) is the release."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the importer's notes about this old bag
+        log = open_log(real_logs / "ardrone_imu.bag")
+    r = simulate_log(log, ROBUST, flight_time=1.0)
+    assert r.trace.metadata["t_release_from_log"] == pytest.approx(21.4, abs=0.2)
+    assert r.outcome.t_release == pytest.approx(r.trace.metadata["t_release_from_log"])
+    assert r.trace.time[-1] == pytest.approx(r.outcome.t_release + 1.0, abs=0.01)
