@@ -10,10 +10,9 @@ from pathlib import Path
 from cli.common import add_import_options, add_param_options, controller_params, import_options
 from flightlog.fileio import ensure_not_input
 from flightlog.replay import ReplayResult, replay
-from flightlog.report import write_report
 from flightlog.report.sources import check_output_dir, replay_run
-from flightlog.rerun_export import export_rerun
 from flightlog.trace_io import write_trace
+from flightlog.views import write_views
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -75,10 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _write_views(args: argparse.Namespace, result: ReplayResult) -> dict[str, str]:
     """The ``--report`` directory and ``--rerun`` file, when asked for; their paths."""
-    written: dict[str, str] = {}
-    run = replay_run(result)
-    if args.report is not None:
-        written["report"] = str(write_report([run], args.report, force=args.force).index)
-    if args.rerun is not None:
-        written["rerun"] = str(export_rerun(result.trace, args.rerun, run.trajectory))
-    return written
+    if args.report is None and args.rerun is None:
+        return {}
+    views = write_views(replay_run(result), args.report, args.rerun, force=args.force)
+    return {k: str(v) for k, v in views.items()}
