@@ -14,7 +14,9 @@ Two measurements:
 * in-process, stage by stage, the same calls the command makes: import
   (``open_log``), align (onto the controller clock), controller (the compiled
   run), hash (SHA-256 of the input, recorded in the Trace), figures
-  (``write_report``: PNG + SVG + ``index.html``), rerun (``export_rerun``);
+  (``write_report``: PNG + SVG + ``index.html``), rerun (``export_rerun``),
+  then figures and rerun together as the command writes them
+  (:func:`flightlog.views.write_views`, the recording on a second thread);
 * the command itself in a fresh process,
   ``flightlog replay LOG --report DIR --rerun FILE.rrd``, wall time including
   interpreter start, imports and loading the compiled-code cache.
@@ -25,6 +27,7 @@ Targets (issue 5): under 10 s in all, the controller stage under 1 s.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -78,6 +81,7 @@ def stages(path: Path, out: Path) -> tuple[dict[str, float], int, int]:
     from flightlog.report import write_report
     from flightlog.report.sources import replay_run
     from flightlog.rerun_export import export_rerun
+    from flightlog.views import write_views
 
     times: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -104,6 +108,9 @@ def stages(path: Path, out: Path) -> tuple[dict[str, float], int, int]:
     t0 = time.perf_counter()
     export_rerun(trace, out / "run.rrd")
     times["rerun"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    write_views(replay_run(result), out / "report-2", out / "run-2.rrd", force=True)
+    times["overlapped"] = time.perf_counter() - t0
     drawn = sum(1 for f in report.figures if f.skipped is None)
     return times, len(trace), drawn
 
@@ -138,7 +145,10 @@ def main() -> None:
         times, ticks, drawn = stages(path, work)
         wall = command(path, work)
         rrd = (work / "run.rrd").stat().st_size / 1e6
+        overlapped = times.pop("overlapped")
         total = sum(times.values())
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        print(f"machine: {os.cpu_count()} cores, 1-min load average {load:.2f} after the runs")
         print()
         print(f"{'stage':<12}{'time [s]':>10}   notes")
         print("-" * 64)
@@ -155,6 +165,10 @@ def main() -> None:
             print(f"{name:<12}{secs:>10.2f}   {notes[name]}")
         print("-" * 64)
         print(f"{'stages':<12}{total:>10.2f}   in-process sum")
+        print(
+            f"{'views':<12}{overlapped:>10.2f}   figures and rerun together, as the command "
+            f"writes them (sequential: {times['figures'] + times['rerun']:.2f})"
+        )
         print(
             f"{'command':<12}{wall:>10.2f}   fresh 'flightlog replay ... --report --rerun' "
             f"(target < {TARGET_TOTAL:g} s)"
