@@ -74,6 +74,18 @@ def stream_gaps(role: str, t: FloatArray, limit: float | None = None) -> list[Ga
     return [Gap(role, float(t[i]), float(t[i + 1])) for i in idx]
 
 
+def summarise_gaps(gaps: list[Gap], shown: int = 3) -> list[str]:
+    """One warning line per stream: how many gaps, their total, the largest ones."""
+    lines = []
+    for role in dict.fromkeys(g.role for g in gaps):
+        mine = sorted((g for g in gaps if g.role == role), key=lambda g: -g.duration)
+        total = sum(g.duration for g in mine)
+        largest = ", ".join(f"{g.duration:.3f} s at t = {g.start:.3f} s" for g in mine[:shown])
+        more = f" (largest: {largest})" if len(mine) > 1 else f": {largest}"
+        lines.append(f"gap: {role}: {len(mine)} gap(s), {total:.3f} s without data in all{more}")
+    return lines
+
+
 def staleness_limit(t: FloatArray) -> float:
     """Default staleness for a stream sampled at ``t``."""
     return max(MIN_STALENESS, 3.0 * median_period(t))
@@ -162,8 +174,8 @@ def controller_inputs(
     fr = fr.iloc[first:].reset_index(drop=True)
     have_imu = fr["acc_x"].notna().to_numpy()
     fr = fr[have_imu].reset_index(drop=True)
-    for gap in al.gaps + stream_gaps("imu", t_imu):
-        log.warn(f"gap: {gap}")
+    for line in summarise_gaps(al.gaps + stream_gaps("imu", t_imu)):
+        log.warn(line)
     if "altitude" in log:
         z = fr["z"].to_numpy(dtype=np.float64).copy()
         stale = (fr["altitude_age"] > al.staleness["altitude"]).to_numpy()
