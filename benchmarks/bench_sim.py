@@ -132,6 +132,22 @@ def closed_loop() -> dict[str, float]:
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     out["threads"] = numba.config.NUMBA_NUM_THREADS
     out["batch1000_all"] = executed / best(lambda: K.run_batch(*many), 3)
+    # sweep-like: the hand phase compressed as flightlog sweep does (push at 0.8 s), 5 s
+    # throws, so nearly every step is a free-flight step with the full rigid body
+    fast = []
+    for b in batch:
+        hand = dataclasses.replace(b.hand, t_grab=0.2, t_lift=0.5, t_push=0.8)
+        fast.append(
+            b.replace(duration=5.0, hand=hand, pilot=dataclasses.replace(b.pilot, t_land=100.0))
+        )
+    sweep = _packed(fast, params)
+    K.run_batch(*sweep)
+    flown = float(np.round(sweep[-1][:, O_T_END] / dt).sum())
+    out["sweep_flight_fraction"] = float(np.mean([(5.0 - b.hand.t_release) / 5.0 for b in fast]))
+    out["sweep1000_all"] = flown / best(lambda: K.run_batch(*sweep), 3)
+    numba.set_num_threads(1)
+    out["sweep1000_1thread"] = flown / best(lambda: K.run_batch(*sweep), 2)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return out
 
 
@@ -247,6 +263,11 @@ def main() -> int:
           f"   ({cl['batch_fraction_flown']:.0%} of the nominal steps flown)")  # fmt: skip
     print(f"  1000 vehicles, {cl['threads']:.0f} threads          "
           f"{cl['batch1000_all'] / 1e6:7.2f} M vehicle-steps/s   (target >= 4 M)")  # fmt: skip
+    print(f"  sweep-like 5 s throws ({cl['sweep_flight_fraction']:.0%} of steps in free flight):")
+    s1 = cl["sweep1000_1thread"] / 1e6
+    print(f"    1000 vehicles, 1 thread         {s1:7.2f} M vehicle-steps/s")
+    print(f"    1000 vehicles, {cl['threads']:.0f} threads        "
+          f"{cl['sweep1000_all'] / 1e6:7.2f} M vehicle-steps/s")  # fmt: skip
 
     ours = plant_motors_off()
     rp = rotorpy(args.rotorpy_python, args.rotorpy_steps, args.rotorpy_batch_steps)

@@ -118,26 +118,31 @@ def scratch() -> Work:
 def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Work) -> None:
     """Advance ``x`` in place by ``dt`` [s] (classical RK4, commands held); renormalise ``q``.
 
-    ``work`` is scratch space from :func:`scratch`.
+    ``work`` is scratch space from :func:`scratch`.  In :data:`MODE_MOTORS_ONLY`
+    the rigid body's derivative is zero, so only the rotor entries are
+    integrated (the same arithmetic on them; the body entries would only add 0).
     """
     k1, k2, k3, k4, tmp = work
     n = X.N_X
+    lo = X.X_M if mode == MODE_MOTORS_ONLY else 0  # derivative() then reads only the rotors
     derivative(pp, x, cmd, mode, k1)
-    for i in range(n):
+    for i in range(lo, n):
         tmp[i] = x[i] + 0.5 * dt * k1[i]
     derivative(pp, tmp, cmd, mode, k2)
-    for i in range(n):
+    for i in range(lo, n):
         tmp[i] = x[i] + 0.5 * dt * k2[i]
     derivative(pp, tmp, cmd, mode, k3)
-    for i in range(n):
+    for i in range(lo, n):
         tmp[i] = x[i] + dt * k3[i]
     derivative(pp, tmp, cmd, mode, k4)
     h6 = dt / 6.0
-    for i in range(n):
+    for i in range(lo, n):
         x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    qn = 1.0 / math.sqrt(x[X.X_Q] ** 2 + x[X.X_Q + 1] ** 2 + x[X.X_Q + 2] ** 2 + x[X.X_Q + 3] ** 2)
-    for k in range(4):
-        x[X.X_Q + k] *= qn
+    if mode == MODE_FLIGHT:
+        q2 = x[X.X_Q] ** 2 + x[X.X_Q + 1] ** 2 + x[X.X_Q + 2] ** 2 + x[X.X_Q + 3] ** 2
+        qn = 1.0 / math.sqrt(q2)
+        for k in range(4):
+            x[X.X_Q + k] *= qn
 
 
 @jit
