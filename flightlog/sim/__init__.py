@@ -9,5 +9,16 @@ from a recorded throw; :func:`result_to_log` turns a result into a
 
 from flightlog.sim.outcome import Outcome
 from flightlog.sim.runner import PLANT_COLUMNS, SimResult, outcomes, simulate, simulate_batch
+from flightlog.sim.seeded import simulate_log
+from flightlog.sim.to_log import result_to_log
 
-__all__ = ["PLANT_COLUMNS", "Outcome", "SimResult", "outcomes", "simulate", "simulate_batch"]
+__all__ = [
+    "PLANT_COLUMNS",
+    "Outcome",
+    "SimResult",
+    "outcomes",
+    "result_to_log",
+    "simulate",
+    "simulate_batch",
+    "simulate_log",
+]
