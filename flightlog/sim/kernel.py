@@ -305,7 +305,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
                 phase = ph
         elif phase == X.PHASE_GROUND and released and lifts_off(pp, x):
             phase = X.PHASE_FLIGHT
-        reason = _diverged(pp, x)
+        reason = _diverged(pp, x) if (k + 1) % n_ctrl == 0 else O.REASON_NONE  # per tick
         if reason != O.REASON_NONE:
             out[O.O_DIVERGED] = 1.0
             out[O.O_REASON] = reason
