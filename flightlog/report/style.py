@@ -144,6 +144,9 @@ def shade_free_falls(ax: Axes, trace: Trace, run: int = 0) -> None:
     )
 
 
+BUSY_EVENTS = 24
+"""With more event lines than this in a figure they are drawn fainter and thinner."""
+
 LETTER_ROW = 11.0
 """Height of one row of event letters above an axis [pt]."""
 
@@ -163,6 +166,8 @@ def draw_events(
     groups: dict[tuple[str, int], list[float]] = {}
     for m in marks:
         groups.setdefault((m.colour, m.run), []).append(m.t)
+    busy = len(marks) > BUSY_EVENTS  # many deployments: fainter lines keep the data readable
+    alpha, lw = (0.4, 0.6) if busy else (0.85, 0.9)
     for ax in axes:
         for (colour, run), ts in groups.items():  # one artist per colour and run
             ax.vlines(
@@ -171,9 +176,9 @@ def draw_events(
                 1.0,
                 transform=ax.get_xaxis_transform(),
                 colors=colour,
-                lw=0.9,
+                lw=lw,
                 linestyles=cast(Any, RUN_STYLES[run]),
-                alpha=0.85,
+                alpha=alpha,
                 zorder=1.5,
             )
     if letters_on is None or not marks:
@@ -290,18 +295,25 @@ def time_span(traces: Sequence[Trace]) -> tuple[float, float]:
 def save_figure(fig: Figure, directory: Path, name: str, formats: Sequence[str]) -> list[Path]:
     """Save ``fig`` as ``name.<fmt>`` for every format, then release it.
 
-    Report figures are plain :class:`~matplotlib.figure.Figure` objects, never
-    registered with pyplot, so nothing global is left open; the artists are
-    cleared after saving to free their memory at once.
+    The layout (constrained) is computed once, before the first format, and
+    then frozen: saving would otherwise draw the whole figure one extra time
+    just to lay it out.  Report figures are plain
+    :class:`~matplotlib.figure.Figure` objects, never registered with pyplot,
+    so nothing global is left open; the artists are cleared after saving to
+    free their memory at once.
     """
     out = []
     try:
+        fig.set_dpi(DPI)
+        engine = fig.get_layout_engine()
+        if engine is not None:
+            engine.execute(fig)
+            fig.set_layout_engine("none")
         for fmt in formats:
             path = directory / f"{name}.{fmt}"
             extra: dict[str, Any] = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
             fig.savefig(path, format=fmt, dpi=DPI, metadata=_metadata(fmt), **extra)
             out.append(path)
-            fig.set_layout_engine("none")  # laid out once: later formats reuse the positions
     finally:
         fig.clear()
     return out
