@@ -95,6 +95,7 @@ class ReportContext:
     t1: float = 0.0
     marks: list[EventMark] = field(default_factory=list)
     _decimated: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, repr=False)
+    _quaternions: dict[tuple[int, str], FloatArray] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if not self.runs or len(self.runs) > 2:
@@ -142,12 +143,17 @@ class ReportContext:
         return self._decimated[run]
 
     def quaternion(self, run: int, prefix: str) -> FloatArray:
-        """``(N, 4)`` contiguous quaternion ``prefix`` (``q``, ``q_d``, ...) of run ``run``."""
-        tr = self.runs[run].trace
-        i = tr.columns.index(f"{prefix}_w")
-        if tr.columns[i : i + 4] == tuple(f"{prefix}_{c}" for c in "wxyz"):
-            return np.ascontiguousarray(tr.data[:, i : i + 4])  # one pass over the rows
-        return tr.quaternion(prefix)
+        """``(N, 4)`` contiguous quaternion ``prefix`` (``q``, ``q_d``, ...) of a run, cached."""
+        key = (run, prefix)
+        if key not in self._quaternions:
+            tr = self.runs[run].trace
+            i = tr.columns.index(f"{prefix}_w")
+            if tr.columns[i : i + 4] == tuple(f"{prefix}_{c}" for c in "wxyz"):
+                q = np.ascontiguousarray(tr.data[:, i : i + 4])  # one pass over the rows
+            else:
+                q = tr.quaternion(prefix)
+            self._quaternions[key] = q
+        return self._quaternions[key]
 
     def line(
         self,
