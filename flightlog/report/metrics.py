@@ -102,8 +102,11 @@ def run_metrics(trace: Trace) -> list[Metric]:
     rotor_sat, thrust_sat = _saturation(tr)
     z = tr["z"]
 
-    def since(a: float | None, b: float | None) -> float | None:
-        return None if a is None or b is None else b - a
+    def since(a: float | None) -> float | None:
+        """Time [s] from ``a`` to the first recovery at or after it."""
+        if a is None:
+            return None
+        return next((t - a for t in ev.recoveries if t >= a), None)
 
     return [
         Metric("duration", "duration", float(t[-1] - t[0]), "s", 2),
@@ -132,13 +135,11 @@ def run_metrics(trace: Trace) -> list[Metric]:
         Metric("total_free_fall", "total free-fall time", float(sum(durations)), "s"),
         Metric("recoveries", "recoveries (c)", len(ev.recoveries)),
         Metric("t_recovered", "first recovery t_recovered", t_rec, "s"),
-        Metric(
-            "recovery_after_launch", "recovery time after launch", since(ev.t_launch, t_rec), "s"
-        ),
+        Metric("recovery_after_launch", "recovery time after launch", since(ev.t_launch), "s"),
         Metric(
             "recovery_after_fall",
-            "recovery time after free-fall end",
-            None if fall is None else since(fall[1], t_rec),
+            "recovery time after the end of that free fall",
+            None if fall is None else since(fall[1]),
             "s",
         ),
         Metric("gamma_R_end", "γ_R at the end", float(tr["gamma_R"][-1]), ""),

@@ -273,3 +273,16 @@ def test_parallel_workers_write_the_same_report(tmp_path: Path, trace: Trace) ->
     for name in names:
         if name.endswith((".png", ".svg")):
             assert (one / name).read_bytes() == (two / name).read_bytes(), name
+
+
+def test_ardrone_free_fall_is_zoomed_on(real_logs: Path) -> None:
+    """The real AR.Drone bag: its 0.45 s free fall near t = 21.4 s is the zoomed deployment."""
+    tr = replay(real_logs / "ardrone_imu.bag").trace
+    m = {x.key: x.value for x in run_metrics(tr)}
+    assert m["t_free_fall"] == pytest.approx(21.40, abs=0.05)
+    assert m["free_fall_duration"] == pytest.approx(0.48, abs=0.05)
+    ctx = ReportContext((Run("ardrone", tr),))
+    span = fig_switching.zoom_span(ctx)
+    assert span is not None and span[0] < 21.3 and 21.9 < span[1] < 23.5
+    letters = [(m.letter, m.t) for m in ctx.marks if m.letter == "b"]
+    assert any(abs(t - 21.40) < 0.05 for _, t in letters)
