@@ -75,33 +75,21 @@ def _acc_panel(ctx: ReportContext, ax: Axes, span: tuple[float, float] | None) -
             span=span,
             **_sample_markers(run.trace, span),
         )
+    values = [thresholds(run.trace) for run in ctx.runs]
     handles: list[Any] = []
-    seen: set[tuple[float, float]] = set()
-    for k, run in enumerate(ctx.runs):
-        a_a, a_mu = thresholds(run.trace)
-        if (a_a, a_mu) in seen:
-            continue
-        seen.add((a_a, a_mu))
-        ls = (0, (5, 3)) if k == 0 else (0, (1, 2))
-        ax.axhline(a_a, color=SIGNAL["gamma_a"], lw=1.1, ls=ls)
-        ax.axhline(a_mu, color=SIGNAL["gamma_mu"], lw=1.1, ls=ls)
-        suffix = f" [{run.label}]" if ctx.compare else ""
-        handles += [
-            Line2D(
-                [],
-                [],
-                color=SIGNAL["gamma_a"],
-                ls=ls,
-                label=f"α_a = {a_a:.3g} m/s² ({_in_g(a_a)}): free fall below{suffix}",
-            ),
-            Line2D(
-                [],
-                [],
-                color=SIGNAL["gamma_mu"],
-                ls=ls,
-                label=f"α_μ = {a_mu:.3g} m/s² ({_in_g(a_mu)}): launch above{suffix}",
-            ),
-        ]
+    for i, (name, colour, meaning) in enumerate(
+        (("α_a", SIGNAL["gamma_a"], "free fall below"), ("α_μ", SIGNAL["gamma_mu"], "launch above"))
+    ):
+        distinct = list(dict.fromkeys(v[i] for v in values))
+        for k, run in enumerate(ctx.runs):
+            x = values[k][i]
+            if k > 0 and x == values[0][i]:
+                continue  # the same threshold: drawn once
+            ls = (0, (5, 3)) if k == 0 else (0, (1, 2))
+            ax.axhline(x, color=colour, lw=1.1, ls=ls)
+            suffix = f" [{run.label}]" if len(distinct) > 1 else ""
+            label = f"{name} = {x:.3g} m/s² ({_in_g(x)}): {meaning}{suffix}"
+            handles.append(Line2D([], [], color=colour, ls=ls, label=label))
     ax.set_ylabel("specific force ‖a‖ [m/s²]")
     ax.set_ylim(bottom=0.0)
     return handles
@@ -177,7 +165,8 @@ def _legend_handles(
 
 def acceleration(ctx: ReportContext) -> Figure:
     """Fig. 5: accelerometer norm and the detection thresholds over the whole log."""
-    fig = Figure(figsize=FIGSIZE_WIDE, layout="constrained")
+    w, h = FIGSIZE_WIDE
+    fig = Figure(figsize=(w, h + (1.0 if ctx.compare else 0.0)), layout="constrained")
     ax = fig.add_subplot()
     handles = _acc_panel(ctx, ax, None)
     ctx.decorate([ax], letters_on=[ax])
