@@ -59,12 +59,22 @@ def _frame_indices(traj: Trajectory, n: int) -> npt.NDArray[np.int64]:
 
 
 def _extent(trajs: list[Trajectory]) -> tuple[FloatArray, FloatArray]:
-    """Centre and half-size per axis [m] of a cube-ish box holding every path."""
+    """Lower and upper corner [m] of a box holding every path, at one scale on all axes.
+
+    No axis is thinner than 40 % of the longest (no needle-thin box); the box
+    reaches down to the ground (z = 0) when the path stays above it.
+    """
     lo = np.min([np.nanmin(t.position, axis=0) for t in trajs], axis=0)
     hi = np.max([np.nanmax(t.position, axis=0) for t in trajs], axis=0)
-    half = np.maximum((hi - lo) / 2.0 * 1.08, 0.25)
-    half = np.maximum(half, 0.4 * float(np.max(half)))  # no needle-thin box; scale stays equal
-    return (lo + hi) / 2.0, half
+    if lo[2] >= 0.0:
+        lo[2] = 0.0
+    size = np.maximum((hi - lo) * 1.08, 0.5)
+    size = np.maximum(size, 0.4 * float(np.max(size)))
+    centre = (lo + hi) / 2.0
+    low, high = centre - size / 2.0, centre + size / 2.0
+    if lo[2] == 0.0:  # keep the ground at the bottom of the box
+        low[2], high[2] = 0.0, size[2]
+    return low, high
 
 
 def trajectory(ctx: ReportContext) -> Figure:
@@ -72,9 +82,9 @@ def trajectory(ctx: ReportContext) -> Figure:
     fig = Figure(figsize=(9.0, 7.6), layout="constrained")
     ax: Any = fig.add_subplot(projection="3d")
     trajs = [(k, r.trajectory) for k, r in enumerate(ctx.runs) if r.trajectory is not None]
-    centre, half = _extent([t for _, t in trajs])
-    arrow = 0.12 * float(np.max(half)) + 0.05
-    ground = centre[2] - half[2]
+    low, high = _extent([t for _, t in trajs])
+    arrow = 0.06 * float(np.max(high - low)) + 0.05
+    ground = low[2]
     handles: list[Any] = []
     for k, traj in trajs:
         idx = np.arange(len(traj.t))
@@ -110,10 +120,10 @@ def trajectory(ctx: ReportContext) -> Figure:
     handles.append(Line2D([], [], color="#b0b0b0", lw=1.0, label="ground track"))
     handles += [Line2D([], [], color=COMPONENT[c], lw=1.3, label=f"body {c} axis") for c in "xyz"]
     handles += event_handles(ctx.marks, ctx.labels)[1:]  # the letters (no shading here)
-    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
-    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
-    ax.set_zlim(ground, centre[2] + half[2])
-    ax.set_box_aspect(tuple(half))
+    ax.set_xlim(low[0], high[0])
+    ax.set_ylim(low[1], high[1])
+    ax.set_zlim(low[2], high[2])
+    ax.set_box_aspect(tuple(high - low))
     ax.set_xlabel("x east [m]")
     ax.set_ylabel("y north [m]")
     ax.set_zlabel("z up [m]")
