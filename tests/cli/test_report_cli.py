@@ -127,3 +127,18 @@ def test_compare_rejects_settings_for_a_trace_file(
     assert main([*args, "--report", str(tmp_path / "cmp")]) == 2
     assert "is a Trace file" in _one_line_error(capsys)
     assert not (tmp_path / "cmp").exists()
+
+
+def test_closed_loop_sample_draws_its_trajectory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sample = Path(__file__).resolve().parents[2] / "sample_logs" / "paper-test-1.mcap"
+    if not sample.is_file():
+        pytest.skip(f"{sample} not generated")
+    rep, rrd = tmp_path / "rep", tmp_path / "run.rrd"
+    assert main(["replay", str(sample), "--report", str(rep), "--rerun", str(rrd)]) == 0
+    assert (rep / "trajectory.png").is_file() and (rep / "altitude.png").is_file()
+    from rerun.chunk import RrdReader
+
+    entities = {c.entity_path for c in RrdReader(rrd).store().stream()}
+    assert {"/world/path", "/world/vehicle", "/signals/altitude"} <= entities
