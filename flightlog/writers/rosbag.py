@@ -82,10 +82,20 @@ class Ros2BagWriter:
     storage: str = "sqlite3"
     force: bool = False
     name: str = "ros2bag"
+    compression: str = "zstd"
+    """``zstd`` (default): each message compressed (rosbag2's ``message`` mode), which
+    ROS 2 tools and rosbags read transparently and which makes the bag about 3 times
+    smaller; or ``none``."""
 
     def write(self, log: FlightLog, path: Path) -> Path:
         """Write ``log`` as the bag directory ``path`` atomically; return ``path``."""
-        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+        from rosbags.rosbag2 import (
+            CompressionFormat,
+            CompressionMode,
+            StoragePlugin,
+            Writer,
+            WriterError,
+        )
 
         if path.exists() and (not path.is_dir() or any(path.iterdir())) and not self.force:
             raise OutputError(path, "exists and is not empty (use --force to replace it)")
@@ -98,6 +108,8 @@ class Ros2BagWriter:
             bag = stage / path.name
             w = Writer(bag, version=Writer.VERSION_LATEST, storage_plugin=plugin)
             w.set_custom_data("flightlog.roles", json.dumps(role_map(topics)))
+            if self.compression == "zstd":
+                w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
             try:
                 w.open()
                 conns = []

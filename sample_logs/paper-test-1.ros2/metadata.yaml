@@ -1,6 +1,6 @@
 rosbag2_bagfile_information:
-  compression_format: ''
-  compression_mode: ''
+  compression_format: zstd
+  compression_mode: message
   custom_data:
     flightlog.roles: '{"imu": "/imu", "attitude": "/attitude", "altitude": "/altitude",
       "pilot": "/pilot", "truth": "/truth"}'
