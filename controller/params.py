@@ -300,7 +300,12 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
 }
 """Documented departures from the paper (SPEC, "Variants").
 
-* ``paper``: every equation as printed, with SPEC's readings.
+* ``paper``: every equation as printed, with SPEC's readings.  Known failure
+  (tests/plant/test_paper_timeline.py): after a tumble that leaves ``q`` with a
+  negative scalar part while ``q_usr`` is exactly the identity, (31) gives
+  ``q_j = -1``, whose ``ln`` is 0 by (3), so (32) yields ``q_d = -q_r`` instead of
+  Remark 2's ``q_r``: the error becomes a 2 pi rotation about an axis set by
+  rounding and the vehicle is flipped (paper-test-1 crashes 0.8 s after release).
 * ``short-blend``: (32)-(34) and (37) take the short way: ``q_r``, ``q_j`` and
   the error quaternion are put in the hemisphere of non-negative scalar part
   before the fractional powers and the log, so a tumble that leaves ``q`` with a
