@@ -1,20 +1,81 @@
 """A run's views written together: the figure report and the rerun recording.
 
 :func:`write_views` is what ``flightlog replay --report DIR --rerun FILE.rrd``
-calls.  When both are asked for, the recording is written on a second thread
-while the figures are drawn: rerun encodes and writes in native code and
-numpy copies release the GIL, so on two cores the two overlap instead of
-adding up.  Each output stays atomic on its own; an error in either is raised
-after both have finished.
+calls.  When both are asked for and the platform can fork, the recording is
+written by a forked child process (which shares the Trace without copying it)
+while this process draws the figures, so on two cores the two overlap instead
+of adding up; this process starts no thread, so the figures may still be drawn
+by forked workers too.  Elsewhere the recording is written on a thread.  Each
+output stays atomic on its own; a failure of either is raised after both have
+finished.
 """
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import threading
+from multiprocessing.connection import Connection
 from pathlib import Path
 
+from flightlog.errors import OutputError
 from flightlog.report import Run, write_report
 from flightlog.rerun_export import export_rerun
+
+
+def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
+    """Child process: write the recording, send back None or the error's text."""
+    try:
+        export_rerun(run.trace, path, run.trajectory)
+        conn.send(None)
+    except BaseException as err:
+        conn.send(f"{type(err).__name__}: {err}")
+    finally:
+        conn.close()
+
+
+class _Recording:
+    """The rerun recording being written beside the report (child process or thread)."""
+
+    def __init__(self, run: Run, path: Path) -> None:
+        self.path = path
+        self.error: BaseException | str | None = None
+        if "fork" in mp.get_all_start_methods():
+            ctx = mp.get_context("fork")
+            self._conn, child = ctx.Pipe(duplex=False)
+            self._proc: mp.process.BaseProcess | None = ctx.Process(
+                target=_record_in_child, args=(child, run, path), name="flightlog-rerun"
+            )
+            self._proc.start()
+            child.close()
+            self._thread: threading.Thread | None = None
+        else:
+            self._proc = None
+            self._thread = threading.Thread(target=self._record, args=(run,), daemon=True)
+            self._thread.start()
+
+    def _record(self, run: Run) -> None:
+        try:
+            export_rerun(run.trace, self.path, run.trajectory)
+        except BaseException as err:  # re-raised in the caller's thread
+            self.error = err
+
+    def wait(self) -> None:
+        """Wait for the recording; raise its error, if any."""
+        if self._thread is not None:
+            self._thread.join()
+        if self._proc is not None:
+            try:
+                message = self._conn.recv()
+            except EOFError:
+                message = "the process writing it ended without a word"
+            self._proc.join()
+            self._conn.close()
+            if message is not None:
+                self.error = message
+        if isinstance(self.error, BaseException):
+            raise self.error
+        if self.error is not None:
+            raise OutputError(self.path, f"rerun recording not written: {self.error}")
 
 
 def write_views(
@@ -28,27 +89,16 @@ def write_views(
     Returns ``{"report": <index.html>, "rerun": <.rrd>}`` for what was asked.
     """
     written: dict[str, Path] = {}
-    failure: list[BaseException] = []
-
-    def record() -> None:
-        try:
-            assert rerun is not None
+    if report is None:
+        if rerun is not None:
             written["rerun"] = export_rerun(run.trace, rerun, run.trajectory)
-        except BaseException as err:  # re-raised in the caller's thread
-            failure.append(err)
-
-    worker = None
-    if rerun is not None and report is not None:
-        worker = threading.Thread(target=record, name="flightlog-rerun-export", daemon=True)
-        worker.start()
+        return written
+    recording = _Recording(run, rerun) if rerun is not None else None
     try:
-        if report is not None:
-            written["report"] = write_report([run], report, force=force).index
+        written["report"] = write_report([run], report, force=force).index
     finally:
-        if worker is not None:
-            worker.join()
-    if rerun is not None and worker is None:
-        record()
-    if failure:
-        raise failure[0]
-    return {k: written[k] for k in ("report", "rerun") if k in written}
+        if recording is not None:
+            recording.wait()
+    if rerun is not None:
+        written["rerun"] = rerun
+    return written

@@ -90,8 +90,9 @@ def _workers(ctx: ReportContext, n_figures: int) -> int:
         return 1
     if threading.active_count() > 1:
         return 1
-    idle = cpus - os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
-    return max(1, min(int(idle + 0.5), n_figures, 4))
+    # the 1-minute load average counts this process too
+    free = cpus + 1.0 - os.getloadavg()[0] if hasattr(os, "getloadavg") else 1.0
+    return max(1, min(int(free + 0.5), cpus, n_figures, 4))
 
 
 def render_figures(

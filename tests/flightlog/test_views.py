@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from flightlog.errors import FlightlogError
 from flightlog.replay import replay
 from flightlog.report import Run
 from flightlog.synthetic import synthetic_throw
@@ -39,7 +40,7 @@ def test_a_failing_recording_is_raised_after_the_report(
         raise RuntimeError("no space left")
 
     monkeypatch.setattr(rr.Scalars, "columns", boom)
-    with pytest.raises(RuntimeError, match="no space left"):
-        write_views(run, tmp_path / "rep", tmp_path / "run.rrd")
+    with pytest.raises((RuntimeError, FlightlogError), match="no space left"):
+        write_views(run, tmp_path / "rep", tmp_path / "run.rrd")  # a child's error comes as text
     assert (tmp_path / "rep" / "index.html").is_file()  # each output is atomic on its own
     assert not (tmp_path / "run.rrd").exists()
