@@ -105,12 +105,12 @@ def stages(path: Path, out: Path) -> tuple[dict[str, float], int, int]:
     t0 = time.perf_counter()
     report = write_report([replay_run(result)], out / "report", force=True)
     times["figures"] = time.perf_counter() - t0
+    t0 = time.perf_counter()  # before rerun runs here: the command forks for it too
+    write_views(replay_run(result), out / "report-2", out / "run-2.rrd", force=True)
+    times["overlapped"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     export_rerun(trace, out / "run.rrd")
     times["rerun"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    write_views(replay_run(result), out / "report-2", out / "run-2.rrd", force=True)
-    times["overlapped"] = time.perf_counter() - t0
     drawn = sum(1 for f in report.figures if f.skipped is None)
     return times, len(trace), drawn
 

@@ -5,7 +5,8 @@ calls.  When both are asked for and the platform can fork, the recording is
 written by a forked child process (which shares the Trace without copying it)
 while this process draws the figures, so on two cores the two overlap instead
 of adding up; this process starts no thread, so the figures may still be drawn
-by forked workers too.  Elsewhere the recording is written on a thread.  Each
+by forked workers too.  Where fork is missing, or rerun has already run in
+this process, the recording is written on a thread instead.  Each
 output stays atomic on its own; a failure of either is raised after both have
 finished.
 """
@@ -13,6 +14,7 @@ finished.
 from __future__ import annotations
 
 import multiprocessing as mp
+import sys
 import threading
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -33,13 +35,20 @@ def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
         conn.close()
 
 
+def _can_fork() -> bool:
+    """Fork for the recording only where fork exists and rerun's native runtime has not
+    started in this process (its threads would be missing, their locks maybe held, in a child).
+    """
+    return "fork" in mp.get_all_start_methods() and "rerun_bindings" not in sys.modules
+
+
 class _Recording:
     """The rerun recording being written beside the report (child process or thread)."""
 
     def __init__(self, run: Run, path: Path) -> None:
         self.path = path
         self.error: BaseException | str | None = None
-        if "fork" in mp.get_all_start_methods():
+        if _can_fork():
             ctx = mp.get_context("fork")
             self._conn, child = ctx.Pipe(duplex=False)
             self._proc: mp.process.BaseProcess | None = ctx.Process(
