@@ -112,9 +112,10 @@ def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, str | No
 class _Reader:
     """Channel -> sink wiring for one import."""
 
-    def __init__(self, path: Path, plan: Plan) -> None:
+    def __init__(self, path: Path, plan: Plan, zstd_messages: bool = False) -> None:
         self.path = path
         self.plan = plan
+        self.zstd_messages = zstd_messages
         self.sinks: dict[str, TopicSink] = {}
         self.types: dict[str, str] = {}
         self.warnings: list[str] = []
@@ -150,6 +151,12 @@ class _Reader:
             )
             return None
         decode, fast = found
+        if self.zstd_messages:  # rosbag2 "message" compression: each payload is a zstd frame
+            import zstandard
+
+            inflate = zstandard.ZstdDecompressor().decompress
+            inner = decode
+            decode, fast = (lambda data: inner(inflate(data))), None
         sink = TopicSink(ch.topic, msgtype, kind, self.plan.joy, self.expected.get(ch.id))
         self.sinks[ch.topic] = sink
         return raw_handler(sink, decode, fast)
@@ -167,10 +174,14 @@ class McapImporter:
         with path.open("rb") as fh:
             return fh.read(8) == MAGIC
 
-    def read(self, path: Path, options: ImportOptions) -> FlightLog:
-        """Read every decodable channel, recovering what is intact in a damaged file."""
+    def read(self, path: Path, options: ImportOptions, zstd_messages: bool = False) -> FlightLog:
+        """Read every decodable channel, recovering what is intact in a damaged file.
+
+        ``zstd_messages``: every payload is zstd-compressed (the storage file of a ROS 2
+        bag written with message compression, read without rosbags).
+        """
         plan = make_plan(path, options)
-        reader = _Reader(path, plan)
+        reader = _Reader(path, plan, zstd_messages)
         reader.expected = summary_counts(path)
         size = path.stat().st_size
         try:

@@ -207,7 +207,10 @@ def _recover_mcap_storage(bag: Path, storage: Path, options: ImportOptions, why:
     MCAP reader takes its one storage file, and the log says so."""
     from flightlog.importers.mcap import IMPORTER as MCAP
 
-    log = MCAP.read(storage, options)
+    meta = bag / "metadata.yaml"
+    text = meta.read_text(errors="replace") if meta.is_file() else ""
+    zstd = "compression_mode: message" in text.lower() and "zstd" in text.lower()
+    log = MCAP.read(storage, options, zstd_messages=zstd)
     log.metadata.source, log.metadata.format = str(bag), "ros2bag"
     log.metadata.warnings.insert(
         0, f"rosbags could not open the bag ({why}); {storage.name} was read directly instead"
