@@ -1,4 +1,9 @@
-"""``flightlog replay LOG``: the controller driven open-loop by a recording."""
+"""``flightlog replay LOG``: the controller driven by a recording, open or closed loop.
+
+LOG may also be a directory (every log in it, recursively) or a quoted glob:
+then every log is replayed on the sweep backends (a local Dask cluster, or
+``--scheduler``) and one summary table is written (``--summary``) and printed.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +12,14 @@ import json
 import sys
 from pathlib import Path
 
+import pandas as pd
+
 from cli.common import add_import_options, add_param_options, controller_params, import_options
-from flightlog.fileio import ensure_not_input
-from flightlog.replay import ReplayResult, replay
+from controller import ControllerParams
+from flightlog.errors import OutputError
+from flightlog.fileio import atomic_path, ensure_not_input
+from flightlog.replay import file_digest, replay
+from flightlog.report.context import Run, Trajectory
 from flightlog.report.sources import check_output_dir, replay_run
 from flightlog.trace_io import write_trace
 from flightlog.views import write_views
@@ -26,7 +36,22 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "free-fall intervals (gamma_a) and recovery (gamma_R)."
         ),
     )
-    p.add_argument("log", type=Path, help="the log file or ROS 2 bag directory")
+    p.add_argument(
+        "log",
+        type=Path,
+        help="a log file or ROS 2 bag directory; or a directory of logs, or a quoted glob",
+    )
+    p.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="fly the simulated plant from the log's release (the hand phase is the log)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed for --closed-loop")
+    p.add_argument(
+        "--summary", type=Path, help="batch mode: write the summary table (.csv/.parquet)"
+    )
+    p.add_argument("--scheduler", help="batch mode: a Dask scheduler address (tcp://HOST:PORT)")
+    p.add_argument("--workers", type=int, help="batch mode: local worker processes")
     p.add_argument("--out", type=Path, help="write the Trace here (.csv or .parquet)")
     p.add_argument("--rate", type=float, help="controller rate [Hz] (default: tick on IMU samples)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -40,19 +65,35 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.set_defaults(func=run)
 
 
+def is_batch(target: Path) -> bool:
+    """A glob, or a directory of logs (not itself a ROS 2 bag, which has a metadata.yaml)."""
+    from flightlog.batch import find_logs
+
+    if any(c in str(target) for c in "*?["):
+        return True
+    if not target.is_dir() or (target / "metadata.yaml").is_file():
+        return False
+    return bool(find_logs(target))
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
     params = controller_params(args)
+    if is_batch(args.log):
+        return _run_batch(args, params)
     for out in (args.out, args.report, args.rerun):
         if out is not None:
             ensure_not_input(out, [args.log])
     if args.report is not None:
         check_output_dir(args.report, args.force)  # refuse before the replay, not after
-    result = replay(args.log, params, import_options(args, sys.stderr.isatty()), rate=args.rate)
+    options = import_options(args, sys.stderr.isatty())
+    if args.closed_loop:
+        return _run_closed_loop(args, params, options)
+    result = replay(args.log, params, options, rate=args.rate)
     if args.out is not None:
         write_trace(result.trace, args.out)
     summary = result.summary()
-    summary.update(_write_views(args, result))
+    summary.update(_write_views(args, replay_run(result)))
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -72,9 +113,85 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_views(args: argparse.Namespace, result: ReplayResult) -> dict[str, str]:
+def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
     """The ``--report`` directory and ``--rerun`` file, when asked for; their paths."""
     if args.report is None and args.rerun is None:
         return {}
-    views = write_views(replay_run(result), args.report, args.rerun, force=args.force)
+    views = write_views(run, args.report, args.rerun, force=args.force)
     return {k: str(v) for k, v in views.items()}
+
+
+def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options: object) -> int:
+    """``--closed-loop``: the log's hand phase, then the plant flies from its release."""
+    from flightlog.importers import open_log
+    from flightlog.sim.seeded import simulate_log
+
+    log = open_log(args.log, options)  # type: ignore[arg-type]
+    sim = simulate_log(log, params, seed=args.seed)
+    trace = sim.trace
+    trace.metadata["source_sha256"] = file_digest(args.log)
+    if args.out is not None:
+        write_trace(trace, args.out)
+    plant = sim.plant_frame()
+    trajectory = Trajectory.from_truth(plant)
+    warnings = list(log.metadata.warnings)
+    t_release = float(trace.metadata.get("t_release_from_log", float("nan")))
+    summary = {
+        "source": str(args.log),
+        "mode": "closed-loop",
+        "release_from_log_s": t_release,
+        "events": trace.events.to_dict(),
+        "outcome": sim.outcome.to_dict(),
+        "warnings": warnings,
+    }
+    summary.update(_write_views(args, Run(f"{args.log.stem} (closed loop)", trace, trajectory)))
+    if args.json:
+        print(json.dumps(summary, indent=2, default=str))
+        return 0
+    print(f"{args.log} closed loop from the logged release at {t_release:.3f} s, "
+          f"variant {params.variant}")  # fmt: skip
+    print(trace.events.summary())
+    print(sim.outcome.summary())
+    for w in warnings:
+        print(f"warning: {w}")
+    for key in ("report", "rerun"):
+        if key in summary:
+            print(f"{key} written to {summary[key]}")
+    return 0
+
+
+def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
+    """Every log of a directory or glob; one summary table."""
+    from flightlog.batch import find_logs, replay_many
+
+    for flag in ("out", "report", "rerun"):
+        if getattr(args, flag) is not None:
+            raise OutputError(
+                str(args.log), f"--{flag} names one output; in batch mode use --summary"
+            )
+    if args.closed_loop:
+        raise OutputError(str(args.log), "--closed-loop replays one log at a time")
+    logs = find_logs(args.log)
+    if not logs:
+        raise OutputError(str(args.log), "no readable logs found")
+    scheduler = args.scheduler or ("inline" if args.workers == 1 else None)
+    table = replay_many(logs, params, scheduler, args.workers, sys.stderr.isatty())
+    if args.summary is not None:
+        ensure_not_input(args.summary, logs)
+        with atomic_path(args.summary) as tmp:
+            if args.summary.suffix.lower() == ".parquet":
+                table.to_parquet(tmp, index=False)
+            else:
+                table.to_csv(tmp, index=False)
+    if args.json:
+        print(table.to_json(orient="records", indent=2))
+        return 0
+    shown = ["log", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
+             "recovery_after_launch_s", "warnings", "error"]  # fmt: skip
+    with pd.option_context("display.width", 200, "display.max_colwidth", 60):
+        print(table[[c for c in shown if c in table]].to_string(index=False, float_format="%.3f"))
+    failed = int(table["error"].notna().sum()) if "error" in table else 0
+    print(f"{len(table)} logs replayed, {failed} unreadable")
+    if args.summary is not None:
+        print(f"summary written to {args.summary}")
+    return 0

@@ -151,8 +151,13 @@ def build_log(
                 frames.append(rf)
                 if role == "imu":
                     imu_sink = sink
-                others = [c.topic for c in cands if c is not sink and c is not fallback]
-                if others and role not in plan.overrides:
+                others = [
+                    c.topic
+                    for c in cands
+                    if c is not sink and c is not fallback and role_frame(role, c, plan.joy)
+                ]
+                chosen = role in plan.overrides or plan.embedded.get(role) == sink.topic
+                if others and not chosen:  # the writer's embedded role map is no ambiguity
                     meta.warnings.append(
                         f"{role}: using {sink.topic}; also found {', '.join(others)} "
                         f"(choose with --topic {role}=TOPIC)"
