@@ -5,9 +5,9 @@ mcap storage) with flightlog's writers in a temporary directory, then read by
 
 * ``flightlog`` -- ``open_log`` (what users get: import, conversion, gravity
   self-test) and the importer alone;
-* ``flightlog, generic decode`` -- the same importer with the batched Imu
+* ``flightlog, generic decode`` -- the same importer with the batched fixed-block
   decoder switched off (every message through the library deserializer), the
-  reason :mod:`flightlog.importers._fastimu` exists;
+  reason :mod:`flightlog.importers._fixedblock` exists;
 * ``bare rosbags`` -- ``AnyReader.messages()`` + ``deserialize`` and nothing else
   (the baseline the issue quotes, about 100k msgs/s);
 * ``bare mcap`` -- mcap's reader + mcap-ros2-support decoder (``iter_decoded_messages``).
@@ -107,13 +107,13 @@ def ours(path: Path, full: bool = True) -> int:
 
 
 def generic_decode(path: Path) -> int:
-    """Our importer with the batched Imu decoder off (ablation; patched here only)."""
+    """Our importer with the batched fixed-block decoder off (ablation; patched here only)."""
     import flightlog.importers.mcap as mcap_mod
     import flightlog.importers.rosbag as bag_mod
 
     orig = mcap_mod.raw_handler
 
-    def slow(sink: object, decode: object, fast: str | None) -> object:
+    def slow(sink: object, decode: object, fast: object) -> object:
         return orig(sink, decode, None)  # type: ignore[arg-type]
 
     mcap_mod.raw_handler, bag_mod.raw_handler = slow, slow  # type: ignore[assignment]

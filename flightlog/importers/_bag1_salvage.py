@@ -23,7 +23,7 @@ from typing import Any
 
 from flightlog.errors import LogFormatError
 from flightlog.importers._assemble import Plan, build_log
-from flightlog.importers._fastimu import ROS1_IMU_MD5
+from flightlog.importers._fixedblock import fast_decode
 from flightlog.importers._ros import normalize_type
 from flightlog.importers.rosbag import BAG1_MAGIC, Wiring
 from flightlog.progress import progress
@@ -103,7 +103,7 @@ class _Salvage:
         pkg, _, typ = name.rpartition("/")
         rtype = f"{pkg}/msg/{typ}"
         self.store.register(get_types_from_msg(info["message_definition"].decode(), rtype))
-        fast = "ros1" if info.get("md5sum", b"").decode() == ROS1_IMU_MD5 else None
+        fast = fast_decode(rtype, info.get("md5sum", b"").decode())
         store = self.store
 
         def decode(raw: bytes) -> Any:

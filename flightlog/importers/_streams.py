@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from flightlog.importers._fastimu import ImuBatcher
+from flightlog.importers._fixedblock import Batcher, FastDecode
 from flightlog.importers._ros import (
     KIND_COLUMNS,
     JoyMapping,
@@ -109,7 +109,7 @@ class TopicSink:
         self.acc: Accumulator | None = None
         if self.columns:
             self.acc = Accumulator(len(self.columns), capacity=expected or 1024)
-        self.batcher: ImuBatcher | None = None
+        self.batcher: Batcher | None = None
         self.failed = 0
         self.first_error = ""
         self.mismatched = 0
@@ -152,10 +152,10 @@ class TopicSink:
         if not self.first_error:
             self.first_error = f"{type(err).__name__}: {err}"
 
-    def use_fast_imu(self, encoding: str, decode: Callable[[bytes], Any]) -> ImuBatcher:
-        """Switch this (Imu) sink to batched raw decoding; ``decode`` is the generic fallback."""
+    def use_fast(self, fast: FastDecode, decode: Callable[[bytes], Any]) -> Batcher:
+        """Switch this sink to batched raw decoding; ``decode`` is the generic fallback."""
         acc = self.acc
-        assert acc is not None and self.kind == "imu"
+        assert acc is not None and self.kind == fast.block.kind
 
         def fallback(payload: bytes) -> tuple[int, tuple[float, ...]] | None:
             try:
@@ -164,7 +164,7 @@ class TopicSink:
                 self.fail(err)
                 return None
 
-        self.batcher = ImuBatcher(encoding, acc.extend, fallback)
+        self.batcher = Batcher(fast, acc.extend, fallback)
         return self.batcher
 
     def finish(self) -> None:
@@ -189,13 +189,14 @@ class TopicSink:
 
 
 def raw_handler(
-    sink: TopicSink, decode: Callable[[bytes], Any], fast: str | None
+    sink: TopicSink, decode: Callable[[bytes], Any], fast: FastDecode | None
 ) -> Callable[[int, bytes], None]:
-    """``handler(log_ns, payload)`` feeding ``sink``: batched fast Imu decoding when ``fast``
-    names the payload encoding (``"cdr"``, ``"ros1"``), else ``decode`` then extraction.
+    """``handler(log_ns, payload)`` feeding ``sink``: batched fixed-block decoding when
+    ``fast`` is given (a standard Imu or QuaternionStamped channel), else ``decode`` then
+    extraction.
     """
     if fast is not None:
-        return sink.use_fast_imu(fast, decode).add
+        return sink.use_fast(fast, decode).add
 
     def handle(log_ns: int, data: bytes) -> None:
         try:

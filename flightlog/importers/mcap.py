@@ -6,8 +6,8 @@ deserializer for ``ros1``/``ros1msg``, mcap-protobuf-support for
 ``protobuf``, and :func:`json.loads` for ``json`` (fields taken by their ROS
 names; Foxglove's ``PoseInFrame`` and ``FrameTransform`` by their own).  A
 channel no factory accepts is skipped with a warning.  Standard
-``sensor_msgs/Imu`` channels (schema hash checked) are decoded in batches by
-:mod:`._fastimu`.
+``sensor_msgs/Imu`` and ``geometry_msgs/QuaternionStamped`` channels (schema
+hash checked) are decoded in batches by :mod:`._fixedblock`.
 
 Foxglove has no IMU schema; ``foxglove.PoseInFrame`` (``pose``) and
 ``foxglove.FrameTransform`` (``rotation``, ``translation``) give attitude, and
@@ -34,7 +34,7 @@ from mcap.records import Channel, Metadata, Schema
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
-from flightlog.importers._fastimu import ROS1_IMU_MD5, ROS2_IMU_RIHS01
+from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._mcap_loss import describe_loss
 from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
@@ -51,26 +51,28 @@ def ros_typename(name: str) -> str:
     return f"{pkg}/msg/{typ}"
 
 
-def _ros1_decoder(schema: Schema) -> tuple[Decoder, bool]:
-    """A rosbags ROS 1 decoder for ``schema``; True when it is the standard sensor_msgs/Imu."""
+def _ros1_decoder(schema: Schema) -> tuple[Decoder, FastDecode | None]:
+    """A rosbags ROS 1 decoder for ``schema``, and its batched decoding when the schema is
+    a standard fixed-block one (MD5 checked)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     name = ros_typename(schema.name)
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(schema.data.decode(), name))
-    standard = name == "sensor_msgs/msg/Imu" and store.generate_msgdef(name)[1] == ROS1_IMU_MD5
-    return (lambda data: store.deserialize_ros1(data, name)), standard
+    fast = fast_decode(name, store.generate_msgdef(name)[1]) if has_block(name) else None
+    return (lambda data: store.deserialize_ros1(data, name)), fast
 
 
-def _is_standard_ros2_imu(schema: Schema) -> bool:
+def _ros2_fast(schema: Schema) -> FastDecode | None:
+    """The batched decoding of a standard fixed-block ROS 2 schema (RIHS01 checked)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     name = ros_typename(schema.name)
-    if name != "sensor_msgs/msg/Imu":
-        return False
+    if not has_block(name):
+        return None
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(schema.data.decode(), name))
-    return bool(store.hash_rihs01(name) == ROS2_IMU_RIHS01)
+    return fast_decode(name, store.hash_rihs01(name))
 
 
 def summary_counts(path: Path) -> dict[int, int]:
@@ -87,18 +89,17 @@ def summary_counts(path: Path) -> dict[int, int]:
     return dict(summary.statistics.channel_message_counts)
 
 
-def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, str | None] | None:
-    """The first factory accepting ``(encoding, schema)``: (decoder, fast-Imu encoding or None)."""
+def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, FastDecode | None] | None:
+    """The first factory accepting ``(encoding, schema)``: (decoder, batched decoding or None)."""
     if schema is None:
         return None
     if encoding == "cdr" and schema.encoding == "ros2msg":
         from mcap_ros2.decoder import DecoderFactory as Ros2Factory
 
         dec = Ros2Factory().decoder_for(encoding, schema)
-        return (dec, "cdr" if _is_standard_ros2_imu(schema) else None) if dec else None
+        return (dec, _ros2_fast(schema)) if dec else None
     if encoding == "ros1" and schema.encoding == "ros1msg":
-        dec1, standard = _ros1_decoder(schema)
-        return dec1, "ros1" if standard else None
+        return _ros1_decoder(schema)
     if encoding == "protobuf" and schema.encoding == "protobuf":
         from mcap_protobuf.decoder import DecoderFactory as ProtoFactory
 

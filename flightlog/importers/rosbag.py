@@ -3,9 +3,10 @@
 ``rosbags.highlevel.AnyReader`` reads both.  Bags that embed their message
 definitions (every ROS 1 bag, ROS 2 bags from Iron on) need no typestore;
 older ROS 2 bags without definitions are read with the Humble typestore.
-Standard ``sensor_msgs/Imu`` connections (checked by the connection's MD5 /
-RIHS01 hash) are decoded in batches by :mod:`._fastimu`; everything else is
-deserialized by rosbags and shares the extractors of :mod:`._ros` with MCAP.
+Standard ``sensor_msgs/Imu`` and ``geometry_msgs/QuaternionStamped``
+connections (checked by the connection's MD5 / RIHS01 hash) are decoded in
+batches by :mod:`._fixedblock`; everything else is deserialized by rosbags and
+shares the extractors of :mod:`._ros` with MCAP.
 
 A ROS 1 bag whose index is missing (a truncated recording) cannot be opened by
 rosbags; :mod:`._bag1_salvage` then reads its chunks front to back and keeps
@@ -24,7 +25,7 @@ from typing import Any
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
-from flightlog.importers._fastimu import ROS1_IMU_MD5, ROS2_IMU_RIHS01
+from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._ros import kind_of
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.progress import progress
@@ -71,7 +72,7 @@ class Wiring:
         topic: str,
         msgtype: str,
         decode: Callable[[bytes], Any],
-        fast: str | None,
+        fast: FastDecode | None,
         expected: int | None = None,
     ) -> Callable[[int, bytes], None] | None:
         """The handler for a connection's raw messages, None to skip the connection."""
@@ -84,7 +85,7 @@ class Wiring:
             sink = self.sinks[topic] = TopicSink(topic, msgtype, kind, self.plan.joy, expected)
         elif sink.batcher is not None:
             return sink.batcher.add
-        return raw_handler(sink, decode, fast if kind == "imu" else None)
+        return raw_handler(sink, decode, fast)
 
     def finish(self) -> None:
         """Flush the batched decoders."""
@@ -105,12 +106,12 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
                 plan.embedded.update(json.loads(custom["flightlog.roles"]))
         handlers: dict[int, Callable[[int, bytes], None]] = {}
         for c in reader.connections:
-            if fmt == "ros2bag":
-                fast = "cdr" if reader.typestore.hash_rihs01(c.msgtype) == ROS2_IMU_RIHS01 else None
-            else:
-                fast = "ros1" if c.digest == ROS1_IMU_MD5 else None
             h = wiring.connect(
-                c.topic, c.msgtype, _deserializer(reader, c.msgtype), fast, c.msgcount
+                c.topic,
+                c.msgtype,
+                _deserializer(reader, c.msgtype),
+                _fast(reader, c, fmt),
+                c.msgcount,
             )
             if h is not None:
                 handlers[c.id] = h
@@ -120,6 +121,16 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
             _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
     return build_log(path, fmt, wiring.sinks, wiring.types, plan)
+
+
+def _fast(reader: Any, conn: Any, fmt: str) -> FastDecode | None:
+    """Batched decoding for a standard fixed-block connection: ROS 2 by the RIHS01 of the
+    reader's definition, ROS 1 by the connection's MD5."""
+    if not has_block(conn.msgtype):
+        return None
+    if fmt == "ros2bag":
+        return fast_decode(conn.msgtype, reader.typestore.hash_rihs01(conn.msgtype))
+    return fast_decode(conn.msgtype, conn.digest)
 
 
 def _deserializer(reader: Any, msgtype: str) -> Callable[[bytes], Any]:

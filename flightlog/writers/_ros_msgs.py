@@ -108,7 +108,7 @@ def _imu_blob(
 ) -> list[bytes]:
     """Standard sensor_msgs/Imu payloads for ``rows`` (n, 6: acc, gyro), vectorised.
 
-    Same bytes as rosbags' serializer (tested); see :mod:`flightlog.importers._fastimu`
+    Same bytes as rosbags' serializer (tested); see :mod:`flightlog.importers._fixedblock`
     for the layout and why it is worth it.
     """
     n = len(t_ns)

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from flightlog.align import stream_gaps
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.importers._fastimu import decode_imu
+from flightlog.importers._fixedblock import IMU, FastDecode, decode_batch
 from flightlog.writers.mcap import McapWriter
 from flightlog.writers.rosbag import Ros1BagWriter, Ros2BagWriter
 
@@ -231,7 +231,7 @@ def test_decode_imu_matches_rosbags_for_any_frame_id(ros1: bool) -> None:
                 else ts.serialize_cdr(m, "sensor_msgs/msg/Imu")
             )
         )
-    stamps, rows, ok = decode_imu(raw, "ros1" if ros1 else "cdr")
+    stamps, rows, ok = decode_batch(raw, FastDecode(IMU, "ros1" if ros1 else "cdr"))
     assert ok.all()
     for i, m in enumerate(msgs):
         ref = (
@@ -270,8 +270,9 @@ def test_big_endian_cdr_falls_back_to_the_generic_decoder(tmp_path: Path) -> Non
             data = bytes(H2.serialize_cdr(m, "sensor_msgs/msg/Imu", little_endian=i % 2 == 0))
             w.add_message(cid, log_time=ns, data=data, publish_time=ns)
         w.finish()
-    *_, ok = decode_imu(
-        [bytes(H2.serialize_cdr(msgs[0][1], "sensor_msgs/msg/Imu", little_endian=False))], "cdr"
+    *_, ok = decode_batch(
+        [bytes(H2.serialize_cdr(msgs[0][1], "sensor_msgs/msg/Imu", little_endian=False))],
+        FastDecode(IMU, "cdr"),
     )
     assert not ok.any()
     log = open_log(path, OPTS)
