@@ -30,11 +30,23 @@ class _Rich:
         self._bar.advance(self._task, n)  # type: ignore[attr-defined]
 
 
+def rate_text(speed: float | None, unit: str) -> str:
+    """``"412 throws/s"`` (``"48.2 MB/s"`` for the unit ``B``)."""
+    if speed is None:
+        return ""
+    if unit == "B":
+        return f"{speed / 1e6:,.1f} MB/s"
+    return f"{speed:,.0f} {unit}/s"
+
+
 @contextmanager
-def progress(description: str, total: float | None, enabled: bool = True) -> Iterator[Progress]:
+def progress(
+    description: str, total: float | None, enabled: bool = True, unit: str | None = None
+) -> Iterator[Progress]:
     """A progress bar on stderr when ``enabled`` and stderr is a terminal; otherwise silent.
 
-    Shows units done, rate and estimated time left.
+    Shows units done of the total, the rate and the estimated time left.  ``unit``
+    names what is counted (default: the description's last word; ``"B"``: bytes).
     """
     if not enabled or not sys.stderr.isatty():
         yield _Silent()
@@ -43,17 +55,30 @@ def progress(description: str, total: float | None, enabled: bool = True) -> Ite
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
+        ProgressColumn,
+        Task,
         TaskProgressColumn,
         TextColumn,
         TimeRemainingColumn,
     )
     from rich.progress import Progress as RichProgress
+    from rich.text import Text
+
+    counted = unit or (description.split()[-1] if description.strip() else "units")
+
+    class RateColumn(ProgressColumn):  # type: ignore[misc]
+        """Units per second, e.g. ``412 throws/s``."""
+
+        def render(self, task: Task) -> Text:
+            text = rate_text(task.finished_speed or task.speed, counted)
+            return Text(text, style="progress.data.speed")
 
     with RichProgress(
         TextColumn("{task.description}"),
         BarColumn(),
         TaskProgressColumn(),
         MofNCompleteColumn(),
+        RateColumn(),
         TimeRemainingColumn(),
         console=Console(stderr=True),
         transient=True,

@@ -142,7 +142,7 @@ def salvage(path: Path, plan: Plan, show: bool) -> FlightLog:
     index_pos: int | None = None
     cut: tuple[int, int] | None = None  # (offset, messages salvaged from the cut chunk)
     try:
-        with progress(f"salvaging {path.name}", len(buf), show) as bar:
+        with progress(f"salvaging {path.name}", len(buf), show, unit="B") as bar:
             while (rec := _record_at(buf, pos)) is not None:
                 f, d, end = rec
                 op = f.get("op", b"\x00")[0]

@@ -188,7 +188,7 @@ class McapImporter:
         try:
             with (
                 path.open("rb") as fh,
-                progress(f"reading {path.name}", size, options.progress) as bar,
+                progress(f"reading {path.name}", size, options.progress, unit="B") as bar,
             ):
                 scan = McapScan(reader.on_channel, reader.on_metadata, bar.advance)
                 report = scan.run(fh, size)

@@ -117,7 +117,7 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
                 handlers[c.id] = h
         wanted = [c for c in reader.connections if c.id in handlers]
         total = sum(c.msgcount for c in wanted)
-        with progress(f"reading {path.name}", total, show) as bar:
+        with progress(f"reading {path.name}", total, show, unit="msgs") as bar:
             _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
     return build_log(path, fmt, wiring.sinks, wiring.types, plan)
