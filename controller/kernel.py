@@ -18,8 +18,8 @@ import numpy.typing as npt
 from controller import layout as L
 from controller._jit import jit
 from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
-from controller.quaternion import Quat, axis_angle, qconj, qmul, qpositive, rotate, rotation_angle
-from controller.reference import E3, blend_references, recovery_quaternion, user_reference
+from controller.quaternion import Quat, axis_angle, qconj, qmul, qpositive, rotation_angle
+from controller.reference import blend_references, recovery_parts, user_reference
 from controller.switches import (
     below_switch,
     free_fall_switch,
@@ -88,12 +88,12 @@ def step_kernel(
     gamma_mu = saturating_integral(s[L.S_I_MU], p[L.P_ZETA_MU])  # (46)
 
     # references: (28)-(31)
-    cos_xy = rotate(q, E3)[2]  # (5)
-    q_r = recovery_quaternion(q)  # (28)-(30)
+    n, q_b, q_r = recovery_parts(q)  # (28)-(30)
+    cos_xy = n[2]  # (5): the world z of the body z axis is the body z of the world z
     q_j = user_reference(q_usr, q)  # (31)
 
     # handover: (38)-(40)
-    theta_err = rotation_angle(qmul(qconj(q_r), q))  # ||2 ln(q_re)||
+    theta_err = rotation_angle(q_b)  # ||2 ln(q_re)||, q_re = q_r* (x) q = q_b by (30)
     gamma_theta = below_switch(theta_err, p[L.P_ALPHA_TH], p[L.P_BETA_TH])  # (38)
     gamma_Omega = below_switch(
         math.sqrt(wx * wx + wy * wy + wz * wz), p[L.P_ALPHA_OM], p[L.P_BETA_OM]

@@ -21,6 +21,19 @@ BODY_X: Vec3 = (1.0, 0.0, 0.0)
 
 
 @jit
+def recovery_parts(q: Quat) -> tuple[Vec3, Quat, Quat]:
+    """``(n, q_b, q_r)`` of (28)-(30) (see :func:`recovery_quaternion`).
+
+    ``n[2]`` is also cos(theta_xy) of (5), and ``q_b = q_r* (x) q`` is the
+    ``q_re`` of (38), so the kernel takes both from here instead of computing
+    them again.
+    """
+    n = rotate(qconj(q), E3)  # (28)
+    q_b = shortest_arc(n, E3, BODY_X)  # (29)
+    return n, q_b, qmul(q, qconj(q_b))  # (30)
+
+
+@jit
 def recovery_quaternion(q: Quat) -> Quat:
     """q_r (28)-(30): the attitude nearest to ``q`` whose thrust axis is vertical.
 
@@ -29,9 +42,7 @@ def recovery_quaternion(q: Quat) -> Quat:
     upside down the arc is pi about body x (SPEC); within any distance of it the
     arc's axis is the horizontal part of ``n``, which is accurate to the last bit.
     """
-    n = rotate(qconj(q), E3)  # (28)
-    q_b = shortest_arc(n, E3, BODY_X)  # (29)
-    return qmul(q, qconj(q_b))  # (30)
+    return recovery_parts(q)[2]
 
 
 @jit
