@@ -141,7 +141,7 @@ class _Reader:
     def file_of(self, table: Mapping[str, Any]) -> Path:
         if "file" not in table:
             return self.csv_path
-        text = str(table["file"]).replace("{log_dir}", str(self.csv_path.parent))
+        text = str(table["file"]).replace("{log_dir}", str(self.csv_path.resolve().parent))
         p = Path(text)
         return p if p.is_absolute() else self.map.path.parent / p
 

@@ -350,3 +350,18 @@ def test_text_in_a_mapped_column(tmp_path: Path) -> None:
     csv, mapping = _simple(tmp_path, GOOD.replace("0.03,0,0,9.81", "0.03,0,oops,9.81"))
     with pytest.raises(LogFormatError, match=r"column 'ay': non-numeric value at data row 4"):
         _read(csv, mapping)
+
+
+def test_log_dir_works_with_a_relative_csv_path(
+    real_logs: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``{log_dir}`` is the CSV's folder even when the CSV is named relative to the cwd."""
+    work = tmp_path / "cwd"
+    (work / "data").mkdir(parents=True)
+    for name in ("IMU_1.csv", "GT.csv"):
+        (work / "data" / name).write_bytes(
+            (real_logs / "ansfl_vertical_path_7" / name).read_bytes()
+        )
+    monkeypatch.chdir(work)
+    log = _read(Path("data/IMU_1.csv"), ANSFL_MAP)
+    assert len(log["altitude"]) == 234
