@@ -57,8 +57,8 @@ FORMATS = {  # suffix -> writer
     ".mcap": "mcap",
     ".bag": "bag",
     ".csv": "csv",
-    ".ros2": "ros2bag",
-    ".ros2-mcap": "ros2bag-mcap",
+    ".ros2": "ros2bag-zstd",  # message compression keeps the bags under 2 MB
+    ".ros2-mcap": "ros2bag-mcap-zstd",
 }
 LIMIT = 2_000_000
 

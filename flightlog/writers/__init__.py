@@ -2,7 +2,8 @@
 
 :func:`write_log` picks the writer from ``fmt`` or the output name
 (``.mcap``, ``.bag``, ``.csv``; a name without extension, or ending in ``/``,
-is a ROS 2 bag directory, sqlite3 storage unless ``fmt="ros2bag-mcap"``).
+is a ROS 2 bag directory, sqlite3 storage unless ``fmt="ros2bag-mcap"``; the
+``-zstd`` names compress each message).
 Every writer writes atomically and refuses to overwrite its input.
 """
 
@@ -31,6 +32,8 @@ REGISTRY: dict[str, str] = {
     "bag": "flightlog.writers.rosbag:ROS1_WRITER",
     "ros2bag": "flightlog.writers.rosbag:ROS2_SQLITE_WRITER",
     "ros2bag-mcap": "flightlog.writers.rosbag:ROS2_MCAP_WRITER",
+    "ros2bag-zstd": "flightlog.writers.rosbag:ROS2_SQLITE_ZSTD_WRITER",
+    "ros2bag-mcap-zstd": "flightlog.writers.rosbag:ROS2_MCAP_ZSTD_WRITER",
     "csv": "flightlog.writers.csv:WRITER",
 }
 

@@ -82,10 +82,11 @@ class Ros2BagWriter:
     storage: str = "sqlite3"
     force: bool = False
     name: str = "ros2bag"
-    compression: str = "zstd"
-    """``zstd`` (default): each message compressed (rosbag2's ``message`` mode), which
-    ROS 2 tools and rosbags read transparently and which makes the bag about 3 times
-    smaller; or ``none``."""
+    compression: str = "none"
+    """``none`` (default, like ``ros2 bag record``), or ``zstd``: each message
+    compressed (rosbag2's ``message`` mode), which ROS 2 tools and rosbags read
+    transparently; about 3 times smaller, but reading decompresses message by
+    message, about 10 times slower (``benchmarks/bench_import.py``)."""
 
     def write(self, log: FlightLog, path: Path) -> Path:
         """Write ``log`` as the bag directory ``path`` atomically; return ``path``."""
@@ -136,3 +137,5 @@ class Ros2BagWriter:
 ROS1_WRITER = Ros1BagWriter()
 ROS2_SQLITE_WRITER = Ros2BagWriter("sqlite3")
 ROS2_MCAP_WRITER = Ros2BagWriter("mcap", name="ros2bag-mcap")
+ROS2_SQLITE_ZSTD_WRITER = Ros2BagWriter("sqlite3", name="ros2bag-zstd", compression="zstd")
+ROS2_MCAP_ZSTD_WRITER = Ros2BagWriter("mcap", name="ros2bag-mcap-zstd", compression="zstd")

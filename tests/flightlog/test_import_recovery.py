@@ -245,12 +245,14 @@ def test_scan_reads_forward_only(tmp_path: Path) -> None:
     assert len(seen) == sum(len(m) for *_, m in intact_chunks(src)) == report.messages
 
 
-def test_truncated_ros2_bag_in_mcap_storage(tmp_path: Path) -> None:
-    """rosbags cannot open it; its storage file goes through the recovering MCAP reader."""
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_truncated_ros2_bag_in_mcap_storage(tmp_path: Path, compression: str) -> None:
+    """rosbags cannot open it; its storage file goes through the recovering MCAP reader
+    (which inflates zstd-compressed messages when the bag's metadata says so)."""
     from flightlog.writers.rosbag import Ros2BagWriter
 
     log = throw_log()
-    bag = Ros2BagWriter("mcap").write(log, tmp_path / "b")
+    bag = Ros2BagWriter("mcap", compression=compression).write(log, tmp_path / "b")
     storage = bag / "b.mcap"
     storage.write_bytes(storage.read_bytes()[: storage.stat().st_size * 2 // 3])
     got = open_log(bag, OPTS)
