@@ -170,3 +170,10 @@ def test_bad_sweep_files_name_the_key(tmp_path: Path, text: str, key: str) -> No
     with pytest.raises(ParameterError) as info:
         load_spec(p)
     assert key in str(info.value)
+
+
+def test_the_shipped_sweep_file_parses() -> None:
+    path = Path(__file__).resolve().parents[2] / "sample_logs" / "sweeps" / "envelope.toml"
+    spec = load_spec(path)
+    assert spec.throws == 2000 and [c.label for c in spec.contenders] == ["paper", "robust"]
+    assert spec.attitude_mode == "uniform" and spec.ranges["release"]["height"] == (0.8, 3.0)
