@@ -21,6 +21,7 @@ import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path
@@ -36,6 +37,32 @@ def _write_messages(
     gens = [ser.payloads(tp) for tp in topics]
     for k, tn in zip(which.tolist(), t_ns.tolist(), strict=True):
         write(conns[k], tn, next(gens[k]))
+
+
+def _fill(
+    w: Any,
+    path: Path,
+    topics: list[Topic],
+    ser: Serializer,
+    connect: Callable[[Topic, str, str], object],
+    error: type[Exception],
+) -> None:
+    """Open rosbags writer ``w``, add ``connect(topic, msgdef, digest)`` per topic, write
+    every message, close; on any failure abort (the caller removes the staging file)."""
+    try:
+        w.open()
+        conns = []
+        for tp in topics:
+            text, digest = ser.msgdef(tp.msgtype)
+            conns.append(connect(tp, text, digest))
+        _write_messages(topics, ser, conns, w.write)
+        w.close()
+    except error as err:
+        w.abort()
+        raise OutputError(path, f"cannot write the bag: {err}") from err
+    except BaseException:
+        w.abort()  # close the file; the staging area is removed by the caller
+        raise
 
 
 @dataclass(frozen=True)
@@ -58,20 +85,11 @@ class Ros1BagWriter:
             if self.compression != "none":
                 w.set_compression(Writer.CompressionFormat[self.compression.upper()])
             w.chunk_threshold = self.chunk_size
-            try:
-                w.open()
-                conns = []
-                for tp in topics:
-                    text, md5 = ser.msgdef(tp.msgtype)
-                    conns.append(w.add_connection(tp.name, tp.msgtype, msgdef=text, md5sum=md5))
-                _write_messages(topics, ser, conns, w.write)
-                w.close()
-            except WriterError as err:
-                w.abort()
-                raise OutputError(path, f"cannot write the bag: {err}") from err
-            except BaseException:
-                w.abort()  # close the file; the staging area is removed below
-                raise
+
+            def connect(tp: Topic, text: str, md5: str) -> object:
+                return w.add_connection(tp.name, tp.msgtype, msgdef=text, md5sum=md5)
+
+            _fill(w, path, topics, ser, connect, WriterError)
         return path
 
 
@@ -111,20 +129,11 @@ class Ros2BagWriter:
             w.set_custom_data("flightlog.roles", json.dumps(role_map(topics)))
             if self.compression == "zstd":
                 w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
-            try:
-                w.open()
-                conns = []
-                for tp in topics:
-                    text, digest = ser.msgdef(tp.msgtype)
-                    conns.append(w.add_connection(tp.name, tp.msgtype, msgdef=text, rihs01=digest))
-                _write_messages(topics, ser, conns, w.write)
-                w.close()
-            except WriterError as err:
-                w.abort()
-                raise OutputError(path, f"cannot write the bag: {err}") from err
-            except BaseException:
-                w.abort()  # close the file; the staging area is removed below
-                raise
+
+            def connect(tp: Topic, text: str, digest: str) -> object:
+                return w.add_connection(tp.name, tp.msgtype, msgdef=text, rihs01=digest)
+
+            _fill(w, path, topics, ser, connect, WriterError)
             if path.exists():
                 old = stage / ".replaced"
                 path.rename(old)
