@@ -29,11 +29,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``replay`` parser."""
     p = sub.add_parser(
         "replay",
-        help="replay a log through the controller (open loop)",
+        help="replay a log, or a directory of logs, through the controller (open or closed loop)",
         description=(
             "Feed a recorded log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) to the "
             "deployment controller and print the detected events: launch (gamma_mu), "
-            "free-fall intervals (gamma_a) and recovery (gamma_R)."
+            "free-fall intervals (gamma_a) and recovery (gamma_R). With --closed-loop the "
+            "hand phase comes from the log and the simulated plant flies from the release. "
+            "Given a directory or a quoted glob, every log in it is replayed (on the local "
+            "cores, or --scheduler) into one summary table."
         ),
     )
     p.add_argument(
