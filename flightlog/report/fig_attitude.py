@@ -56,6 +56,15 @@ def _desired_label(ctx: ReportContext, run: int, what: str = "q_d desired (32)")
     return f"{what} [{ctx.labels[run]}]" if ctx.compare else what
 
 
+def _desired_handles(ctx: ReportContext, what: str = "q_d desired (32)") -> list[Any]:
+    """Legend lines for q_d: dashed for run A, dotted for run B when comparing."""
+    styles = ("--", ":")[: 2 if ctx.compare else 1]
+    return [
+        Line2D([], [], color=SIGNAL["desired"], ls=ls, lw=1.1, label=_desired_label(ctx, k, what))
+        for k, ls in enumerate(styles)
+    ]
+
+
 def _unit_axis(ax: Axes) -> None:
     ax.set_ylim(-1.08, 1.08)
     ax.set_yticks([-1.0, -0.5, 0.0, 0.5, 1.0])
@@ -92,21 +101,7 @@ def attitude(ctx: ReportContext) -> Figure:
         _unit_axis(ax)
         axis = "scalar part" if c == "w" else f"{c} axis"
         ax.set_ylabel(f"q{_SUB[c]} ({axis}) [-]", color=COMPONENT[c])
-    extra = [
-        _component_handle("q attitude"),
-        Line2D([], [], color=SIGNAL["desired"], ls="--", lw=1.1, label=_desired_label(ctx, 0)),
-    ]
-    if ctx.compare:
-        extra.append(
-            Line2D(
-                [],
-                [],
-                color=SIGNAL["desired"],
-                ls=":",
-                lw=1.1,
-                label=_desired_label(ctx, 1),
-            )
-        )
+    extra = [_component_handle("q attitude"), *_desired_handles(ctx)]
     _finish(ctx, fig, axes, extra, ncols=3)
     return fig
 
@@ -158,26 +153,8 @@ def euler(ctx: ReportContext) -> Figure:
     )
     extra = [
         _component_handle("from attitude q (ZYX)", "xyz"),
-        Line2D(
-            [],
-            [],
-            color=SIGNAL["desired"],
-            ls="--",
-            lw=1.1,
-            label=_desired_label(ctx, 0, "from desired q_d"),
-        ),
+        *_desired_handles(ctx, "from desired q_d"),
     ]
-    if ctx.compare:
-        extra.append(
-            Line2D(
-                [],
-                [],
-                color=SIGNAL["desired"],
-                ls=":",
-                lw=1.1,
-                label=_desired_label(ctx, 1, "from desired q_d"),
-            )
-        )
     axes = [grid[r, c] for r in range(3) for c in range(2)]
     ctx.decorate(axes, letters_on=[grid[0, 0], grid[0, 1]])
     legend_above(
