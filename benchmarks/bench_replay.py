@@ -16,7 +16,7 @@ Two measurements:
   run), hash (SHA-256 of the input, recorded in the Trace), figures
   (``write_report``: PNG + SVG + ``index.html``), rerun (``export_rerun``),
   then figures and rerun together as the command writes them
-  (:func:`flightlog.views.write_views`, the recording on a second thread);
+  (:func:`flightlog.report.views.write_views`, the recording on a second thread);
 * the command itself in a fresh process,
   ``flightlog replay LOG --report DIR --rerun FILE.rrd``, wall time including
   interpreter start, imports and loading the compiled-code cache.
@@ -79,9 +79,9 @@ def stages(path: Path, out: Path) -> tuple[dict[str, float], int, int]:
     from flightlog.importers import ImportOptions, open_log
     from flightlog.replay import ReplayResult, compare_logged, file_digest
     from flightlog.report import write_report
+    from flightlog.report.rerun_export import export_rerun
     from flightlog.report.sources import replay_run
-    from flightlog.rerun_export import export_rerun
-    from flightlog.views import write_views
+    from flightlog.report.views import write_views
 
     times: dict[str, float] = {}
     t0 = time.perf_counter()

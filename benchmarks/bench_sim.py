@@ -44,7 +44,7 @@ COLD = """
 import time, sys
 t0 = time.perf_counter()
 from controller import ControllerParams
-from flightlog.sim import simulate, simulate_batch
+from sim import simulate, simulate_batch
 from plant.builtin import paper_test_1
 t1 = time.perf_counter()
 s = paper_test_1().replace(duration=8.0)
@@ -79,9 +79,9 @@ def best(fn: object, repeat: int = 5) -> float:
 
 
 def _packed(scenarios: list[object], params: object) -> tuple[np.ndarray, ...]:
-    from flightlog.sim.outcome import N_OUT
     from plant.params import pack_airframe
     from plant.rng import vehicle_seeds
+    from sim.outcome import N_OUT
 
     air = params.airframe  # type: ignore[attr-defined]
     P = np.stack([params.pack()] * len(scenarios))  # type: ignore[attr-defined]
@@ -102,10 +102,10 @@ def closed_loop() -> dict[str, float]:
     import numba
 
     from controller import ControllerParams
-    from flightlog.sim import kernel as K
-    from flightlog.sim import simulate
-    from flightlog.sim.outcome import O_T_END
     from plant.builtin import paper_test_1
+    from sim import kernel as K
+    from sim import simulate
+    from sim.outcome import O_T_END
 
     params = ControllerParams(variant="robust")
     s = paper_test_1()

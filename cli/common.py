@@ -7,6 +7,7 @@ from pathlib import Path
 
 from controller import ControllerParams, airframe_preset
 from controller.errors import ParameterError
+from controller.params import DEFAULT_VARIANT, VARIANTS
 from flightlog.importers import ImportOptions
 
 
@@ -49,8 +50,11 @@ def add_param_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--airframe", help="airframe preset (default ardrone2)")
     p.add_argument(
         "--variant",
-        choices=("paper", "short-blend", "gated-handover", "robust"),
-        help="controller variant (default paper; see the docs of controller.params.VARIANTS)",
+        choices=tuple(VARIANTS),
+        help=(
+            f"controller variant (default {DEFAULT_VARIANT}; "
+            "see the docs of controller.params.VARIANTS)"
+        ),
     )
 
 

@@ -21,8 +21,8 @@ from flightlog.fileio import atomic_path, ensure_not_input
 from flightlog.replay import file_digest, replay
 from flightlog.report.context import Run, Trajectory
 from flightlog.report.sources import check_output_dir, replay_run
+from flightlog.report.views import write_views
 from flightlog.trace_io import write_trace
-from flightlog.views import write_views
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -127,7 +127,7 @@ def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
 def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options: object) -> int:
     """``--closed-loop``: the log's hand phase, then the plant flies from its release."""
     from flightlog.importers import open_log
-    from flightlog.sim.seeded import simulate_log
+    from flightlog.seeded import simulate_log
 
     log = open_log(args.log, options)  # type: ignore[arg-type]
     sim = simulate_log(log, params, seed=args.seed)

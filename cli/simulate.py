@@ -9,11 +9,11 @@ from pathlib import Path
 
 from cli.common import add_param_options, controller_params
 from controller.errors import FlightlogWarning
-from flightlog.sim import simulate
-from flightlog.sim.to_log import result_to_log
+from flightlog.to_log import result_to_log
 from flightlog.trace_io import write_trace
 from flightlog.writers import REGISTRY, write_log
 from plant.builtin import BUILTIN, load_scenario
+from sim import simulate
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     if args.from_log is not None:
         from flightlog.fileio import ensure_not_input
         from flightlog.importers import open_log
-        from flightlog.sim.seeded import simulate_log
+        from flightlog.seeded import simulate_log
 
         ensure_not_input(args.out, [args.from_log])
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
-from controller._jit import jit
+from controller.jit import jit
 from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
 from controller.quaternion import Quat, axis_angle, qconj, qmul, qpositive, rotation_angle
 from controller.reference import blend_references, recovery_parts, user_reference

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import Vec3
 from controller.switches import spherical_bound
 

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
-from controller._config import from_mapping, read_toml, to_mapping, write_toml
+from controller.config import from_mapping, read_toml, to_mapping, write_toml
 from controller.errors import FlightlogWarning, ParameterError
 
 G = 9.81
@@ -301,7 +301,7 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
 """Documented departures from the paper (SPEC, "Variants").
 
 * ``paper``: every equation as printed, with SPEC's readings.  Known failure
-  (tests/plant/test_paper_timeline.py): after a tumble that leaves ``q`` with a
+  (tests/sim/test_paper_timeline.py): after a tumble that leaves ``q`` with a
   negative scalar part while ``q_usr`` is exactly the identity, (31) gives
   ``q_j = -1``, whose ``ln`` is 0 by (3), so (32) yields ``q_d = -q_r`` instead of
   Remark 2's ``q_r``: the error becomes a 2 pi rotation about an axis set by
@@ -315,6 +315,9 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
   leak in while the hand is still pushing.
 * ``robust``: both.
 """
+
+DEFAULT_VARIANT = "paper"
+"""The variant every entry point uses unless told otherwise."""
 
 
 def _scaling_from(value: Any, airframe: Airframe) -> ActuatorScaling:
@@ -341,7 +344,7 @@ class ControllerParams:
     recovery: Recovery = field(default_factory=Recovery)
     airframe: Airframe = field(default_factory=ardrone2)
     scaling: ActuatorScaling | str = "fl-air"
-    variant: str = "paper"
+    variant: str = DEFAULT_VARIANT
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "scaling", _scaling_from(self.scaling, self.airframe))
@@ -420,7 +423,7 @@ class ControllerParams:
             airframe = from_mapping(Airframe, raw_air, prefix="airframe")
         else:
             raise ParameterError("airframe", "expected a preset name or a table")
-        variant = data.get("variant", "paper")
+        variant = data.get("variant", DEFAULT_VARIANT)
         if not isinstance(variant, str):
             raise ParameterError("variant", f"expected a string, got {variant!r}")
         return cls(

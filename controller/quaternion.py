@@ -18,7 +18,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from controller._jit import jit
+from controller.jit import jit
 
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]

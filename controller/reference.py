@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import (
     Quat,
     Vec3,

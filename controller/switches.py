@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import Vec3
 
 

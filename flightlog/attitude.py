@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.params import G
 from controller.quaternion import (
     Quat,

@@ -10,7 +10,7 @@
 * :mod:`plant.scenario`, :mod:`plant.builtin`: throw scenarios (TOML, built-ins);
 * :mod:`plant.params`, :mod:`plant.layout`: the packed arrays the kernels use.
 
-The closed loop (plant + controller) is :mod:`flightlog.sim`.
+The closed loop (plant + controller) is :mod:`sim`.
 """
 
 from plant.builtin import BUILTIN, failed_low_release, load_scenario, paper_test_1, paper_test_2

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import Quat, Vec3, qconj, qmul, rotate
 from plant import layout as X
 

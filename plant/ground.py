@@ -18,7 +18,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import Quat, Vec3, qconj, qnormalize, rotate
 from plant import layout as X
 

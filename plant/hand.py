@@ -29,7 +29,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.params import G
 from controller.quaternion import (
     Quat,

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from controller._config import from_mapping, read_toml, to_mapping, write_toml
+from controller.config import from_mapping, read_toml, to_mapping, write_toml
 from controller.errors import ParameterError
 from controller.params import Airframe
 from controller.quaternion import from_axis_angle

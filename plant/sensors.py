@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import Quat, Vec3, from_axis_angle, qmul, qnormalize, rotate
 from plant import layout as X
 from plant.rng import normal

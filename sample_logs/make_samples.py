@@ -40,16 +40,16 @@ sys.path.insert(0, str(HERE.parent))
 from controller import ControllerParams  # noqa: E402
 from controller.errors import FlightlogWarning  # noqa: E402
 from flightlog.replay import replay  # noqa: E402
-from flightlog.sim import simulate  # noqa: E402
-from flightlog.sim.to_log import result_to_log  # noqa: E402
+from flightlog.to_log import result_to_log  # noqa: E402
 from flightlog.trace_io import read_trace, write_trace  # noqa: E402
 from flightlog.writers import write_log  # noqa: E402
 from plant.builtin import BUILTIN  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402
+from sim import simulate  # noqa: E402
 
 VARIANT = "short-blend"
 """The paper variant as written tips over a vehicle whose attitude has a negative
-scalar part while q_usr is the identity (see tests/plant/test_paper_timeline.py);
+scalar part while q_usr is the identity (see tests/sim/test_paper_timeline.py);
 short-blend is the smallest documented departure that recovers these throws."""
 SEED = 0
 TRUTH_RATE = 25.0

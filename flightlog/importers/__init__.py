@@ -18,6 +18,8 @@ from typing import Protocol
 from flightlog.errors import LogFormatError
 from flightlog.types import FlightLog
 
+__all__ = ["REGISTRY", "ImportOptions", "Importer", "detect_format", "get_importer", "open_log"]
+
 
 @dataclass(frozen=True)
 class ImportOptions:
@@ -96,7 +98,7 @@ def open_log(
     if name not in REGISTRY:
         raise LogFormatError(p, f"unknown format {name!r} (known: {', '.join(REGISTRY)})")
     log = get_importer(name).read(p, options or ImportOptions())
-    from flightlog.sanity import check_log
+    from flightlog.importers.sanity import check_log
 
     check_log(log)  # gravity self-test: frame/unit warnings into the metadata
     return log

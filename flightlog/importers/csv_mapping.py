@@ -61,8 +61,14 @@ import numpy.typing as npt
 import pandas as pd
 
 from flightlog.errors import LogFormatError
-from flightlog.frames import FRAMES, euler_to_quat, frd_to_flu, ned_frd_to_enu_flu, normalize_quats
 from flightlog.importers import ImportOptions
+from flightlog.importers.frames import (
+    FRAMES,
+    euler_to_quat,
+    frd_to_flu,
+    ned_frd_to_enu_flu,
+    normalize_quats,
+)
 from flightlog.types import FlightLog, LogMetadata
 
 FloatArray = npt.NDArray[np.float64]

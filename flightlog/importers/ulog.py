@@ -9,7 +9,7 @@ Streams and the PX4 topics they come from (instance 0 unless overridden):
   reported.
 * ``attitude`` <- ``vehicle_attitude``: ``q[0..3]`` (w, x, y, z; FRD body ->
   NED world) becomes ``q_enu_flu = Q_ENU_NED (x) q_ned_frd (x) Q_FRD_FLU``
-  (:mod:`flightlog.frames`).
+  (:mod:`flightlog.importers.frames`).
 * ``altitude`` <- ``vehicle_local_position``: ``z = -z_ned`` [m] relative to
   the EKF origin and ``z_dot = -vz``; rows with ``z_valid = 0`` are dropped.
   That is the default because it is always estimated; ``dist_bottom`` (height
@@ -47,10 +47,15 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from controller._jit import jit
+from controller.jit import jit
 from flightlog.errors import LogFormatError, MissingStreamError
-from flightlog.frames import euler_to_quat, frd_to_flu, ned_frd_to_enu_flu, normalize_quats
 from flightlog.importers import ImportOptions
+from flightlog.importers.frames import (
+    euler_to_quat,
+    frd_to_flu,
+    ned_frd_to_enu_flu,
+    normalize_quats,
+)
 from flightlog.progress import progress
 from flightlog.types import FlightLog, LogMetadata, make_stream
 

@@ -28,8 +28,8 @@ import numpy as np
 import pandas as pd
 
 from controller import Airframe
-from flightlog.sim import outcome as O
 from flightlog.sweep.spec import SweepSpec, draw_chunk
+from sim import outcome as O
 
 FAULT_ENV = "FLIGHTLOG_SWEEP_KILL_CHUNK"
 """Test hook: ``"K:MARKER"`` makes the worker running chunk ``K`` die (``os._exit``)
@@ -121,10 +121,10 @@ def outcome_columns(vectors: np.ndarray) -> dict[str, Any]:
 
 def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     """Fly every throw of chunk ``k`` with every contender; one row per (throw, contender)."""
-    from flightlog.sim.kernel import run_batch
     from plant.builtin import load_scenario
     from plant.params import pack_airframe
     from plant.rng import vehicle_seeds
+    from sim.kernel import run_batch
 
     _maybe_die(k)
     draws = draw_chunk(spec, k)

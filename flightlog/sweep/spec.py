@@ -64,7 +64,7 @@ import numpy as np
 import pandas as pd
 
 from controller import ControllerParams
-from controller._config import read_toml
+from controller.config import read_toml
 from controller.errors import ParameterError
 
 Range = tuple[float, float]

@@ -16,6 +16,8 @@ from typing import Protocol
 from flightlog.errors import OutputError
 from flightlog.types import FlightLog
 
+__all__ = ["REGISTRY", "Writer", "format_for", "write_log"]
+
 
 class Writer(Protocol):
     """One output format."""

@@ -11,9 +11,9 @@ from scipy.spatial.transform import Rotation
 
 from controller.quaternion import euler_zyx_array
 from flightlog.errors import LogFormatError
-from flightlog.frames import euler_to_quat, rotate_vectors
 from flightlog.importers import ImportOptions, open_log
 from flightlog.importers.csv_mapping import STANDARD_GRAVITY
+from flightlog.importers.frames import euler_to_quat, rotate_vectors
 
 REPO = Path(__file__).resolve().parents[2]
 ANSFL_MAP = REPO / "sample_logs" / "maps" / "ansfl.toml"

@@ -12,7 +12,7 @@ import pytest
 from controller import Trace
 from flightlog.replay import replay
 from flightlog.report import Trajectory
-from flightlog.rerun_export import SERIES, export_rerun
+from flightlog.report.rerun_export import SERIES, export_rerun
 from flightlog.synthetic import synthetic_throw
 
 rerun_chunk = pytest.importorskip("rerun.chunk")

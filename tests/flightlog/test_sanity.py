@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from flightlog.errors import FlightlogError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.sanity import gravity_self_test, still_mask
+from flightlog.importers.sanity import gravity_self_test, still_mask
 from flightlog.types import FlightLog
 
 G = 9.81

@@ -9,10 +9,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from flightlog.errors import LogFormatError, MissingStreamError
-from flightlog.frames import frd_to_flu, ned_frd_to_enu_flu, ned_to_enu, rotate_vectors
 from flightlog.importers import ImportOptions, detect_format, open_log
+from flightlog.importers.frames import frd_to_flu, ned_frd_to_enu_flu, ned_to_enu, rotate_vectors
+from flightlog.importers.sanity import still_mask
 from flightlog.importers.ulog import IMPORTER, truncated_bytes
-from flightlog.sanity import still_mask
 from flightlog.types import FlightLog
 
 # Independent construction: the axis permutations as matrices, v_enu = M_ENU_NED v_ned and

@@ -9,8 +9,8 @@ import pytest
 from flightlog.errors import FlightlogError
 from flightlog.replay import replay
 from flightlog.report import Run
+from flightlog.report.views import write_views
 from flightlog.synthetic import synthetic_throw
-from flightlog.views import write_views
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 >>> from controller import ControllerParams
 >>> from plant import load_scenario
->>> from flightlog.sim import simulate
+>>> from sim import simulate
 >>> params = ControllerParams(variant="short-blend")   # Table I, ardrone2, fl-air
 >>> result = simulate(load_scenario("paper-test-1"), params)
 >>> result.outcome.recovered, round(result.trace.events.t_recovered, 3)
@@ -28,12 +28,12 @@ import pandas as pd
 from controller import ControllerParams, Trace
 from controller import layout as L
 from controller.params import Airframe
-from flightlog.sim import kernel as K
-from flightlog.sim.outcome import N_OUT, O_N_TICKS, Outcome
 from plant import layout as X
 from plant.params import pack_airframe
 from plant.rng import vehicle_seeds
 from plant.scenario import Scenario
+from sim import kernel as K
+from sim.outcome import N_OUT, O_N_TICKS, Outcome
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -43,7 +43,7 @@ PLANT_COLUMNS: tuple[str, ...] = (
     "acc_x", "acc_y", "acc_z", "q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z", "z_usr",
     "sonar", "sf_x", "sf_y", "sf_z",
 )  # fmt: skip
-"""Names of the recorded plant row (:data:`flightlog.sim.kernel.N_REC` values per tick):
+"""Names of the recorded plant row (:data:`sim.kernel.N_REC` values per tick):
 true position [m], velocity [m/s], attitude, body rate [rad/s], rotor speeds
 [rad/s], phase (:mod:`plant.layout` ``PHASE_*``), then what the controller was
 fed besides the Trace's own columns (accelerometer sample [m/s^2], pilot

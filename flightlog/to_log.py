@@ -22,8 +22,8 @@ format keeps: bit for bit in CSV, nanosecond-rounded time in the ROS formats).
 from __future__ import annotations
 
 from controller.layout import TRACE_COLUMNS
-from flightlog.sim.runner import SimResult
 from flightlog.types import FlightLog, LogMetadata, make_stream
+from sim.runner import SimResult
 
 TRUTH_COLUMNS = {
     "x": "x", "y": "y", "z": "z", "vx": "vx", "vy": "vy", "vz": "vz",

@@ -32,7 +32,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from controller.params import G
-from flightlog.frames import quat_multiply, rotate_vectors
+from flightlog.importers.frames import quat_multiply, rotate_vectors
 from flightlog.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]

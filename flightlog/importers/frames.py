@@ -25,7 +25,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from controller._jit import jit
+from controller.jit import jit
 from controller.quaternion import Quat, qmul, rotate
 
 FloatArray = npt.NDArray[np.float64]

@@ -11,11 +11,11 @@ import pytest
 
 from controller import ControllerParams
 from flightlog.importers import open_log
-from flightlog.sim import outcome as O
-from flightlog.sim import outcomes, simulate, simulate_batch
-from flightlog.sim.seeded import simulate_log
+from flightlog.seeded import simulate_log
 from plant.builtin import failed_low_release, paper_test_1
 from plant.scenario import Scenario
+from sim import outcome as O
+from sim import outcomes, simulate, simulate_batch
 
 REPO = Path(__file__).resolve().parents[2]
 ROBUST = ControllerParams(variant="robust")

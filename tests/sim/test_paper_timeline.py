@@ -31,8 +31,8 @@ import numpy as np
 import pytest
 
 from controller import ControllerParams
-from flightlog.sim import SimResult, simulate
 from plant.builtin import paper_test_1
+from sim import SimResult, simulate
 
 WORKING = ("short-blend", "robust")
 FAILING = ("paper", "gated-handover")

@@ -5,7 +5,7 @@
 rates, and at every controller tick the Kalman filter and
 :func:`controller.kernel.step_kernel` (the very tick open-loop replay runs),
 whose rotor speed commands are held (zero-order hold) until the next tick and
-pass through the ESC model.  It computes the :mod:`~flightlog.sim.outcome`
+pass through the ESC model.  It computes the :mod:`~sim.outcome`
 inline and, when given room, records every Trace row and the plant's truth.
 
 :func:`run_batch` runs :func:`run_vehicle` for N vehicles in parallel
@@ -22,10 +22,9 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
-from controller._jit import jit
+from controller.jit import jit
 from controller.kernel import new_state, step_kernel
 from controller.quaternion import Quat, qconj, qmul, rotate, rotation_angle
-from flightlog.sim import outcome as O
 from plant import layout as X
 from plant.dynamics import (
     MODE_FLIGHT,
@@ -51,6 +50,7 @@ from plant.sensors import (
     sonar_range,
     vertical_acceleration,
 )
+from sim import outcome as O
 
 Array = npt.NDArray[np.float64]
 

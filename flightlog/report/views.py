@@ -8,7 +8,8 @@ of adding up; this process starts no thread, so the figures may still be drawn
 by forked workers too.  Where fork is missing, or rerun has already run in
 this process, the recording is written on a thread instead.  Each
 output stays atomic on its own; a failure of either is raised after both have
-finished.
+finished, always as an :class:`~flightlog.errors.OutputError` naming the path,
+whichever way (child process, thread, in-process) the recording was written.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 
 from flightlog.errors import OutputError
 from flightlog.report import Run, write_report
-from flightlog.rerun_export import export_rerun
+from flightlog.report.rerun_export import export_rerun
 
 
 def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
@@ -82,9 +83,29 @@ class _Recording:
             if message is not None:
                 self.error = message
         if isinstance(self.error, BaseException):
-            raise self.error
+            err = _as_output_error(self.error, self.path)
+            if err is self.error:
+                raise err
+            raise err from self.error
         if self.error is not None:
             raise OutputError(self.path, f"rerun recording not written: {self.error}")
+
+
+def _as_output_error(err: BaseException, path: Path) -> BaseException:
+    """``err`` as the one error type :func:`write_views` raises (interrupts pass through)."""
+    if isinstance(err, OutputError | KeyboardInterrupt | SystemExit):
+        return err
+    return OutputError(path, f"rerun recording not written: {type(err).__name__}: {err}")
+
+
+def _record_here(run: Run, path: Path) -> Path:
+    """Write the recording in this process, errors as :class:`OutputError`."""
+    try:
+        return export_rerun(run.trace, path, run.trajectory)
+    except OutputError:
+        raise
+    except Exception as err:
+        raise _as_output_error(err, path) from err
 
 
 def write_views(
@@ -100,7 +121,7 @@ def write_views(
     written: dict[str, Path] = {}
     if report is None:
         if rerun is not None:
-            written["rerun"] = export_rerun(run.trace, rerun, run.trajectory)
+            written["rerun"] = _record_here(run, rerun)
         return written
     recording = _Recording(run, rerun) if rerun is not None else None
     try:

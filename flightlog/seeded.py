@@ -28,13 +28,13 @@ from controller import ControllerParams, DeploymentController, Trace
 from controller.errors import InputError
 from controller.params import Airframe
 from flightlog.align import controller_inputs
-from flightlog.sim import kernel as K
-from flightlog.sim.outcome import Outcome
-from flightlog.sim.runner import SimResult, _metadata, run_packed
 from flightlog.types import FlightLog
 from plant import layout as X
 from plant.builtin import paper_test_1
 from plant.scenario import Scenario
+from sim import kernel as K
+from sim.outcome import Outcome
+from sim.runner import SimResult, _metadata, run_packed
 
 
 def find_release(trace: Trace) -> int:
