@@ -33,6 +33,28 @@ OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
 ROLES = tuple(STREAM_COLUMNS)
 
 
+@dataclass(frozen=True, slots=True)
+class LogEvent:
+    """Something the log itself says happened: a flight-mode change or a text message.
+
+    Attributes
+    ----------
+    t : time [s], on the log's clock (seconds from its first sample, like the streams).
+    kind : ``"mode"`` (a flight-mode change) or ``"message"`` (a logged text line).
+    text : the mode's name (``"THROW"``) or the message's text.
+    code : the mode's number (ArduCopter ``18`` = THROW) or the message's severity, if known.
+    """
+
+    t: float
+    kind: str
+    text: str
+    code: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {"t": self.t, "kind": self.kind, "text": self.text, "code": self.code}
+
+
 @dataclass
 class LogMetadata:
     """Where a log came from and what was done to it on import.
@@ -78,6 +100,8 @@ class FlightLog:
 
     streams: dict[str, pd.DataFrame] = field(default_factory=dict)
     metadata: LogMetadata = field(default_factory=LogMetadata)
+    events: list[LogEvent] = field(default_factory=list)
+    """Mode changes and messages the log records, in time order (:class:`LogEvent`)."""
 
     def __contains__(self, role: str) -> bool:
         return role in self.streams and len(self.streams[role]) > 0
@@ -111,6 +135,7 @@ class FlightLog:
         if t0 != 0.0:
             for df in self.streams.values():
                 df["t"] = df["t"] - t0
+            self.events = [LogEvent(e.t - t0, e.kind, e.text, e.code) for e in self.events]
             self.metadata.start_ns += round(t0 * 1e9)
 
 

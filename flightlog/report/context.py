@@ -28,6 +28,7 @@ from flightlog.report.style import (
     set_time_axis,
     shade_free_falls,
 )
+from flightlog.types import LogEvent
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -71,11 +72,16 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Run:
-    """One labelled controller run in a report."""
+    """One labelled controller run in a report.
+
+    ``log_events`` are the mode changes and messages of the log it replays
+    (:attr:`flightlog.types.FlightLog.events`), on the Trace's clock.
+    """
 
     label: str
     trace: Trace
     trajectory: Trajectory | None = None
+    log_events: tuple[LogEvent, ...] = ()
 
 
 def unique_labels(labels: Sequence[str]) -> list[str]:

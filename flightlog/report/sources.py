@@ -58,7 +58,8 @@ def replay_run(result: ReplayResult, label: str | None = None) -> Run:
     """A run from a replay; its log's truth stream, when present, gives the trajectory."""
     trajectory = Trajectory.from_truth(result.log["truth"]) if "truth" in result.log else None
     trace = result.trace
-    return Run(label or _default_label(trace, Path(result.log.metadata.source)), trace, trajectory)
+    label = label or _default_label(trace, Path(result.log.metadata.source))
+    return Run(label, trace, trajectory, tuple(result.log.events))
 
 
 def load_run(
