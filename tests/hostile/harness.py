@@ -93,7 +93,9 @@ def assert_clean_failure(
     result: CliResult, names: str | os.PathLike[str] | None = None, reason: str | None = None
 ) -> None:
     """Non-zero exit, no traceback, one error line, naming ``names`` (and ``reason``) if given."""
-    detail = f"{result.args}: exit {result.code}\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}"
+    detail = (
+        f"{result.args}: exit {result.code}\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}"
+    )
     assert result.code != 0, f"expected a failure: {detail}"
     assert "Traceback" not in result.stderr + result.stdout, f"traceback: {detail}"
     lines = result.lines()

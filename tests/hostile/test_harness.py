@@ -34,6 +34,6 @@ def test_the_checks_fail_on_what_they_forbid(tmp_path: Path) -> None:
         assert_clean_failure(two)
     before = snapshot(tmp_path)
     (tmp_path / "stray.tmp").write_text("x")
-    with pytest.raises(AssertionError, match="stray.tmp"):
+    with pytest.raises(AssertionError, match=r"stray\.tmp"):
         assert_unchanged(tmp_path, before)
     assert_unchanged(tmp_path, before, allowed=["stray.tmp"])
