@@ -8,6 +8,7 @@ Imports nothing from ``flightlog`` or ``cli``.  Public API::
 
 from controller.core import ControllerInputs, DeploymentController, StepOutput, run
 from controller.errors import FlightlogError, FlightlogWarning, InputError, ParameterError
+from controller.events import MIN_FREE_FALL, Anomaly, Events, GroundContact
 from controller.layout import TRACE_COLUMNS
 from controller.params import (
     VARIANTS,
@@ -19,13 +20,15 @@ from controller.params import (
     airframe_preset,
     ardrone2,
 )
-from controller.trace import Events, Trace
+from controller.trace import Trace
 
 __all__ = [
+    "MIN_FREE_FALL",
     "TRACE_COLUMNS",
     "VARIANTS",
     "ActuatorScaling",
     "Airframe",
+    "Anomaly",
     "ControllerInputs",
     "ControllerParams",
     "DeploymentController",
@@ -33,6 +36,7 @@ __all__ = [
     "FlightlogError",
     "FlightlogWarning",
     "Gains",
+    "GroundContact",
     "InputError",
     "ParameterError",
     "Recovery",

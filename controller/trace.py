@@ -1,19 +1,20 @@
 """The Trace: every intermediate signal of a controller run, plus its events.
 
 Like python-control's ``TimeResponseData``: one object with the time vector,
-named signals (:data:`controller.layout.TRACE_COLUMNS`), the detected events and
-metadata, convertible with :meth:`Trace.to_frame` and quick-looked with
-:meth:`Trace.plot`.  Writing it to files is :mod:`flightlog`'s job.
+named signals (:data:`controller.layout.TRACE_COLUMNS`), the detected events
+(:mod:`controller.events`) and metadata, convertible with :meth:`Trace.to_frame`
+and quick-looked with :meth:`Trace.plot`.  Writing it to files is :mod:`flightlog`'s job.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+from controller.events import Anomaly, Events, GroundContact
 from controller.layout import TRACE_COLUMNS
 
 if TYPE_CHECKING:
@@ -21,97 +22,6 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def _rising(t: FloatArray, x: FloatArray, level: float) -> list[float]:
-    """Times where ``x`` first reaches ``level`` after being below it."""
-    above = x >= level
-    idx = np.flatnonzero(above[1:] & ~above[:-1]) + 1
-    if len(above) and above[0]:
-        idx = np.concatenate([[0], idx])
-    return [float(t[i]) for i in idx]
-
-
-def _intervals_below(t: FloatArray, x: FloatArray, level: float) -> list[tuple[float, float]]:
-    """``(start, end)`` of every run of samples with ``x < level``."""
-    below = x < level
-    if not below.any():
-        return []
-    edges = np.diff(below.astype(np.int8))
-    starts = [int(i) for i in np.flatnonzero(edges == 1) + 1]
-    ends = [int(i) for i in np.flatnonzero(edges == -1)]
-    if below[0]:
-        starts.insert(0, 0)
-    if below[-1]:
-        ends.append(len(x) - 1)
-    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
-
-
-@dataclass(frozen=True, slots=True)
-class Events:
-    """Events of SPEC section 2, for every deployment in the run.
-
-    ``launches``: times gamma_mu rises through 0.5; ``free_falls``: intervals with
-    gamma_a < 0.5;
-    ``recoveries``: times gamma_R rises through 0.5.  Times in seconds.
-    """
-
-    launches: tuple[float, ...] = ()
-    free_falls: tuple[tuple[float, float], ...] = ()
-    recoveries: tuple[float, ...] = ()
-
-    @property
-    def t_launch(self) -> float | None:
-        """First launch [s], or None."""
-        return self.launches[0] if self.launches else None
-
-    @property
-    def t_recovered(self) -> float | None:
-        """First recovery [s], or None."""
-        return self.recoveries[0] if self.recoveries else None
-
-    @classmethod
-    def detect(
-        cls, t: FloatArray, gamma_mu: FloatArray, gamma_a: FloatArray, gamma_R: FloatArray
-    ) -> Events:
-        """Find the events in the switch signals."""
-        return cls(
-            launches=tuple(_rising(t, gamma_mu, 0.5)),
-            free_falls=tuple(_intervals_below(t, gamma_a, 0.5)),
-            recoveries=tuple(_rising(t, gamma_R, 0.5)),
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready form."""
-        return {
-            "t_launch": self.t_launch,
-            "t_recovered": self.t_recovered,
-            "launches": list(self.launches),
-            "free_falls": [list(iv) for iv in self.free_falls],
-            "recoveries": list(self.recoveries),
-        }
-
-    def summary(self) -> str:
-        """A few human lines: launch, free falls, recovery."""
-
-        def fmt(x: float | None) -> str:
-            return "none" if x is None else f"{x:.3f} s"
-
-        lines = [f"launch (gamma_mu >= 0.5):   {', '.join(map(fmt, self.launches)) or 'none'}"]
-        if self.free_falls:
-            shown = [f"{a:.3f}-{b:.3f} s ({b - a:.3f} s)" for a, b in self.free_falls[:6]]
-            more = len(self.free_falls) - len(shown)
-            lines.append(
-                "free fall (gamma_a < 0.5):  "
-                + ", ".join(shown)
-                + (f", and {more} more" if more > 0 else "")
-            )
-        else:
-            lines.append("free fall (gamma_a < 0.5):  none")
-        lines.append(
-            f"recovered (gamma_R >= 0.5): {', '.join(map(fmt, self.recoveries)) or 'none'}"
-        )
-        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -122,8 +32,10 @@ class Trace:
     ----------
     data : ``(N, len(columns))`` float64, column ``t`` first [SI units].
     columns : signal names (SPEC section 2, plus ``z_dot`` and ``gyro_*``).
-    events : launches, free-fall intervals, recoveries.
-    metadata : parameters, actuator scaling, variant, source (JSON-ready).
+    events : launches, free falls, recoveries, resets, anomalies and, when known, what
+        the ground did (:mod:`controller.events`).
+    metadata : parameters, actuator scaling, variant, source (JSON-ready); ``ground``
+        and ``log_anomalies`` (when present) are restored into ``events``.
     """
 
     data: FloatArray
@@ -134,14 +46,34 @@ class Trace:
     @classmethod
     def from_array(cls, data: FloatArray, metadata: dict[str, Any] | None = None) -> Trace:
         """Wrap kernel output rows and detect the events in them."""
+        meta = dict(metadata or {})
         col = {n: i for i, n in enumerate(TRACE_COLUMNS)}
+        ground = meta.get("ground")
         events = Events.detect(
             data[:, col["t"]],
             data[:, col["gamma_mu"]],
             data[:, col["gamma_a"]],
             data[:, col["gamma_R"]],
+            GroundContact.from_dict(ground) if isinstance(ground, dict) else None,
+            data[:, col["acc_norm"]],
         )
-        return cls(data=data, events=events, metadata=dict(metadata or {}))
+        extra = meta.get("log_anomalies") or []
+        if extra:
+            events = events.with_anomalies(tuple(Anomaly.from_dict(a) for a in extra))
+        return cls(data=data, events=events, metadata=meta)
+
+    def with_ground(self, ground: GroundContact | None) -> Trace:
+        """This Trace with ``ground`` as what the ground did (kept in ``metadata["ground"]``)."""
+        meta = dict(self.metadata)
+        meta["ground"] = None if ground is None else ground.to_dict()
+        return replace(self, events=self.events.with_ground(ground), metadata=meta)
+
+    def with_log_anomalies(self, anomalies: tuple[Anomaly, ...]) -> Trace:
+        """This Trace with anomalies found in its log (kept in ``metadata["log_anomalies"]``)."""
+        meta = dict(self.metadata)
+        kept = [Anomaly.from_dict(a) for a in meta.get("log_anomalies") or []]
+        meta["log_anomalies"] = [a.to_dict() for a in (*kept, *anomalies)]
+        return replace(self, events=self.events.with_anomalies(anomalies), metadata=meta)
 
     @property
     def time(self) -> FloatArray:

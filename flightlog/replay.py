@@ -11,7 +11,9 @@ import numpy as np
 
 from controller import ControllerInputs, ControllerParams, DeploymentController, Trace
 from flightlog.align import Alignment, controller_inputs
+from flightlog.anomalies import log_anomalies
 from flightlog.importers import ImportOptions, open_log
+from flightlog.outcome import ground_from_truth, run_outcome
 from flightlog.types import FlightLog
 
 
@@ -37,7 +39,7 @@ class ReplayResult:
     comparison: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary: source, events, warnings, logged-output comparison."""
+        """JSON-ready summary: source, events, outcome, warnings, logged-output comparison."""
         t = self.trace.time
         return {
             "source": self.log.metadata.source,
@@ -45,6 +47,7 @@ class ReplayResult:
             "samples": len(self.trace),
             "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
             "events": self.trace.events.to_dict(),
+            "outcome": run_outcome(self.trace),
             "variant": self.trace.metadata.get("variant"),
             "scaling": self.trace.metadata.get("scaling"),
             "warnings": list(self.log.metadata.warnings),
@@ -95,6 +98,8 @@ def replay_log(
             "topic_map": dict(log.metadata.topic_map),
         }
     )
+    trace = trace.with_ground(ground_from_truth(log, trace.events.t_recovered))
+    trace = trace.with_log_anomalies(log_anomalies(log))
     return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
 
 

@@ -33,8 +33,7 @@ from plant import layout as X
 from plant.builtin import paper_test_1
 from plant.scenario import Scenario
 from sim import kernel as K
-from sim.outcome import Outcome
-from sim.runner import SimResult, _metadata, run_packed
+from sim.runner import SimResult, _metadata, _result, run_packed
 
 
 def find_release(trace: Trace) -> int:
@@ -100,5 +99,4 @@ def simulate_log(
     meta = _metadata(base, params, seed, plant)
     meta.update({"mode": "closed-loop, seeded from a log", "source": log.metadata.source,
                  "t_release_from_log": t_rel})  # fmt: skip
-    trace = Trace.from_array(rows, meta)
-    return SimResult(trace, rec, Outcome.from_vector(out), base, params, seed, plant)
+    return _result(rows, rec, out, meta, base, params, seed, plant)

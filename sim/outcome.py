@@ -3,6 +3,13 @@
 The compiled runner fills a flat ``(N_OUT,)`` vector per vehicle (``O_*``
 indices), so a sweep of thousands of throws never builds a Python object per
 tick; :meth:`Outcome.from_vector` turns one row into the dataclass.
+
+:func:`classify` puts a throw in exactly one of :data:`CATEGORIES` from four
+facts any contender's run has (launch detected, recovered, crashed, diverged):
+the console, the report and every figure and table of a sweep use it, so their
+percentages are the same numbers and add up to 100 %.  :func:`ground_from_phase`
+reads ground contact, impact, crash and landing from a per-tick plant phase (the
+closed loop's record, or a simulated log's truth stream).
 """
 
 from __future__ import annotations
@@ -13,6 +20,9 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from controller.events import GroundContact
+from plant import layout as X
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -53,6 +63,103 @@ REASONS = {
 }
 FLYAWAY_DISTANCE = 1000.0
 """[m] beyond this from the origin the run counts as diverged."""
+
+
+RECOVERED = "recovered and flew on"
+RECOVERED_CRASHED = "recovered, then crashed"
+CRASHED = "crashed before recovery"
+NOT_RECOVERED = "not recovered, no crash"
+NO_LAUNCH = "no launch detected"
+DIVERGED = "diverged"
+CATEGORIES = (RECOVERED, RECOVERED_CRASHED, CRASHED, NOT_RECOVERED, NO_LAUNCH, DIVERGED)
+"""Exclusive outcome categories, best first.  A throw is the first that applies of:
+diverged (the simulation stopped: NaN, spin past the gyro, fly-away); no launch detected
+(the motors never started); recovered, then crashed (gamma_R >= 0.5 after the release,
+then a touchdown faster than the ground's crash speed or too tilted); recovered and flew
+on; crashed before recovery; not recovered, no crash (still tumbling or falling at the
+end, or a soft touchdown without a handover)."""
+
+
+def classify(
+    recovered: Any, crashed: Any, diverged: Any, launched: Any
+) -> npt.NDArray[np.str_] | str:
+    """The :data:`CATEGORIES` entry of each throw (bool scalars or ``(N,)`` arrays).
+
+    The one definition behind every outcome percentage; contender-agnostic: it
+    needs only whether a launch was detected, a recovery reached, a crash or a
+    divergence happened.
+    """
+    rec, cr, dv, la = (np.asarray(x, dtype=bool) for x in (recovered, crashed, diverged, launched))
+    out = np.select(
+        [dv, ~la, rec & cr, rec, cr],
+        [DIVERGED, NO_LAUNCH, RECOVERED_CRASHED, RECOVERED, CRASHED],
+        default=NOT_RECOVERED,
+    )
+    return str(out) if out.ndim == 0 else out
+
+
+def impact_speed(t: FloatArray, z: FloatArray, v: FloatArray, k: int) -> float | None:
+    """Speed [m/s] at a ground contact first seen at tick ``k``, from the ticks before it.
+
+    The plant zeroes the velocity on contact, so the speed is extrapolated from
+    the last two ticks in flight (``k - 2``, ``k - 1``): their velocity change
+    gives the acceleration ``a`` (gravity and thrust), and the path
+    ``z + v_z s + a_z s^2 / 2`` is followed down to the ground (``z = 0``), at
+    most to tick ``k``.  Exact in free fall; with only one tick before, its speed.
+    """
+    if k < 1:
+        return None
+    v1 = v[k - 1]
+    if k < 2 or not np.isfinite(v[k - 2]).all():
+        return _opt(float(np.linalg.norm(v1)))
+    h = float(t[k - 1] - t[k - 2])
+    acc = (v1 - v[k - 2]) / h if h > 0 else np.zeros(3)
+    span = float(t[k] - t[k - 1])
+    z1, vz, az = float(z[k - 1]), float(v1[2]), float(acc[2])
+    roots = np.roots([0.5 * az, vz, z1]) if abs(az) > 1e-12 else np.array([-z1 / vz if vz else 0])
+    real = [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and r.real >= 0]
+    s = min(min(real, default=span), span)
+    return _opt(float(np.linalg.norm(v1 + acc * s)))
+
+
+def ground_from_phase(
+    t: FloatArray,
+    phase: FloatArray,
+    z: FloatArray,
+    v: FloatArray,
+    t_recovered: float | None = None,
+) -> GroundContact | None:
+    """Ground contact, impact, crash and landing from a per-tick plant phase.
+
+    ``phase`` holds :mod:`plant.layout` ``PHASE_*`` codes on the ticks ``t`` [s];
+    ``z`` [m] and ``v`` ``(N, 3)`` [m/s] are the true height and velocity there.
+    The impact speed comes from :func:`impact_speed`.  A landing is a soft
+    touchdown at or after ``t_recovered`` (the pilot's landing).  None when the
+    vehicle is never released (no flight phase).
+    """
+    ph = np.rint(np.asarray(phase, dtype=np.float64)).astype(np.int64)
+    flying = np.flatnonzero(ph == X.PHASE_FLIGHT)
+    if not len(flying):
+        return None
+    k_rel = int(flying[0])
+    was_flying = ph[k_rel:-1] == X.PHASE_FLIGHT
+    nxt = ph[k_rel + 1 :]
+    contacts = np.flatnonzero(was_flying & ((nxt == X.PHASE_GROUND) | (nxt == X.PHASE_CRASHED)))
+    contacts = contacts + k_rel + 1
+    crash = np.flatnonzero(ph[k_rel:] == X.PHASE_CRASHED)
+    t_rec = -math.inf if t_recovered is None else t_recovered
+    soft = [int(k) for k in contacts if ph[k] == X.PHASE_GROUND and t[k] >= t_rec]
+    k0 = int(contacts[0]) if len(contacts) else None
+    return GroundContact(
+        source="truth stream",
+        t_release=float(t[k_rel]),
+        t_contact=None if k0 is None else float(t[k0]),
+        impact_speed=None if k0 is None else impact_speed(t, z, v, k0),
+        crashed=bool(len(crash)),
+        t_crash=float(t[k_rel + int(crash[0])]) if len(crash) else None,
+        landed=bool(soft) and t_recovered is not None,
+        t_landed=float(t[soft[0]]) if soft and t_recovered is not None else None,
+    )
 
 
 def _opt(v: float) -> float | None:
@@ -135,6 +242,33 @@ class Outcome:
         )
 
     @property
+    def category(self) -> str:
+        """This throw's entry in :data:`CATEGORIES` (see :func:`classify`)."""
+        return str(classify(self.recovered, self.crashed, self.diverged, self.t_launch is not None))
+
+    def ground(self, t: FloatArray | None = None, phase: FloatArray | None = None) -> GroundContact:
+        """What the ground did, for :meth:`controller.Trace.with_ground`.
+
+        ``t``, ``phase``: the recorded per-tick plant phase, when there is one; it
+        dates a crash that follows a soft first contact (the outcome keeps the first
+        contact only).
+        """
+        t_crash = self.t_contact if self.crashed else None
+        if self.crashed and t is not None and phase is not None:
+            k = np.flatnonzero(np.rint(phase) == X.PHASE_CRASHED)
+            t_crash = float(t[k[0]]) if len(k) else t_crash
+        return GroundContact(
+            source="plant",
+            t_release=self.t_release,
+            t_contact=self.t_contact,
+            impact_speed=self.impact_speed,
+            crashed=self.crashed,
+            t_crash=t_crash,
+            landed=self.landed,
+            t_landed=self.t_landed,
+        )
+
+    @property
     def free_fall_duration(self) -> float | None:
         """Length of the free fall after release [s]."""
         a, b = self.free_fall
@@ -145,6 +279,7 @@ class Outcome:
         d = asdict(self)
         d["free_fall"] = list(self.free_fall)
         d["free_fall_duration"] = self.free_fall_duration
+        d["category"] = self.category
         return d
 
     def summary(self) -> str:
@@ -157,10 +292,13 @@ class Outcome:
             head = f"DIVERGED at {self.t_end:.3f} s: {self.reason}"
         elif self.crashed:
             head = f"CRASHED at {f(self.t_contact)}, impact {f(self.impact_speed, 'm/s')}"
+            if self.recovered:
+                head += f", after recovering {f(self.time_to_recovery)} after release"
         elif self.recovered:
             head = f"recovered {f(self.time_to_recovery)} after release"
         else:
             head = "not recovered"
+        head += f" [{self.category}]"
         return "\n".join(
             [
                 head,

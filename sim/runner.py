@@ -130,8 +130,18 @@ def simulate(
     params = params if params is not None else ControllerParams()
     plant = plant_airframe if plant_airframe is not None else params.airframe
     rows, rec, out = run_packed(params, plant, scenario.pack(plant), seed)
-    trace = Trace.from_array(rows, _metadata(scenario, params, seed, plant))
-    return SimResult(trace, rec, Outcome.from_vector(out), scenario, params, seed, plant)
+    return _result(rows, rec, out, _metadata(scenario, params, seed, plant), scenario, params,
+                   seed, plant)  # fmt: skip
+
+
+def _result(rows: FloatArray, rec: FloatArray, out: FloatArray, meta: dict[str, Any],
+            scenario: Scenario, params: ControllerParams, seed: int,
+            plant: Airframe) -> SimResult:  # fmt: skip
+    """A :class:`SimResult` whose Trace knows what the ground did (from the plant)."""
+    outcome = Outcome.from_vector(out)
+    trace = Trace.from_array(rows, {**meta, "diverged": outcome.diverged})
+    trace = trace.with_ground(outcome.ground(trace.time, rec[:, PLANT_COLUMNS.index("phase")]))
+    return SimResult(trace, rec, outcome, scenario, params, seed, plant)
 
 
 def _broadcast(x: Any, n: int) -> list[Any]:

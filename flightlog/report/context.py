@@ -3,7 +3,8 @@
 A :class:`Run` is a Trace with a label and, for closed-loop runs, the plant's
 true trajectory.  :class:`ReportContext` gathers the runs of one report (one
 for ``flightlog report``, two for ``flightlog compare``), their common time
-span and their event marks, and draws decimated lines in the run's style.
+span, their event marks (:mod:`flightlog.report.marks`) and their data gaps,
+and draws decimated lines in the run's style, broken at the gaps.
 """
 
 from __future__ import annotations
@@ -18,15 +19,16 @@ import pandas as pd
 from matplotlib.axes import Axes
 
 from controller import Trace
+from flightlog.align import stream_gaps
 from flightlog.report.decimate import envelope, window
+from flightlog.report.marks import EventMark, event_marks
 from flightlog.report.style import (
     DESIRED_STYLES,
     RUN_STYLES,
-    EventMark,
     draw_events,
-    event_marks,
     set_time_axis,
     shade_free_falls,
+    shade_gaps,
 )
 from flightlog.types import LogEvent
 
@@ -84,6 +86,22 @@ class Run:
     log_events: tuple[LogEvent, ...] = ()
 
 
+def break_at(
+    t: FloatArray, y: FloatArray, gaps: Sequence[tuple[float, float]]
+) -> tuple[FloatArray, FloatArray]:
+    """``(t, y)`` with a NaN point inside every gap, so that a line breaks there."""
+    if not gaps or len(t) < 2:
+        return t, y
+    ends = np.array([b for _, b in gaps])
+    mids = np.array([(a + b) / 2 for a, b in gaps])
+    pos = np.searchsorted(t, ends, side="left")
+    keep = (pos > 0) & (pos < len(t))
+    if not keep.any():
+        return t, y
+    pos, mids = pos[keep], mids[keep]
+    return np.insert(t, pos, mids), np.insert(y.astype(np.float64), pos, np.nan, axis=0)
+
+
 def unique_labels(labels: Sequence[str]) -> list[str]:
     """``labels`` with duplicates told apart by an ``A``/``B`` suffix."""
     out = [lab or f"run {chr(65 + k)}" for k, lab in enumerate(labels)]
@@ -102,6 +120,7 @@ class ReportContext:
     marks: list[EventMark] = field(default_factory=list)
     _decimated: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, repr=False)
     _quaternions: dict[tuple[int, str], FloatArray] = field(default_factory=dict, repr=False)
+    _gaps: dict[int, list[tuple[float, float]]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if not self.runs or len(self.runs) > 2:
@@ -111,7 +130,7 @@ class ReportContext:
         self.t0 = min(float(r.trace.time[0]) for r in self.runs)
         self.t1 = max(float(r.trace.time[-1]) for r in self.runs)
         self.marks = sorted(
-            (m for k, r in enumerate(self.runs) for m in event_marks(r.trace, k)),
+            (m for k, r in enumerate(self.runs) for m in event_marks(r.trace, k, r.log_events)),
             key=lambda m: m.t,
         )
 
@@ -147,6 +166,14 @@ class ReportContext:
             tr = self.runs[run].trace
             self._decimated[run] = envelope(tr.time, tr.data)
         return self._decimated[run]
+
+    def gaps(self, run: int) -> list[tuple[float, float]]:
+        """``(start, end)`` [s] of the run's data gaps: ticks further apart than
+        :func:`flightlog.align.stream_gaps` allows (``max(0.1 s, 5 x median)``)."""
+        if run not in self._gaps:
+            t = self.runs[run].trace.time
+            self._gaps[run] = [(g.start, g.end) for g in stream_gaps("ticks", t)]
+        return self._gaps[run]
 
     def quaternion(self, run: int, prefix: str) -> FloatArray:
         """``(N, 4)`` contiguous quaternion ``prefix`` (``q``, ``q_d``, ...) of a run, cached."""
@@ -192,6 +219,7 @@ class ReportContext:
                 sl = window(t, *span)
                 t, values = t[sl], values[sl]
             td, yd = envelope(t, values)
+        td, yd = break_at(td, yd, self.gaps(run))
         styles = DESIRED_STYLES if desired else RUN_STYLES
         ax.plot(
             td, yd * scale if scale != 1.0 else yd, color=colour, ls=styles[run], label=label, **kw
@@ -214,6 +242,7 @@ class ReportContext:
             set_time_axis(ax, t0, t1, label=spec is None or spec.is_last_row())
             for k, run in enumerate(self.runs):
                 shade_free_falls(ax, run.trace, k)
+                shade_gaps(ax, self.gaps(k))
         marks = [m for m in self.marks if t0 <= m.t <= t1]
         draw_events(axes, marks)
         for ax in letters_on:

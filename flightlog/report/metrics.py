@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from controller import Trace
+from controller import MIN_FREE_FALL, Trace
+from flightlog.outcome import run_outcome
 from flightlog.report.fig_actuation import limits
 
 FloatArray = npt.NDArray[np.float64]
@@ -29,7 +30,7 @@ class Metric:
 
     key: str
     label: str
-    value: float | int | None
+    value: float | int | bool | str | None
     unit: str = ""
     digits: int = 3
 
@@ -37,7 +38,9 @@ class Metric:
         """The value formatted for the table ('—' when undefined)."""
         if self.value is None or (isinstance(self.value, float) and not np.isfinite(self.value)):
             return "—"
-        if isinstance(self.value, int):
+        if isinstance(self.value, bool):
+            return "yes" if self.value else "no"
+        if isinstance(self.value, int | str):
             return str(self.value)
         return f"{self.value:.{self.digits}f}"
 
@@ -56,16 +59,30 @@ def _norm(tr: Trace, prefix: str) -> FloatArray:
     return np.sqrt(sum(tr[f"{prefix}_{c}"] ** 2 for c in "xyz"))
 
 
-MIN_FALL = 0.1
-"""Free falls shorter than this [s] (one low sample at an impact or a catch) are not taken
-as a deployment's free fall (they still count among the intervals)."""
-
-
 def first_fall_after(tr: Trace, t: float | None) -> tuple[float, float] | None:
-    """The first free fall of at least :data:`MIN_FALL` starting at or after ``t``."""
+    """The first free fall (:data:`controller.MIN_FREE_FALL` or longer) from ``t`` on."""
     if t is None:
         return None
-    return next(((a, b) for a, b in tr.events.free_falls if a >= t and b - a >= MIN_FALL), None)
+    return next(((a, b) for a, b in tr.events.free_falls if a >= t), None)
+
+
+def outcome_metrics(trace: Trace) -> list[Metric]:
+    """What the run came to (:func:`flightlog.outcome.run_outcome`), as table rows."""
+    o = run_outcome(trace)
+    known = o["ground_source"] is not None
+    return [
+        Metric(
+            "outcome",
+            "outcome" + (f" (ground from the {o['ground_source']})" if known else ""),
+            o["category"] if known else "ground contact unknown",
+        ),
+        Metric("crashed", "crashed", o["crashed"]),
+        Metric("t_contact", "first ground contact after release", o["t_contact"], "s"),
+        Metric("impact_speed", "impact speed at that contact", o["impact_speed"], "m/s", 2),
+        Metric("t_landed", "landed", o["t_landed"], "s"),
+        Metric("resets", "controller resets (after landing)", o["resets"]),
+        Metric("anomalies", "anomalies (see Events)", len(trace.events.anomalies)),
+    ]
 
 
 def _saturation(tr: Trace) -> tuple[float | None, float | None]:
@@ -109,6 +126,7 @@ def run_metrics(trace: Trace) -> list[Metric]:
         return next((t - a for t in ev.recoveries if t >= a), None)
 
     return [
+        *outcome_metrics(tr),
         Metric("duration", "duration", float(t[-1] - t[0]), "s", 2),
         Metric("ticks", "controller ticks", len(tr), ""),
         Metric(
@@ -116,16 +134,19 @@ def run_metrics(trace: Trace) -> list[Metric]:
         ),
         Metric("launches", "launches detected (a)", len(ev.launches)),
         Metric("t_launch", "first launch t_launch", ev.t_launch, "s"),
-        Metric("free_falls", "free-fall intervals (b)", len(ev.free_falls)),
+        Metric("free_falls", f"free falls of ≥ {MIN_FREE_FALL:g} s (b)", len(ev.free_falls)),
+        Metric(
+            "brief_dips", f"γ_a dips shorter than {MIN_FREE_FALL:g} s (not events)", ev.brief_dips
+        ),
         Metric(
             "t_free_fall",
-            "first free fall (≥ 0.1 s) after launch: start",
+            "first free fall after launch: start",
             None if fall is None else fall[0],
             "s",
         ),
         Metric(
             "free_fall_duration",
-            "first free fall (≥ 0.1 s) after launch: duration",
+            "first free fall after launch: duration",
             None if fall is None else fall[1] - fall[0],
             "s",
         ),
@@ -133,7 +154,7 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "longest_free_fall", "longest free fall", max(durations) if durations else None, "s"
         ),
         Metric("total_free_fall", "total free-fall time", float(sum(durations)), "s"),
-        Metric("recoveries", "recoveries (c)", len(ev.recoveries)),
+        Metric("recoveries", "recoveries after a launch (c)", len(ev.recoveries)),
         Metric("t_recovered", "first recovery t_recovered", t_rec, "s"),
         Metric("recovery_after_launch", "recovery time after launch", since(ev.t_launch), "s"),
         Metric(

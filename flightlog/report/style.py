@@ -1,12 +1,15 @@
-"""Shared look of the report figures: colours per signal, event markers, saving.
+"""Shared look of the report figures: colours per signal, event lines, gaps, saving.
 
 One colour per signal across every figure (the vehicle's body axes x/y/z are
 red/green/blue as in robotics viewers, the quaternion scalar part grey; each
 switching term has its own colour, reused for the event it triggers).  In a
 comparison the runs differ by line style, never by colour, so a signal keeps
-its colour.  Event times are drawn as thin vertical lines, lettered as in the
-paper's Fig. 16 (a: tossing detected, b: free fall detected, c: recovery
-achieved); letters that would collide are stacked or dropped, never overlapped.
+its colour.  Event times (:mod:`flightlog.report.marks`) are drawn as thin
+vertical lines, lettered as in the paper's Fig. 16 (a: tossing detected, b: free
+fall detected, c: recovery achieved; d: crash, g: soft ground contact, l:
+landed, r: reset, !: anomaly), the log's own mode changes and messages as
+dotted lines with their text; texts that would collide are stacked or dropped,
+never overlapped.  Data gaps are hatched and break the lines.
 """
 
 from __future__ import annotations
@@ -26,15 +29,18 @@ from matplotlib.patches import Patch
 from matplotlib.transforms import blended_transform_factory
 
 from controller import Trace
+from flightlog.report.marks import (
+    EVENT_KINDS,
+    SIGNAL_COLOURS,
+    EventMark,
+)
 
 COMPONENT = {"w": "#5f5f5f", "x": "#d62728", "y": "#2ca02c", "z": "#1f77b4"}
 """Quaternion / vector components: scalar grey, x red, y green, z blue."""
 
 SIGNAL = {
     "acc_norm": "#303030",
-    "gamma_mu": "#9467bd",
-    "gamma_a": "#ff7f0e",
-    "gamma_R": "#17becf",
+    **SIGNAL_COLOURS,
     "gamma_theta": "#8c564b",
     "gamma_Omega": "#e377c2",
     "desired": "#000000",
@@ -51,14 +57,12 @@ MOTOR = ("#a6761d", "#1b9e77", "#e7298a", "#3f3f9f")
 MOTOR_WIDTHS = (2.4, 1.9, 1.4, 0.9)
 """Line widths of motors 1-4: when rotors command the same thrust, every line stays visible."""
 
-RUN_STYLES = ("-", "--")
+RUN_STYLES = ("-", "-.")
 """Line style of run A and run B in a comparison (colours stay per signal)."""
 
 DESIRED_STYLES = ("--", ":")
-"""Line style of a desired (reference) signal for run A and run B."""
-
-RUN_PRIMES = ("", "′")
-"""Event letters carry a prime for run B (a, b, c / a′, b′, c′)."""
+"""Line style of a desired (reference) signal for run A and run B: with :data:`RUN_STYLES`
+four different styles, so a run-B signal never looks like run A's reference."""
 
 FIGSIZE_WIDE = (10.0, 3.6)
 """One time-series panel [in]."""
@@ -84,49 +88,8 @@ RC: dict[str, Any] = {
 """matplotlib rcParams applied while the report is drawn."""
 
 
-@dataclass(frozen=True, slots=True)
-class EventMark:
-    """One event line: time [s], letter, colour, meaning and the run it belongs to."""
-
-    t: float
-    letter: str
-    colour: str
-    meaning: str
-    run: int
-
-
-_MEANING = {
-    "a": ("gamma_mu", "a: tossing detected (γ_μ ≥ 0.5)"),
-    "b": ("gamma_a", "b: free fall detected (γ_a < 0.5)"),
-    "c": ("gamma_R", "c: recovery achieved (γ_R ≥ 0.5)"),
-}
-
-MIN_MARKED_FALL = 0.1
-"""Free falls shorter than this [s] (one low sample at a catch or an impact) are shaded but
-get no 'b' line; when no free fall is that long, the longest one is marked."""
-
-
-def event_marks(trace: Trace, run: int = 0) -> list[EventMark]:
-    """The a/b/c event lines of ``trace``: launches, free-fall starts, recoveries."""
-    ev = trace.events
-    falls = [iv for iv in ev.free_falls if iv[1] - iv[0] >= MIN_MARKED_FALL]
-    if not falls and ev.free_falls:
-        falls = [max(ev.free_falls, key=lambda iv: iv[1] - iv[0])]
-    times = {
-        "a": list(ev.launches),
-        "b": [a for a, _ in falls],
-        "c": list(ev.recoveries),
-    }
-    marks = []
-    for letter, ts in times.items():
-        sig, meaning = _MEANING[letter]
-        for t in ts:
-            marks.append(EventMark(t, letter + RUN_PRIMES[run], SIGNAL[sig], meaning, run))
-    return sorted(marks, key=lambda m: m.t)
-
-
 def shade_free_falls(ax: Axes, trace: Trace, run: int = 0) -> None:
-    """Shade every free-fall interval (gamma_a < 0.5) of ``trace``: one artist per axis."""
+    """Shade every free fall (:data:`controller.MIN_FREE_FALL` or longer): one artist per axis."""
     falls = trace.events.free_falls
     if not falls:
         return
@@ -144,6 +107,29 @@ def shade_free_falls(ax: Axes, trace: Trace, run: int = 0) -> None:
     )
 
 
+GAP_COLOUR = "#d9d9d9"
+"""Fill of a data gap (no samples): the lines break there."""
+
+
+def shade_gaps(ax: Axes, gaps: Sequence[tuple[float, float]]) -> None:
+    """Hatch the time intervals without data: one artist per axis."""
+    if not gaps:
+        return
+    verts = [[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in gaps]
+    ax.add_collection(
+        PolyCollection(
+            verts,
+            transform=ax.get_xaxis_transform(),
+            facecolors="none",
+            edgecolors=GAP_COLOUR,
+            hatch="////",
+            linewidths=0.0,
+            zorder=0.4,
+        ),
+        autolim=False,
+    )
+
+
 BUSY_EVENTS = 24
 """With more event lines than this in a figure they are drawn fainter and thinner."""
 
@@ -154,65 +140,97 @@ LETTER_WIDTH = 13.0
 """Horizontal room one event letter needs [pt]; closer letters go to the next row."""
 
 
-def draw_events(
-    axes: Sequence[Axes], marks: Sequence[EventMark], letters_on: Axes | None = None
-) -> None:
-    """Vertical lines for ``marks`` on every axis; letters above ``letters_on``.
+LOG_EVENT_STYLE = (0, (1.0, 2.0))
+"""Line style of a log's own events (mode changes, messages): dotted, whatever the run."""
 
-    Letters are placed greedily from left to right in up to three rows just
-    above the axis; one that would touch a placed letter in every row is left
-    out (its line stays).
-    """
-    groups: dict[tuple[str, int], list[float]] = {}
+LABEL_CHAR = 5.2
+"""Width of one character of a log event's label [pt] (fontsize 8)."""
+
+MAX_LABEL = 22
+"""A log event's label is cut to this many characters in a figure (the page lists it whole)."""
+
+
+def _vlines(axes: Sequence[Axes], marks: Sequence[EventMark]) -> None:
+    groups: dict[tuple[str, int, bool], list[float]] = {}
     for m in marks:
-        groups.setdefault((m.colour, m.run), []).append(m.t)
+        groups.setdefault((m.colour, m.run, m.letter == ""), []).append(m.t)
     busy = len(marks) > BUSY_EVENTS  # many deployments: fainter lines keep the data readable
     alpha, lw = (0.4, 0.6) if busy else (0.85, 0.9)
     for ax in axes:
-        for (colour, run), ts in groups.items():  # one artist per colour and run
+        for (colour, run, logged), ts in groups.items():  # one artist per colour and run
             ax.vlines(
                 ts,
                 0.0,
                 1.0,
                 transform=ax.get_xaxis_transform(),
                 colors=colour,
-                lw=lw,
-                linestyles=cast(Any, RUN_STYLES[run]),
+                lw=lw * (1.6 if colour == EVENT_KINDS["crash"][1] else 1.0),
+                linestyles=cast(Any, LOG_EVENT_STYLE if logged else RUN_STYLES[run]),
                 alpha=alpha,
                 zorder=1.5,
             )
-    if letters_on is None or not marks:
-        return
-    ax = letters_on
+
+
+def _place(
+    ax: Axes, items: Sequence[tuple[float, str, str, bool]], first_row: int, n_rows: int
+) -> int:
+    """Texts above ``ax`` at times ``t``, greedily in rows; returns the rows used.
+
+    ``items``: ``(t, text, colour, bold)``; an item that fits in no row is left out.
+    """
     x0, x1 = ax.get_xlim()
     span = (x1 - x0) or 1.0
     width_pt = ax.get_position().width * ax.get_figure().get_figwidth() * 72.0  # type: ignore[union-attr]
-    min_gap = LETTER_WIDTH / max(width_pt, 1.0)  # in axes fraction
-    last: list[float] = [-1.0, -1.0, -1.0]
+    right: list[float] = [-1.0] * n_rows  # right edge of the last text in each row (fraction)
     trans = blended_transform_factory(ax.transData, ax.transAxes)
-    rows = 0
-    for m in marks:
-        f = (m.t - x0) / span
+    used = 0
+    for t, text, colour, bold in items:
+        f = (t - x0) / span
         if not 0.0 <= f <= 1.0:
             continue
-        row = next((r for r in range(3) if f - last[r] >= min_gap), None)
+        half = (LETTER_WIDTH if bold else LABEL_CHAR * (len(text) + 1)) / 2 / max(width_pt, 1.0)
+        row = next((r for r in range(n_rows) if f - half >= right[r]), None)
         if row is None:
             continue
-        last[row] = f
-        rows = max(rows, row + 1)
+        right[row] = f + half
+        used = max(used, row + 1)
         ax.annotate(
-            m.letter,
-            xy=(m.t, 1.0),
+            text,
+            xy=(t, 1.0),
             xycoords=trans,
-            xytext=(0.0, 2.0 + LETTER_ROW * row),
+            xytext=(0.0, 2.0 + LETTER_ROW * (first_row + row)),
             textcoords="offset points",
             ha="center",
             va="bottom",
-            color=m.colour,
-            fontsize=10,
-            fontweight="bold",
+            color=colour,
+            fontsize=10 if bold else 8,
+            fontweight="bold" if bold else "normal",
             annotation_clip=False,
         )
+    return used
+
+
+def draw_events(
+    axes: Sequence[Axes], marks: Sequence[EventMark], letters_on: Axes | None = None
+) -> None:
+    """Vertical lines for ``marks`` on every axis; letters and log labels above ``letters_on``.
+
+    Letters go greedily from left to right in up to three rows just above the
+    axis, the log's mode and message labels in up to two rows above them; one
+    that would touch a placed text in every row is left out (its line stays).
+    """
+    _vlines(axes, marks)
+    if letters_on is None or not marks:
+        return
+    ax = letters_on
+    letters = [(m.t, m.letter, m.colour, True) for m in marks if m.letter]
+    labels = [
+        (m.t, m.label[:MAX_LABEL] + ("…" if len(m.label) > MAX_LABEL else ""), m.colour, False)
+        for m in marks
+        if not m.letter
+    ]
+    rows = _place(ax, letters, 0, 3)
+    rows += _place(ax, labels, rows, 2)
     for loc in ("left", "center", "right"):  # titles above the letters
         if ax.get_title(loc=loc):
             pad = 4.0 + LETTER_ROW * rows
@@ -230,13 +248,24 @@ def event_handles(marks: Sequence[EventMark], labels: Sequence[str]) -> list[Any
     ]
     kinds: dict[str, list[EventMark]] = {}
     for m in marks:
-        kinds.setdefault(m.letter[0], []).append(m)
-    for kind in sorted(kinds):
+        kinds.setdefault(m.kind, []).append(m)
+    for kind in (k for k in EVENT_KINDS if k in kinds):
         ms = kinds[kind]
+        if not ms[0].letter:
+            text = ms[0].meaning
+            handles.append(
+                Line2D([], [], color=ms[0].colour, lw=0.9, ls=LOG_EVENT_STYLE, label=text)
+            )
+            continue
         letters = ", ".join(sorted({m.letter for m in ms}))
         meaning = ms[0].meaning.split(": ", 1)[1]
         handles.append(Line2D([], [], color=ms[0].colour, lw=0.9, label=f"{letters}: {meaning}"))
     return handles
+
+
+def gap_handle() -> Patch:
+    """Legend entry of the hatched data gaps."""
+    return Patch(facecolor="none", edgecolor=GAP_COLOUR, hatch="////", lw=0, label="no data (gap)")
 
 
 def run_handles(labels: Sequence[str]) -> list[Any]:
@@ -245,7 +274,7 @@ def run_handles(labels: Sequence[str]) -> list[Any]:
         return []
     return [
         Line2D([], [], color="#303030", ls=RUN_STYLES[k], label=f"{lab} ({name})")
-        for k, (lab, name) in enumerate(zip(labels, ("solid", "dashed"), strict=False))
+        for k, (lab, name) in enumerate(zip(labels, ("solid", "dash-dot"), strict=False))
     ]
 
 

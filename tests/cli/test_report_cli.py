@@ -105,7 +105,7 @@ def test_compare_two_traces_overlays_both_labels(
     assert "<th>paper</th>" in page and "<th>robust</th>" in page
     assert "Differences" in page and "variant" in page
     svg = (rep / "switching.svg").read_text()
-    assert "paper (solid)" in svg and "robust (dashed)" in svg
+    assert "paper (solid)" in svg and "robust (dash-dot)" in svg
     assert "comparison written to" in capsys.readouterr().out
 
 

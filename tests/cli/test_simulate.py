@@ -49,7 +49,9 @@ def test_csv_replays_to_the_simulations_own_trace(
     assert replayed.data.shape == sim.data.shape
     for name in TRACE_COLUMNS:
         np.testing.assert_allclose(replayed[name], sim[name], rtol=0, atol=1e-12, err_msg=name)
-    assert replayed.events == sim.events
+    # the CSV has no truth stream: the replay knows the controller's events, not the ground's
+    assert replayed.events.ground is None and sim.events.ground is not None
+    assert replayed.events == sim.events.with_ground(None)
 
 
 @pytest.mark.parametrize(("name", "fmt"), [("t.mcap", None), ("t.bag", None), ("bag2", None),

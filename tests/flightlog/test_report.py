@@ -190,12 +190,12 @@ def test_compare_overlays_both_runs(tmp_path: Path, trace: Trace) -> None:
     assert page.count("<th>paper</th>") >= 2 and page.count("<th>robust</th>") >= 2
     fig = fig_switching.switching(ReportContext((Run("paper", trace), Run("robust", other))))
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert "paper (solid)" in legend and "robust (dashed)" in legend
+    assert "paper (solid)" in legend and "robust (dash-dot)" in legend
     assert "a, a′: tossing detected (γ_μ ≥ 0.5)" in legend
     letters = {t.get_text() for t in fig.axes[0].texts}
     assert {"a", "a′"} <= letters
     styles = {line.get_linestyle() for line in fig.axes[0].lines}
-    assert {"-", "--"} <= styles
+    assert {"-", "-."} <= styles
 
 
 def test_altitude_figure_when_the_log_has_altitude(tmp_path: Path) -> None:

@@ -1,0 +1,69 @@
+"""What a run came to, in the same fields everywhere: replay ``--json``, batch rows, compare.
+
+Where the ground's side of the story comes from:
+
+* a closed-loop run: the plant (:meth:`sim.outcome.Outcome.ground`, already in
+  the Trace);
+* an open-loop replay of a simulated log: its ``truth`` stream, whose per-tick
+  phase says when the vehicle touched the ground, crashed or landed
+  (:func:`ground_from_truth`);
+* a real log: nothing.  An IMU cannot tell a catch from an impact, so contact,
+  crash and landing stay unknown (None) and :func:`run_outcome` says so
+  (``ground_source`` None, ``category`` None).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from controller import GroundContact, Trace
+from controller.events import OUTCOME_FIELDS
+from flightlog.types import FlightLog
+from sim.outcome import classify, ground_from_phase
+
+__all__ = ["OUTCOME_FIELDS", "ground_from_truth", "run_outcome"]
+
+UNKNOWN_GROUND = (
+    "no record of the vehicle's true state (a real log: an IMU cannot tell a catch from a "
+    "ground impact), so contact, crash and landing are unknown"
+)
+"""What the outputs say when no source knows what the ground did."""
+
+
+def ground_from_truth(log: FlightLog, t_recovered: float | None) -> GroundContact | None:
+    """Contact, impact, crash and landing from the log's ``truth`` stream (None without one)."""
+    if "truth" not in log:
+        return None
+    truth = log["truth"]
+    need = ("t", "phase", "z", "vx", "vy", "vz")
+    if any(c not in truth.columns for c in need) or len(truth) < 2:
+        return None
+    t, phase, z = (truth[c].to_numpy(dtype=np.float64) for c in ("t", "phase", "z"))
+    v = truth[["vx", "vy", "vz"]].to_numpy(dtype=np.float64)
+    return ground_from_phase(t, phase, z, v, t_recovered)
+
+
+def run_outcome(trace: Trace) -> dict[str, Any]:
+    """The outcome of ``trace``: :data:`OUTCOME_FIELDS`, ``recovered``, ``category``, source.
+
+    ``recovered`` is a recovery before any crash; ``category`` is the
+    :data:`sim.outcome.CATEGORIES` entry when the ground's side is known
+    (:func:`sim.outcome.classify`, the sweep's definition), else None.
+    """
+    ev = trace.events
+    out = ev.outcome()
+    g = ev.ground
+    t_rec = ev.t_recovered
+    t_crash = None if g is None or not g.crashed else (g.t_crash or g.t_contact)
+    recovered = t_rec is not None and (t_crash is None or t_rec <= t_crash)
+    diverged = bool(trace.metadata.get("diverged", False))
+    out["recovered"] = recovered
+    out["t_recovered"] = t_rec if recovered else None
+    out["category"] = (
+        None if g is None else classify(recovered, g.crashed, diverged, ev.t_launch is not None)
+    )
+    if g is None:
+        out["ground_note"] = UNKNOWN_GROUND
+    return out
