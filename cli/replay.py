@@ -18,6 +18,7 @@ from cli.common import add_import_options, add_param_options, controller_params,
 from controller import ControllerParams
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, ensure_not_input
+from flightlog.outcome import run_outcome
 from flightlog.replay import file_digest, replay
 from flightlog.report.context import Run, Trajectory
 from flightlog.report.sources import check_output_dir, replay_run
@@ -135,16 +136,16 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
     trace.metadata["source_sha256"] = file_digest(args.log)
     if args.out is not None:
         write_trace(trace, args.out)
-    plant = sim.plant_frame()
-    trajectory = Trajectory.from_truth(plant)
-    warnings = list(log.metadata.warnings)
     t_release = float(trace.metadata.get("t_release_from_log", float("nan")))
+    plant = sim.plant_frame()
+    trajectory = Trajectory.from_truth(plant[plant["t"] >= t_release])  # the hand: the log's
+    warnings = list(log.metadata.warnings)
     summary = {
         "source": str(args.log),
         "mode": "closed-loop",
         "release_from_log_s": t_release,
         "events": trace.events.to_dict(),
-        "outcome": sim.outcome.to_dict(),
+        "outcome": {**run_outcome(trace), **sim.outcome.to_dict()},
         "warnings": warnings,
     }
     summary.update(_write_views(args, Run(f"{args.log.stem} (closed loop)", trace, trajectory)))

@@ -209,12 +209,32 @@ class Events:
             resets=tuple(resets),
             brief_dips=len(runs) - len(long),
             anomalies=tuple(sorted(anomalies, key=lambda a: a.t)),
-            ground=ground,
-        )
+        ).with_ground(ground)
 
     def with_ground(self, ground: GroundContact | None) -> Events:
-        """The same events with ``ground`` as what the ground did."""
-        return replace(self, ground=ground)
+        """The same events with ``ground`` as what the ground did.
+
+        A handover after a crash is not a recovery: a vehicle lying still on the
+        ground is level and slow, so (40) integrates; it becomes an anomaly.
+        """
+        rec = self.recoveries
+        if ground is None or not ground.crashed:
+            return replace(self, ground=ground)
+        t_crash = ground.t_crash if ground.t_crash is not None else ground.t_contact
+        if t_crash is None:
+            return replace(self, ground=ground)
+        late = tuple(t for t in rec if t > t_crash)
+        after = tuple(
+            Anomaly(
+                t,
+                "handover after crash",
+                f"gamma_R reached 0.5 {t - t_crash:.2f} s after the crash at {t_crash:.3f} s, "
+                "while the vehicle lay still on the ground: not a recovery",
+            )
+            for t in late
+        )
+        kept = replace(self, recoveries=tuple(t for t in rec if t <= t_crash), ground=ground)
+        return kept.with_anomalies(after)
 
     def with_anomalies(self, extra: tuple[Anomaly, ...]) -> Events:
         """The same events with ``extra`` anomalies merged in, in time order."""

@@ -254,9 +254,11 @@ class Outcome:
         contact only).
         """
         t_crash = self.t_contact if self.crashed else None
-        if self.crashed and t is not None and phase is not None:
+        if self.crashed and t is not None and phase is not None and len(t) > 1:
             k = np.flatnonzero(np.rint(phase) == X.PHASE_CRASHED)
-            t_crash = float(t[k[0]]) if len(k) else t_crash
+            tick = float(np.median(np.diff(t)))
+            if len(k) and (self.t_contact is None or t[k[0]] - self.t_contact > 1.5 * tick):
+                t_crash = float(t[k[0]])  # a later contact than the first one crashed it
         return GroundContact(
             source="plant",
             t_release=self.t_release,

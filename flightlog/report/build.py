@@ -67,7 +67,8 @@ def _render(
     with matplotlib.rc_context(cast(Any, RC)):
         paths = save_figure(spec.draw(ctx), directory, spec.name, formats)
     png = next((p.read_bytes() for p in paths if p.suffix == ".png"), None)
-    entry = FigureEntry(spec.name, spec.title, spec.caption, png, tuple(p.name for p in paths))
+    caption = spec.caption_for(ctx)
+    entry = FigureEntry(spec.name, spec.title, caption, png, tuple(p.name for p in paths))
     return entry, time.perf_counter() - t0
 
 
@@ -126,7 +127,9 @@ def render_figures(
     entries: list[FigureEntry] = []
     for i, (spec, reason) in enumerate(zip(specs, reasons, strict=True)):
         if reason is not None:
-            entries.append(FigureEntry(spec.name, spec.title, spec.caption, None, (), reason))
+            entries.append(
+                FigureEntry(spec.name, spec.title, spec.caption_for(ctx), None, (), reason)
+            )
         else:
             entries.append(done[i][0])
     return entries, {specs[i].name: done[i][1] for i in todo}

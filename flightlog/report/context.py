@@ -140,6 +140,11 @@ class ReportContext:
         return [r.label for r in self.runs]
 
     @property
+    def indices(self) -> range:
+        """Run indices, in order."""
+        return range(len(self.runs))
+
+    @property
     def compare(self) -> bool:
         """True when two runs are overlaid."""
         return len(self.runs) > 1

@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -33,11 +34,17 @@ from flightlog.report.style import (
 )
 
 _LIMIT = "#7f7f7f"
+_GROUND = "#8c6d31"
+_TRUTH = "#7f7f7f"
+_NORM = "#000000"
 DEG = 180.0 / np.pi
+FloatArray = npt.NDArray[np.float64]
 
 
-def _legend(ctx: ReportContext, fig: Figure, axes: list[Axes], ncols: int) -> None:
-    """Figure legend: the labelled lines of ``axes`` once each, runs, events."""
+def _legend(
+    ctx: ReportContext, fig: Figure, axes: list[Axes], ncols: int, extra: list[Any] | None = None
+) -> None:
+    """Figure legend: the labelled lines of ``axes`` once each, ``extra``, runs, events."""
     handles: list[Any] = []
     seen: set[str] = set()
     for ax in axes:
@@ -45,6 +52,7 @@ def _legend(ctx: ReportContext, fig: Figure, axes: list[Axes], ncols: int) -> No
             if lab not in seen and isinstance(h, Line2D):  # run A's line: solid or dashed
                 seen.add(lab)
                 handles.append(h)
+    handles += extra or []
     legend_above(
         fig, handles + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), ncols
     )
@@ -64,19 +72,78 @@ def altitude_reason(ctx: ReportContext) -> str | None:
     )
 
 
+def _on_ground_after(trace: Trace) -> float | None:
+    """Time [s] from which the vehicle lies on the ground for good (a crash), or None."""
+    g = trace.events.ground
+    if g is None or not g.crashed:
+        return None
+    return g.t_crash if g.t_crash is not None else g.t_contact
+
+
+def above_ground(trace: Trace, name: str) -> FloatArray:
+    """An estimate (``z`` or ``z_dot``) as drawn: NaN below ground (``z < 0``) and after a crash.
+
+    The altitude filter keeps integrating after the vehicle hit the ground (the
+    estimate of a crashed run runs tens of metres underground); it is not drawn
+    where it cannot be true.
+    """
+    y = trace[name].copy()
+    if name == "z":
+        y[y < 0.0] = np.nan
+    t_down = _on_ground_after(trace)
+    if t_down is not None:
+        y[trace.time > t_down] = np.nan
+    return y
+
+
+def altitude_caption(ctx: ReportContext) -> str:
+    """What the altitude figure shows for this report (truth or not, what is left out)."""
+    parts = [
+        "Estimated altitude z (what the controller is fed) with the reference z_d of (49)-(51) "
+        "(held at z_usr until the recovery, then a ramp at v_zr down from z0), and the "
+        "vertical speed."
+    ]
+    if any(r.trajectory is not None for r in ctx.runs):
+        parts.append("Grey: the plant's true height.")
+    for run in ctx.runs:
+        t_down = _on_ground_after(run.trace)
+        if t_down is None:
+            continue
+        z = run.trace["z"][run.trace.time > t_down]
+        low = float(np.nanmin(z)) if np.isfinite(z).any() else None
+        who = f"{run.label}: " if ctx.compare else ""
+        deep = f" (it would reach {low:.1f} m)" if low is not None and low < 0 else ""
+        parts.append(
+            f"{who}the vehicle crashed at {t_down:.2f} s (d); the estimates are not drawn after "
+            f"it, since the filter keeps integrating a vehicle lying on the ground{deep}."
+        )
+    parts.append("An estimate below the ground (z < 0) is never drawn.")
+    return " ".join(parts)
+
+
 def altitude(ctx: ReportContext) -> Figure:
-    """Fig. 15: altitude z with its reference z_d, and vertical speed."""
+    """Fig. 15: altitude z (estimate; truth when known) with its reference z_d, vertical speed."""
     fig = Figure(figsize=(10.0, 5.6), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)
-    for k in range(len(ctx.runs)):
-        ctx.line(top, k, "z", colour=SIGNAL["z"], label="z altitude", lw=1.4)
+    for k, run in enumerate(ctx.runs):
+        tr = run.trace
+        ctx.line(top, k, above_ground(tr, "z"), colour=SIGNAL["z"], label="z altitude (estimate)",
+                 lw=1.4)  # fmt: skip
         ctx.line(top, k, "z_d", colour=SIGNAL["z_d"], label="z_d reference (51)", desired=True)
-        ctx.line(bottom, k, "z_dot", colour=SIGNAL["z_dot"], label="ż vertical speed", lw=1.3)
+        ctx.line(bottom, k, above_ground(tr, "z_dot"), colour=SIGNAL["z_dot"],
+                 label="ż vertical speed (estimate)", lw=1.3)  # fmt: skip
+        traj = run.trajectory
+        if traj is not None:
+            z_true = np.interp(tr.time, traj.t, traj.position[:, 2], left=np.nan, right=np.nan)
+            ctx.line(top, k, z_true, colour=_TRUTH, label="z true (plant)", lw=1.0)
+    top.axhline(0.0, color=_GROUND, lw=1.2)
+    top.set_ylim(bottom=min(-0.05 * (top.get_ylim()[1] or 1.0), -0.05))
     top.set_ylabel("altitude [m]")
     bottom.set_ylabel("vertical speed [m/s]")
     bottom.axhline(0.0, color=_LIMIT, lw=0.8)
     ctx.decorate([top, bottom], letters_on=[top])
-    _legend(ctx, fig, [top, bottom], ncols=3)
+    ground = Line2D([], [], color=_GROUND, lw=1.2, label="ground (z = 0)")
+    _legend(ctx, fig, [top, bottom], ncols=3, extra=[ground])
     return fig
 
 
@@ -98,7 +165,7 @@ def rates_error(ctx: ReportContext) -> Figure:
                 label=f"Ω_{c}",
                 lw=1.0,
             )
-    for k in range(len(ctx.runs)):
+    for k, run in enumerate(ctx.runs):
         for c in "xyz":
             ctx.line(
                 bottom,
@@ -109,10 +176,17 @@ def rates_error(ctx: ReportContext) -> Figure:
                 label=f"e_{c}",
                 lw=1.1,
             )
+        tr = run.trace
+        norm = np.sqrt(tr["err_x"] ** 2 + tr["err_y"] ** 2 + tr["err_z"] ** 2)
+        ctx.line(bottom, k, norm, scale=DEG, colour=_NORM, lw=1.5, label="‖e‖")
     top.set_ylabel("body rate Ω [°/s]")
     bottom.set_ylabel("error 2 ln(q_d* ⊗ q) [°]")
     ctx.decorate([top, bottom], letters_on=[top])
-    signals = [_xyz("Ω_x, Ω_y, Ω_z body rates (gyro)"), _xyz("e_x, e_y, e_z attitude error")]
+    signals = [
+        _xyz("Ω_x, Ω_y, Ω_z body rates (gyro)"),
+        _xyz("e_x, e_y, e_z attitude error"),
+        Line2D([], [], color=_NORM, lw=1.5, label="‖e‖ error angle"),
+    ]
     legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 3)
     return fig
 
@@ -163,15 +237,34 @@ def actuation(ctx: ReportContext) -> Figure:
     w_ax.set_ylabel("motor speed ω_i [rad/s]")
     w_ax.set_ylim(bottom=0.0)
     ctx.decorate([tau_ax, F_ax, f_ax, w_ax], letters_on=[tau_ax])
-    motors = MultiHandle(
-        tuple(Line2D([], [], color=MOTOR[i], lw=MOTOR_WIDTHS[i]) for i in range(4)),
-        "motors 1, 2, 3, 4",
-    )
+    motors = [
+        Line2D([], [], color=MOTOR[i], lw=MOTOR_WIDTHS[i], label=name)
+        for i, name in enumerate(motor_names(ctx.runs[0].trace))
+    ]
     signals = [
         _xyz("τ_x, τ_y, τ_z torque (37)"),
         Line2D([], [], color=SIGNAL["F"], lw=1.2, label="F total thrust (8)"),
-        motors,
         MultiHandle((limit,), limit_text),
+        *motors,
     ]
     legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 3)
     return fig
+
+
+def motor_names(trace: Trace) -> list[str]:
+    """``"motor 1: rear left, CW"``... from the airframe the Trace was computed with.
+
+    Body FLU: +x forward, +y left; spin +1 is counter-clockwise seen from above.
+    """
+    af: dict[str, Any] = trace.metadata.get("params", {}).get("airframe", {})
+    default = Airframe()
+    xy = af.get("motor_xy", default.motor_xy)
+    spin = af.get("motor_spin", default.motor_spin)
+    names = []
+    for i, ((x, y), s) in enumerate(zip(xy, spin, strict=True)):
+        where = " ".join(
+            w for w in ("front" if x > 0 else "rear" if x < 0 else "", "left" if y > 0 else
+                        "right" if y < 0 else "") if w
+        )  # fmt: skip
+        names.append(f"motor {i + 1}: {where or 'centre'}, {'CCW' if s > 0 else 'CW'}")
+    return names

@@ -6,6 +6,14 @@ colour, the desired ``q_d`` (32) black dashed.  Euler angles (ZYX, degrees,
 plots only) come from :func:`controller.quaternion.euler_zyx_array`, wrapped
 to (-180, 180] on the left and unwrapped on the right, where the paper's
 "discontinuities" (Figs. 14, 23) disappear.
+
+Two honest-drawing rules (``q`` and ``-q`` are the same attitude, and so are
+angles 360 deg apart): in the attitude figure ``q_d`` is drawn in ``q``'s
+hemisphere (:func:`same_hemisphere`), so a sign flip of the reference does not
+look like a 2 q_w error; in the unwrapped Euler panels the roll and yaw of
+``q_d`` are drawn within 180 deg of ``q``'s (:func:`near_angle`), so the gap
+between the two curves is the real error, never a false 360 deg offset.  The
+references figure keeps the controller's own signs.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -28,6 +37,8 @@ from flightlog.report.style import (
     legend_above,
     run_handles,
 )
+
+FloatArray = npt.NDArray[np.float64]
 
 _SUB = {"w": "₀", "x": "₁", "y": "₂", "z": "₃"}
 _REFERENCES = (
@@ -88,20 +99,37 @@ def references(ctx: ReportContext) -> Figure:
     return fig
 
 
+def same_hemisphere(q_d: FloatArray, q: FloatArray) -> FloatArray:
+    """``q_d`` ``(N, 4)`` with each row's sign chosen so that its dot product with ``q`` is >= 0."""
+    sign = np.where(np.sum(q_d * q, axis=1) < 0.0, -1.0, 1.0)
+    flipped: FloatArray = q_d * sign[:, None]
+    return flipped
+
+
+def near_angle(angle: FloatArray, ref: FloatArray) -> FloatArray:
+    """``angle`` [deg] shifted by whole turns to lie within 180 deg of ``ref`` (per sample)."""
+    near: FloatArray = ref + (angle - ref + 180.0) % 360.0 - 180.0
+    return near
+
+
 def attitude(ctx: ReportContext) -> Figure:
     """Figs. 10-13 and 17-20: each component of the attitude q against the desired q_d."""
     fig = Figure(figsize=(10.0, 8.2), layout="constrained")
     axes = list(fig.subplots(4, 1, sharex=True))
     q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else range(len(ctx.runs))
-    for ax, c in zip(axes, "wxyz", strict=True):
+    q_d = [same_hemisphere(ctx.quaternion(k, "q_d"), ctx.quaternion(k, "q")) for k in ctx.indices]
+    for i, (ax, c) in enumerate(zip(axes, "wxyz", strict=True)):
         for k in q_runs:
             ctx.line(ax, k, f"q_{c}", colour=COMPONENT[c], lw=1.4)
-        for k in range(len(ctx.runs)):
-            ctx.line(ax, k, f"q_d_{c}", colour=SIGNAL["desired"], desired=True, lw=1.1)
+        for k in ctx.indices:
+            ctx.line(ax, k, q_d[k][:, i], colour=SIGNAL["desired"], desired=True, lw=1.1)
         _unit_axis(ax)
         axis = "scalar part" if c == "w" else f"{c} axis"
         ax.set_ylabel(f"q{_SUB[c]} ({axis}) [-]", color=COMPONENT[c])
-    extra = [_component_handle("q attitude"), *_desired_handles(ctx)]
+    extra = [
+        _component_handle("q attitude"),
+        *_desired_handles(ctx, "q_d desired (32), sign nearest q"),
+    ]
     _finish(ctx, fig, axes, extra, ncols=3)
     return fig
 
@@ -125,17 +153,30 @@ def _angle_ticks(ax: Axes, wrapped: bool, pitch: bool) -> None:
         ax.yaxis.set_major_locator(MultipleLocator(90.0 if hi - lo > 180.0 else 45.0))
 
 
+def _euler_series(ctx: ReportContext, unwrap: bool) -> list[tuple[int, bool, FloatArray]]:
+    """``(run, desired, (N, 3) angles [deg])`` for q of each run drawn and q_d of every run."""
+    q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else ctx.indices
+    series: list[tuple[int, bool, FloatArray]] = []
+    own: dict[int, FloatArray] = {}
+    for k in ctx.indices:
+        own[k] = np.degrees(euler_zyx_array(ctx.quaternion(k, "q"), unwrap))
+        if k in q_runs:
+            series.append((k, False, own[k]))
+    for k in ctx.indices:
+        ang = np.degrees(euler_zyx_array(ctx.quaternion(k, "q_d"), unwrap))
+        if unwrap:  # roll and yaw of q_d within half a turn of q's: no false 360 deg
+            for col in (0, 2):
+                ang[:, col] = near_angle(ang[:, col], own[k][:, col])
+        series.append((k, True, ang))
+    return series
+
+
 def euler(ctx: ReportContext) -> Figure:
     """Figs. 14 and 21-23: roll, pitch, yaw of q (and q_d), wrapped and unwrapped [deg]."""
     fig = Figure(figsize=(12.0, 7.6), layout="constrained")
     grid = fig.subplots(3, 2, sharex=True)
-    q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else range(len(ctx.runs))
     for col, unwrap in enumerate((False, True)):
-        series: list[tuple[int, bool, np.ndarray[Any, Any]]] = []
-        for k in q_runs:
-            series.append((k, False, np.degrees(euler_zyx_array(ctx.quaternion(k, "q"), unwrap))))
-        for k in range(len(ctx.runs)):
-            series.append((k, True, np.degrees(euler_zyx_array(ctx.quaternion(k, "q_d"), unwrap))))
+        series = _euler_series(ctx, unwrap)
         for row, (name, c) in enumerate(_EULER):
             ax = grid[row, col]
             for k, desired, ang in series:
@@ -149,7 +190,7 @@ def euler(ctx: ReportContext) -> Figure:
         "wrapped: roll, yaw in (−180°, 180°], pitch in [−90°, 90°]", loc="left", fontsize=10.5
     )
     grid[0, 1].set_title(
-        "unwrapped: roll and yaw continuous (pitch as left)", loc="left", fontsize=10.5
+        "unwrapped: roll and yaw continuous (q_d within 180° of q)", loc="left", fontsize=10.5
     )
     extra = [
         _component_handle("from attitude q (ZYX)", "xyz"),

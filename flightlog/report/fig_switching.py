@@ -187,9 +187,9 @@ def switching(ctx: ReportContext) -> Figure:
 def focus_window(trace: Trace) -> tuple[float, float] | None:
     """The time window [s] of the first deployment's free fall, or None without one.
 
-    The first free fall of at least :data:`~flightlog.report.metrics.MIN_FALL`
-    that starts after the first launch (else the longest), widened to include a launch up to 3 s
-    before it and a recovery up to 3 s after it.
+    The first free fall (:data:`controller.MIN_FREE_FALL` or longer) that starts
+    after the first launch (else the longest), widened to include a launch up to
+    3 s before it and a recovery up to 3 s after it.
     """
     ev = trace.events
     if not ev.free_falls:
@@ -213,6 +213,49 @@ def zoom_span(ctx: ReportContext) -> tuple[float, float] | None:
         if w is not None:
             return max(w[0], ctx.t0), min(w[1], ctx.t1)
     return None
+
+
+def zoom_caption(ctx: ReportContext) -> str:
+    """What the zoom shows for this report: its window, and the events outside it."""
+    base = (
+        "Acceleration and switching terms around the first free fall, so that a drop of a few "
+        "tenths of a second is readable in a long log."
+    )
+    span = zoom_span(ctx)
+    run = next((r for r in ctx.runs if focus_window(r.trace) is not None), None)
+    if span is None or run is None:
+        return base
+    ev = run.trace.events
+    fall = first_fall_after(run.trace, ev.t_launch) or max(ev.free_falls, key=lambda f: f[1] - f[0])
+    who = f" of {run.label}" if ctx.compare else ""
+    parts = [
+        f"Zoom on {span[0]:.2f}-{span[1]:.2f} s: the first free fall{who} after the launch, "
+        f"{fall[0]:.2f}-{fall[1]:.2f} s ({fall[1] - fall[0]:.2f} s)."
+    ]
+    before = [t for t in ev.launches if t <= fall[0]]
+    if before and before[-1] < span[0]:
+        parts.append(
+            f"Its launch (γ_μ ≥ 0.5 at {before[-1]:.2f} s) lies {fall[0] - before[-1]:.2f} s "
+            "earlier, outside the window, so γ_μ is already high here."
+        )
+    elif before:
+        parts.append(f"From the launch ({before[-1]:.2f} s).")
+    handed = [t for t in ev.recoveries if t <= fall[0]]
+    if handed:
+        parts.append(
+            f"γ_R had already reached 0.5 at {handed[-1]:.2f} s, before this drop: the "
+            "controller would not run a recovery in it (see the anomalies under Events)."
+        )
+    after = [t for t in ev.recoveries if t >= fall[1]]
+    if after and after[0] <= span[1]:
+        parts.append(f"To the recovery (γ_R ≥ 0.5 at {after[0]:.2f} s).")
+    elif not handed:
+        parts.append(
+            "No recovery follows within the window."
+            if not after
+            else f"The recovery comes later, at {after[0]:.2f} s."
+        )
+    return " ".join(parts)
 
 
 def zoom_reason(ctx: ReportContext) -> str | None:

@@ -16,7 +16,7 @@ import numpy.typing as npt
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from flightlog.report.context import ReportContext, Trajectory
+from flightlog.report.context import ReportContext, Run, Trajectory
 from flightlog.report.decimate import envelope
 from flightlog.report.style import COMPONENT, RUN_STYLES, event_handles, legend_above
 
@@ -77,6 +77,68 @@ def _extent(trajs: list[Trajectory]) -> tuple[FloatArray, FloatArray]:
     return low, high
 
 
+ON_PATH = ("launch", "free_fall", "recovery", "crash", "contact", "landing")
+"""Kinds of event lettered on the path (resets, anomalies and log messages are not)."""
+
+POINTS = {
+    "release": ("^", "#1a9850", "release (hand lets go)"),
+    "impact": ("X", "#b2182b", "impact: crash"),
+    "landing": ("s", "#4d4d4d", "landing"),
+}
+"""Marker, colour and legend text of the points drawn on the path."""
+
+
+def trajectory_caption(ctx: ReportContext) -> str:
+    """Where this report's path comes from, and what is marked on it."""
+    marks = (
+        "Body axes x (red), y (green) and z (blue) at even intervals along the path, the ground "
+        "track in grey, the events lettered, and the release (▲), a crash impact (✕) and the "
+        "landing (■) where they happen."
+    )
+    runs = [r for r in ctx.runs if r.trajectory is not None]
+    if not runs:
+        return "3-D path of the vehicle. " + marks
+    open_loop = [r for r in runs if r.trace.metadata.get("mode") == "open-loop"]
+    if not open_loop:
+        return "Position of the simulated vehicle (the plant's truth in this closed-loop run). " + (
+            marks
+        )
+    return (
+        "Position recorded in the log's truth stream: the path the simulation that wrote the log "
+        "flew, with the controller that flew it then. This open-loop replay only fed the "
+        "logged samples to the controller; its commands did not move the vehicle, so the path is "
+        "not what the replayed settings would do (replay with --closed-loop for that). " + marks
+    )
+
+
+def _point_time(run: Run, kind: str) -> float | None:
+    """Time [s] of a path point (release, crash impact, landing), when the run knows it."""
+    g = run.trace.events.ground
+    if g is None:
+        return None
+    if kind == "release":
+        return g.t_release
+    if kind == "impact":
+        return (g.t_crash if g.t_crash is not None else g.t_contact) if g.crashed else None
+    return g.t_landed if g.landed else None
+
+
+def _mark_path(ax: Any, ctx: ReportContext, k: int, traj: Trajectory, arrow: float) -> None:
+    """Event letters and the release / impact / landing points on run ``k``'s path."""
+    for m in (m for m in ctx.marks if m.run == k and m.kind in ON_PATH):
+        if traj.t[0] <= m.t <= traj.t[-1]:
+            x, y, z = (np.interp(m.t, traj.t, traj.position[:, i]) for i in range(3))
+            ax.scatter([x], [y], [z], color=m.colour, s=22, depthshade=False)
+            ax.text(x, y, z + 0.35 * arrow, m.letter, color=m.colour, fontweight="bold")
+    for kind, (marker, colour, _) in POINTS.items():
+        t = _point_time(ctx.runs[k], kind)
+        if t is None or not traj.t[0] <= t <= traj.t[-1]:
+            continue
+        x, y, z = (np.interp(t, traj.t, traj.position[:, i]) for i in range(3))
+        ax.scatter([x], [y], [z], color=colour, marker=marker, s=90, depthshade=False,
+                   edgecolors="white", linewidths=0.6, zorder=5)  # fmt: skip
+
+
 def trajectory(ctx: ReportContext) -> Figure:
     """3-D path of each run with body axes at intervals, ground track and events."""
     fig = Figure(figsize=(9.0, 7.6), layout="constrained")
@@ -110,16 +172,18 @@ def trajectory(ctx: ReportContext) -> Figure:
                 lw=1.3,
                 arrow_length_ratio=0.25,
             )
-        for m in (m for m in ctx.marks if m.run == k):
-            if traj.t[0] <= m.t <= traj.t[-1]:
-                x, y, z = (np.interp(m.t, traj.t, traj.position[:, i]) for i in range(3))
-                ax.scatter([x], [y], [z], color=m.colour, s=22, depthshade=False)
-                ax.text(x, y, z + 0.35 * arrow, m.letter, color=m.colour, fontweight="bold")
+        _mark_path(ax, ctx, k, traj, arrow)
         label = "path" if not ctx.compare else f"path [{ctx.runs[k].label}]"
         handles.append(Line2D([], [], color="#303030", ls=ls, lw=1.4, label=label))
     handles.append(Line2D([], [], color="#b0b0b0", lw=1.0, label="ground track"))
     handles += [Line2D([], [], color=COMPONENT[c], lw=1.3, label=f"body {c} axis") for c in "xyz"]
-    handles += event_handles(ctx.marks, ctx.labels)[1:]  # the letters (no shading here)
+    shown = [m for m in ctx.marks if m.kind in ON_PATH]
+    handles += event_handles(shown, ctx.labels)[1:]  # the letters (no shading here)
+    handles += [
+        Line2D([], [], color=c, marker=mk, ls="", ms=8, label=text)
+        for kind, (mk, c, text) in POINTS.items()
+        if any(_point_time(r, kind) is not None for r in ctx.runs)
+    ]
     ax.set_xlim(low[0], high[0])
     ax.set_ylim(low[1], high[1])
     ax.set_zlim(low[2], high[2])

@@ -3,7 +3,9 @@
 Everything is inside the file: the figures as base64 PNG, the style sheet
 inline, no scripts, no links to other files or the network, so the page can
 be mailed or archived alone.  Sections: the input(s) and their SHA-256, the
-events, the metrics table (side by side for a comparison), warnings and notes,
+events (a crash first; the log's own mode changes and messages), the metrics
+table (side by side for a comparison), warnings and notes (a crash first, then
+the anomalies, then the log's warnings),
 the figures with captions, the parameters (differences first in a
 comparison), the conversions made on import.
 """
@@ -17,7 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flightlog.report.context import ReportContext
+from flightlog.outcome import UNKNOWN_GROUND
+from flightlog.report.context import ReportContext, Run
 from flightlog.report.metrics import Metric
 
 _CSS = """
@@ -109,8 +112,27 @@ def _events(ctx: ReportContext) -> str:
     parts = []
     for run in ctx.runs:
         title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
-        parts.append(f"{title}<pre>{_e(run.trace.events.summary())}</pre>")
+        ev = run.trace.events
+        head = ev.headline()
+        crash = f"<p class='warn'><b>{_e(head)}</b></p>" if head else ""
+        parts.append(f"{title}{crash}<pre>{_e(ev.summary())}</pre>{_log_events(run)}")
     return "".join(parts)
+
+
+def _log_events(run: Run) -> str:
+    """The log's own mode changes and messages, as a table (none: nothing)."""
+    if not run.log_events:
+        return ""
+    rows = "".join(
+        f"<tr><td class='num'>{e.t:.3f}</td><td>{_e(e.kind)}</td><td>{_e(e.text)}</td>"
+        f"<td class='num'>{'' if e.code is None else e.code}</td></tr>"
+        for e in run.log_events
+    )
+    return (
+        f"<details open><summary>{len(run.log_events)} event(s) the log records</summary>"
+        "<table><tr><th>t [s]</th><th>kind</th><th>text</th><th>code</th></tr>"
+        f"{rows}</table></details>"
+    )
 
 
 def _metrics(ctx: ReportContext, metrics: Sequence[Sequence[Metric]]) -> str:
@@ -127,11 +149,21 @@ def _metrics(ctx: ReportContext, metrics: Sequence[Sequence[Metric]]) -> str:
 
 
 def _notes(ctx: ReportContext, figures: Sequence[FigureEntry]) -> str:
-    items = []
+    """Crashes first, then anomalies, the log's warnings, and notes."""
+    crashes, items = [], []
     for k, run in enumerate(ctx.runs):
         who = f"[{_e(run.label)}] " if ctx.compare else ""
+        ev = run.trace.events
+        head = ev.headline()
+        if head is not None:
+            crashes.append(f"<li class='warn'><b>{who}{_e(head)}</b></li>")
+        for a in ev.anomalies:
+            items.append(f"<li class='warn'>{who}anomaly at {a.t:.3f} s, {_e(a.kind)}: "
+                         f"{_e(a.text)}</li>")  # fmt: skip
         for w in run.trace.metadata.get("warnings", []) or []:
             items.append(f"<li class='warn'>{who}{_e(w)}</li>")
+        if ev.ground is None:
+            items.append(f"<li class='note'>{who}ground contact: {_e(UNKNOWN_GROUND)}.</li>")
         if k == 0 and not run.trace.metadata.get("params"):
             items.append(
                 f"<li class='note'>{who}the Trace carries no parameters; Table I defaults "
@@ -140,6 +172,7 @@ def _notes(ctx: ReportContext, figures: Sequence[FigureEntry]) -> str:
     for f in figures:
         if f.skipped:
             items.append(f"<li class='note'>{_e(f.title)}: not drawn, {_e(f.skipped)}.</li>")
+    items = crashes + items
     if not items:
         return "<p>None.</p>"
     return "<ul style='list-style:none;padding:0'>" + "".join(items) + "</ul>"

@@ -64,15 +64,15 @@ class EventMark:
 EVENT_KINDS: dict[str, tuple[str, str, str]] = {
     # kind: (letter, colour, meaning)
     "launch": ("a", SIGNAL_COLOURS["gamma_mu"], "a: tossing detected (γ_μ ≥ 0.5)"),
-    "free_fall": ("b", SIGNAL_COLOURS["gamma_a"], "b: free fall detected (γ_a < 0.5 for ≥ 0.1 s)"),
-    "recovery": ("c", SIGNAL_COLOURS["gamma_R"], "c: recovery achieved (γ_R ≥ 0.5 after a launch)"),
-    "crash": ("d", "#b2182b", "d: CRASH (ground contact too fast or too tilted)"),
+    "free_fall": ("b", SIGNAL_COLOURS["gamma_a"], "b: free fall detected (γ_a < 0.5)"),
+    "recovery": ("c", SIGNAL_COLOURS["gamma_R"], "c: recovery achieved (γ_R ≥ 0.5)"),
+    "crash": ("d", "#b2182b", "d: CRASH"),
     "contact": ("g", "#8c6d31", "g: soft ground contact"),
     "landing": ("l", "#4d4d4d", "l: landed"),
-    "reset": ("r", "#7b3294", "r: controller reset (after landing)"),
-    "anomaly": ("!", "#e6550d", "!: anomaly (see the Events list)"),
-    "mode": ("", "#525252", "flight-mode change (logged)"),
-    "message": ("", "#969696", "message (logged)"),
+    "reset": ("r", "#7b3294", "r: controller reset"),
+    "anomaly": ("!", "#e6550d", "!: anomaly (see Events)"),
+    "mode": ("", "#525252", "flight-mode change (log)"),
+    "message": ("", "#969696", "message (log)"),
 }
 """Letter, colour and legend meaning of every kind of event mark (the paper's a/b/c first)."""
 
