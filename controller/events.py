@@ -186,10 +186,12 @@ class Events:
         gamma_R: FloatArray,
         ground: GroundContact | None = None,
         acc_norm: FloatArray | None = None,
+        alpha_mu: float | None = None,
     ) -> Events:
         """Find the events in the switch signals (``(N,)`` each, on the ticks ``t`` [s]).
 
-        ``acc_norm`` [m/s^2], when given, lets an anomaly name the peak that caused it.
+        ``acc_norm`` [m/s^2] and the launch threshold ``alpha_mu`` [m/s^2], when
+        given, let an anomaly name the acceleration peak that caused it.
         """
         runs = intervals_below(t, gamma_a)
         long = [(a, b) for a, b in runs if t[b] - t[a] >= MIN_FREE_FALL]
@@ -199,7 +201,7 @@ class Events:
         recoveries, early = _split_recoveries(rising(t, gamma_R), launches, resets)
         anomalies = [
             *(_early_handover(tr, t, gamma_mu) for tr in early),
-            *_handling(t, acc_norm, launches, falls, resets),
+            *_handling(t, (acc_norm, alpha_mu), launches, falls, resets),
             *_falls_out_of_turn(t, long, gamma_mu, gamma_R, launches),
         ]
         return cls(
@@ -365,20 +367,25 @@ def _early_handover(at: float, t: FloatArray, gamma_mu: FloatArray) -> Anomaly:
     )
 
 
-def _peak(t: FloatArray, acc_norm: FloatArray | None, t0: float, t1: float) -> str:
-    """``" (peak |a| X m/s^2 at T s)"``: the largest ``acc_norm`` within ``[t0, t1]``, or ''."""
+def _peak(t: FloatArray, acc: tuple[FloatArray | None, float | None], t0: float, t1: float) -> str:
+    """``" (|a| above alpha_mu for N samples, peak X m/s^2 at T s)"`` within ``[t0, t1]``."""
+    acc_norm, alpha_mu = acc
     if acc_norm is None:
         return ""
     sel = np.flatnonzero((t >= t0) & (t <= t1) & np.isfinite(acc_norm))
     if not len(sel):
         return ""
     i = sel[int(np.argmax(acc_norm[sel]))]
-    return f" (peak |a| {acc_norm[i]:.1f} m/s^2 at {t[i]:.3f} s)"
+    above = ""
+    if alpha_mu is not None:
+        n = int(np.count_nonzero(acc_norm[sel] > alpha_mu))
+        above = f"|a| above alpha_mu = {alpha_mu:.1f} m/s^2 in {n} sample(s), "
+    return f" ({above}peak {acc_norm[i]:.1f} m/s^2 at {t[i]:.3f} s)"
 
 
 def _handling(
     t: FloatArray,
-    acc_norm: FloatArray | None,
+    acc: tuple[FloatArray | None, float | None],
     launches: list[float],
     falls: list[tuple[float, float]],
     resets: list[float],
@@ -398,7 +405,7 @@ def _handling(
             Anomaly(
                 t_l,
                 "launch without a throw",
-                f"gamma_mu reached 0.5{_peak(t, acc_norm, t_l - 0.5, t_l)} with no free fall "
+                f"gamma_mu reached 0.5{_peak(t, acc, t_l - 0.5, t_l + 0.1)} with no free fall "
                 f"(>= {MIN_FREE_FALL:g} s) within {window:.2f} s: handled, not thrown; "
                 f"gamma_mu stays latched (motors on) and gamma_R can hand over without a "
                 f"fall{later}",

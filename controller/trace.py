@@ -24,6 +24,12 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 
 
+def _gain(metadata: dict[str, Any], name: str) -> float | None:
+    """A gain from the Trace's recorded parameters, or None."""
+    value = (metadata.get("params") or {}).get("gains", {}).get(name)
+    return float(value) if isinstance(value, int | float) else None
+
+
 @dataclass(frozen=True)
 class Trace:
     """Every intermediate signal of a controller run.
@@ -56,6 +62,7 @@ class Trace:
             data[:, col["gamma_R"]],
             GroundContact.from_dict(ground) if isinstance(ground, dict) else None,
             data[:, col["acc_norm"]],
+            _gain(meta, "alpha_mu"),
         )
         extra = meta.get("log_anomalies") or []
         if extra:

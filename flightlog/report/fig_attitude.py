@@ -11,8 +11,8 @@ Two honest-drawing rules (``q`` and ``-q`` are the same attitude, and so are
 angles 360 deg apart): in the attitude figure ``q_d`` is drawn in ``q``'s
 hemisphere (:func:`same_hemisphere`), so a sign flip of the reference does not
 look like a 2 q_w error; in the unwrapped Euler panels the roll and yaw of
-``q_d`` are drawn within 180 deg of ``q``'s (:func:`near_angle`), so the gap
-between the two curves is the real error, never a false 360 deg offset.  The
+``q_d`` are drawn within about 180 deg of ``q``'s (:func:`near_angle`), so the
+gap between the two curves is the real error, never a false 360 deg offset.  The
 references figure keeps the controller's own signs.
 """
 
@@ -106,9 +106,33 @@ def same_hemisphere(q_d: FloatArray, q: FloatArray) -> FloatArray:
     return flipped
 
 
+TURN_HYSTERESIS = 30.0
+"""[deg] :func:`near_angle` moves ``q_d``'s angle by a turn only when it is this much past
+half a turn from ``q``'s, so that an error near 180 deg does not flicker between sides."""
+
+
 def near_angle(angle: FloatArray, ref: FloatArray) -> FloatArray:
-    """``angle`` [deg] shifted by whole turns to lie within 180 deg of ``ref`` (per sample)."""
-    near: FloatArray = ref + (angle - ref + 180.0) % 360.0 - 180.0
+    """``angle`` [deg] moved by whole turns to stay within about 180 deg of ``ref``.
+
+    The turn count changes only when the gap passes 180 + :data:`TURN_HYSTERESIS`
+    deg (then it jumps to the nearest), so the curve stays continuous wherever the
+    error stays below that.
+    """
+    d = ref - angle
+    if not len(d):
+        return angle
+    nearest = np.round(np.nan_to_num(d) / 360.0)
+    turns = np.empty_like(nearest)
+    i, cur = 0, nearest[0]
+    limit = 180.0 + TURN_HYSTERESIS
+    while i < len(d):  # one pass per change of the turn count (a few per log)
+        off = np.flatnonzero(np.abs(d[i:] - 360.0 * cur) > limit)
+        j = len(d) if not len(off) else i + int(off[0])
+        turns[i:j] = cur
+        if j < len(d):
+            cur = nearest[j]
+        i = j
+    near: FloatArray = angle + 360.0 * turns
     return near
 
 

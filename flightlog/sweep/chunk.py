@@ -37,6 +37,8 @@ the first time, creating file ``MARKER`` so the rerun succeeds.  Used by the
 test that a dead worker costs only its chunk."""
 
 OUTCOME_COLUMNS = (
+    "outcome",
+    "launched",
     "recovered",
     "time_to_recover",
     "altitude_lost",
@@ -48,8 +50,12 @@ OUTCOME_COLUMNS = (
     "reason",
     "free_fall_duration",
     "t_release",
+    "t_contact",
+    "landed",
     "max_rate",
 )
+"""Outcome columns of a sweep table; ``outcome`` is the :data:`sim.outcome.CATEGORIES` entry
+(:func:`sim.outcome.classify` of ``launched``, ``recovered``, ``crashed``, ``diverged``)."""
 
 
 def _maybe_die(k: int) -> None:
@@ -103,18 +109,24 @@ def outcome_columns(vectors: np.ndarray) -> dict[str, Any]:
     """Outcome vectors ``(N, N_OUT)`` as table columns."""
     v = vectors
     ff = v[:, O.O_FF_END] - v[:, O.O_FF_START]
+    launched = np.isfinite(v[:, O.O_T_LAUNCH])
+    recovered, crashed, diverged = (v[:, i] > 0 for i in (O.O_RECOVERED, O.O_CRASHED, O.O_DIVERGED))
     return {
-        "recovered": v[:, O.O_RECOVERED] > 0,
+        "outcome": O.classify(recovered, crashed, diverged, launched),
+        "launched": launched,
+        "recovered": recovered,
         "time_to_recover": v[:, O.O_T_RECOVERY],
         "altitude_lost": v[:, O.O_ALT_LOST],
         "min_height": v[:, O.O_MIN_HEIGHT],
-        "crashed": v[:, O.O_CRASHED] > 0,
+        "crashed": crashed,
         "impact_speed": v[:, O.O_IMPACT_SPEED],
         "settled_error": v[:, O.O_SETTLED_ERR],
-        "diverged": v[:, O.O_DIVERGED] > 0,
+        "diverged": diverged,
         "reason": [O.REASONS[int(r)] for r in v[:, O.O_REASON]],
         "free_fall_duration": ff,
         "t_release": v[:, O.O_T_RELEASE],
+        "t_contact": v[:, O.O_T_CONTACT],
+        "landed": v[:, O.O_LANDED] > 0,
         "max_rate": v[:, O.O_MAX_RATE],
     }
 

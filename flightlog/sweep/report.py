@@ -1,14 +1,18 @@
 """The recovery-envelope report of a sweep: heat maps, distributions, a side-by-side table.
 
-Figures (PNG and SVG) and a self-contained ``index.html``:
+Every throw is in exactly one outcome category (:data:`sim.outcome.CATEGORIES`,
+decided by :func:`sim.outcome.classify`, contender-agnostic), and every figure and
+table here counts those categories, so their numbers agree and add up to 100 %:
 
-* ``envelope``: success rate against spin magnitude and release height, one
-  panel per contender (the recovery envelope), cells annotated with their
-  throw counts so thin cells are not over-read;
-* ``recovery_time`` and ``altitude_lost``: distributions of the recovered throws;
-* ``outcomes``: a stacked bar of recovered / not recovered / crashed / diverged;
-* a table per contender: success rate with its 95 % Wilson interval, median and
-  90th percentile recovery time, altitude lost, crash rate, impact speed.
+* ``envelope``: the share of "recovered and flew on" against spin magnitude and
+  release height, one panel per contender (the recovery envelope), cells
+  annotated with their throw counts so thin cells are not over-read;
+* ``outcomes``: a stacked bar of every category per contender;
+* ``recovery_time`` and ``altitude_lost``: distributions over the throws that
+  recovered (both "recovered ..." categories);
+* a table per contender: each category's share, the success share with its 95 %
+  Wilson interval, median and 90th percentile recovery time, altitude lost, the
+  median impact speed of the crashes.
 """
 
 from __future__ import annotations
@@ -22,7 +26,40 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-SUCCESS = "recovered"
+from sim.outcome import CATEGORIES, RECOVERED, RECOVERED_CRASHED, classify
+
+SUCCESS = RECOVERED
+"""The category the envelope and the success rate count."""
+
+COLOURS = {
+    "recovered and flew on": "#2a9d3f",
+    "recovered, then crashed": "#f4a261",
+    "crashed before recovery": "#d62828",
+    "not recovered, no crash": "#e9c46a",
+    "no launch detected": "#8d99ae",
+    "diverged": "#495057",
+}
+"""Bar colour of each outcome category."""
+assert tuple(COLOURS) == CATEGORIES
+
+
+def categories(table: pd.DataFrame) -> pd.Series:
+    """The outcome category of every row: the table's ``outcome`` column, or classified.
+
+    Tables written before the column existed are classified from their
+    ``recovered``, ``crashed``, ``diverged`` (and ``launched``, else assumed) columns.
+    """
+    if "outcome" in table:
+        return table["outcome"].astype(str)
+    launched = table["launched"] if "launched" in table else np.ones(len(table), dtype=bool)
+    cats = classify(table["recovered"], table["crashed"], table["diverged"], launched)
+    return pd.Series(np.asarray(cats), index=table.index, name="outcome")
+
+
+def _with_categories(table: pd.DataFrame) -> pd.DataFrame:
+    out = table.copy()
+    out["outcome"] = categories(table)
+    return out
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -37,27 +74,28 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 
 def summary_table(table: pd.DataFrame) -> pd.DataFrame:
-    """One row per contender: rates and recovery statistics."""
+    """One row per contender: the share of each outcome category (they add up to 100 %),
+    the success share's 95 % interval, and recovery and impact statistics."""
+    table = _with_categories(table)
     rows = []
     for label, g in table.groupby("contender", sort=False):
         n = len(g)
-        k = int(g[SUCCESS].sum())
+        cat = g["outcome"]
+        k = int((cat == SUCCESS).sum())
         lo, hi = wilson(k, n)
-        rec = g[g[SUCCESS]]
-        rows.append(
+        rec = g[cat.isin([RECOVERED, RECOVERED_CRASHED])]
+        row: dict[str, object] = {"contender": label, "throws": n}
+        row.update({f"{c} [%]": 100.0 * float((cat == c).mean()) for c in CATEGORIES})
+        row.update(
             {
-                "contender": label,
-                "throws": n,
-                "recovered [%]": 100.0 * k / n,
-                "95% CI [%]": f"{100 * lo:.1f}-{100 * hi:.1f}",
+                f"95% CI {SUCCESS} [%]": f"{100 * lo:.1f}-{100 * hi:.1f}",
                 "median recovery [s]": rec["time_to_recover"].median(),
                 "p90 recovery [s]": rec["time_to_recover"].quantile(0.9),
                 "median altitude lost [m]": rec["altitude_lost"].median(),
-                "crashed [%]": 100.0 * g["crashed"].mean(),
-                "diverged [%]": 100.0 * g["diverged"].mean(),
-                "median impact speed [m/s]": g.loc[g["crashed"], "impact_speed"].median(),
+                "median crash impact [m/s]": g.loc[g["crashed"], "impact_speed"].median(),
             }
         )
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -69,9 +107,11 @@ def _edges(x: pd.Series, bins: int) -> np.ndarray:
 
 
 def envelope_figure(table: pd.DataFrame, bins: int = 8):  # type: ignore[no-untyped-def]
-    """Success rate on a (spin magnitude, release height) grid, one panel per contender."""
+    """Share of "recovered and flew on" per (spin, release height) cell, a panel per contender."""
     import matplotlib.pyplot as plt
 
+    table = _with_categories(table)
+    ok = table["outcome"] == SUCCESS
     labels = list(dict.fromkeys(table["contender"]))
     fig, axes = plt.subplots(
         1, len(labels), figsize=(5.2 * len(labels) + 1, 4.4), squeeze=False, layout="constrained"
@@ -83,7 +123,7 @@ def envelope_figure(table: pd.DataFrame, bins: int = 8):  # type: ignore[no-unty
         g = table[table["contender"] == label]
         total, _, _ = np.histogram2d(g["spin_norm"], g["release_height"], bins=(xe, ye))
         good, _, _ = np.histogram2d(
-            g.loc[g[SUCCESS], "spin_norm"], g.loc[g[SUCCESS], "release_height"], bins=(xe, ye)
+            g.loc[ok[g.index], "spin_norm"], g.loc[ok[g.index], "release_height"], bins=(xe, ye)
         )
         with np.errstate(invalid="ignore", divide="ignore"):
             rate = np.where(total > 0, good / total, np.nan)
@@ -97,20 +137,20 @@ def envelope_figure(table: pd.DataFrame, bins: int = 8):  # type: ignore[no-unty
                             f"{100 * rate[i, j]:.0f}\nn={int(total[i, j])}",
                             ha="center", va="center", fontsize=7,
                         )  # fmt: skip
-        ax.set_title(f"{label}: {100 * g[SUCCESS].mean():.1f} % recovered")
+        ax.set_title(f"{label}: {100 * ok[g.index].mean():.1f} % {SUCCESS}")
         ax.set_xlabel("spin magnitude at release [rad/s]")
         ax.set_ylabel("release height [m]")
     assert im is not None
-    fig.colorbar(im, ax=axes[0].tolist(), label="recovered [%]")
+    fig.colorbar(im, ax=axes[0].tolist(), label=f"{SUCCESS} [%]")
     return fig
 
 
 def distribution_figure(table: pd.DataFrame, column: str, xlabel: str):  # type: ignore[no-untyped-def]
-    """Histograms of ``column`` over recovered throws, overlaid per contender."""
+    """Histograms of ``column`` over the throws that recovered, overlaid per contender."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
-    rec = table[table[SUCCESS]]
+    rec = table[categories(table).isin([RECOVERED, RECOVERED_CRASHED])]
     values = rec[column].dropna()
     if len(values) == 0:
         ax.text(0.5, 0.5, "no recovered throws", ha="center", va="center", transform=ax.transAxes)
@@ -131,32 +171,54 @@ def distribution_figure(table: pd.DataFrame, column: str, xlabel: str):  # type:
 
 
 def outcome_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
-    """Stacked outcome fractions per contender."""
+    """Stacked shares of every outcome category per contender (each bar is 100 %)."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
+    table = _with_categories(table)
     labels = list(dict.fromkeys(table["contender"]))
-    cats = {
-        "recovered": lambda g: g[SUCCESS] & ~g["crashed"],
-        "not recovered": lambda g: ~g[SUCCESS] & ~g["crashed"] & ~g["diverged"],
-        "crashed": lambda g: g["crashed"] & ~g["diverged"],
-        "diverged": lambda g: g["diverged"],
-    }
-    colours = {
-        "recovered": "#2a9d3f",
-        "not recovered": "#e9c46a",
-        "crashed": "#d62828",
-        "diverged": "#6c757d",
-    }
+    fig, ax = plt.subplots(figsize=(8, 1.4 + 0.5 * len(labels)), layout="constrained")
     left = np.zeros(len(labels))
-    for name, pick in cats.items():
-        frac = np.array([100 * pick(table[table["contender"] == lb]).mean() for lb in labels])
-        ax.barh(labels, frac, left=left, color=colours[name], label=name)
+    for name in CATEGORIES:
+        frac = np.array(
+            [100 * (table.loc[table["contender"] == lb, "outcome"] == name).mean() for lb in labels]
+        )
+        ax.barh(labels, frac, left=left, color=COLOURS[name], label=name)
+        for y, (x0, w) in enumerate(zip(left, frac, strict=True)):
+            if w >= 6:
+                ax.text(x0 + w / 2, y, f"{w:.0f}", ha="center", va="center", fontsize=8)
         left += frac
     ax.set_xlim(0, 100)
     ax.set_xlabel("throws [%]")
-    ax.legend(ncols=4, loc="upper center", bbox_to_anchor=(0.5, -0.35), frameon=False)
+    ax.invert_yaxis()
+    fig.legend(ncols=3, loc="outside lower center", frameon=False, fontsize=8)
     return fig
+
+
+CAPTIONS = {
+    "envelope": f"Recovery envelope: the share of throws in the category '{SUCCESS}' in each cell "
+    "of spin magnitude at release and release height, with the cell's throw count.",
+    "outcomes": "Every throw in exactly one outcome category (the definitions above); each bar "
+    "adds up to 100 %.",
+    "recovery_time": "Time from the release to gamma_R >= 0.5, over the throws that recovered "
+    f"('{RECOVERED}' and '{RECOVERED_CRASHED}').",
+    "altitude_lost": "Release height minus the lowest true height before the recovery, over the "
+    "throws that recovered.",
+}
+"""Caption of each sweep figure."""
+
+DEFINITIONS = (
+    ("diverged", "the simulation stopped: NaN state, body rate past the gyro's range, or a "
+     "fly-away (counted first, whatever else happened)"),
+    ("no launch detected", "gamma_mu never reached 0.5: the motors never started"),
+    ("recovered, then crashed", "gamma_R reached 0.5 after the release, then the vehicle hit "
+     "the ground faster than the crash speed or too tilted"),
+    ("recovered and flew on", "gamma_R reached 0.5 after the release and no crash followed"),
+    ("crashed before recovery", "hit the ground too fast or too tilted before gamma_R reached "
+     "0.5"),
+    ("not recovered, no crash", "none of the above by the end of the run (still falling or "
+     "tumbling, or a soft touchdown without a handover)"),
+)  # fmt: skip
+"""The categories in the order :func:`sim.outcome.classify` tests them."""
 
 
 def write_report(table: pd.DataFrame, out: Path, title: str = "flightlog sweep") -> Path:
@@ -181,7 +243,9 @@ def write_report(table: pd.DataFrame, out: Path, title: str = "flightlog sweep")
         plt.close(fig)
         b64 = base64.b64encode(buf.getvalue()).decode()
         img = f'<img alt="{name}" src="data:image/png;base64,{b64}">'
-        blocks.append(f"<figure>{img}<figcaption>{name}</figcaption></figure>")
+        blocks.append(
+            f"<figure>{img}<figcaption>{html.escape(CAPTIONS[name])}</figcaption></figure>"
+        )
     summary = summary_table(table)
     n_throws, n_cont = table["throw"].nunique(), table["contender"].nunique()
     doc = f"""<!doctype html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
@@ -190,6 +254,8 @@ table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;te
 img{{max-width:100%}}</style></head><body>
 <h1>{html.escape(title)}</h1>
 <p>{len(table)} simulated throws ({n_throws} drawn throws x {n_cont} contenders).</p>
+<h2>Outcome categories</h2><p>Every throw is in exactly one, the first that applies:</p>
+<ol>{"".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in DEFINITIONS)}</ol>
 <h2>Side by side</h2>{summary.to_html(index=False, float_format=lambda v: f"{v:.3g}", na_rep="-")}
 <h2>Figures</h2>{"".join(blocks)}
 </body></html>"""

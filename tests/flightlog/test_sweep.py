@@ -144,7 +144,7 @@ def test_cli_sweep_writes_table_and_report(
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
     text = capsys.readouterr().out
-    assert "8 throws x 2 contender(s)" in text and "recovered [%]" in text
+    assert "8 throws x 2 contender(s)" in text and "recovered and flew on [%]" in text
     html = (out / "report" / "index.html").read_text()
     assert "data:image/png;base64," in html and "robust" in html
     for name in ("envelope", "outcomes", "recovery_time", "altitude_lost"):
