@@ -99,20 +99,18 @@ def run(args: argparse.Namespace) -> int:
         labels = unique_labels(
             [_label(args, *side, r) for side, r in zip(sides, loaded, strict=True)]
         )
-    runs = [Run(lab, r.trace, r.trajectory) for lab, r in zip(labels, loaded, strict=True)]
+    runs = [
+        Run(lab, r.trace, r.trajectory, r.log_events) for lab, r in zip(labels, loaded, strict=True)
+    ]
     result = write_report(runs, args.report, force=args.force, title=args.title)
     metrics = [run_metrics(r.trace) for r in runs]
-    width = max(len(m.label) for m in metrics[0])
-    print(f"{'':{width}}  {labels[0]:>14}  {labels[1]:>14}")
-    for ma, mb in zip(*metrics, strict=True):
-        if ma.key in (
-            "t_launch",
-            "free_fall_duration",
-            "t_recovered",
-            "recovery_after_launch",
-            "max_error",
-            "rotor_saturation",
-        ):
-            print(f"{ma.label:{width}}  {ma.text():>14}  {mb.text():>14}  {ma.unit}")
+    keys = ("outcome", "crashed", "impact_speed", "anomalies", "t_launch", "free_fall_duration",
+            "t_recovered", "recovery_after_launch", "max_error", "rotor_saturation")  # fmt: skip
+    rows = [(ma, mb) for ma, mb in zip(*metrics, strict=True) if ma.key in keys]
+    width = max(len(ma.label) for ma, _ in rows)
+    col = max(14, *(len(m.text()) for pair in rows for m in pair), *map(len, labels))
+    print(f"{'':{width}}  {labels[0]:>{col}}  {labels[1]:>{col}}")
+    for ma, mb in rows:
+        print(f"{ma.label:{width}}  {ma.text():>{col}}  {mb.text():>{col}}  {ma.unit}")
     print(f"comparison written to {result.index}")
     return 0

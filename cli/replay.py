@@ -191,7 +191,7 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
         print(table.to_json(orient="records", indent=2))
         return 0
     shown = ["log", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
-             "recovery_after_launch_s", "warnings", "error"]  # fmt: skip
+             "recovery_after_launch_s", "category", "anomalies", "warnings", "error"]  # fmt: skip
     with pd.option_context("display.width", 200, "display.max_colwidth", 60):
         print(table[[c for c in shown if c in table]].to_string(index=False, float_format="%.3f"))
     failed = int(table["error"].notna().sum()) if "error" in table else 0

@@ -105,6 +105,13 @@ class GroundContact:
     landed: bool = False
     t_landed: float | None = None
 
+    @property
+    def origin(self) -> str:
+        """Whose flight this is, in words: the simulated plant's, or the logged flight's."""
+        if self.source == "truth stream":
+            return "the logged flight, from the log's truth stream"
+        return f"from the {self.source}"
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (the keys of the dataclass)."""
         return asdict(self)
@@ -287,7 +294,7 @@ class Events:
             else (f"after the recovery at {rec:.3f} s")
         )
         at = f", impact {speed:.2f} m/s" if speed is not None else ""
-        return f"CRASHED at {_fmt(t)}{at}, {when} (from the {g.source})"
+        return f"CRASHED at {_fmt(t)}{at}, {when} ({g.origin})"
 
     def summary(self) -> str:
         """Human lines: crash first, then launch, free falls, recovery, ground, anomalies."""
@@ -330,7 +337,7 @@ class Events:
         else:
             kind = "crash" if g.crashed and g.t_crash == g.t_contact else "soft"
             contact = f"{g.t_contact:.3f} s at {_fmt(g.impact_speed, 'm/s', 2)} ({kind})"
-        lines = [f"ground contact:             {contact} (from the {g.source})"]
+        lines = [f"ground contact:             {contact} ({g.origin})"]
         if g.crashed and g.t_crash != g.t_contact:
             lines.append(f"crash:                      {_fmt(g.t_crash)}")
         lines.append(f"landed:                     {_fmt(g.t_landed) if g.landed else 'no'}")

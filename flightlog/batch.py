@@ -16,6 +16,7 @@ import pandas as pd
 from controller import ControllerParams
 from flightlog.errors import FlightlogError
 from flightlog.importers import detect_format
+from flightlog.outcome import OUTCOME_FIELDS, run_outcome
 from flightlog.progress import progress
 
 
@@ -75,12 +76,19 @@ def summarise(
                 if ev.t_recovered is not None and ev.t_launch is not None
                 else None
             ),
+            **{k: v for k, v in run_outcome(result.trace).items() if k in BATCH_OUTCOME},
+            "anomalies": len(ev.anomalies),
+            "anomaly_text": " | ".join(f"{a.t:.3f} s {a.kind}" for a in ev.anomalies),
             "warnings": len(result.log.metadata.warnings),
             "warning_text": " | ".join(result.log.metadata.warnings),
             "error": None,
         }
     )
     return row
+
+
+BATCH_OUTCOME = ("category", *OUTCOME_FIELDS, "ground_source")
+"""Outcome columns of a batch row (:func:`flightlog.outcome.run_outcome`; None: not known)."""
 
 
 def replay_many(

@@ -2,7 +2,8 @@
 
 :func:`describe` turns a :class:`~flightlog.types.FlightLog` into a JSON-ready
 dict (streams with their source, sample counts, rates, time steps and gaps;
-conversions, warnings, time source and start time); :func:`format_text` and
+conversions, warnings, time source and start time; anomalies with their time,
+:func:`anomalies`); :func:`format_text` and
 :func:`render_rich` print it for people, plain or as rich tables.
 """
 
@@ -74,7 +75,29 @@ def start_time_text(start_ns: int) -> str | None:
     return stamp.isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
-def describe(log: FlightLog) -> dict[str, Any]:
+def anomalies(log: FlightLog) -> dict[str, Any]:
+    """The log's anomalies, with their time: what the log shows (attitude jumps against the
+    gyro) and what the default controller's replay of it detects (a launch without a throw,
+    a handover before any launch, a drop after the handover); see :mod:`controller.events`
+    and :mod:`flightlog.anomalies`."""
+    from controller import ControllerParams
+    from flightlog.errors import FlightlogError
+    from flightlog.replay import replay_log
+
+    params = ControllerParams()
+    out: dict[str, Any] = {"variant": params.variant, "items": [], "note": None}
+    try:
+        found = replay_log(log, params).trace.events.anomalies
+    except FlightlogError as err:  # no IMU stream, say: the log's own checks only
+        from flightlog.anomalies import log_anomalies
+
+        found = log_anomalies(log)
+        out["note"] = f"the controller could not replay this log ({err})"
+    out["items"] = [a.to_dict() for a in found]
+    return out
+
+
+def describe(log: FlightLog, with_anomalies: bool = True) -> dict[str, Any]:
     """JSON-ready summary of ``log`` (see the module docstring)."""
     md = log.metadata
     info = {
@@ -90,6 +113,8 @@ def describe(log: FlightLog) -> dict[str, Any]:
         "warnings": list(md.warnings),
         "extra": dict(md.extra),
     }
+    if with_anomalies:
+        info["anomalies"] = anomalies(log)
     cleaned: dict[str, Any] = _clean(info)
     return cleaned
 
@@ -129,6 +154,16 @@ def _heading(info: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
+def _anomaly_lines(info: dict[str, Any]) -> tuple[str, list[str]]:
+    """Title and lines of the anomalies section."""
+    a = info.get("anomalies") or {}
+    title = f"anomalies (log checks, and a replay with the default controller, {a.get('variant')})"
+    lines = [f"{x['t']:.3f} s  {x['kind']}: {x['text']}" for x in a.get("items", [])]
+    if a.get("note"):
+        lines.append(str(a["note"]))
+    return title, lines
+
+
 def format_text(info: dict[str, Any]) -> str:
     """Plain-text view of :func:`describe`'s output."""
     lines = [info["source"]]
@@ -139,11 +174,14 @@ def format_text(info: dict[str, Any]) -> str:
     lines += [
         "  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows
     ]
-    for title, items in (
+    sections = [
         ("largest gaps", _largest_gaps(info)),
         ("conversions", info["conversions"]),
         ("warnings", info["warnings"]),
-    ):
+    ]
+    if "anomalies" in info:
+        sections.append(_anomaly_lines(info))
+    for title, items in sections:
         lines.append(f"{title}" + ("" if items else ": none"))
         lines += [f"  - {x}" for x in items]
     return "\n".join(lines)
@@ -167,11 +205,14 @@ def render_rich(info: dict[str, Any], console: Any) -> None:
     for s in info["streams"]:
         table.add_row(*_row(s))
     console.print(table)
-    for title, items, style in (
+    sections = [
         ("largest gaps", _largest_gaps(info), ""),
         ("conversions", info["conversions"], ""),
         ("warnings", info["warnings"], "yellow"),
-    ):
+    ]
+    if "anomalies" in info:
+        sections.append((*_anomaly_lines(info), "yellow"))
+    for title, items, style in sections:
         console.print(f"[bold]{title}[/]" + ("" if items else ": none"))
         for x in items:
             console.print(f"  - {x}", style=style or None, markup=False, highlight=False)

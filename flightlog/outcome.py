@@ -50,7 +50,11 @@ def run_outcome(trace: Trace) -> dict[str, Any]:
 
     ``recovered`` is a recovery before any crash; ``category`` is the
     :data:`sim.outcome.CATEGORIES` entry when the ground's side is known
-    (:func:`sim.outcome.classify`, the sweep's definition), else None.
+    (:func:`sim.outcome.classify`, the sweep's definition), else None;
+    ``ground_source`` says where the ground's side comes from and
+    ``ground_origin`` says it in words.  For an open-loop replay of a simulated
+    log, the ground's side is the *logged* flight's (what the controller that
+    flew it did), not something the replay could change.
     """
     ev = trace.events
     out = ev.outcome()
@@ -64,6 +68,5 @@ def run_outcome(trace: Trace) -> dict[str, Any]:
     out["category"] = (
         None if g is None else classify(recovered, g.crashed, diverged, ev.t_launch is not None)
     )
-    if g is None:
-        out["ground_note"] = UNKNOWN_GROUND
+    out["ground_origin"] = UNKNOWN_GROUND if g is None else g.origin
     return out

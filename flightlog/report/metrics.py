@@ -73,7 +73,7 @@ def outcome_metrics(trace: Trace) -> list[Metric]:
     return [
         Metric(
             "outcome",
-            "outcome" + (f" (ground from the {o['ground_source']})" if known else ""),
+            "outcome" + (f" ({o['ground_origin']})" if known else ""),
             o["category"] if known else "ground contact unknown",
         ),
         Metric("crashed", "crashed", o["crashed"]),
