@@ -45,6 +45,9 @@ handling (a knock, a shake, a carried vehicle), not a throw."""
 LEVEL = 0.5
 """Every switch event is a crossing of this level (SPEC section 2)."""
 
+TIME_TOL = 1e-9
+"""[s] Durations are compared with this slack (tick times are rounded to nanoseconds)."""
+
 
 def rising(t: FloatArray, x: FloatArray, level: float = LEVEL) -> list[float]:
     """Times where ``x`` first reaches ``level`` after being below it (or starts there)."""
@@ -201,7 +204,7 @@ class Events:
         given, let an anomaly name the acceleration peak that caused it.
         """
         runs = intervals_below(t, gamma_a)
-        long = [(a, b) for a, b in runs if t[b] - t[a] >= MIN_FREE_FALL]
+        long = [(a, b) for a, b in runs if t[b] - t[a] >= MIN_FREE_FALL - TIME_TOL]
         falls = [(float(t[a]), float(t[b])) for a, b in long]
         launches = rising(t, gamma_mu)
         resets = falling(t, gamma_mu)

@@ -98,28 +98,34 @@ def classify(
     return str(out) if out.ndim == 0 else out
 
 
-def impact_speed(t: FloatArray, z: FloatArray, v: FloatArray, k: int) -> float | None:
-    """Speed [m/s] at a ground contact first seen at tick ``k``, from the ticks before it.
+def contact_between(
+    t: FloatArray, z: FloatArray, v: FloatArray, k: int
+) -> tuple[float, float | None]:
+    """Time [s] and speed [m/s] of a ground contact first seen at tick ``k``.
 
-    The plant zeroes the velocity on contact, so the speed is extrapolated from
-    the last two ticks in flight (``k - 2``, ``k - 1``): their velocity change
-    gives the acceleration ``a`` (gravity and thrust), and the path
+    The plant zeroes the velocity on contact, so both are extrapolated from the
+    last two ticks in flight (``k - 2``, ``k - 1``): their velocity change gives
+    the acceleration ``a`` (gravity and thrust), and the path
     ``z + v_z s + a_z s^2 / 2`` is followed down to the ground (``z = 0``), at
-    most to tick ``k``.  Exact in free fall; with only one tick before, its speed.
+    most to tick ``k``.  Exact in free fall, whatever the ticks' spacing; with
+    only one tick before, the contact is at tick ``k`` with that tick's speed.
     """
     if k < 1:
-        return None
+        return float(t[k]), None
     v1 = v[k - 1]
     if k < 2 or not np.isfinite(v[k - 2]).all():
-        return _opt(float(np.linalg.norm(v1)))
+        return float(t[k]), _opt(float(np.linalg.norm(v1)))
     h = float(t[k - 1] - t[k - 2])
     acc = (v1 - v[k - 2]) / h if h > 0 else np.zeros(3)
     span = float(t[k] - t[k - 1])
     z1, vz, az = float(z[k - 1]), float(v1[2]), float(acc[2])
-    roots = np.roots([0.5 * az, vz, z1]) if abs(az) > 1e-12 else np.array([-z1 / vz if vz else 0])
-    real = [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and r.real >= 0]
+    if abs(az) > 1e-12:
+        roots = np.atleast_1d(np.roots([0.5 * az, vz, z1]))
+    else:
+        roots = np.array([-z1 / vz]) if vz else np.array([span])
+    real = [float(r.real) for r in roots if abs(r.imag) < 1e-12 and r.real >= 0]
     s = min(min(real, default=span), span)
-    return _opt(float(np.linalg.norm(v1 + acc * s)))
+    return float(t[k - 1]) + s, _opt(float(np.linalg.norm(v1 + acc * s)))
 
 
 def ground_from_phase(
@@ -133,7 +139,9 @@ def ground_from_phase(
 
     ``phase`` holds :mod:`plant.layout` ``PHASE_*`` codes on the ticks ``t`` [s];
     ``z`` [m] and ``v`` ``(N, 3)`` [m/s] are the true height and velocity there.
-    The impact speed comes from :func:`impact_speed`.  A landing is a soft
+    Contact times and the impact speed come from :func:`contact_between`, so a
+    truth stream decimated to 25 Hz still dates the contact to the millisecond in
+    free fall.  A landing is a soft
     touchdown at or after ``t_recovered`` (the pilot's landing).  None when the
     vehicle is never released (no flight phase).
     """
@@ -147,18 +155,21 @@ def ground_from_phase(
     contacts = np.flatnonzero(was_flying & ((nxt == X.PHASE_GROUND) | (nxt == X.PHASE_CRASHED)))
     contacts = contacts + k_rel + 1
     crash = np.flatnonzero(ph[k_rel:] == X.PHASE_CRASHED)
+    k_crash = k_rel + int(crash[0]) if len(crash) else None
     t_rec = -math.inf if t_recovered is None else t_recovered
-    soft = [int(k) for k in contacts if ph[k] == X.PHASE_GROUND and t[k] >= t_rec]
+    at = {int(k): contact_between(t, z, v, int(k)) for k in contacts}
+    soft = [int(k) for k in contacts if ph[k] == X.PHASE_GROUND and at[int(k)][0] >= t_rec]
     k0 = int(contacts[0]) if len(contacts) else None
+    landed = bool(soft) and t_recovered is not None
     return GroundContact(
         source="truth stream",
         t_release=float(t[k_rel]),
-        t_contact=None if k0 is None else float(t[k0]),
-        impact_speed=None if k0 is None else impact_speed(t, z, v, k0),
-        crashed=bool(len(crash)),
-        t_crash=float(t[k_rel + int(crash[0])]) if len(crash) else None,
-        landed=bool(soft) and t_recovered is not None,
-        t_landed=float(t[soft[0]]) if soft and t_recovered is not None else None,
+        t_contact=None if k0 is None else at[k0][0],
+        impact_speed=None if k0 is None else at[k0][1],
+        crashed=k_crash is not None,
+        t_crash=None if k_crash is None else at.get(k_crash, (float(t[k_crash]), None))[0],
+        landed=landed,
+        t_landed=at[soft[0]][0] if landed else None,
     )
 
 
