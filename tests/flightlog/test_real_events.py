@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from controller import MIN_FREE_FALL, ControllerParams
+from controller import MIN_FREE_FALL, VARIANTS, ControllerParams
 from flightlog.anomalies import attitude_jumps
 from flightlog.importers import ImportOptions, open_log
 from flightlog.info import describe
@@ -122,3 +122,21 @@ def test_info_lists_the_anomalies_with_their_time(real_logs: Path) -> None:
     items = info["anomalies"]["items"]
     assert [round(a["t"], 2) for a in items][:3] == [8.56, 8.74, 21.4]
     assert info["anomalies"]["variant"] == ControllerParams().variant
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))  # the default is one of them
+def test_the_readmes_sentence_about_gamma_R_on_the_ground(real_logs: Path, variant: str) -> None:
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert "0.5 at 4.18 s, launch at\n  6.59 s" in readme
+    trace = replay(real_logs / "test.ulg", ControllerParams(variant=variant)).trace
+    launch = trace.events.t_launch
+    assert launch == pytest.approx(6.59, abs=0.01)
+    before = trace.time < launch  # type: ignore[operator]
+    rises = trace.time[before & (trace["gamma_R"] >= 0.5)]
+    _, gated = VARIANTS[variant]
+    if gated:
+        assert len(rises) == 0
+    else:
+        assert rises[0] == pytest.approx(4.18, abs=0.01)
+        assert next(a.kind for a in trace.events.anomalies) == "handover before launch"
+    assert all(t >= launch for t in trace.events.recoveries)  # never counted as a recovery
