@@ -80,6 +80,15 @@ def _on_ground_after(trace: Trace) -> float | None:
     return g.t_crash if g.t_crash is not None else g.t_contact
 
 
+def until_crash(trace: Trace, name: str) -> FloatArray:
+    """Signal ``name`` with NaN after a crash (a crashed vehicle's estimates drift on)."""
+    y = trace[name].copy()
+    t_down = _on_ground_after(trace)
+    if t_down is not None:
+        y[trace.time > t_down] = np.nan
+    return y
+
+
 def above_ground(trace: Trace, name: str) -> FloatArray:
     """An estimate (``z`` or ``z_dot``) as drawn: NaN below ground (``z < 0``) and after a crash.
 
@@ -87,12 +96,9 @@ def above_ground(trace: Trace, name: str) -> FloatArray:
     estimate of a crashed run runs tens of metres underground); it is not drawn
     where it cannot be true.
     """
-    y = trace[name].copy()
+    y = until_crash(trace, name)
     if name == "z":
         y[y < 0.0] = np.nan
-    t_down = _on_ground_after(trace)
-    if t_down is not None:
-        y[trace.time > t_down] = np.nan
     return y
 
 
@@ -114,7 +120,7 @@ def altitude_caption(ctx: ReportContext) -> str:
         who = f"{run.label}: " if ctx.compare else ""
         deep = f" (it would reach {low:.1f} m)" if low is not None and low < 0 else ""
         parts.append(
-            f"{who}the vehicle crashed at {t_down:.2f} s (d); the estimates are not drawn after "
+            f"{who}The vehicle crashed at {t_down:.2f} s (d); the estimates are not drawn after "
             f"it, since the filter keeps integrating a vehicle lying on the ground{deep}."
         )
     parts.append("An estimate below the ground (z < 0) is never drawn.")

@@ -114,8 +114,11 @@ def _events(ctx: ReportContext) -> str:
         title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
         ev = run.trace.events
         head = ev.headline()
-        crash = f"<p class='warn'><b>{_e(head)}</b></p>" if head else ""
-        parts.append(f"{title}{crash}<pre>{_e(ev.summary())}</pre>{_log_events(run)}")
+        lines = ev.summary().splitlines()
+        crash = ""
+        if head is not None:  # the crash first, in bold; the rest below
+            crash, lines = f"<p class='warn'><b>{_e(head)}</b></p>", lines[1:]
+        parts.append(f"{title}{crash}<pre>{_e(chr(10).join(lines))}</pre>{_log_events(run)}")
     return "".join(parts)
 
 

@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from controller import MIN_FREE_FALL, Trace
 from flightlog.outcome import run_outcome
-from flightlog.report.fig_actuation import limits
+from flightlog.report.fig_actuation import limits, until_crash
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -117,7 +117,7 @@ def run_metrics(trace: Trace) -> list[Metric]:
     durations = [b - a for a, b in ev.free_falls]
     t_rec = ev.t_recovered
     rotor_sat, thrust_sat = _saturation(tr)
-    z = tr["z"]
+    z = until_crash(tr, "z")
 
     def since(a: float | None) -> float | None:
         """Time [s] from ``a`` to the first recovery at or after it."""
@@ -198,8 +198,8 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "fraction",
         ),
         Metric("thrust_saturation", "thrust at F_max (motors on)", thrust_sat, "fraction"),
-        Metric("z_min", "min altitude", _min(z), "m", 2),
-        Metric("z_max", "max altitude", _max(z), "m", 2),
+        Metric("z_min", "min altitude (estimate, until any crash)", _min(z), "m", 2),
+        Metric("z_max", "max altitude (estimate, until any crash)", _max(z), "m", 2),
     ]
 
 

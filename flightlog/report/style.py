@@ -174,14 +174,15 @@ def _vlines(axes: Sequence[Axes], marks: Sequence[EventMark]) -> None:
 def _place(
     ax: Axes, items: Sequence[tuple[float, str, str, bool]], first_row: int, n_rows: int
 ) -> int:
-    """Texts above ``ax`` at times ``t``, greedily in rows; returns the rows used.
+    """Texts above ``ax`` at times ``t``, in the order given, each in the lowest free row.
 
-    ``items``: ``(t, text, colour, bold)``; an item that fits in no row is left out.
+    ``items``: ``(t, text, colour, bold)``; an item that overlaps a placed text in
+    every row is left out.  Returns the rows used.
     """
     x0, x1 = ax.get_xlim()
     span = (x1 - x0) or 1.0
     width_pt = ax.get_position().width * ax.get_figure().get_figwidth() * 72.0  # type: ignore[union-attr]
-    right: list[float] = [-1.0] * n_rows  # right edge of the last text in each row (fraction)
+    placed: list[list[tuple[float, float]]] = [[] for _ in range(n_rows)]  # per row, fractions
     trans = blended_transform_factory(ax.transData, ax.transAxes)
     used = 0
     for t, text, colour, bold in items:
@@ -189,10 +190,13 @@ def _place(
         if not 0.0 <= f <= 1.0:
             continue
         half = (LETTER_WIDTH if bold else LABEL_CHAR * (len(text) + 1)) / 2 / max(width_pt, 1.0)
-        row = next((r for r in range(n_rows) if f - half >= right[r]), None)
+        lo, hi = f - half, f + half
+        row = next(
+            (r for r in range(n_rows) if all(hi <= a or lo >= b for a, b in placed[r])), None
+        )
         if row is None:
             continue
-        right[row] = f + half
+        placed[row].append((lo, hi))
         used = max(used, row + 1)
         ax.annotate(
             text,
@@ -210,20 +214,30 @@ def _place(
     return used
 
 
+LETTER_PRIORITY = ("crash", "launch", "free_fall", "recovery", "landing", "contact", "reset")
+"""Kinds whose letters are placed first (the paper's a/b/c and the crash); the rest
+(anomalies) fill the room left."""
+
+
 def draw_events(
     axes: Sequence[Axes], marks: Sequence[EventMark], letters_on: Axes | None = None
 ) -> None:
     """Vertical lines for ``marks`` on every axis; letters and log labels above ``letters_on``.
 
-    Letters go greedily from left to right in up to three rows just above the
-    axis, the log's mode and message labels in up to two rows above them; one
-    that would touch a placed text in every row is left out (its line stays).
+    Letters go in up to three rows just above the axis (the paper's a/b/c and
+    the crash first, anomalies in the room left), the log's mode and message
+    labels in up to two rows above them; one that would touch a placed text in
+    every row is left out (its line stays).
     """
     _vlines(axes, marks)
     if letters_on is None or not marks:
         return
     ax = letters_on
-    letters = [(m.t, m.letter, m.colour, True) for m in marks if m.letter]
+    rank = {k: i for i, k in enumerate(LETTER_PRIORITY)}
+    ordered = sorted(
+        (m for m in marks if m.letter), key=lambda m: (rank.get(m.kind, len(rank)), m.t)
+    )
+    letters = [(m.t, m.letter, m.colour, True) for m in ordered]
     labels = [
         (m.t, m.label[:MAX_LABEL] + ("…" if len(m.label) > MAX_LABEL else ""), m.colour, False)
         for m in marks
