@@ -338,7 +338,13 @@ class Events:
         if g.t_contact is None:
             contact = "none"
         else:
-            kind = "crash" if g.crashed and g.t_crash == g.t_contact else "soft"
+            kind = (
+                "crash"
+                if g.crashed and g.t_crash == g.t_contact
+                else "landing"
+                if g.landed and g.t_landed == g.t_contact
+                else "soft"
+            )
             contact = f"{g.t_contact:.3f} s at {_fmt(g.impact_speed, 'm/s', 2)} ({kind})"
         lines = [f"ground contact:             {contact} ({g.origin})"]
         if g.crashed and g.t_crash != g.t_contact:

@@ -35,7 +35,7 @@ from flightlog.report.style import (
 
 _LIMIT = "#7f7f7f"
 _GROUND = "#8c6d31"
-_TRUTH = "#7f7f7f"
+_TRUTH = "#c7c7c7"
 _NORM = "#000000"
 DEG = 180.0 / np.pi
 FloatArray = npt.NDArray[np.float64]
@@ -110,7 +110,7 @@ def altitude_caption(ctx: ReportContext) -> str:
         "vertical speed."
     ]
     if any(r.trajectory is not None for r in ctx.runs):
-        parts.append("Grey: the plant's true height.")
+        parts.append("Wide grey: the plant's true height.")
     for run in ctx.runs:
         t_down = _on_ground_after(run.trace)
         if t_down is None:
@@ -133,15 +133,15 @@ def altitude(ctx: ReportContext) -> Figure:
     top, bottom = fig.subplots(2, 1, sharex=True)
     for k, run in enumerate(ctx.runs):
         tr = run.trace
+        traj = run.trajectory
+        if traj is not None:  # underneath, wide and light: the estimate stays readable on it
+            z_true = np.interp(tr.time, traj.t, traj.position[:, 2], left=np.nan, right=np.nan)
+            ctx.line(top, k, z_true, colour=_TRUTH, label="z true (plant)", lw=3.2)
         ctx.line(top, k, above_ground(tr, "z"), colour=SIGNAL["z"], label="z altitude (estimate)",
-                 lw=1.4)  # fmt: skip
+                 lw=1.3)  # fmt: skip
         ctx.line(top, k, "z_d", colour=SIGNAL["z_d"], label="z_d reference (51)", desired=True)
         ctx.line(bottom, k, above_ground(tr, "z_dot"), colour=SIGNAL["z_dot"],
                  label="ż vertical speed (estimate)", lw=1.3)  # fmt: skip
-        traj = run.trajectory
-        if traj is not None:
-            z_true = np.interp(tr.time, traj.t, traj.position[:, 2], left=np.nan, right=np.nan)
-            ctx.line(top, k, z_true, colour=_TRUTH, label="z true (plant)", lw=1.0)
     top.axhline(0.0, color=_GROUND, lw=1.2)
     top.set_ylim(bottom=min(-0.05 * (top.get_ylim()[1] or 1.0), -0.05))
     top.set_ylabel("altitude [m]")
