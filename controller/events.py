@@ -208,11 +208,12 @@ class Events:
         falls = [(float(t[a]), float(t[b])) for a, b in long]
         launches = rising(t, gamma_mu)
         resets = falling(t, gamma_mu)
-        recoveries, early = _split_recoveries(rising(t, gamma_R), launches, resets)
+        handovers = rising(t, gamma_R)
+        recoveries, early = _split_recoveries(handovers, launches, resets)
         anomalies = [
             *(_early_handover(tr, t, gamma_mu) for tr in early),
             *_handling(t, (acc_norm, alpha_mu), launches, falls, resets),
-            *_falls_out_of_turn(t, long, gamma_mu, gamma_R, launches),
+            *_falls_out_of_turn(t, long, gamma_mu, gamma_R, launches, handovers),
         ]
         return cls(
             launches=tuple(launches),
@@ -436,6 +437,7 @@ def _falls_out_of_turn(
     gamma_mu: FloatArray,
     gamma_R: FloatArray,
     launches: list[float],
+    handovers: list[float],
 ) -> list[Anomaly]:
     """Free falls that start after the handover, or with the motors off."""
     out = []
@@ -443,7 +445,7 @@ def _falls_out_of_turn(
         t_a, dur = float(t[a]), float(t[b] - t[a])
         g_r, g_mu = float(gamma_R[a]), float(gamma_mu[a])
         if g_r >= LEVEL:
-            t_h = rising(t[: a + 1], gamma_R)
+            t_h = [h for h in handovers if h <= t_a]
             since = f" at {t_h[-1]:.3f} s" if t_h else ""
             launch = max((x for x in launches if x <= t_a), default=None)
             after = ""

@@ -88,22 +88,23 @@ RC: dict[str, Any] = {
 """matplotlib rcParams applied while the report is drawn."""
 
 
-def shade_free_falls(ax: Axes, trace: Trace, run: int = 0) -> None:
-    """Shade every free fall (:data:`controller.MIN_FREE_FALL` or longer): one artist per axis."""
-    falls = trace.events.free_falls
-    if not falls:
+def _shade(ax: Axes, spans: Sequence[tuple[float, float]], **style: Any) -> None:
+    """Full-height bands over the time intervals ``spans``: one artist per axis."""
+    if not spans:
         return
-    verts = [[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in falls]
-    ax.add_collection(
-        PolyCollection(
-            verts,
-            transform=ax.get_xaxis_transform(),
-            facecolors=SIGNAL["gamma_a"],
-            alpha=0.13 if run == 0 else 0.08,
-            linewidths=0.0,
-            zorder=0.5,
-        ),
-        autolim=False,
+    verts = [[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in spans]
+    coll = PolyCollection(verts, transform=ax.get_xaxis_transform(), linewidths=0.0, **style)
+    ax.add_collection(coll, autolim=False)
+
+
+def shade_free_falls(ax: Axes, trace: Trace, run: int = 0) -> None:
+    """Shade every free fall (:data:`controller.MIN_FREE_FALL` or longer)."""
+    _shade(
+        ax,
+        trace.events.free_falls,
+        facecolors=SIGNAL["gamma_a"],
+        alpha=0.13 if run == 0 else 0.08,
+        zorder=0.5,
     )
 
 
@@ -112,22 +113,8 @@ GAP_COLOUR = "#d9d9d9"
 
 
 def shade_gaps(ax: Axes, gaps: Sequence[tuple[float, float]]) -> None:
-    """Hatch the time intervals without data: one artist per axis."""
-    if not gaps:
-        return
-    verts = [[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in gaps]
-    ax.add_collection(
-        PolyCollection(
-            verts,
-            transform=ax.get_xaxis_transform(),
-            facecolors="none",
-            edgecolors=GAP_COLOUR,
-            hatch="////",
-            linewidths=0.0,
-            zorder=0.4,
-        ),
-        autolim=False,
-    )
+    """Hatch the time intervals without data."""
+    _shade(ax, gaps, facecolors="none", edgecolors=GAP_COLOUR, hatch="////", zorder=0.4)
 
 
 BUSY_EVENTS = 24
