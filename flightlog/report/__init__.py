@@ -10,7 +10,8 @@ The figure set mirrors the paper's Figs. 5-23 (see :data:`figures.FIGURES`);
 modules by topic: :mod:`.fig_switching` (detection), :mod:`.fig_attitude`
 (quaternions, Euler), :mod:`.fig_actuation` (altitude, rates, motors),
 :mod:`.fig_trajectory` (3-D path); :mod:`.metrics` and :mod:`.html` make the
-page, :mod:`.decimate` keeps long logs fast.
+page, :mod:`.decimate` keeps long logs fast; :mod:`.marks` describes every event
+mark (time, letter, colour, label) once, for the figures and any other output.
 """
 
 from flightlog.report.build import ReportResult, write_report
