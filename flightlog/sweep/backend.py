@@ -46,7 +46,9 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        # A free port on loopback: ``None`` means distributed's default 8787, which a
+        # second sweep (or any other Dask user) on the machine already holds.
+        dashboard_address="127.0.0.1:0",
         silence_logs=40,
         env=dict(WORKER_ENV),
     )
