@@ -146,7 +146,8 @@ def controller_inputs(
     (:func:`flightlog.attitude.estimate_attitude`) when the log has none.
     """
     if "imu" not in log:
-        raise MissingStreamError(log.metadata.source, "imu", "the log has no IMU stream")
+        why = log.metadata.extra.get("missing_streams", {}).get("imu")  # the importer's reason
+        raise MissingStreamError(log.metadata.source, "imu", why or "the log has no IMU stream")
     imu = log["imu"]
     t_imu = imu["t"].to_numpy(dtype=np.float64)
     if "attitude" not in log:

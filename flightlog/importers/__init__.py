@@ -59,6 +59,7 @@ REGISTRY: dict[str, str] = {
     "ros1bag": "flightlog.importers.rosbag:ROS1_IMPORTER",
     "ros2bag": "flightlog.importers.rosbag:ROS2_IMPORTER",
     "ulog": "flightlog.importers.ulog:IMPORTER",
+    "dataflash": "flightlog.importers.ardupilot:IMPORTER",
     "csv": "flightlog.importers.csv:IMPORTER",
 }
 
