@@ -19,6 +19,8 @@ from flightlog.types import FlightLog
 
 SHOWN_GAPS = 10
 """Largest gaps listed in the text views (JSON lists them all)."""
+SHOWN_EVENTS = 40
+"""Log events (mode changes, messages) listed in the text views (JSON lists them all)."""
 
 
 def _clean(value: Any) -> Any:
@@ -88,6 +90,7 @@ def describe(log: FlightLog) -> dict[str, Any]:
         "topic_map": dict(md.topic_map),
         "conversions": list(md.conversions),
         "warnings": list(md.warnings),
+        "events": [e.to_dict() for e in log.events],
         "extra": dict(md.extra),
     }
     cleaned: dict[str, Any] = _clean(info)
@@ -129,6 +132,19 @@ def _heading(info: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
+def _event_lines(info: dict[str, Any]) -> list[str]:
+    """One line per log event (mode change or message), the first :data:`SHOWN_EVENTS`."""
+    events = info.get("events", [])
+    lines = []
+    for e in events[:SHOWN_EVENTS]:
+        what = f"mode {e['text']}" if e["kind"] == "mode" else f"message: {e['text']}"
+        code = f" ({e['code']})" if e["kind"] == "mode" and e["code"] is not None else ""
+        lines.append(f"{e['t']:.3f} s {what}{code}")
+    if len(events) > SHOWN_EVENTS:
+        lines.append(f"... {len(events) - SHOWN_EVENTS} more (--json lists them all)")
+    return lines
+
+
 def format_text(info: dict[str, Any]) -> str:
     """Plain-text view of :func:`describe`'s output."""
     lines = [info["source"]]
@@ -141,6 +157,7 @@ def format_text(info: dict[str, Any]) -> str:
     ]
     for title, items in (
         ("largest gaps", _largest_gaps(info)),
+        ("events", _event_lines(info)),
         ("conversions", info["conversions"]),
         ("warnings", info["warnings"]),
     ):
@@ -169,6 +186,7 @@ def render_rich(info: dict[str, Any], console: Any) -> None:
     console.print(table)
     for title, items, style in (
         ("largest gaps", _largest_gaps(info), ""),
+        ("events", _event_lines(info), ""),
         ("conversions", info["conversions"], ""),
         ("warnings", info["warnings"], "yellow"),
     ):

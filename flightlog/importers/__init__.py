@@ -60,6 +60,7 @@ REGISTRY: dict[str, str] = {
     "ros2bag": "flightlog.importers.rosbag:ROS2_IMPORTER",
     "ulog": "flightlog.importers.ulog:IMPORTER",
     "dataflash": "flightlog.importers.ardupilot:IMPORTER",
+    "tlog": "flightlog.importers.mavlink:IMPORTER",
     "csv": "flightlog.importers.csv:IMPORTER",
 }
 
@@ -86,7 +87,9 @@ def detect_format(path: Path) -> str:
             return name
     kind = "directory" if path.is_dir() else "file"
     raise LogFormatError(
-        path, f"not a recognised flight log {kind} (MCAP, ROS 1 bag, ROS 2 bag, CSV or PX4 ULog)"
+        path,
+        f"not a recognised flight log {kind} (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog, "
+        "ArduPilot DataFlash or MAVLink tlog)",
     )
 
 

@@ -167,6 +167,12 @@ def _changes(
     return out
 
 
+def _on_clock(entry: dict[str, Any], t0: float) -> dict[str, Any]:
+    """``entry`` with its boot time replaced by ``t`` on the log's clock, first."""
+    rest = {k: v for k, v in entry.items() if k != "t_boot_s"}
+    return {"t": entry["t_boot_s"] - t0, **rest}
+
+
 class DataFlashImporter:
     """ArduPilot DataFlash logs (see the module docstring)."""
 
@@ -263,7 +269,7 @@ class DataFlashImporter:
             for src, fld in st.altitude_sources(df):
                 out["altitude"] = st.altitude(df, src, fld)
                 break
-        ctl = st.controller(df, params, frame_motors(texts, params) or self._motors(vehicle))
+        ctl = st.controller(df, params, frame_motors(texts) or self._motors(vehicle))
         if ctl is not None:
             out["controller"] = ctl
         return out
@@ -345,15 +351,14 @@ class DataFlashImporter:
         t0 = float(extra["boot_time_at_t0_s"])
         events, modes = _events(df, vehicle)
         log.events = [LogEvent(tu * 1e-6 - t0, e.kind, e.text, e.code) for tu, _, e in events]
-        for m in modes:
-            m["t"] = m.pop("t_boot_s") - t0
+        modes = [_on_clock(m, t0) for m in modes]
         extra.update(
             vehicle=vehicle.name,
             vehicle_source=vehicle.source,
             firmware=next((x for x in texts if re.search(r"V\d+\.\d+", x)), None),
             modes=modes,
             parameters=params,
-            parameter_changes=[{**c, "t": c.pop("t_boot_s") - t0} for c in changes],
+            parameter_changes=[_on_clock(c, t0) for c in changes],
             messages_by_type=dict(sorted(df.counts.items())),
         )
         for key, name, col, names in (
@@ -362,7 +367,7 @@ class DataFlashImporter:
         ):
             rows = _changes(df, name, col, names)
             if rows:
-                extra[key] = [{**r, "t": r.pop("t_boot_s") - t0} for r in rows]
+                extra[key] = [_on_clock(r, t0) for r in rows]
 
 
 IMPORTER = DataFlashImporter()

@@ -124,7 +124,7 @@ def gps_to_unix_ns(week: F64, ms_of_week: F64) -> F64:
     return out
 
 
-def frame_motors(texts: list[str], params: Mapping[str, float]) -> int | None:
+def frame_motors(texts: list[str]) -> int | None:
     """Motor count from a ``Frame: QUAD`` banner (None when the log does not say)."""
     for text in texts:
         m = re.match(r"Frame:\s*([A-Z0-9]+)", text)

@@ -1,0 +1,216 @@
+"""Reading a tlog through pymavlink: message counts, the vehicle's messages, clocks and events.
+
+The importer is :mod:`flightlog.importers.mavlink`.  Here: one pass of
+pymavlink's ``mavlogfile`` over the file (the MAVLink 2 parser of the
+``ardupilotmega`` dialect, which reads MAVLink 1 packets too), keeping the
+fields of the message types flightlog uses per sending (system, component);
+which of those is the vehicle; the vehicle's clock against the receive clock;
+and HEARTBEAT mode changes and STATUSTEXT lines as log events.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import struct
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from flightlog.errors import LogFormatError
+from flightlog.importers.ardupilot_common import Vehicle
+from flightlog.types import LogEvent
+
+I64 = npt.NDArray[np.int64]
+MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_INVALID, MAV_TYPE_GCS = 3, 8, 6
+STATUSTEXT_CHUNK = 50
+"""Characters in one STATUSTEXT; a MAVLink 2 text split into chunks ends with a shorter one."""
+
+
+@dataclass
+class Rows:
+    """The records of one message type from one sender: receive time [us] and fields."""
+
+    log_us: list[int] = field(default_factory=list)
+    fields: list[dict[str, Any]] = field(default_factory=list)
+
+    def keep(self, which: list[int]) -> Rows:
+        """The records at positions ``which``."""
+        return Rows([self.log_us[i] for i in which], [self.fields[i] for i in which])
+
+
+@dataclass
+class Scan:
+    """What one pass over a tlog found.
+
+    Attributes
+    ----------
+    counts : messages per type, as pymavlink's ``recv_msg`` loop yields them (``BAD_DATA`` too).
+    rows : (system, component, type) -> records, for the types asked for.
+    times : receive time [s] of every message, in file order.
+    notes : whatever pymavlink printed.
+    """
+
+    counts: Counter[str]
+    rows: dict[tuple[int, int, str], Rows]
+    times: npt.NDArray[np.float64]
+    notes: list[str]
+
+
+def dialect() -> Any:
+    """pymavlink's MAVLink 2 ``ardupilotmega`` dialect module."""
+    from pymavlink.dialects.v20 import ardupilotmega
+
+    return ardupilotmega
+
+
+def field_units(msgtype: str) -> dict[str, str]:
+    """The dialect's unit of every field of ``msgtype`` (``{"xacc": "mG", ...}``)."""
+    cls = getattr(dialect(), f"MAVLink_{msgtype.lower()}_message")
+    units: dict[str, str] = cls.fieldunits_by_name
+    return units
+
+
+def scan(path: Path, wanted: set[str]) -> Scan:
+    """Every message of ``path`` through pymavlink; the fields of the ``wanted`` types."""
+    from pymavlink import mavutil
+
+    counts: Counter[str] = Counter()
+    rows: dict[tuple[int, int, str], Rows] = {}
+    times: list[float] = []
+    printed = io.StringIO()
+    saved = mavutil.mavlink
+    mavutil.mavlink = dialect()  # the MAVLink 2 parser for this file, not a global switch
+    try:
+        with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(printed):
+            conn = mavutil.mavlogfile(str(path), robust_parsing=True)
+            try:
+                while (m := conn.recv_msg()) is not None:
+                    kind = m.get_type()
+                    counts[kind] += 1
+                    times.append(m._timestamp)
+                    if kind in wanted:
+                        r = rows.setdefault((m.get_srcSystem(), m.get_srcComponent(), kind), Rows())
+                        r.log_us.append(round(m._timestamp * 1e6))
+                        f = m.to_dict()
+                        if kind == "HEARTBEAT":
+                            f["mode_name"] = str(mavutil.mode_string_v10(m))
+                        r.fields.append(f)
+            finally:
+                conn.close()
+    except (OSError, ValueError, struct.error) as err:
+        raise LogFormatError(path, f"not a readable MAVLink tlog: {err}") from err
+    finally:
+        mavutil.mavlink = saved
+    notes = [x.strip() for x in printed.getvalue().splitlines() if x.strip()]
+    return Scan(counts, rows, np.asarray(times, dtype=np.float64), notes)
+
+
+def is_vehicle(hb: dict[str, Any]) -> bool:
+    """A HEARTBEAT of an autopilot (not of a ground station or a bare component)."""
+    return bool(hb["autopilot"] != MAV_AUTOPILOT_INVALID and hb["type"] != MAV_TYPE_GCS)
+
+
+def vehicle_of(
+    rows: dict[tuple[int, int, str], Rows],
+) -> tuple[tuple[int, int] | None, Vehicle, int]:
+    """(system, component) that sends most autopilot HEARTBEATs, its vehicle, its autopilot."""
+    best: tuple[int, tuple[int, int], dict[str, Any]] | None = None
+    for (sysid, comp, kind), r in rows.items():
+        beats = [f for f in r.fields if kind == "HEARTBEAT" and is_vehicle(f)]
+        if beats and (best is None or len(beats) > best[0]):
+            best = (len(beats), (sysid, comp), beats[0])
+    if best is None:
+        return None, Vehicle(), MAV_AUTOPILOT_INVALID
+    _, who, hb = best
+    mav_type = int(hb["type"])
+    enum = dialect().enums["MAV_TYPE"]
+    label = enum[mav_type].name if mav_type in enum else f"MAV_TYPE {mav_type}"
+    return who, Vehicle(label, mav_type, f"HEARTBEAT type {mav_type}"), int(hb["autopilot"])
+
+
+def boot_us(r: Rows) -> I64 | None:
+    """The sender's clock [us] of each record (``time_usec``/``time_boot_ms``), if it has one."""
+    f = r.fields[0]
+    if "time_usec" in f:
+        return np.array([int(x["time_usec"]) for x in r.fields], dtype=np.int64)
+    if "time_boot_ms" in f:
+        return np.array([int(x["time_boot_ms"]) for x in r.fields], dtype=np.int64) * 1000
+    return None
+
+
+def on_receive_clock(boot: I64, log_us: I64) -> I64:
+    """The vehicle's clock [us] put on the receive clock: median offset per boot."""
+    segment = np.cumsum(np.r_[False, np.diff(boot) < -1_000_000])  # a reboot restarts it
+    out = np.empty_like(boot)
+    for s in np.unique(segment):
+        sel = segment == s
+        out[sel] = boot[sel] + int(np.median(log_us[sel] - boot[sel]))
+    return out
+
+
+def clock_note(boot: I64 | None, log_us: I64) -> str:
+    """A warning when the receive times misrepresent the vehicle's own clock, else ``""``.
+
+    Two ways seen in real tlogs: the receive clock runs at another speed than the
+    vehicle's (``cuav_flight.tlog``: 4.6x, recorded from a replay?), or packets
+    arrive in bursts (receive steps scattered far more than the vehicle's own).
+    """
+    if boot is None or len(boot) < 10:
+        return ""
+    d_boot, d_log = np.diff(boot), np.diff(log_us)
+    ok = (d_boot > 0) & (d_boot < 10_000_000)  # within one boot, no long pause
+    if ok.sum() < 5:
+        return ""
+    speed = float(d_boot[ok].sum() / max(int(d_log[ok].sum()), 1))
+    hint = "--time-source header uses the vehicle's clock"
+    if not 0.8 < speed < 1.25:
+        return (
+            f"the vehicle's clock advances {speed:.2f} x as fast as the tlog's receive clock "
+            f"(was it recorded from a replay?): {hint}"
+        )
+    step = float(np.median(d_boot[ok]))
+    jitter = float(np.median(np.abs(d_log[ok] - d_boot[ok])))
+    if jitter > 0.25 * step:
+        return (
+            f"receive times scatter by {jitter / 1e3:.0f} ms (median) around the vehicle's own "
+            f"{step / 1e3:.0f} ms steps (telemetry arrives in bursts): {hint}"
+        )
+    return ""
+
+
+def mode_events(hb: Rows) -> list[tuple[int, LogEvent]]:
+    """(receive us, event) at each change of the vehicle's HEARTBEAT mode, named by pymavlink."""
+    out: list[tuple[int, LogEvent]] = []
+    last = None
+    for tu, f in zip(hb.log_us, hb.fields, strict=True):
+        if not is_vehicle(f):
+            continue
+        mode = int(f["custom_mode"])
+        if mode != last:
+            out.append((tu, LogEvent(0.0, "mode", str(f["mode_name"]), mode)))
+            last = mode
+    return out
+
+
+def text_events(st: Rows) -> list[tuple[int, LogEvent]]:
+    """(receive us, event) per STATUSTEXT, code = severity; MAVLink 2 chunks (same id) joined."""
+    out: list[tuple[int, LogEvent]] = []
+    pending: dict[int, tuple[int, int, list[str]]] = {}
+    for tu, f in zip(st.log_us, st.fields, strict=True):
+        text, sev, tid = str(f["text"]), int(f["severity"]), int(f.get("id", 0))
+        if tid == 0:
+            out.append((tu, LogEvent(0.0, "message", text, sev)))
+            continue
+        start, _, parts = pending.get(tid, (tu, sev, []))
+        parts.append(text)
+        pending[tid] = (start, sev, parts)
+        if len(text) < STATUSTEXT_CHUNK:
+            out.append((start, LogEvent(0.0, "message", "".join(parts), sev)))
+            del pending[tid]
+    out += [(s, LogEvent(0.0, "message", "".join(p), sev)) for s, sev, p in pending.values()]
+    return out
