@@ -48,6 +48,10 @@ def gather(buf: npt.NDArray[np.uint8], offs: I64, width: int) -> npt.NDArray[np.
     return rows
 
 
+END_GARBAGE = 528
+"""Bytes at the end of a log in which pymavlink takes a record it cannot unpack for garbage."""
+
+
 def chain(cand: I64, length: I64, n: int) -> tuple[npt.NDArray[np.bool_], int]:
     """Which header candidates a sequential reader visits, and where it stops.
 
@@ -65,7 +69,9 @@ def chain(cand: I64, length: I64, n: int) -> tuple[npt.NDArray[np.bool_], int]:
     if m == 0:
         return np.zeros(0, dtype=bool), n
     step = np.where(length > 0, length, 3)
-    cut = (length > 0) & (cand + length > n)
+    # a record cut by the end of the file stops the reader, and so does one it cannot
+    # unpack within the last 528 bytes (pymavlink takes those for end-of-log garbage)
+    cut = ((length > 0) & (cand + length > n)) | ((length < 0) & (n - cand - 3 < END_GARBAGE))
     succ = np.searchsorted(cand, cand + step, side="left").astype(np.int64)
     succ[cut] = m
     jump = np.append(succ, m)
@@ -143,7 +149,12 @@ class BinaryDataFlash(DataFlash):
             self.warnings.append(
                 f"{skipped} byte(s) that are no record of a defined type were skipped"
             )
-        if stop < n:
+        if stop < n and lengths[self._buf[stop + 2]] < 0:
+            self.warnings.append(
+                f"a record that cannot be unpacked at byte {stop}, {n - stop} bytes before the "
+                "end, ends the log (as in pymavlink: end-of-log garbage); the rest is not read"
+            )
+        elif stop < n:
             self.warnings.append(
                 f"the file ends inside a record ({n - stop} bytes): it looks truncated; "
                 "that last record is lost"
