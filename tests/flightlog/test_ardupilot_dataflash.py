@@ -79,7 +79,9 @@ def test_values_equal_pymavlink(real_bin: tuple[Path, dict[str, Any]]) -> None:
             if isinstance(want[0], str):
                 assert list(got) == want, (kind, col)
             else:  # exactly: the same multipliers, the same division
-                np.testing.assert_array_equal(np.asarray(got, np.float64), want, err_msg=f"{kind}.{col}")
+                np.testing.assert_array_equal(
+                    np.asarray(got, np.float64), want, err_msg=f"{kind}.{col}"
+                )
 
 
 def test_units_and_instances_are_the_logs_own(real_logs: Path) -> None:
