@@ -239,7 +239,7 @@ class TlogImporter:
         md.extra.update(
             vehicle=vehicle.name,
             vehicle_source=vehicle.source,
-            vehicle_system=f"sysid {who[0]}, compid {who[1]}",
+            vehicle_system={"sysid": who[0], "compid": who[1]},
             parameters=params,
             messages_by_type=dict(sorted(found.counts.items())),
             bad_data_packets=bad,
