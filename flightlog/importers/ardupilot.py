@@ -225,54 +225,69 @@ class DataFlashImporter:
         topics: dict[str, str],
         log: FlightLog,
     ) -> dict[str, st.Picked]:
+        """The source of each role: ``--topic``, else the first candidate that can give it."""
         out: dict[str, st.Picked] = {}
-        imus = st.imu_sources(df)
         extra = log.metadata.extra
+        imus = st.imu_sources(df)
         extra["imu_instances"] = {s.label: int(st.rows(df, s).sum()) for s in imus}
-        if "imu" in topics:
-            src = self._override(df, "imu", topics["imu"])[0]
-            out["imu"] = st.imu(df, src)
-            extra["imu_choice"] = f"{src.label} (--topic)"
-        elif imus:
-            src, why = st.choose_imu(df, params, imus)
-            out["imu"] = st.imu(df, src)
-            others = [s.label for s in imus if s != src]
-            extra["imu_choice"] = f"{src.label}: {why}"
-            if others:
+        for role in ("imu", "attitude", "altitude"):
+            if role in topics:
+                src, fld = self._override(df, role, topics[role])
+                out[role] = self._build(df, role, src, fld)
+                extra[f"{role}_choice"] = f"{out[role].source} (--topic)"
+                continue
+            cands = self._candidates(df, role, params, imus)
+            for i, (src, fld, why) in enumerate(cands):
+                try:
+                    out[role] = self._build(df, role, src, fld)
+                except MissingStreamError as err:
+                    log.warn(f"{role}: {src.label} cannot be used: {err.reason}")
+                    continue
+                extra[f"{role}_choice"] = f"{out[role].source}: {why}"
+                others = [s.label for s, _, _ in cands if s != src]
                 log.metadata.conversions.append(
-                    f"imu: {src.label} chosen ({why}); also logged: {', '.join(others)} "
-                    "(choose with --topic imu=NAME[INSTANCE])"
+                    f"{role}: {out[role].source} chosen ({why})"
+                    + (f"; also logged: {', '.join(others)}" if others and i == 0 else "")
                 )
-        else:
-            why = self._no_imu(params, vehicle)
+                break
+        if "imu" not in out:
+            why = self._no_imu(params, vehicle) if not imus else "no usable IMU records"
             log.warn(why)
             extra["missing_streams"] = {"imu": why}
-        if "attitude" in topics:
-            src = self._override(df, "attitude", topics["attitude"])[0]
-            out["attitude"] = st.attitude(df, src)
-            extra["attitude_choice"] = f"{src.label} (--topic)"
-        else:
-            cands = st.attitude_sources(df, params)
-            if cands:
-                src, why = cands[0]
-                out["attitude"] = st.attitude(df, src)
-                extra["attitude_choice"] = f"{src.label}: {why}"
-                others = [s.label for s, _ in cands[1:]]
-                log.metadata.conversions.append(
-                    f"attitude: {src.label} chosen, {why}"
-                    + (f"; also logged: {', '.join(others)}" if others else "")
-                )
-        if "altitude" in topics:
-            src, fld = self._override(df, "altitude", topics["altitude"])
-            out["altitude"] = st.altitude(df, src, fld or "Alt")
-        else:
-            for src, fld in st.altitude_sources(df):
-                out["altitude"] = st.altitude(df, src, fld)
-                break
-        ctl = st.controller(df, params, frame_motors(texts) or self._motors(vehicle))
+        if topics.get("controller", "RCOU") != "RCOU":
+            raise MissingStreamError(df.path, "controller", "only RCOU can give it")
+        try:
+            ctl = st.controller(df, params, frame_motors(texts) or self._motors(vehicle))
+        except MissingStreamError as err:
+            log.warn(f"controller: RCOU cannot be used: {err.reason}")
+            ctl = None
         if ctl is not None:
             out["controller"] = ctl
         return out
+
+    @staticmethod
+    def _candidates(
+        df: DataFlash, role: str, params: Mapping[str, float], imus: list[st.Source]
+    ) -> list[tuple[st.Source, str, str]]:
+        """(source, field, why) in order of preference (see ardupilot_streams)."""
+        if role == "imu":
+            if not imus:
+                return []
+            first, why = st.choose_imu(df, params, imus)
+            rest = [(s, "", "the next IMU: the preferred one cannot be used") for s in imus]
+            return [(first, "", why), *[r for r in rest if r[0] != first]]
+        if role == "attitude":
+            return [(s, "", why) for s, why in st.attitude_sources(df, params)]
+        order = "the first of CTUN.Alt, BARO.Alt, RFND.Dist in the log"
+        return [(s, fld, order) for s, fld in st.altitude_sources(df)]
+
+    @staticmethod
+    def _build(df: DataFlash, role: str, src: st.Source, fld: str) -> st.Picked:
+        if role == "imu":
+            return st.imu(df, src)
+        if role == "attitude":
+            return st.attitude(df, src)
+        return st.altitude(df, src, fld or "Alt")
 
     @staticmethod
     def _motors(vehicle: Vehicle) -> int | None:
@@ -329,7 +344,8 @@ class DataFlashImporter:
             md.conversions.extend(p.conversions)
             for w in p.warnings:
                 log.warn(w)
-        clocks = sorted({df.clock_column(n) or "" for n in df.timed_types()} - {""})
+        names = {re.split(r"[\[.]", p.source)[0] for p in picked.values()} or set(df.timed_types())
+        clocks = sorted({df.clock_column(n) or "" for n in names} - {""})
         md.conversions.insert(
             0, f"t = {'/'.join(clocks)} (time since boot) -> s from the first sample"
         )

@@ -98,11 +98,12 @@ class MessageFormat:
     instance: str | None = None
 
     def dtype(self) -> np.dtype[Any]:
-        """Packed little-endian structured dtype of the payload (after the 3 header bytes)."""
-        names = list(self.columns) + [
-            f"_pad{i}" for i in range(len(self.columns), len(self.format))
-        ]
-        return np.dtype([(n, FORMAT_CHARS[c][0]) for n, c in zip(names, self.format, strict=True)])
+        """Packed little-endian structured dtype of the payload, fields ``f0``, ``f1``, ...
+
+        Positional names: a FMT may name fewer or more columns than it has format
+        characters, or name one twice; column ``i`` is field ``f{i}``.
+        """
+        return np.dtype([(f"f{i}", FORMAT_CHARS[c][0]) for i, c in enumerate(self.format)])
 
     def unit(self, column: str) -> str:
         """The column's unit label (``""`` when the log does not say)."""

@@ -91,10 +91,11 @@ class BinaryDataFlash(DataFlash):
 
     def __init__(self, path: Path) -> None:
         super().__init__(path)
-        try:
-            self._buf: npt.NDArray[np.uint8] = np.fromfile(path, dtype=np.uint8)
-        except OSError as err:
-            raise LogFormatError(path, f"cannot read: {err.strerror or err}") from err
+        try:  # mapped, not read: the OS pages in what the decoding touches
+            self._buf: npt.NDArray[np.uint8] = np.memmap(path, dtype=np.uint8, mode="r")
+        except (OSError, ValueError) as err:
+            why = err.strerror if isinstance(err, OSError) and err.strerror else err
+            raise LogFormatError(path, f"cannot read: {why}") from err
         if len(self._buf) < 3 or self._buf[0] != HEAD1 or self._buf[1] != HEAD2:
             raise LogFormatError(path, "not a DataFlash log (no A3 95 record header at the start)")
         self._index()
@@ -102,22 +103,25 @@ class BinaryDataFlash(DataFlash):
 
     def _headers(self) -> tuple[I64, npt.NDArray[np.uint8]]:
         """Positions and type bytes of every ``A3 95`` pair with a type byte after it."""
-        buf = self._buf
-        pos = np.flatnonzero(buf[:-2] == HEAD1)
-        pos = pos[buf[pos + 1] == HEAD2].astype(np.int64)
-        return pos, buf[pos + 2]
+        buf, n, step = self._buf, len(self._buf), 1 << 26
+        parts = []
+        for lo in range(0, n - 2, step):  # in blocks: no file-sized temporary
+            hi = min(lo + step, n - 2)
+            pos = np.flatnonzero(buf[lo:hi] == HEAD1).astype(np.int64) + lo
+            parts.append(pos[buf[pos + 1] == HEAD2])
+        heads = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+        return heads, np.asarray(buf[heads + 2])
 
     def _definitions(self, fmt_offs: I64) -> dict[int, MessageFormat]:
         """The formats FMT records at ``fmt_offs`` define (a type's last definition wins)."""
         defined: dict[int, MessageFormat] = {FMT_TYPE: FMT_FORMAT}
         fmt_offs = fmt_offs[fmt_offs + FMT_LENGTH <= len(self._buf)]
         rows = gather(self._buf, fmt_offs + 3, FMT_LENGTH - 3).view(FMT_FORMAT.dtype())
-        for r in rows.reshape(-1):
-            length, chars = int(r["Length"]), null_term(bytes(r["Format"]))
-            cols = null_term(bytes(r["Columns"]))
-            defined[int(r["Type"])] = MessageFormat(
-                int(r["Type"]),
-                null_term(bytes(r["Name"])),
+        for ftype, flen, name, fchars, fcols in rows.reshape(-1).tolist():
+            length, chars, cols = int(flen), null_term(fchars), null_term(fcols)
+            defined[int(ftype)] = MessageFormat(
+                int(ftype),
+                null_term(name),
                 length if _struct_ok(chars, length) else -2,
                 chars,
                 tuple(cols.split(",")) if cols else (),
@@ -179,8 +183,8 @@ class BinaryDataFlash(DataFlash):
         fmt = self.formats[name]
         rec = self._raw(fmt)
         out: Columns = {}
-        for col, c in zip(fmt.columns, fmt.format, strict=False):
-            raw = rec[col]
+        for i, (col, c) in enumerate(zip(fmt.columns, fmt.format, strict=False)):
+            raw = rec[f"f{i}"]
             if c in STRING_CHARS:
                 out[col] = np.array([null_term(bytes(v)) for v in raw], dtype=object)
                 continue
