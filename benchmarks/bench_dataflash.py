@@ -98,12 +98,13 @@ def warm(path: Path, repeat: int) -> dict[str, float]:
 
 def cold(path: Path, name: str) -> float:
     """Wall-clock seconds of one contender in a fresh interpreter (imports included)."""
+    here = str(Path(__file__).parent)
     code = (
         "import sys, time; t = time.perf_counter(); "
-        "from pathlib import Path; sys.path.insert(0, %r); "
-        "import bench_dataflash as b; b.CONTENDERS[%r](Path(%r)); "
+        f"from pathlib import Path; sys.path.insert(0, {here!r}); "
+        f"import bench_dataflash as b; b.CONTENDERS[{name!r}](Path({str(path)!r})); "
         "print(time.perf_counter() - t)"
-    ) % (str(Path(__file__).parent), name, str(path))
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 
