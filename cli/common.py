@@ -18,7 +18,10 @@ def add_import_options(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="ROLE=NAME",
-        help="use topic NAME for stream ROLE (imu, attitude, altitude, pilot); repeatable",
+        help=(
+            "use topic NAME for stream ROLE (imu, attitude, altitude, pilot); repeatable; "
+            "DataFlash: a message with instance and field, e.g. imu=IMU[1], altitude=BARO.Alt"
+        ),
     )
     p.add_argument(
         "--time-source",

@@ -30,7 +30,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "convert",
         help="convert a log to MCAP, ROS 1 bag, ROS 2 bag or canonical CSV",
         description=(
-            "Read a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) into canonical streams "
+            "Read a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog, ArduPilot DataFlash, "
+            "MAVLink tlog) into canonical streams "
             "and write them as MCAP (ROS 2 messages), a ROS 1 bag, a ROS 2 bag or the "
             "canonical CSV. A damaged input yields what is intact."
         ),

@@ -18,7 +18,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "info",
         help="what is in a log: streams, rates, gaps, conversions, warnings",
         description=(
-            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) and print its "
+            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog, ArduPilot DataFlash, "
+            "MAVLink tlog) and print its "
             "streams with their source topic, sample counts, rates (median and min/max "
             "time step), duration and gaps, the frame and unit conversions applied, the "
             "warnings (including the gravity self-test), the time source and start time."

@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "replay",
         help="replay a log, or a directory of logs, through the controller (open or closed loop)",
         description=(
-            "Feed a recorded log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) to the "
+            "Feed a recorded log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog, ArduPilot DataFlash, "
+            "MAVLink tlog) to the "
             "deployment controller and print the detected events: launch (gamma_mu), "
             "free-fall intervals (gamma_a) and recovery (gamma_R). With --closed-loop the "
             "hand phase comes from the log and the simulated plant flies from the release. "
