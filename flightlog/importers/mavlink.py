@@ -211,8 +211,17 @@ class TlogImporter:
         median_s = self._time_check(log, found.times)
         who, vehicle, autopilot = ms.vehicle_of(found.rows)
         if who is None:
+            total, bad = sum(found.counts.values()), found.counts.get("BAD_DATA", 0)
             raise MissingStreamError(
-                path, "imu", "no autopilot HEARTBEAT: cannot tell which system is the vehicle"
+                path,
+                "imu",
+                f"no autopilot HEARTBEAT among {total} messages ({bad} of them BAD_DATA): "
+                "cannot tell which system is the vehicle",
+            )
+        if found.cut_bytes:
+            log.warn(
+                f"the file ends inside a MAVLink packet ({found.cut_bytes} bytes): it looks "
+                "truncated; that last packet is lost"
             )
         mine = {k[2]: self._good(r, median_s) for k, r in found.rows.items() if k[:2] == who}
         params = {

@@ -53,12 +53,14 @@ class Scan:
     rows : (system, component, type) -> records, for the types asked for.
     times : receive time [s] of every message, in file order.
     notes : whatever pymavlink printed.
+    cut_bytes : bytes of a last packet the file ends inside (0: it ends cleanly).
     """
 
     counts: Counter[str]
     rows: dict[tuple[int, int, str], Rows]
     times: npt.NDArray[np.float64]
     notes: list[str]
+    cut_bytes: int = 0
 
 
 def dialect() -> Any:
@@ -100,6 +102,7 @@ def scan(path: Path, wanted: set[str]) -> Scan:
                         if kind == "HEARTBEAT":
                             f["mode_name"] = str(mavutil.mode_string_v10(m))
                         r.fields.append(f)
+                leftover = conn.mav.buf_len()  # bytes of a packet the file ends inside
             finally:
                 conn.close()
     except (OSError, ValueError, struct.error) as err:
@@ -107,7 +110,7 @@ def scan(path: Path, wanted: set[str]) -> Scan:
     finally:
         mavutil.mavlink = saved
     notes = [x.strip() for x in printed.getvalue().splitlines() if x.strip()]
-    return Scan(counts, rows, np.asarray(times, dtype=np.float64), notes)
+    return Scan(counts, rows, np.asarray(times, dtype=np.float64), notes, int(leftover))
 
 
 def is_vehicle(hb: dict[str, Any]) -> bool:

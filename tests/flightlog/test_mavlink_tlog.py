@@ -79,7 +79,11 @@ def test_streams_are_pymavlinks_records(tlog: tuple[Path, FlightLog, dict[str, A
     np.testing.assert_allclose(
         Rotation.from_quat(q, scalar_first=True).as_matrix(), want, atol=1e-9
     )
-    gp = [r[2] for r in ref["recs"]["GLOBAL_POSITION_INT"] if r[1] == sysid]
+    gp_recs = [r for r in ref["recs"]["GLOBAL_POSITION_INT"] if r[1] == sysid]
+    for role, recs in (("attitude", [r for r in ref["recs"]["ATTITUDE"] if r[1] == sysid]),
+                       ("altitude", gp_recs)):  # fmt: skip
+        np.testing.assert_allclose(log[role]["t"] + t0, [r[0] for r in recs], rtol=0, atol=2e-6)
+    gp = [r[2] for r in gp_recs]
     np.testing.assert_allclose(log["altitude"]["z"], [g["relative_alt"] * 1e-3 for g in gp])
     np.testing.assert_allclose(log["altitude"]["z_dot"], [-g["vz"] * 1e-2 for g in gp])
 
