@@ -53,6 +53,18 @@ def pymavlink_loop(path: Path) -> int:
     return n
 
 
+def tlog_loop(path: Path) -> int:
+    """pymavlink's tlog reader over every message (as SOURCES.md counted them)."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    n = 0
+    while conn.recv_msg() is not None:
+        n += 1
+    conn.close()
+    return n
+
+
 def reader_every_type(path: Path) -> int:
     """flightlog's reader with every message type decoded; returns the count."""
     from flightlog.importers.ardupilot_dataflash import open_dataflash
@@ -149,6 +161,21 @@ def main() -> None:
                 f"{'  cold, fresh process':<40} {'':>6} {'':>9} {cells} "
                 f"{c['pymavlink loop'] / c['flightlog reader, every type']:>12.1f}x "
                 f"{c['pymavlink loop'] / c['flightlog open_log']:>14.1f}x"
+            )
+    tlogs = sorted((REAL / "ardupilot").glob("*.tlog")) if not args.files else []
+    if tlogs:
+        print("\nMAVLink tlogs (no target: flightlog reads them through pymavlink's own loop)")
+        for f in tlogs:
+            runs: dict[str, list[float]] = {"pymavlink loop": [], "flightlog open_log": []}
+            for _ in range(max(1, args.repeat // 2)):
+                runs["pymavlink loop"].append(timed(tlog_loop, f))
+                runs["flightlog open_log"].append(timed(import_log, f))
+            med = {k: statistics.median(v) for k, v in runs.items()}
+            print(
+                f"{f.name[:40]:<40} {f.stat().st_size / 1e6:>6.2f} "
+                f"pymavlink loop {med['pymavlink loop'] * 1e3:8.1f} ms, "
+                f"flightlog open_log {med['flightlog open_log'] * 1e3:8.1f} ms, "
+                f"ratio {med['pymavlink loop'] / med['flightlog open_log']:.2f}x"
             )
     tmp.cleanup()
 

@@ -192,6 +192,10 @@ class DataFlashImporter:
                 "a DataFlash log has one clock (TimeUS since boot); "
                 "use --time-source log (the default)",
             )
+        if options.mapping is not None:
+            raise LogFormatError(
+                path, "a --mapping file is for CSVs and bags; name DataFlash sources with --topic"
+            )
         unknown = [r for r in options.topics if r not in ROLES]
         if unknown:
             raise MissingStreamError(

@@ -196,6 +196,10 @@ class TlogImporter:
             raise LogFormatError(
                 path, f"time source must be 'log' or 'header', not {options.time_source!r}"
             )
+        if options.mapping is not None:
+            raise LogFormatError(
+                path, "a --mapping file is for CSVs and bags; name tlog messages with --topic"
+            )
         for role in options.topics:
             if role not in CANDIDATES:
                 raise MissingStreamError(
