@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions
@@ -39,6 +38,7 @@ from flightlog.importers.ardupilot_common import (
     frame_motors,
     gps_to_unix_ns,
     mode_reason,
+    on_time_base,
     vehicle_from_texts,
 )
 from flightlog.importers.ardupilot_dataflash import (
@@ -335,15 +335,7 @@ class DataFlashImporter:
             timed = [int(df.time_us(n).min()) for n in df.timed_types()]
             t0 = min(timed)
         for role, p in nonempty.items():
-            t_us = p.t_us
-            frame = pd.DataFrame(p.columns)
-            back = int(np.sum(np.diff(t_us) < 0))
-            if back:
-                order = np.argsort(t_us, kind="stable")
-                t_us, frame = t_us[order], frame.iloc[order].reset_index(drop=True)
-                log.warn(f"{role}: {back} {p.source} sample(s) out of time order were sorted")
-            frame.insert(0, "t", (t_us - t0).astype(np.float64) * 1e-6)
-            log.streams[role] = frame
+            log.streams[role] = on_time_base(log, role, p.source, p.t_us, t0, p.columns)
             md.topic_map[role] = p.source
             md.conversions.extend(p.conversions)
             for w in p.warnings:

@@ -27,8 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+import pandas as pd
+
+from flightlog.types import FlightLog
 
 F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
 
 MAV_TYPE_FIXED_WING, MAV_TYPE_QUADROTOR, MAV_TYPE_HELICOPTER = 1, 2, 4
 MAV_TYPE_ANTENNA_TRACKER, MAV_TYPE_GROUND_ROVER, MAV_TYPE_SUBMARINE = 5, 10, 12
@@ -69,6 +73,23 @@ LEAP_SECONDS = (  # (first unix second it applies from, GPS - UTC [s])
     (1_435_708_800, 17),  # 2015-07-01
     (1_483_228_800, 18),  # 2017-01-01
 )
+
+
+SI_UNITS = {  # a unit label of the log (FMTU) or the dialect -> (SI unit, factor)
+    "rad/s": ("rad/s", 1.0),
+    "mrad/s": ("rad/s", 1e-3),
+    "deg/s": ("rad/s", math.pi / 180),
+    "m/s/s": ("m/s/s", 1.0),
+    "mG": ("m/s/s", 9.80665e-3),  # milli standard gravity, ArduPilot's GRAVITY_MSS
+    "m/s": ("m/s", 1.0),
+    "cm/s": ("m/s", 1e-2),
+    "m": ("m", 1.0),
+    "cm": ("m", 1e-2),
+    "mm": ("m", 1e-3),
+    "rad": ("rad", 1.0),
+    "deg": ("rad", math.pi / 180),
+    "degheading": ("rad", math.pi / 180),
+}
 
 
 @dataclass(frozen=True)
@@ -164,3 +185,20 @@ def normalised(pwm: F64, lo: float, hi: float) -> F64:
     out: F64 = (pwm - lo) / (hi - lo)
     out[pwm == 0] = math.nan
     return out
+
+
+def on_time_base(
+    log: FlightLog, role: str, source: str, t_us: I64, t0_us: int, columns: dict[str, F64]
+) -> pd.DataFrame:
+    """A stream frame with ``t`` [s from ``t0_us``] first, subtracted in integer microseconds.
+
+    Samples out of time order are sorted, with a warning naming how many.
+    """
+    frame = pd.DataFrame(columns)
+    back = int(np.sum(np.diff(t_us) < 0))
+    if back:
+        order = np.argsort(t_us, kind="stable")
+        t_us, frame = t_us[order], frame.iloc[order].reset_index(drop=True)
+        log.warn(f"{role}: {back} {source} sample(s) out of time order were sorted")
+    frame.insert(0, "t", (t_us - t0_us).astype(np.float64) * 1e-6)
+    return frame

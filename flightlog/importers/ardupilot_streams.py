@@ -42,7 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flightlog.errors import MissingStreamError
-from flightlog.importers.ardupilot_common import motor_outputs, normalised, pwm_range
+from flightlog.importers.ardupilot_common import SI_UNITS, motor_outputs, normalised, pwm_range
 from flightlog.importers.ardupilot_dataflash import DataFlash
 from flightlog.importers.frames import (
     euler_to_quat,
@@ -53,18 +53,6 @@ from flightlog.importers.frames import (
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
-SI = {  # unit label -> (SI unit, factor)
-    "rad/s": ("rad/s", 1.0),
-    "deg/s": ("rad/s", math.pi / 180),
-    "m/s/s": ("m/s/s", 1.0),
-    "m/s": ("m/s", 1.0),
-    "m": ("m", 1.0),
-    "rad": ("rad", 1.0),
-    "deg": ("rad", math.pi / 180),
-    "degheading": ("rad", math.pi / 180),
-    "cm/s": ("m/s", 0.01),
-    "cm": ("m", 0.01),
-}
 LEGACY = {  # (message, column) -> unit logged before FMTU (after the format character's scale)
     **{("IMU", c): "rad/s" for c in ("GyrX", "GyrY", "GyrZ")},
     **{("IMU", c): "m/s/s" for c in ("AccX", "AccY", "AccZ")},
@@ -152,7 +140,7 @@ def si(
         base = re.sub(r"\d+$", "", src.name)  # IMU2 -> IMU
         unit = LEGACY.get((base, col), want)
         label = unit
-    dim, factor = SI.get(unit, ("", 1.0))
+    dim, factor = SI_UNITS.get(unit, ("", 1.0))
     if dim != want:
         raise MissingStreamError(
             df.path, src.label, f"{src.name}.{col} is in {unit!r}, which is not a {want} unit"

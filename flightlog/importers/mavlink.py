@@ -39,7 +39,6 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import pandas as pd
 
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions
@@ -47,10 +46,12 @@ from flightlog.importers import mavlink_scan as ms
 from flightlog.importers.ardupilot_common import (
     MAV_TYPE_HELICOPTER,
     MAV_TYPE_QUADROTOR,
+    SI_UNITS,
     Vehicle,
     frame_motors,
     motor_outputs,
     normalised,
+    on_time_base,
     pwm_range,
 )
 from flightlog.importers.frames import (
@@ -75,17 +76,6 @@ WANTED = {t for kinds in CANDIDATES.values() for t in kinds} | {
     "STATUSTEXT",
     "PARAM_VALUE",
 }
-UNITS = {  # dialect field unit -> (SI unit, factor)
-    "m/s/s": ("m/s/s", 1.0),
-    "mG": ("m/s/s", 9.80665e-3),
-    "rad/s": ("rad/s", 1.0),
-    "mrad/s": ("rad/s", 1e-3),
-    "rad": ("rad", 1.0),
-    "m": ("m", 1.0),
-    "mm": ("m", 1e-3),
-    "m/s": ("m/s", 1.0),
-    "cm/s": ("m/s", 1e-2),
-}
 CORRUPT_S = 86_400.0
 """A receive time further than this from the log's median [s] is a corrupt timestamp."""
 TIME_MIN_US, TIME_MAX_US = 946_684_800 * 10**6, 4_102_444_800 * 10**6  # 2000 .. 2100
@@ -102,7 +92,7 @@ class _Stream:
 def _si(path: Path, r: ms.Rows, msgtype: str, names: list[str], want: str) -> tuple[F64, str]:
     """Fields ``names`` of every record, in SI unit ``want``; and the dialect's unit."""
     unit = ms.field_units(msgtype).get(names[0], "")
-    dim, factor = UNITS.get(unit, ("", 1.0))
+    dim, factor = SI_UNITS.get(unit, ("", 1.0))
     if dim != want:
         raise MissingStreamError(path, msgtype, f"{msgtype}.{names[0]} is in {unit!r}, not {want}")
     cols = np.array([[float(f[n]) for n in names] for f in r.fields], dtype=np.float64)
@@ -332,14 +322,7 @@ class TlogImporter:
             )
         t0 = min(int(t.min()) for t in times.values())
         for role, s in picked.items():
-            t, frame = times[role], pd.DataFrame(s.columns)
-            back = int(np.sum(np.diff(t) < 0))
-            if back:
-                order = np.argsort(t, kind="stable")
-                t, frame = t[order], frame.iloc[order].reset_index(drop=True)
-                log.warn(f"{role}: {back} {s.source} sample(s) out of time order were sorted")
-            frame.insert(0, "t", (t - t0).astype(np.float64) * 1e-6)
-            log.streams[role] = frame
+            log.streams[role] = on_time_base(log, role, s.source, times[role], t0, s.columns)
             md.topic_map[role] = s.source
             md.conversions.append(s.conversion)
         clock = (

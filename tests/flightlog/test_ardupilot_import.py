@@ -49,6 +49,14 @@ def reference(path: Path, kinds: set[str]) -> dict[str, Any]:
     return out
 
 
+def records_of(path: Path, label: str, instance: str) -> tuple[list[Any], float]:
+    """pymavlink's (fields, time) records of a source label (``IMU[0]``, ``ATT``), its time base."""
+    kind = label.split("[")[0]
+    ref = reference(path, {kind})
+    recs = [(f, t) for f, t in ref[kind] if "[" not in label or f[instance] == int(label[-2])]
+    return recs, float(ref["base"])
+
+
 @pytest.fixture(scope="module", params=ALL)
 def real(request: pytest.FixtureRequest, real_logs: Path) -> tuple[Path, FlightLog]:
     path = real_logs / "ardupilot" / request.param
@@ -85,10 +93,7 @@ def test_contract_time_columns_gravity_metadata(real: tuple[Path, FlightLog]) ->
 def test_imu_is_pymavlinks_values_in_flu(real_logs: Path, name: str) -> None:
     path = real_logs / "ardupilot" / name
     log = open_log(path, OPTS)
-    label = log.metadata.topic_map["imu"]
-    kind = label.split("[")[0]
-    ref = reference(path, {kind})
-    recs = [(f, t) for f, t in ref[kind] if "[" not in label or f["I"] == int(label[-2])]
+    recs, base = records_of(path, log.metadata.topic_map["imu"], "I")
     imu = log["imu"]
     assert len(imu) == len(recs)
     for col, (src, sign) in {
@@ -96,7 +101,7 @@ def test_imu_is_pymavlinks_values_in_flu(real_logs: Path, name: str) -> None:
         "gyro_x": ("GyrX", 1), "gyro_y": ("GyrY", -1), "gyro_z": ("GyrZ", -1),
     }.items():  # fmt: skip
         np.testing.assert_array_equal(imu[col].to_numpy(), [sign * f[src] for f, _ in recs])
-    boot = np.array([t for _, t in recs]) - ref["base"]
+    boot = np.array([t for _, t in recs]) - base
     t0 = log.metadata.extra["boot_time_at_t0_s"]
     np.testing.assert_allclose(imu["t"].to_numpy(), boot - t0, atol=1e-6)
 
@@ -105,10 +110,8 @@ def test_imu_is_pymavlinks_values_in_flu(real_logs: Path, name: str) -> None:
 def test_attitude_frames_against_scipy(real_logs: Path, name: str) -> None:
     path = real_logs / "ardupilot" / name
     log = open_log(path, OPTS)
-    src = log.metadata.topic_map["attitude"]
-    kind = src.split("[")[0]
-    ref = reference(path, {kind})
-    recs = [f for f, _ in ref[kind] if "[" not in src or f["C"] == int(src[-2])]
+    kind = log.metadata.topic_map["attitude"].split("[")[0]
+    recs = [f for f, _ in records_of(path, log.metadata.topic_map["attitude"], "C")[0]]
     if kind == "ATT":
         r_ned = Rotation.from_euler(
             "ZYX", [[f["Yaw"], f["Pitch"], f["Roll"]] for f in recs], degrees=True
