@@ -254,6 +254,13 @@ class DataFlashImporter:
                     + (f"; also logged: {', '.join(others)}" if others and i == 0 else "")
                 )
                 break
+        ekf, core = st.primary_core(df, params)
+        switches = st.lane_switches(df, ekf)
+        if switches:
+            log.warn(
+                f"the primary EKF core changed {switches} time(s) during the log (lane "
+                f"switches); imu and attitude follow core {core}, the primary most of the time"
+            )
         if "imu" not in out:
             why = self._no_imu(params, vehicle) if not imus else "no usable IMU records"
             log.warn(why)

@@ -191,6 +191,15 @@ def primary_core(df: DataFlash, params: Mapping[str, float]) -> tuple[str, int |
     return ekf, None
 
 
+def lane_switches(df: DataFlash, ekf: str) -> int:
+    """How often the primary EKF core changes in the log (``XKF4.PI``/``NKF4.PI``)."""
+    status = f"{ekf}F4"
+    if status not in df or "PI" not in df.formats[status].columns:
+        return 0
+    pi = np.asarray(df.columns(status)["PI"]).astype(np.int64)
+    return int(np.count_nonzero(np.diff(pi)))
+
+
 def choose_imu(
     df: DataFlash, params: Mapping[str, float], cands: list[Source]
 ) -> tuple[Source, str]:

@@ -237,3 +237,26 @@ def test_header_time_source_is_refused(tmp_path: Path) -> None:
     path = throw_log(tmp_path / "throw.bin")
     with pytest.raises(Exception, match="one clock"):
         open_log(path, ImportOptions(progress=False, time_source="header"))
+
+
+def test_primary_imu_is_the_primary_cores(tmp_path: Path) -> None:
+    from tests.flightlog.dataflash_synth import Writer
+
+    w = Writer()
+    w.define(129, "PARM", "QNf", "TimeUS,Name,Value")
+    w.define(130, "IMU", "QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
+    w.define(131, "XKF4", "QBB", "TimeUS,C,PI")
+    w.define(132, "UNIT", "QbZ", "TimeUS,Id,Label")
+    w.define(133, "FMTU", "QBNN", "TimeUS,FmtType,UnitIds,MultIds")
+    w.add("UNIT", 0, ord("#"), "instance")
+    w.add("FMTU", 0, 130, "-#------", "--------")  # the instance column is what FMTU marks
+    w.add("PARM", 0, "AHRS_EKF_TYPE", 3.0)
+    w.add("PARM", 0, "EK3_IMU_MASK", 6.0)  # core 0 on IMU 1, core 1 on IMU 2
+    for i in range(200):
+        for inst in range(3):
+            w.add("IMU", 1000 * i, inst, 0.0, 0.0, 0.0, 0.0, 0.0, -9.80665 - inst)
+        w.add("XKF4", 1000 * i, 0, 1 if i >= 50 else 0)  # core 1 is primary from sample 50
+    log = open_log(w.save(tmp_path / "lanes.bin"), OPTS)
+    assert log.metadata.topic_map["imu"] == "IMU[2]"  # core 1 -> 2nd set bit of 0b110
+    assert log["imu"]["acc_z"].iloc[0] == pytest.approx(9.80665 + 2, rel=1e-6)
+    assert any("changed 1 time(s)" in x for x in log.metadata.warnings)
