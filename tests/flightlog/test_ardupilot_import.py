@@ -260,3 +260,19 @@ def test_primary_imu_is_the_primary_cores(tmp_path: Path) -> None:
     assert log.metadata.topic_map["imu"] == "IMU[2]"  # core 1 -> 2nd set bit of 0b110
     assert log["imu"]["acc_z"].iloc[0] == pytest.approx(9.80665 + 2, rel=1e-6)
     assert any("changed 1 time(s)" in x for x in log.metadata.warnings)
+
+
+@pytest.mark.parametrize(("name", "leap_diff"), [(WITH_IMU[0], 1.0), (WITH_IMU[1], 0.0)])
+def test_start_time_from_gps_with_the_leap_seconds_of_its_date(
+    real_logs: Path, name: str, leap_diff: float
+) -> None:
+    """pymavlink puts GPS time on UTC with 18 leap seconds always; 2015 had 17.
+
+    pymavlink takes its time base from one GPS record, flightlog the median over the
+    3-D fixes: they differ by the GPS records' latency jitter (56 ms on log171).
+    """
+    path = real_logs / "ardupilot" / name
+    log = open_log(path, OPTS)
+    base = reference(path, set())["base"]
+    boot0 = log.metadata.extra["boot_time_at_t0_s"]
+    assert log.metadata.start_ns * 1e-9 - (base + boot0) == pytest.approx(leap_diff, abs=0.1)
