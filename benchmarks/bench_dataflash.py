@@ -21,6 +21,9 @@ Files: the real logs in ``../shared/real_logs/ardupilot`` (or
 largest of them concatenated N times (a long log of real records; its clock
 restarts N times, which pymavlink does not mind and flightlog sorts).
 
+The real tlogs follow (no target there: flightlog reads them through pymavlink's
+own loop, so the figure shows what the conversion adds to it).
+
 Run: ``.venv/bin/python benchmarks/bench_dataflash.py [--cold] [--big 20]``.
 """
 
