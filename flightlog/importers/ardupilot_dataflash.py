@@ -13,14 +13,16 @@ degrees), so :meth:`DataFlash.columns` gives exactly the values pymavlink's
 ``DFMessage`` attributes give.
 
 Why this is hand-written and not a loop over pymavlink's ``recv_msg()``:
-pymavlink builds one Python object per record (about 15-20 us each here), so
-a 3 MB log takes seconds.  Here one compiled pass finds the records
-(:func:`chain`, vectorised, with the resynchronisation rules of
-``DFReader_binary``: skip a byte until a header of a defined type, stop at a
-record cut by the end of the file), and each *wanted* type is then decoded at
-once with a numpy structured dtype; ``benchmarks/bench_dataflash.py`` prints the ratio.
-pymavlink stays the reference: the tests compare counts, times and values
-with it on every real log.
+pymavlink builds one Python object per record (about 20 us each here), so a
+3 MB log takes 2 s.  Here a vectorised pass finds the records
+(:func:`flightlog.importers.ardupilot_dataflash_bin.chain`, with the
+resynchronisation rules of ``DFReader_binary``: skip a byte until a header of a
+defined type, stop at a record cut by the end of the file), and each *wanted*
+type is then decoded at once with a numpy structured dtype: 12-19 x faster on
+the real logs (``benchmarks/bench_dataflash.py`` prints the ratio).  pymavlink
+stays the reference: the tests compare counts, times and values with it on
+every real log.  Text logs (:mod:`flightlog.importers.ardupilot_dataflash_text`)
+are read line by line.
 
 Clock: ``TimeUS`` (microseconds since boot), or ``TimeMS`` in old logs (and
 ``T`` for their GPS records, whose ``TimeMS`` is GPS time of week).  A record
