@@ -80,9 +80,10 @@ def test_info_on_real_logs(real_logs: Path, capsys: pytest.CaptureFixture[str]) 
 
 def test_info_reports_the_ardrone_gap(real_logs: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bag = real_logs / "ardrone_imu.bag"
-    if main(["info", str(bag), "--json"]) != 0:
-        pytest.skip("no ROS 1 importer yet: " + capsys.readouterr().err.strip())
-    info = json.loads(capsys.readouterr().out)
+    code = main(["info", str(bag), "--json"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err  # a failing importer is a failure here, never a skip
+    info = json.loads(captured.out)
     imu = next(s for s in info["streams"] if s["role"] == "imu")
     big = max(imu["gaps"], key=lambda g: g["duration"])
     assert big["start"] == pytest.approx(34.1, abs=0.05) and big["duration"] == pytest.approx(

@@ -133,8 +133,9 @@ def test_closed_loop_sample_draws_its_trajectory(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     sample = Path(__file__).resolve().parents[2] / "sample_logs" / "paper-test-1.mcap"
-    if not sample.is_file():
-        pytest.skip(f"{sample} not generated")
+    assert sample.is_file(), (
+        f"{sample} is committed; regenerate it with sample_logs/make_samples.py"
+    )
     rep, rrd = tmp_path / "rep", tmp_path / "run.rrd"
     assert main(["replay", str(sample), "--report", str(rep), "--rerun", str(rrd)]) == 0
     assert (rep / "trajectory.png").is_file() and (rep / "altitude.png").is_file()

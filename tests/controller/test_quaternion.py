@@ -91,9 +91,27 @@ def test_axis_angle_matches_rotvec(q: tuple[float, ...]) -> None:
 @settings(max_examples=300, deadline=None)
 @given(quats())
 def test_exp_inverts_ln(q: tuple[float, ...]) -> None:
-    if q[1:] == (0.0, 0.0, 0.0):
+    if q[1:] == (0.0, 0.0, 0.0):  # q = +-1: (3) gives ln q = 0, so exp(ln q) = +1 for both
+        assert qln(q) == (0.0, 0.0, 0.0)  # type: ignore[arg-type]
+        assert qexp(qln(q)) == (1.0, 0.0, 0.0, 0.0)  # type: ignore[arg-type]
         return
     np.testing.assert_allclose(qexp(qln(q)), q, atol=1e-12)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_ln_and_angle_at_plus_and_minus_one(sign: float) -> None:
+    """The documented behaviour at ``q = +-1``: (3) has ``|q_vec| = 0``, so ``ln q = 0``.
+
+    For ``-1`` this loses the sign (``exp(ln(-1)) = +1``, the same rotation as ``-1``),
+    the reading that makes the printed (31)-(32) return ``-q_r`` (SPEC section 2).
+    """
+    q = (sign, 0.0, 0.0, 0.0)
+    assert qln(q) == (0.0, 0.0, 0.0)
+    assert axis_angle(q) == (0.0, 0.0, 0.0)
+    assert rotation_angle(q) == 0.0
+    assert qexp(qln(q)) == (1.0, 0.0, 0.0, 0.0)
+    assert qpow(q, 0.5) == (1.0, 0.0, 0.0, 0.0)  # exp(0.5 ln q)
+    assert rot(q).magnitude() == 0.0  # scipy: +-1 is the identity rotation either way
 
 
 @settings(max_examples=300, deadline=None)

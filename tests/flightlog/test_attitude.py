@@ -14,7 +14,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from flightlog.attitude import FilterGains, accelerometer_trust, estimate_attitude
-from flightlog.errors import FlightlogError
 from flightlog.importers import ImportOptions, open_log
 
 G = 9.81
@@ -110,29 +109,9 @@ def test_tilt_error_decays_with_tau() -> None:
 
 
 def _ardrone(real_logs: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """IMU and on-board attitude of ``ardrone_imu.bag`` (open_log, or rosbags directly)."""
-    path = real_logs / "ardrone_imu.bag"
-    try:
-        log = open_log(path, ImportOptions(progress=False))
-        return log["imu"], log["attitude"]
-    except (FlightlogError, KeyError):  # no ROS 1 importer (yet): read it with rosbags
-        from rosbags.highlevel import AnyReader
-
-    rows = []
-    with AnyReader([path]) as reader:
-        cons = [c for c in reader.connections if c.topic == "/ardrone/imu"]
-        for con, stamp, raw in reader.messages(connections=cons):
-            m = reader.deserialize(raw, con.msgtype)
-            o, a, w = m.orientation, m.linear_acceleration, m.angular_velocity
-            rows.append([stamp * 1e-9, o.w, o.x, o.y, o.z, a.x, a.y, a.z, w.x, w.y, w.z])
-    arr = np.array(rows)
-    arr[:, 0] -= arr[0, 0]
-    imu = pd.DataFrame(
-        arr[:, [0, 5, 6, 7, 8, 9, 10]],
-        columns=["t", "acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"],
-    )
-    att = pd.DataFrame(arr[:, :5], columns=["t", "q_w", "q_x", "q_y", "q_z"])
-    return imu, att
+    """IMU and on-board attitude of ``ardrone_imu.bag``, through the ROS 1 importer."""
+    log = open_log(real_logs / "ardrone_imu.bag", ImportOptions(progress=False))
+    return log["imu"], log["attitude"]
 
 
 def test_ardrone_bag_against_its_own_attitude(real_logs: Path) -> None:

@@ -8,14 +8,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+import rerun.chunk as rerun_chunk
 
 from controller import Trace
 from flightlog.replay import replay
 from flightlog.report import Trajectory
 from flightlog.report.rerun_export import SERIES, export_rerun
 from flightlog.synthetic import synthetic_throw
-
-rerun_chunk = pytest.importorskip("rerun.chunk")
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,6 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from flightlog.errors import FlightlogError
 from flightlog.importers import ImportOptions, open_log
 from flightlog.importers.sanity import gravity_self_test, still_mask
 from flightlog.types import FlightLog
@@ -144,10 +143,7 @@ def test_open_log_runs_the_self_test(tmp_path: Path) -> None:
 
 
 def test_real_ardrone_bag_passes(real_logs: Path) -> None:
-    try:
-        log = open_log(real_logs / "ardrone_imu.bag", ImportOptions(progress=False))
-    except FlightlogError as err:  # the ROS 1 importer is another module
-        pytest.skip(f"ROS 1 importer not available: {err}")
+    log = open_log(real_logs / "ardrone_imu.bag", ImportOptions(progress=False))
     res = log.metadata.extra["gravity_self_test"]
     assert res["warnings"] == []
     assert res["still_seconds"] > 20.0  # it lies still for long stretches, upright and inverted

@@ -14,6 +14,7 @@ import pytest
 
 from cli.main import main
 from controller.errors import ParameterError
+from flightlog.errors import OutputError
 from flightlog.sweep.chunk import FAULT_ENV, run_chunk
 from flightlog.sweep.runner import chunk_path, run_sweep
 from flightlog.sweep.spec import draw_throw, load_spec, parse_spec
@@ -119,7 +120,7 @@ def test_resume_continues_an_interrupted_sweep(tmp_path: Path) -> None:
     assert 2 <= len(kept) < 10, "the sweep should have been interrupted part-way"
     assert not (out / "results.parquet").exists()
     spec = load_spec(path)
-    with pytest.raises(Exception, match="exists and is not empty"):
+    with pytest.raises(OutputError, match="exists and is not empty"):
         run_sweep(spec, out, run_chunk, scheduler="inline")
     table = run_sweep(spec, out, run_chunk, scheduler="inline", resume=True)
     for p, mtime in kept.items():
