@@ -182,6 +182,52 @@ def test_mcap_has_many_chunks_and_reads_with_the_stock_decoder(tmp_path: Path) -
     np.testing.assert_array_equal(acc_z, log["imu"]["acc_z"].to_numpy())
 
 
+def test_csv_wide_table_by_hand(tmp_path: Path) -> None:
+    """Six IMU rows; every other stream's latest value at or before each row, worked by hand."""
+    a, b, c = (1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.5, 0.5, 0.5, 0.5)
+    t = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+    imu = make_stream(
+        t, acc_x=[1, 2, 3, 4, 5, 6], acc_y=np.zeros(6), acc_z=9.81 * np.ones(6),
+        gyro_x=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6], gyro_y=np.zeros(6), gyro_z=np.zeros(6),
+    )  # fmt: skip
+    qs = np.array([a, b, c])
+    att = make_stream([0.05, 0.2, 0.45], q_w=qs[:, 0], q_x=qs[:, 1], q_y=qs[:, 2], q_z=qs[:, 3])
+    alt = make_stream([0.1, 0.35], z=[1.0, 2.0], z_dot=[0.5, -0.5])
+    pilot = make_stream([0.25], z_usr=[0.7])  # z_usr only: no q_usr columns are invented
+    ctl = make_stream([0.0, 0.3], gamma_a=[0.1, 0.9])
+    streams = {"imu": imu, "attitude": att, "altitude": alt, "pilot": pilot, "controller": ctl}
+    out = CsvWriter().write(FlightLog(streams, LogMetadata(format="memory")), tmp_path / "x.csv")
+    n = np.nan
+    want = pd.DataFrame(
+        [  # t, acc, gyro | q_w q_x q_y q_z | z z_dot | z_usr | gamma_a
+            [0.0, 1, 0, 9.81, 0.1, 0, 0, n, n, n, n, n, n, n, 0.1],  # nothing yet but ctl
+            [0.1, 2, 0, 9.81, 0.2, 0, 0, *a, 1.0, 0.5, n, 0.1],  # att 0.05, alt 0.1 (same t)
+            [0.2, 3, 0, 9.81, 0.3, 0, 0, *b, 1.0, 0.5, n, 0.1],  # att 0.2 (same t)
+            [0.3, 4, 0, 9.81, 0.4, 0, 0, *b, 1.0, 0.5, 0.7, 0.9],  # pilot 0.25, ctl 0.3
+            [0.4, 5, 0, 9.81, 0.5, 0, 0, *b, 2.0, -0.5, 0.7, 0.9],  # alt 0.35
+            [0.5, 6, 0, 9.81, 0.6, 0, 0, *c, 2.0, -0.5, 0.7, 0.9],  # att 0.45
+        ],
+        columns=["t", "acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z",
+                 "q_w", "q_x", "q_y", "q_z", "z", "z_dot", "z_usr", "gamma_a"],
+    ).astype(np.float64)  # fmt: skip
+    pd.testing.assert_frame_equal(pd.read_csv(out), want)
+    back = open_log(out, OPTS)
+    assert back["attitude"]["t"].tolist() == [0.1, 0.2, 0.3, 0.4, 0.5]  # leading NaN row dropped
+    assert back["altitude"]["z"].tolist() == [1.0, 1.0, 1.0, 2.0, 2.0]
+    assert back["pilot"]["t"].tolist() == [0.3, 0.4, 0.5] and list(back["pilot"]) == ["t", "z_usr"]
+    assert back["controller"]["gamma_a"].tolist() == [0.1, 0.1, 0.1, 0.9, 0.9, 0.9]
+
+
+def _latest_at_or_before(ticks: np.ndarray, src: pd.DataFrame) -> pd.DataFrame:
+    """``src``'s rows sampled causally at ``ticks`` (NaN before its first sample), by index."""
+    idx = np.searchsorted(src["t"].to_numpy(), ticks, side="right") - 1
+    vals = src.drop(columns="t").to_numpy(dtype=np.float64)[np.maximum(idx, 0)]
+    vals[idx < 0] = np.nan
+    out = pd.DataFrame(vals, columns=[c for c in src.columns if c != "t"])
+    out.insert(0, "t", ticks)
+    return out
+
+
 def test_csv_round_trip_is_the_causal_wide_table(tmp_path: Path) -> None:
     log = full_log()
     with pytest.warns(FlightlogWarning) as rec:
@@ -190,19 +236,14 @@ def test_csv_round_trip_is_the_causal_wide_table(tmp_path: Path) -> None:
     assert "truth" in notes and "absolute start" in notes and "clash" not in notes
     back = open_log(out, OPTS)
     pd.testing.assert_frame_equal(back["imu"], log["imu"].reset_index(drop=True))  # bit for bit
-    ticks = log["imu"][["t"]]
-    for role in ("attitude", "altitude", "pilot"):
-        expect = (
-            pd.merge_asof(ticks, log[role], on="t", direction="backward")
-            .dropna(subset=[c for c in log[role].columns if c != "t"], how="all")
-            .reset_index(drop=True)
-        )
+    ticks = log["imu"]["t"].to_numpy()
+    for role in ("attitude", "altitude", "pilot", "controller"):
+        expect = _latest_at_or_before(ticks, log[role])
+        if role != "controller":  # the importer drops rows before the stream's first sample
+            expect = expect[expect.drop(columns="t").notna().any(axis=1)]
         got = back[role]
-        assert list(got.columns) == list(expect.columns)
-        np.testing.assert_array_equal(got.to_numpy(), expect.to_numpy())
-    ctl = pd.merge_asof(ticks, log["controller"], on="t", direction="backward")
-    for c in ("gamma_a", "gamma_R", "tau_x", "F"):
-        np.testing.assert_array_equal(back["controller"][c].to_numpy(), ctl[c].to_numpy())
+        assert list(got.columns) == list(expect.columns), role
+        np.testing.assert_array_equal(got.to_numpy(), expect.to_numpy(), err_msg=role)
 
 
 def test_csv_writer_needs_imu(tmp_path: Path) -> None:
