@@ -10,6 +10,10 @@ far above float64 noise from a different libm or CPU and far below any change
 of behaviour a controller edit would make.  A signal *departs* where
 ``|replayed - golden| > tolerance`` (NaN against non-NaN departs too); the
 report gives each signal's worst difference and the first time it departs.
+
+Goldens are regression baselines produced by this code, not a correctness
+oracle: they say a change altered the output, not that either output is right;
+correctness is checked against scipy, closed forms and the paper's own numbers.
 """
 
 from __future__ import annotations
