@@ -1,0 +1,167 @@
+"""Alignment onto the controller clock (:mod:`flightlog.align`), with expectations worked by hand.
+
+Times are multiples of a power of two (1/8, 1/64, 1/32 s) so that every sample
+time, tick and age is exact in binary and "older than the limit" is decided by
+the stated numbers, not by rounding.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flightlog.align import Gap, align, controller_inputs, stream_gaps, summarise_gaps
+from flightlog.replay import replay
+from flightlog.types import FlightLog, LogMetadata, make_stream
+from flightlog.writers.csv import CsvWriter
+
+
+def _imu(t: np.ndarray, acc_z: np.ndarray | float = 9.81) -> object:
+    n = len(t)
+    z = np.broadcast_to(np.asarray(acc_z, dtype=np.float64), (n,))
+    zeros = np.zeros(n)
+    return make_stream(
+        t, acc_x=zeros, acc_y=zeros, acc_z=z, gyro_x=zeros, gyro_y=zeros, gyro_z=zeros
+    )
+
+
+def _level(t: np.ndarray) -> object:
+    n = len(t)
+    return make_stream(t, q_w=np.ones(n), q_x=np.zeros(n), q_y=np.zeros(n), q_z=np.zeros(n))
+
+
+def _altitude_log() -> FlightLog:
+    """IMU at 64 Hz for 3 s; altitude at 8 Hz from 0.25 s to 1 s and from 2 s to 3 s."""
+    t_imu = np.arange(0, 193) / 64.0  # 0 .. 3 s
+    t_alt = np.concatenate([np.arange(2, 9), np.arange(16, 25)]) / 8.0  # 0.25..1.0, 2.0..3.0
+    alt = make_stream(t_alt, z=1.0 + t_alt, z_dot=np.full(len(t_alt), 1.0))
+    streams = {"imu": _imu(t_imu), "attitude": _level(t_imu), "altitude": alt}
+    return FlightLog(streams, LogMetadata(source="memory", format="memory"))  # type: ignore[arg-type]
+
+
+def test_staleness_turns_altitude_into_nan() -> None:
+    """Limit = max(0.25 s, 3 x 0.125 s) = 0.375 s: the hole 1.0-2.0 s is NaN after 1.375 s."""
+    log = _altitude_log()
+    inputs, al = controller_inputs(log)
+    t = inputs.t
+    assert al.staleness["altitude"] == 0.375
+    fresh_sample = np.floor(t * 8.0) / 8.0  # the latest 8 Hz stamp at or before each tick
+    before = t < 0.25  # before the first altitude sample: NaN, but no gap (nothing went stale)
+    hole = (t > 1.375) & (t < 2.0)  # age t - 1.0 > 0.375
+    held = (t > 1.0) & (t <= 1.375)  # still within the limit: the 1.0 s sample, held
+    assert before.sum() == 16 and hole.sum() == 39 and held.sum() == 24
+    assert np.isnan(inputs.z[before | hole]).all() and np.isnan(inputs.z_dot[hole]).all()
+    ok = ~(before | hole)
+    np.testing.assert_array_equal(inputs.z[held], 2.0)
+    np.testing.assert_array_equal(inputs.z[ok & ~held], 1.0 + fresh_sample[ok & ~held])
+    # the gap is listed once, from the first stale tick to the last one
+    assert al.gaps == [Gap("altitude", 1.375 + 1 / 64, 2.0 - 1 / 64)]
+    assert [w for w in log.metadata.warnings if w.startswith("gap: altitude")] == [
+        "gap: altitude: 1 gap(s), 0.594 s without data in all: 0.594 s at t = 1.391 s"
+    ]
+
+
+def test_a_longer_limit_bridges_the_hole() -> None:
+    """With 1.0 s allowed, the 1.0 s sample is held through the hole (age at most 63/64 s)."""
+    log = _altitude_log()
+    al = align(log, np.arange(0, 193) / 64.0, roles=("altitude",), staleness={"altitude": 1.0})
+    assert al.gaps == [] and al.staleness == {"altitude": 1.0}
+    fr = al.frame
+    in_hole = (fr["t"] > 1.0) & (fr["t"] < 2.0)
+    assert (fr.loc[in_hole, "z"] == 2.0).all()
+    assert fr["altitude_age"].max() == 63 / 64
+    assert fr["altitude_age"].isna().sum() == 16  # the ticks before 0.25 s have no sample
+
+
+def test_stale_attitude_holds_its_last_value_and_is_reported() -> None:
+    t_imu = np.arange(0, 129) / 64.0  # 0 .. 2 s
+    t_att = np.concatenate([np.arange(0, 33), np.arange(96, 129)]) / 64.0  # hole 0.5-1.5 s
+    yaw = t_att  # a distinct attitude per sample: rotation of t rad about z
+    att = make_stream(t_att, q_w=np.cos(yaw / 2), q_x=0 * yaw, q_y=0 * yaw, q_z=np.sin(yaw / 2))
+    log = FlightLog({"imu": _imu(t_imu), "attitude": att})  # type: ignore[dict-item]
+    inputs, al = controller_inputs(log)
+    # limit max(0.25, 3/64) = 0.25 s: stale from tick 0.5 + 0.25 + 1/64 to 1.5 - 1/64
+    assert al.gaps == [Gap("attitude", 0.75 + 1 / 64, 1.5 - 1 / 64)]
+    hole = (inputs.t > 0.5) & (inputs.t < 1.5)
+    np.testing.assert_array_equal(inputs.q[hole], np.tile(att.iloc[32, 1:].to_numpy(), (63, 1)))
+    assert not np.isnan(inputs.q).any()
+    assert any(w.startswith("gap: attitude: 1 gap(s), 0.719 s") for w in log.metadata.warnings)
+
+
+def test_fixed_clock_replay_samples_the_imu_causally(tmp_path: Path) -> None:
+    """``replay(rate=32)``: ticks every 1/32 s from the first IMU sample; IMU held causally."""
+    t_imu = np.array([0, 3, 4, 10, 13, 16, 19, 22, 28, 31, 32]) / 128.0  # irregular, ~100 Hz
+    acc_z = 9.0 + np.arange(len(t_imu)) / 10.0  # 9.0, 9.1, ...: which sample a tick holds
+    log = FlightLog({"imu": _imu(t_imu, acc_z), "attitude": _level(t_imu)})  # type: ignore[dict-item]
+    path = CsvWriter().write(log, tmp_path / "irregular.csv")
+    res = replay(path, rate=32.0)
+    # ticks 0, 4, 8, ..., 32 /128 s; the latest sample at or before each, by hand:
+    #   0 -> 0 (t 0); 4 -> 2 (t 4, an exact tie counts); 8 -> 2 (t 4); 12 -> 3 (t 10);
+    #   16 -> 5 (t 16); 20 -> 6 (t 19); 24 -> 7 (t 22); 28 -> 8 (t 28); 32 -> 10 (t 32)
+    want_sample = [0, 2, 2, 3, 5, 6, 7, 8, 10]
+    np.testing.assert_array_equal(res.inputs.t, np.arange(0, 33, 4) / 128.0)
+    np.testing.assert_array_equal(res.trace.time, res.inputs.t)
+    np.testing.assert_array_equal(res.inputs.acc[:, 2], acc_z[want_sample])
+    np.testing.assert_allclose(res.trace["acc_norm"], acc_z[want_sample], rtol=1e-15)
+    assert res.trace.metadata["rate"] == 32.0
+    # without a rate the controller ticks on the IMU samples themselves
+    np.testing.assert_array_equal(replay(path).inputs.t, t_imu)
+
+
+def test_fixed_clock_never_sees_the_future() -> None:
+    """Every value used at a tick was measured at or before it, whatever the clock."""
+    rng = np.random.default_rng(3)
+    t_imu = np.cumsum(rng.uniform(0.002, 0.02, 400))
+    t_imu -= t_imu[0]
+    log = FlightLog({"imu": _imu(t_imu, 9.0 + t_imu), "attitude": _level(t_imu)})  # type: ignore[dict-item]
+    for rate in (25.0, 100.0, 333.0):
+        inputs, al = controller_inputs(log, rate=rate)
+        measured_at = inputs.acc[:, 2] - 9.0  # acc_z encodes its own sample time
+        assert (measured_at <= inputs.t + 1e-12).all()
+        assert (al.frame["imu_age"].dropna() >= 0).all()
+        assert np.allclose(np.diff(inputs.t), 1.0 / rate)
+
+
+@pytest.mark.parametrize("rate", [0.0, -5.0])
+def test_a_rate_must_be_positive(rate: float) -> None:
+    from flightlog.errors import MissingStreamError
+
+    with pytest.raises(MissingStreamError, match="rate must be > 0"):
+        controller_inputs(_altitude_log(), rate=rate)
+
+
+def test_stream_gaps_counts_holes_not_hiccups() -> None:
+    """Default limit max(0.1 s, 5 x median period): at 50 Hz a 60 ms hiccup is no gap."""
+    t = np.concatenate(
+        [np.arange(0, 51), [53], np.arange(54, 80), np.arange(130, 200), np.arange(210, 260)]
+    )  # in 1/50 s: a 60 ms hiccup after 1.0 s, a 1.02 s hole after 1.58 s, 0.22 s after 3.98 s
+    gaps = stream_gaps("imu", t / 50.0)
+    assert [(g.start, g.end) for g in gaps] == [(79 / 50, 130 / 50), (199 / 50, 210 / 50)]
+    assert [round(g.duration, 12) for g in gaps] == [1.02, 0.22]
+    assert str(gaps[0]) == "imu: 1.020 s without data at t = 1.580 s"
+    assert stream_gaps("imu", t / 50.0, limit=0.05) == [  # a tighter limit: the hiccup too
+        Gap("imu", 50 / 50, 53 / 50),
+        Gap("imu", 79 / 50, 130 / 50),
+        Gap("imu", 199 / 50, 210 / 50),
+    ]
+    assert stream_gaps("imu", np.array([0.0])) == []
+
+
+def test_summary_lists_the_largest_gaps_first() -> None:
+    gaps = [Gap("imu", 1.0, 1.2), Gap("altitude", 0.5, 0.75), Gap("imu", 3.0, 3.5)]
+    assert summarise_gaps(gaps) == [
+        "gap: imu: 2 gap(s), 0.700 s without data in all "
+        "(largest: 0.500 s at t = 3.000 s, 0.200 s at t = 1.000 s)",
+        "gap: altitude: 1 gap(s), 0.250 s without data in all: 0.250 s at t = 0.500 s",
+    ]
+
+
+def test_imu_holes_reach_the_log_warnings() -> None:
+    t = np.concatenate([np.arange(0, 65), np.arange(128, 193)]) / 64.0  # a 1 s hole at 1.0 s
+    log = FlightLog({"imu": _imu(t), "attitude": _level(t)})  # type: ignore[dict-item]
+    controller_inputs(log)
+    assert "gap: imu: 1 gap(s), 1.000 s without data in all: 1.000 s at t = 1.000 s" in (
+        log.metadata.warnings
+    )
