@@ -1,0 +1,292 @@
+"""One contract for every importer: every sample format and every real recording, the same checks.
+
+Each case is opened with :func:`flightlog.importers.open_log`, as users do, and must give
+
+* **time**: every stream's ``t`` finite and strictly increasing, the earliest sample at exactly 0;
+* **columns**: known roles only, ``t`` first, the role's canonical columns
+  (:data:`flightlog.types.STREAM_COLUMNS`), every column float64, IMU values finite,
+  attitude quaternions of unit norm, controller columns named as in the Trace;
+* **gravity**: on every *still* window (below) the mean specific force has
+  ``|a|`` within 3 % of 9.81 m/s^2, and, turned into the world by the log's own
+  attitude (sampled at or before each IMU sample), its world z component is within
+  3 % of +9.81 (ENU up: the accelerometer reads specific force, a vehicle at rest
+  pushes up);
+* **turning**: the attitude turns at the rate the gyro measures: over intervals between
+  attitude samples (at most 0.1 s apart, mean gyro above 0.5 rad/s) the body rate
+  ``rotvec(q_k^-1 q_k+1) / dt`` points along the mean gyro (median cosine >= 0.95)
+  and has its size (least-squares gain within 10 % of 1).  Level rest cannot show a
+  swapped quaternion order (identity read as xyzw is 180 deg about z, gravity
+  unchanged) or a gyro in deg/s; this does;
+* **metadata**: source, format, a topic-map entry for every stream, time source,
+  and the absolute start (``start_ns``) where the file records one.
+
+*Still* is decided from the log alone and not from the quantity under test:
+a 0.5 s window (consecutive from the first IMU sample, at least 5 samples) is
+still when ``|gyro|`` stays below 0.05 rad/s and every accelerometer axis's
+standard deviation is below 0.1 m/s^2.  A resting MEMS gyro reads its bias and
+noise (0.01 rad/s on the AR.Drone bag, 0.006 on ``sample.ulg``); a hand holding
+the vehicle, spinning rotors or flight exceed one of the two (the ansfl DJI
+logs, powered flight throughout, have no still window at all).  The detector is
+this file's own, stricter than the importers' self-test
+(:mod:`flightlog.importers.sanity`), so it does not inherit that code's mistakes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from controller import TRACE_COLUMNS
+from flightlog.importers import ImportOptions, open_log
+from flightlog.types import OPTIONAL_COLUMNS, ROLES, STREAM_COLUMNS, FlightLog
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLES = REPO / "sample_logs"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One file through the contract.
+
+    Attributes
+    ----------
+    path : ``sample:NAME`` (in ``sample_logs/``) or ``real:NAME`` (in ``../shared/real_logs``).
+    fmt : the importer name the metadata must carry (``mcap``, ``ros1bag``, ``ulog``, ...).
+    still_s : the still time [s] the detector must find at least (0: the log has none, say why).
+    start_utc : ISO prefix of the absolute start as the file documents it, None when the
+        file records none (then ``start_ns`` must be 0).
+    mapping : a map in ``sample_logs/maps`` to import with (``--mapping``).
+    imu_count : IMU samples as the format's own library counts them (``SOURCES.md``).
+    attitude_off : why the log's own attitude is known to disagree with its own
+        accelerometer when still; then only the sign of world z is checked, the rest holds.
+    """
+
+    path: str
+    fmt: str
+    still_s: float
+    start_utc: str | None = None
+    mapping: str | None = None
+    imu_count: int | None = None
+    attitude_off: str = ""
+
+
+# ---- the cases ------------------------------------------------------------------------------
+# To put another importer or file through the contract, add one Case to CASES: its path
+# ("sample:..." or "real:..."), the format name its importer writes into the metadata, and
+# what you know independently of flightlog (still time the log must contain, documented start,
+# the format library's IMU count).  Real recordings are read from ../shared/real_logs (or
+# $FLIGHTLOG_REAL_LOGS) and skipped, with the reason, only when that folder is absent.
+SAMPLE_FORMATS = {
+    ".mcap": "mcap",
+    ".bag": "ros1bag",
+    ".csv": "csv",
+    ".ros2": "ros2bag",
+    ".ros2-mcap": "ros2bag",
+}
+CASES = [
+    # simulated throws: held level on the ground for the first 0.5 s (the grab is at 0.5 s),
+    # written at the Unix epoch (start_ns = 0)
+    *[
+        Case(f"sample:{throw}{suffix}", fmt, still_s=0.5)
+        for throw in ("paper-test-1", "paper-test-2", "failed-low-release")
+        for suffix, fmt in SAMPLE_FORMATS.items()
+    ],
+    Case("sample:synthetic-throw.csv", "csv", still_s=5.0),
+    # AR.Drone bag (SOURCES.md section 1): recorded 2012-11-14 15:33:24 UTC, 4308 IMU messages;
+    # lies still upright, on its side and inverted for about 29 s in all
+    Case(
+        "real:ardrone_imu.bag",
+        "ros1bag",
+        still_s=20.0,
+        start_utc="2012-11-14T15:33:24",
+        imu_count=4308,
+        attitude_off="the drone's on-board orientation is 9-15 deg off its own accelerometer "
+        "on the still stretches at 0-6 s and 42-54 s (world z 9.30-9.49 m/s^2; "
+        "tests/flightlog/test_attitude.py measures the same); |a| holds",
+    ),
+    # PX4 ULogs (sections 2, 3): test.ulg logged 2023-10-31 07:42:40 (its on-board file name),
+    # rests after landing (7.5-9 s); sample.ulg has no GPS time, lies still from about 8 s
+    Case("real:test.ulg", "ulog", still_s=1.0, start_utc="2023-10-31T07:42:40", imu_count=1737),
+    Case("real:sample.ulg", "ulog", still_s=55.0, imu_count=17070),
+    # ansfl DJI Phantom (sections 4, 5): powered flight throughout, so no still window;
+    # path_7 has 2797 rows, one a repeated stamp that the map keeps once
+    Case("real:ansfl_vertical_path_1/IMU_1.csv", "csv", 0.0, mapping="ansfl.toml", imu_count=3901),
+    Case("real:ansfl_vertical_path_7/IMU_1.csv", "csv", 0.0, mapping="ansfl.toml", imu_count=2796),
+]
+
+G = 9.81
+GRAVITY_TOLERANCE = 0.03
+STILL_WINDOW = 0.5  # [s]
+STILL_MIN_SAMPLES = 5
+STILL_GYRO = 0.05  # [rad/s], largest |gyro| in a still window
+STILL_ACC_SD = 0.1  # [m/s^2], largest per-axis standard deviation in a still window
+
+
+def _resolve(case: Case, request: pytest.FixtureRequest) -> Path:
+    kind, _, name = case.path.partition(":")
+    if kind == "sample":
+        return SAMPLES / name
+    real: Path = request.getfixturevalue("real_logs")  # skips, saying why, when absent
+    return real / name
+
+
+@cache
+def _open(path: Path, mapping: str | None) -> FlightLog:
+    options = ImportOptions(progress=False, mapping=SAMPLES / "maps" / mapping if mapping else None)
+    return open_log(path, options)
+
+
+def _log(case: Case, request: pytest.FixtureRequest) -> tuple[Path, FlightLog]:
+    path = _resolve(case, request)
+    assert path.exists(), f"{path} is missing"
+    return path, _open(path, case.mapping)
+
+
+ids = [c.path.split(":", 1)[1] for c in CASES]
+each = pytest.mark.parametrize("case", CASES, ids=ids)
+
+
+@each
+def test_time_starts_at_zero_and_increases(case: Case, request: pytest.FixtureRequest) -> None:
+    _, log = _log(case, request)
+    assert log.streams and "imu" in log
+    starts = []
+    for role, df in log.streams.items():
+        t = df["t"].to_numpy()
+        assert len(t) > 0, role
+        assert np.isfinite(t).all(), role
+        steps = np.diff(t)
+        assert (steps > 0).all(), f"{role}: t not increasing at row {int(np.argmin(steps > 0)) + 1}"
+        starts.append(t[0])
+    assert min(starts) == 0.0
+    for event in log.events:
+        assert np.isfinite(event.t) and event.t >= -1e-9
+
+
+@each
+def test_canonical_columns_and_dtypes(case: Case, request: pytest.FixtureRequest) -> None:
+    _, log = _log(case, request)
+    for role, df in log.streams.items():
+        assert role in ROLES, role
+        cols = list(df.columns)
+        assert cols[0] == "t" and len(set(cols)) == len(cols), (role, cols)
+        missing = [c for c in STREAM_COLUMNS[role] if c not in cols]
+        assert not missing, f"{role}: missing {missing}"
+        wrong = {c: str(d) for c, d in df.dtypes.items() if d != np.float64}
+        assert not wrong, f"{role}: not float64: {wrong}"
+        if role in ("pilot",):
+            assert set(cols[1:]) & set(OPTIONAL_COLUMNS[role]), f"{role}: no reference column"
+        if role == "controller":
+            assert set(cols[1:]) <= set(TRACE_COLUMNS), set(cols[1:]) - set(TRACE_COLUMNS)
+    imu = log["imu"][list(STREAM_COLUMNS["imu"])].to_numpy()
+    assert np.isfinite(imu).all()
+    if case.imu_count is not None:
+        assert len(imu) == case.imu_count
+    if "attitude" in log:
+        q = log["attitude"][list(STREAM_COLUMNS["attitude"])].to_numpy()
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-6)
+
+
+def still_windows(t: np.ndarray, acc: np.ndarray, gyro: np.ndarray) -> list[np.ndarray]:
+    """Index arrays of the still windows (see the module docstring)."""
+    bins = np.floor((t - t[0]) / STILL_WINDOW).astype(np.int64)
+    edges = np.flatnonzero(np.diff(bins)) + 1
+    out = []
+    for idx in np.split(np.arange(len(t)), edges):
+        if len(idx) < STILL_MIN_SAMPLES:
+            continue
+        if np.linalg.norm(gyro[idx], axis=1).max() < STILL_GYRO and (
+            acc[idx].std(axis=0).max() < STILL_ACC_SD
+        ):
+            out.append(idx)
+    return out
+
+
+@each
+def test_gravity_on_still_segments(case: Case, request: pytest.FixtureRequest) -> None:
+    _, log = _log(case, request)
+    imu = log["imu"]
+    t = imu["t"].to_numpy()
+    acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy()
+    gyro = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy()
+    windows = still_windows(t, acc, gyro)
+    found = sum(t[w[-1]] - t[w[0]] + np.median(np.diff(t[w])) for w in windows)
+    assert found >= case.still_s, f"still for {found:.2f} s, expected >= {case.still_s} s"
+    if case.still_s == 0.0:
+        return
+    att = log["attitude"]
+    ta = att["t"].to_numpy()
+    qs = att[["q_x", "q_y", "q_z", "q_w"]].to_numpy()  # scipy is scalar last
+    bad_norm, bad_up = [], []
+    for w in windows:
+        mean = acc[w].mean(axis=0)
+        if abs(np.linalg.norm(mean) - G) > GRAVITY_TOLERANCE * G:
+            bad_norm.append((round(t[w[0]], 2), round(float(np.linalg.norm(mean)), 3)))
+        k = np.searchsorted(ta, t[w], side="right") - 1  # attitude at or before each sample
+        if (k < 0).any():
+            continue  # no attitude yet (test.ulg's starts 3.4 s in)
+        world_z = float(Rotation.from_quat(qs[k]).apply(acc[w])[:, 2].mean())
+        if case.attitude_off:
+            ok = world_z > 0.0  # the sign still tells a frame mistake (NED/FRD read as ENU/FLU)
+        else:
+            ok = abs(world_z - G) <= GRAVITY_TOLERANCE * G
+        if not ok:
+            bad_up.append((round(t[w[0]], 2), round(world_z, 3)))
+    assert not bad_norm, f"|a| [m/s^2] off 9.81 by more than 3 % at (t, |a|): {bad_norm}"
+    assert not bad_up, f"world z [m/s^2] off +9.81 at (t, world z): {bad_up}"
+
+
+TURN_MIN_RATE = 0.5  # [rad/s]
+TURN_MAX_DT = 0.1  # [s]
+TURN_MIN_INTERVALS = 5
+
+
+@each
+def test_attitude_turns_at_the_gyro_rate(case: Case, request: pytest.FixtureRequest) -> None:
+    _, log = _log(case, request)
+    if "attitude" not in log:
+        return
+    imu, att = log["imu"], log["attitude"]
+    t = imu["t"].to_numpy()
+    gyro = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy()
+    ta = att["t"].to_numpy()
+    r = Rotation.from_quat(att[["q_x", "q_y", "q_z", "q_w"]].to_numpy())
+    dt = np.diff(ta)
+    w_att = (r[:-1].inv() * r[1:]).as_rotvec() / dt[:, None]  # body rate, FLU
+    # the gyro's mean over each attitude interval, from its trapezoidal integral
+    integral = np.concatenate(
+        [np.zeros((1, 3)), np.cumsum(0.5 * (gyro[1:] + gyro[:-1]) * np.diff(t)[:, None], axis=0)]
+    )
+    at = np.stack([np.interp(ta, t, integral[:, i]) for i in range(3)], axis=1)
+    w_gyro = np.diff(at, axis=0) / dt[:, None]
+    use = (ta[:-1] >= t[0]) & (ta[1:] <= t[-1]) & (dt <= TURN_MAX_DT)
+    use &= np.linalg.norm(w_gyro, axis=1) > TURN_MIN_RATE
+    assert use.sum() >= TURN_MIN_INTERVALS, f"only {use.sum()} turning intervals"
+    a, g = w_att[use], w_gyro[use]
+    cos = np.sum(a * g, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(g, axis=1))
+    gain = float(np.sum(a * g) / np.sum(g * g))
+    assert np.median(cos) >= 0.95, f"attitude rate vs gyro: median cosine {np.median(cos):.3f}"
+    assert abs(gain - 1.0) <= 0.1, f"attitude rate / gyro: gain {gain:.3f}"
+
+
+@each
+def test_metadata_is_complete(case: Case, request: pytest.FixtureRequest) -> None:
+    path, log = _log(case, request)
+    meta = log.metadata
+    assert meta.source == str(path)
+    assert meta.format == case.fmt
+    for role in log.streams:
+        assert isinstance(meta.topic_map.get(role), str) and meta.topic_map[role], role
+    assert meta.time_source in ("log", "header")
+    assert isinstance(meta.start_ns, int) and meta.start_ns >= 0
+    if case.start_utc is None:
+        assert meta.start_ns == 0
+    else:
+        start = datetime.fromtimestamp(meta.start_ns / 1e9, tz=UTC).isoformat()
+        assert start.startswith(case.start_utc), start
