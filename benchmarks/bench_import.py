@@ -10,7 +10,14 @@ mcap storage) with flightlog's writers in a temporary directory, then read by
   reason :mod:`flightlog.importers._fixedblock` exists;
 * ``bare rosbags`` -- ``AnyReader.messages()`` + ``deserialize`` and nothing else
   (the baseline the issue quotes, about 100k msgs/s);
-* ``bare mcap`` -- mcap's reader + mcap-ros2-support decoder (``iter_decoded_messages``).
+* ``bare mcap`` -- mcap's reader + mcap-ros2-support decoder (``iter_decoded_messages``);
+* ``same output, ...`` -- the stock libraries doing what the importer does: mcap's
+  reader (or rosbags' ``AnyReader`` for the bags) + rosbags' CDR deserializer, the
+  same 10 fields per message (acceleration, rate, orientation) and the log time
+  into preallocated numpy arrays; checked once against the importer's arrays.
+
+Every reader of one file gets the same warm-up and repeats (:mod:`_harness`,
+median with min and max, repeats interleaved).
 
 Memory: a ~1 GB and a ~0.25 GB IMU log (MCAP, uncompressed chunks, and a
 ROS 2 sqlite3 bag) are generated once into ``--big-dir`` and each imported in a
@@ -28,14 +35,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
+import _harness as H
 import numpy as np
 
 from flightlog.importers import ImportOptions, get_importer, open_log
@@ -66,16 +72,6 @@ def imu_log(n: int, seed: int = 0) -> FlightLog:
     return FlightLog({"imu": imu}, LogMetadata(start_ns=START_NS))
 
 
-def best(fn: Callable[[], int], repeat: int) -> tuple[float, int]:
-    """Median wall time [s] over ``repeat`` runs and the count the function returned."""
-    times, count = [], 0
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        count = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), count
-
-
 def bare_rosbags(bag: Path) -> int:
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -97,6 +93,59 @@ def bare_mcap(path: Path) -> int:
         for _ in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             n += 1
     return n
+
+
+IMU_TYPE = "sensor_msgs/msg/Imu"
+FIELDS = 10  # acc x/y/z, gyro x/y/z, orientation w/x/y/z: what the importer keeps of an Imu
+
+
+def _fill(out: np.ndarray, i: int, m: object) -> None:
+    a, w, o = m.linear_acceleration, m.angular_velocity, m.orientation  # type: ignore[attr-defined]
+    out[i] = (a.x, a.y, a.z, w.x, w.y, w.z, o.w, o.x, o.y, o.z)
+
+
+def same_output_mcap(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """mcap's reader + rosbags' CDR deserializer: log time [ns] and the 10 fields per message."""
+    from mcap.reader import make_reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with path.open("rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        n = summary.statistics.message_count
+        t, out, i = np.empty(n, dtype=np.int64), np.empty((n, FIELDS)), 0
+        for _, _, message in reader.iter_messages(topics=["/imu"]):
+            _fill(out, i, store.deserialize_cdr(message.data, IMU_TYPE))
+            t[i] = message.log_time
+            i += 1
+    return t[:i], out[:i]
+
+
+def same_output_rosbags(bag: Path) -> tuple[np.ndarray, np.ndarray]:
+    """rosbags' reader + deserializer: log time [ns] and the 10 fields per message."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as r:
+        cons = [c for c in r.connections if c.topic == "/imu"]
+        n = sum(c.msgcount for c in cons)
+        t, out, i = np.empty(n, dtype=np.int64), np.empty((n, FIELDS)), 0
+        for conn, stamp, raw in r.messages(connections=cons):
+            _fill(out, i, r.deserialize(raw, conn.msgtype))
+            t[i] = stamp
+            i += 1
+    return t[:i], out[:i]
+
+
+def check_same_output(path: Path, reader: object) -> None:
+    """The stock-library row yields what the importer yields (acc, gyro, relative time)."""
+    t_ns, fields = reader(path)  # type: ignore[operator]
+    imu = get_importer("mcap" if path.suffix == ".mcap" else "ros2bag").read(path, OPTS)["imu"]
+    cols = ["acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
+    np.testing.assert_array_equal(fields[:, :6], imu[cols].to_numpy())
+    np.testing.assert_allclose((t_ns - t_ns[0]) * 1e-9, imu["t"].to_numpy(), rtol=0, atol=1e-9)
 
 
 def ours(path: Path, full: bool = True) -> int:
@@ -123,8 +172,9 @@ def generic_decode(path: Path) -> int:
         mcap_mod.raw_handler, bag_mod.raw_handler = orig, orig
 
 
-def speed(n: int, repeat: int) -> list[tuple[str, str, float, int]]:
-    rows = []
+def speed(n: int, repeat: int, warmup: int) -> list[tuple[str, list[H.Timing]]]:
+    """Per file, every reader of it timed with the same warm-up and repeats."""
+    out = []
     with tempfile.TemporaryDirectory(prefix="bench_import.") as tmp:
         d = Path(tmp)
         log = imu_log(n)
@@ -133,22 +183,30 @@ def speed(n: int, repeat: int) -> list[tuple[str, str, float, int]]:
             "ROS 2 sqlite3": Ros2BagWriter("sqlite3").write(log, d / "imu_sqlite3"),
             "ROS 2 mcap storage": Ros2BagWriter("mcap").write(log, d / "imu_ros2mcap"),
         }
-        ours(files["MCAP (zstd)"])  # warm-up: imports, typestores, numba in the self-test
         for label, path in files.items():
-            cases = [
-                ("flightlog open_log", lambda p=path: ours(p)),
-                ("flightlog importer only", lambda p=path: ours(p, full=False)),
-                ("flightlog, generic decode", lambda p=path: generic_decode(p)),
-            ]
             if label == "MCAP (zstd)":
-                cases.append(("bare mcap + mcap_ros2", lambda p=path: bare_mcap(p)))
+                stock = same_output_mcap
+                bare = H.Contender("bare mcap + mcap_ros2", lambda p=path: bare_mcap(p))
+                same = "same output: mcap + rosbags"
             else:
-                cases.append(("bare rosbags AnyReader", lambda p=path: bare_rosbags(p)))
-            for what, fn in cases:
-                sec, count = best(fn, repeat)
-                assert count == n, (label, what, count)
-                rows.append((label, what, sec, count))
-    return rows
+                stock = same_output_rosbags
+                bare = H.Contender("bare rosbags AnyReader", lambda p=path: bare_rosbags(p))
+                same = "same output: rosbags"
+            check_same_output(path, stock)
+            contenders = [
+                H.Contender("flightlog open_log", lambda p=path: ours(p)),
+                H.Contender("flightlog importer only", lambda p=path: ours(p, full=False)),
+                H.Contender("flightlog, generic decode", lambda p=path: generic_decode(p)),
+                bare,
+                H.Contender(same, lambda p=path, f=stock: f(p)),
+            ]
+            for c in contenders:  # every reader reads every message
+                got = c.fn()
+                count = len(got[0]) if isinstance(got, tuple) else got
+                assert count == n, (label, c.name, count)
+            contenders = [H.Contender(c.name, c.fn, n, "msgs") for c in contenders]
+            out.append((label, H.compare(contenders, repeat=repeat, warmup=warmup)))
+    return out
 
 
 # ---- memory, in subprocesses -------------------------------------------------------------
@@ -244,6 +302,7 @@ def main() -> None:
     )
     ap.add_argument("--messages", type=int, default=200_000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--big-gb", type=float, default=1.0)
     ap.add_argument("--big-dir", type=Path, default=Path("/tmp/flightlog_bench"))
     ap.add_argument("--skip-big", action="store_true")
@@ -252,10 +311,19 @@ def main() -> None:
     if args.measure is not None:
         print(json.dumps(measure(args.measure)))
         return
-    print(f"IMU import speed, {args.messages} messages, median of {args.repeat} runs")
-    print(f"{'file':<20} {'reader':<28} {'s':>7} {'msgs/s':>10}")
-    for label, what, sec, count in speed(args.messages, args.repeat):
-        print(f"{label:<20} {what:<28} {sec:7.3f} {count / sec:10,.0f}")
+    with H.session("IMU import speed and memory (bench_import.py)"):
+        run(args)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Print the speed tables, then (unless ``--skip-big``) the memory table."""
+    print(
+        f"IMU import speed, {args.messages:,} messages per file, median of {args.repeat} "
+        f"runs after {args.warmup} warm-up, readers interleaved"
+    )
+    rows = speed(args.messages, args.repeat, args.warmup)
+    for label, timings in rows:
+        H.print_comparison(timings, title=f"\n{label}")
     if args.skip_big:
         return
     print("\nPeak memory, importer alone, one fresh process per file (MB)")

@@ -21,19 +21,28 @@ Two measurements:
   ``flightlog replay LOG --report DIR --rerun FILE.rrd``, wall time including
   interpreter start, imports and loading the compiled-code cache.
 
+Every stage and the command are timed by :mod:`_harness`: one warm-up, then the
+median of ``--repeat`` runs with min and max (each run writes fresh outputs;
+removing the previous ones is not timed).  The recording is timed in a forked
+child first (``views``), then in this process (``rerun``): once rerun has run
+here, :func:`~flightlog.report.views.write_views` would take its thread path.
+
 Targets (issue 5): under 10 s in all, the controller stage under 1 s.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
+import itertools
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+
+import _harness as H
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -72,8 +81,30 @@ def make_log(directory: Path, minutes: float, rate: float) -> tuple[Path, str]:
     return path, note + f" ({path.stat().st_size / 1e6:.1f} MB)"
 
 
-def stages(path: Path, out: Path) -> tuple[dict[str, float], int, int]:
-    """Time each stage in this process; returns the times [s], ticks and figures drawn."""
+def fresh(out: Path, stem: str, suffix: str = "") -> tuple[Callable[[], Path], Callable[[], None]]:
+    """``(next_path, setup)``: a new output path per call; ``setup`` removes the earlier ones."""
+    counter = itertools.count()
+    made: list[Path] = []
+
+    def next_path() -> Path:
+        made.append(out / f"{stem}-{next(counter)}{suffix}")
+        return made[-1]
+
+    def setup() -> None:
+        for p in made:
+            if p.is_dir():
+                shutil.rmtree(p)
+            else:
+                p.unlink(missing_ok=True)
+        made.clear()
+
+    return next_path, setup
+
+
+def stages(
+    path: Path, out: Path, repeat: int, warmup: int
+) -> tuple[dict[str, H.Timing], int, int, float]:
+    """Time each stage in this process; the times, ticks, figures drawn and .rrd size [MB]."""
     from controller import ControllerInputs, DeploymentController
     from flightlog.align import controller_inputs
     from flightlog.importers import ImportOptions, open_log
@@ -83,103 +114,133 @@ def stages(path: Path, out: Path) -> tuple[dict[str, float], int, int]:
     from flightlog.report.sources import replay_run
     from flightlog.report.views import write_views
 
-    times: dict[str, float] = {}
-    t0 = time.perf_counter()
+    def timed(
+        name: str, fn: Callable[[], object], setup: Callable[[], None] | None = None
+    ) -> H.Timing:
+        return H.measure(fn, name=name, repeat=repeat, warmup=warmup, setup=setup)
+
+    times: dict[str, H.Timing] = {}
+    times["import"] = timed("import", lambda: open_log(path, ImportOptions(progress=False)))
     log = open_log(path, ImportOptions(progress=False))
-    times["import"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    times["align"] = timed("align", lambda: controller_inputs(log))
     inputs, alignment = controller_inputs(log)
-    times["align"] = time.perf_counter() - t0
     warm = ControllerInputs.from_arrays(
         [0.0, 0.001], [[0, 0, 9.81]] * 2, [[0, 0, 0]] * 2, [[1, 0, 0, 0]] * 2
     )
-    DeploymentController().run(warm)  # load the compiled code before timing
-    t0 = time.perf_counter()
+    DeploymentController().run(warm)  # compile (or load the cache) before timing
+    times["controller"] = timed("controller", lambda: DeploymentController().run(inputs))
     trace = DeploymentController().run(inputs)
-    times["controller"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
     trace.metadata.update({"source": str(path), "format": log.metadata.format, "mode": "open-loop"})
-    trace.metadata["source_sha256"] = file_digest(path)
-    result = ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
-    times["hash"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    report = write_report([replay_run(result)], out / "report", force=True)
-    times["figures"] = time.perf_counter() - t0
-    t0 = time.perf_counter()  # before rerun runs here: the command forks for it too
-    write_views(replay_run(result), out / "report-2", out / "run-2.rrd", force=True)
-    times["overlapped"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
+
+    def digest() -> ReplayResult:
+        trace.metadata["source_sha256"] = file_digest(path)
+        return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
+
+    times["hash"] = timed("hash", digest)
+    run = replay_run(digest())
+    report_dir, clear_reports = fresh(out, "report")
+    times["figures"] = timed("figures", lambda: write_report([run], report_dir()), clear_reports)
+    clear_reports()
+    report = write_report([run], out / "report")
+    views_dir, clear_views = fresh(out, "views")
+    rrd_path, clear_rrds = fresh(out, "views", ".rrd")
+
+    def both_views() -> None:
+        write_views(run, views_dir(), rrd_path())
+
+    def clear_both() -> None:
+        clear_views()
+        clear_rrds()
+
+    # before rerun runs in this process: the command forks for the recording too
+    times["overlapped"] = timed("overlapped", both_views, clear_both)
+    clear_both()
+    rerun_file, clear_rerun = fresh(out, "rerun", ".rrd")
+    times["rerun"] = timed("rerun", lambda: export_rerun(trace, rerun_file()), clear_rerun)
+    clear_rerun()
     export_rerun(trace, out / "run.rrd")
-    times["rerun"] = time.perf_counter() - t0
     drawn = sum(1 for f in report.figures if f.skipped is None)
-    return times, len(trace), drawn
+    return times, len(trace), drawn, (out / "run.rrd").stat().st_size / 1e6
 
 
-def command(path: Path, out: Path) -> float:
-    """Wall time [s] of ``flightlog replay LOG --report DIR --rerun FILE`` in a fresh process."""
+def command(path: Path, out: Path, repeat: int, warmup: int) -> H.Timing:
+    """``flightlog replay LOG --report DIR --rerun FILE`` in a fresh process, wall time [s]."""
     exe = Path(sys.executable).with_name("flightlog")
-    cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", "cli.main"]
-    cmd += ["replay", str(path), "--report", str(out / "cli-report"), "--force"]
-    cmd += ["--rerun", str(out / "cli.rrd")]
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=REPO)
-    return time.perf_counter() - t0
+    base = [str(exe)] if exe.is_file() else [sys.executable, "-m", "cli.main"]
+    report_dir, clear_reports = fresh(out, "cli")
+    rrd_file, clear_rrds = fresh(out, "cli", ".rrd")
+
+    def once() -> None:
+        cmd = [*base, "replay", str(path), "--report", str(report_dir()), "--rerun"]
+        subprocess.run([*cmd, str(rrd_file())], check=True, stdout=subprocess.DEVNULL, cwd=REPO)
+
+    def setup() -> None:
+        clear_reports()
+        clear_rrds()
+
+    return H.measure(once, name="command", repeat=repeat, warmup=warmup, setup=setup)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--rate", type=float, default=1000.0, help="IMU rate [Hz]")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--keep", type=Path, help="keep the log, report and .rrd in this directory")
     args = ap.parse_args()
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="flightlog-bench-"))
     work.mkdir(parents=True, exist_ok=True)
     try:
-        t0 = time.perf_counter()
-        path, note = make_log(work, args.minutes, args.rate)
-        print(
-            f"input: {args.minutes:g} min at {args.rate:g} Hz, {note}; "
-            f"made in {time.perf_counter() - t0:.1f} s (not timed below)"
-        )
-        times, ticks, drawn = stages(path, work)
-        wall = command(path, work)
-        rrd = (work / "run.rrd").stat().st_size / 1e6
-        overlapped = times.pop("overlapped")
-        total = sum(times.values())
-        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-        print(f"machine: {os.cpu_count()} cores, 1-min load average {load:.2f} after the runs")
-        print()
-        print(f"{'stage':<12}{'time [s]':>10}   notes")
-        print("-" * 64)
-        notes = {
-            "import": f"open_log, {path.suffix[1:]}",
-            "align": "onto the controller clock (ticks on IMU samples)",
-            "controller": f"{ticks} ticks, {ticks / times['controller'] / 1e6:.1f} M ticks/s "
-            f"(target < {TARGET_CONTROLLER:g} s)",
-            "hash": "SHA-256 of the input, logged-output comparison",
-            "figures": f"{drawn} figures x PNG+SVG, index.html",
-            "rerun": f"columnar send_columns, {rrd:.0f} MB .rrd",
-        }
-        for name, secs in times.items():
-            print(f"{name:<12}{secs:>10.2f}   {notes[name]}")
-        print("-" * 64)
-        print(f"{'stages':<12}{total:>10.2f}   in-process sum")
-        print(
-            f"{'views':<12}{overlapped:>10.2f}   figures and rerun together, as the command "
-            f"writes them (sequential: {times['figures'] + times['rerun']:.2f})"
-        )
-        print(
-            f"{'command':<12}{wall:>10.2f}   fresh 'flightlog replay ... --report --rerun' "
-            f"(target < {TARGET_TOTAL:g} s)"
-        )
-        ok = wall < TARGET_TOTAL and times["controller"] < TARGET_CONTROLLER
-        print(f"\ntargets {'met' if ok else 'NOT met'}")
-        if args.keep:
-            print(f"kept in {work}")
+        with H.session("end-to-end replay with --report and --rerun (bench_replay.py)"):
+            report(work, args)
     finally:
         if not args.keep:
             shutil.rmtree(work, ignore_errors=True)
+
+
+def report(work: Path, args: argparse.Namespace) -> None:
+    """Make the log, time the stages and the command, print the table."""
+    t0 = time.perf_counter()
+    path, note = make_log(work, args.minutes, args.rate)
+    print(
+        f"input: {args.minutes:g} min at {args.rate:g} Hz, {note}; "
+        f"made in {time.perf_counter() - t0:.1f} s (not timed below)"
+    )
+    times, ticks, drawn, rrd = stages(path, work, args.repeat, args.warmup)
+    wall = command(path, work, args.repeat, args.warmup)
+    overlapped = times.pop("overlapped")
+    total = sum(t.median for t in times.values())
+    print(f"\nmedian of {args.repeat} runs after {args.warmup} warm-up, [min - max] beside it")
+    print(f"{'stage':<12}{'median s':>10}{'min-max s':>15}   notes")
+    print("-" * 78)
+    notes = {
+        "import": f"open_log, {path.suffix[1:]}",
+        "align": "onto the controller clock (ticks on IMU samples)",
+        "controller": f"{ticks} ticks, {ticks / times['controller'].median / 1e6:.1f} M ticks/s "
+        f"(target < {TARGET_CONTROLLER:g} s)",
+        "hash": "SHA-256 of the input, logged-output comparison",
+        "figures": f"{drawn} figures x PNG+SVG, index.html",
+        "rerun": f"columnar send_columns, {rrd:.0f} MB .rrd",
+    }
+
+    def row(name: str, t: H.Timing, note: str) -> None:
+        print(f"{name:<12}{t.median:>10.2f}{f'{t.min:.2f}-{t.max:.2f}':>15}   {note}")
+
+    for name, t in times.items():
+        row(name, t, notes[name])
+    print("-" * 78)
+    print(f"{'stages':<12}{total:>10.2f}{'':>15}   in-process sum of medians")
+    sequential = times["figures"].median + times["rerun"].median
+    row("views", overlapped, f"figures and rerun together, as the command writes them "
+        f"(sequential: {sequential:.2f})")  # fmt: skip
+    row("command", wall, f"fresh 'flightlog replay ... --report --rerun' "
+        f"(target < {TARGET_TOTAL:g} s)")  # fmt: skip
+    ok = wall.median < TARGET_TOTAL and times["controller"].median < TARGET_CONTROLLER
+    print(f"\ntargets {'met' if ok else 'NOT met'} (medians)")
+    if args.keep:
+        print(f"kept in {work}")
 
 
 if __name__ == "__main__":
