@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from typing import Any
 
 import _harness as H
 import numpy as np
@@ -63,10 +64,13 @@ def main() -> None:
 
     with H.session("controller throughput (bench_controller.py)"):
         cold, warm = compile_times(args.compile_repeat)
+        made: list[Any] = []
         gen = H.measure(
-            lambda: synthetic_session(args.hours * 3600.0, rate=1000.0), repeat=1, warmup=0
-        )
-        df = synthetic_session(args.hours * 3600.0, rate=1000.0)
+            lambda: made.append(synthetic_session(args.hours * 3600.0, rate=1000.0)),
+            repeat=1,
+            warmup=0,
+        )  # not a figure of the controller: a note on the input
+        df = made.pop()
         inputs = ControllerInputs.from_arrays(
             df["t"].to_numpy(),
             df[["acc_x", "acc_y", "acc_z"]].to_numpy(),
