@@ -58,7 +58,10 @@ class ReplayResult:
 def compare_logged(trace: Trace, log: FlightLog) -> dict[str, float]:
     """Largest |computed - logged| per signal the log has its own record of.
 
-    The logged controller stream is sampled onto the Trace's ticks causally.
+    The logged controller stream is sampled onto the Trace's ticks causally.  Only a
+    column named as a Trace signal is compared (same name, same quantity and unit):
+    logged motor commands ``u_i`` (:data:`~flightlog.types.MOTOR_COMMANDS`, normalised)
+    are not the Trace's ``f_i`` [N] or ``omega_i`` [rad/s] and are left out.
     """
     if "controller" not in log:
         return {}

@@ -20,14 +20,23 @@ STREAM_COLUMNS: dict[str, tuple[str, ...]] = {
     "attitude": ("q_w", "q_x", "q_y", "q_z"),
     "altitude": ("z",),  # optional "z_dot"
     "pilot": (),  # any of q_usr_w..q_usr_z, z_usr
-    "controller": (),  # logged controller outputs, Trace column names
+    "controller": (),  # logged controller outputs: Trace column names, or MOTOR_COMMANDS
     "truth": (),  # simulated true state: x, y, z, vx, vy, vz, q_*, w_*
 }
 """Required columns per role (after ``t``); a stream may carry more."""
 
+MOTOR_COMMANDS: tuple[str, ...] = tuple(f"u_{i}" for i in range(1, 13))
+"""Normalised motor commands ``u_i`` in [0, 1] (0 = idle pulse, 1 = full; NaN = output off).
+
+What a flight controller logs of its motor outputs (ArduPilot ``RCOU``, MAVLink
+``SERVO_OUTPUT_RAW``): the FL-AIR command convention of the paper's gains.  They are
+not the Trace's ``f_i`` [N] or ``omega_i`` [rad/s], and nothing compares them with those.
+"""
+
 OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
     "altitude": ("z_dot",),
     "pilot": ("q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z", "z_usr"),
+    "controller": MOTOR_COMMANDS,  # besides any Trace column
 }
 
 ROLES = tuple(STREAM_COLUMNS)
@@ -39,7 +48,10 @@ class LogEvent:
 
     Attributes
     ----------
-    t : time [s], on the log's clock (seconds from its first sample, like the streams).
+    t : time [s], on the log's clock (seconds from its first sample, like the streams);
+        negative for what the log records before its first sample (a firmware banner,
+        the mode the vehicle was in when logging started): ``t = 0`` stays the first
+        sample of the streams, which replay and every figure start from.
     kind : ``"mode"`` (a flight-mode change) or ``"message"`` (a logged text line).
     text : the mode's name (``"THROW"``) or the message's text.
     code : the mode's number (ArduCopter ``18`` = THROW) or the message's severity, if known.
@@ -127,7 +139,11 @@ class FlightLog:
             self.metadata.warnings.append(message)
 
     def rebase_time(self) -> None:
-        """Shift every stream so the earliest sample is ``t = 0`` (keeps ``start_ns`` true)."""
+        """Shift every stream so the earliest sample is ``t = 0`` (keeps ``start_ns`` true).
+
+        Events move with the streams; one logged before the first sample keeps its
+        negative time (:class:`LogEvent`).
+        """
         starts = [float(df["t"].iloc[0]) for df in self.streams.values() if len(df)]
         if not starts:
             return

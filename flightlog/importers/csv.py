@@ -2,7 +2,8 @@
 
 Required: ``t, acc_x, acc_y, acc_z, gyro_x, gyro_y, gyro_z``; optional:
 ``q_w, q_x, q_y, q_z, z, z_dot, q_usr_w, q_usr_x, q_usr_y, q_usr_z, z_usr``
-and any Trace column (kept as the ``controller`` stream).  Units are SI; rows
+and any Trace column or normalised motor command ``u_1..u_12`` (kept as the
+``controller`` stream, :data:`~flightlog.types.MOTOR_COMMANDS`).  Units are SI; rows
 whose required values are NaN are dropped with a warning; duplicate or
 decreasing timestamps are an error naming the row.
 """
@@ -17,7 +18,7 @@ import pandas as pd
 from controller.layout import TRACE_COLUMNS
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
-from flightlog.types import STREAM_COLUMNS, FlightLog, LogMetadata
+from flightlog.types import OPTIONAL_COLUMNS, STREAM_COLUMNS, FlightLog, LogMetadata
 
 REQUIRED = ("t", *STREAM_COLUMNS["imu"])
 GROUPS = {
@@ -74,7 +75,8 @@ def frame_to_log(path: Path, df: pd.DataFrame, fmt: str = "csv") -> FlightLog:
         if len(sub):
             log.streams[role] = sub.reset_index(drop=True)
             log.metadata.topic_map[role] = f"columns {', '.join(present)}"
-    trace_cols = [c for c in df.columns if c in TRACE_COLUMNS and c not in df.columns[:0]]
+    logged = {*TRACE_COLUMNS, *OPTIONAL_COLUMNS["controller"]}
+    trace_cols = [c for c in df.columns if c in logged and c not in df.columns[:0]]
     ctl = [c for c in trace_cols if c not in REQUIRED and all(c not in g for g in GROUPS.values())]
     ctl = [c for c in ctl if c not in ("z", "z_dot")]
     if ctl:

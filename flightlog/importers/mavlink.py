@@ -23,7 +23,8 @@ vehicle (the system and component whose HEARTBEAT is an autopilot's).
 
 Time: ``--time-source log`` (default) is the tlog's receive time, the clock
 pymavlink gives; ``header`` is the vehicle's own clock (``time_boot_ms``/
-``time_usec``) put on the receive clock by the median offset per boot.  When
+``time_usec``) put on the receive clock by one median offset per boot, the same
+for every stream, so the streams keep the vehicle's own spacing.  When
 the receive times misrepresent the vehicle's clock (bursts, or a log recorded
 at another speed) a warning says so.  ``BAD_DATA`` packets are counted and
 reported; a record whose receive time is more than a day from the log's median
@@ -228,11 +229,15 @@ class TlogImporter:
             ctl = _controller(mine["SERVO_OUTPUT_RAW"], params, texts, vehicle)
             if ctl is not None:
                 picked["controller"] = ctl
-        t0 = self._assemble(log, picked, options.time_source)
+        t0, place = self._assemble(log, picked, options.time_source)
         events = ms.mode_events(mine.get("HEARTBEAT", ms.Rows()))
         events += ms.text_events(mine.get("STATUSTEXT", ms.Rows()))
         events.sort(key=lambda e: e[0])
-        log.events = [LogEvent((tu - t0) * 1e-6, e.kind, e.text, e.code) for tu, e in events]
+        at = place(np.array([tu for tu, _ in events], dtype=np.int64))
+        log.events = [
+            LogEvent((int(tu) - t0) * 1e-6, e.kind, e.text, e.code)
+            for tu, (_, e) in zip(at, events, strict=True)
+        ]
         bad = found.counts.get("BAD_DATA", 0)
         if bad:
             log.warn(
@@ -300,22 +305,31 @@ class TlogImporter:
         return out
 
     @staticmethod
-    def _assemble(log: FlightLog, picked: dict[str, _Stream], time_source: str) -> int:
-        """Streams on one time base; returns t = 0 [us since the epoch]."""
+    def _assemble(
+        log: FlightLog, picked: dict[str, _Stream], time_source: str
+    ) -> tuple[int, Callable[[I64], I64]]:
+        """Streams on one time base; returns t = 0 [us since the epoch] and the event clock.
+
+        The event clock takes a receive time [us] to the streams' time base: itself on
+        the receive clock; with ``header``, interpolated between the records that carry
+        the vehicle's clock (HEARTBEAT and STATUSTEXT have none of their own).
+        """
         md = log.metadata
         times: dict[str, I64] = {}
+        clocks: dict[str, tuple[I64, I64]] = {}
         for role, s in picked.items():
             log_us = np.asarray(s.rows.log_us, dtype=np.int64)
             boot = ms.boot_us(s.rows)
+            times[role] = log_us
             if time_source == "header" and boot is None:
                 log.warn(f"{role}: {s.source} has no time field of its own; receive time used")
-            use_boot = time_source == "header" and boot is not None
-            times[role] = (
-                ms.on_receive_clock(boot, log_us) if use_boot and boot is not None else log_us
-            )
+            elif time_source == "header" and boot is not None:
+                clocks[role] = (boot, log_us)
             note = ms.clock_note(boot, log_us) if time_source == "log" and role == "imu" else ""
             if note:
                 log.warn(f"imu: {s.source} {note}")
+        placed = ms.on_receive_clock(clocks)
+        times.update(placed)
         if not times:
             raise MissingStreamError(
                 md.source, "imu", "the vehicle sent no IMU, attitude or altitude message"
@@ -326,14 +340,15 @@ class TlogImporter:
             md.topic_map[role] = s.source
             md.conversions.append(s.conversion)
         clock = (
-            "the vehicle's time_boot_ms/time_usec on the receive clock (median offset per boot)"
+            "the vehicle's time_boot_ms/time_usec on the receive clock "
+            "(one median offset per boot for every stream)"
             if time_source == "header"
             else "the tlog's receive time"
         )
         md.conversions.insert(0, f"t = {clock}, s from the first sample")
         md.start_ns = t0 * 1000
         md.extra["start_time_source"] = "tlog receive time (the ground station's clock)"
-        return t0
+        return t0, ms.receive_to_placed(clocks, placed)
 
 
 IMPORTER = TlogImporter()

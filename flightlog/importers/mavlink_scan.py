@@ -14,6 +14,7 @@ import contextlib
 import io
 import struct
 from collections import Counter
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,8 @@ from flightlog.types import LogEvent
 
 I64 = npt.NDArray[np.int64]
 MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_INVALID, MAV_TYPE_GCS = 3, 8, 6
+REBOOT_US = 1_000_000
+"""The vehicle's clock falling back by more than this [us] is a reboot."""
 STATUSTEXT_CHUNK = 50
 """Characters in one STATUSTEXT; a MAVLink 2 text split into chunks ends with a shorter one."""
 
@@ -146,14 +149,59 @@ def boot_us(r: Rows) -> I64 | None:
     return None
 
 
-def on_receive_clock(boot: I64, log_us: I64) -> I64:
-    """The vehicle's clock [us] put on the receive clock: median offset per boot."""
-    segment = np.cumsum(np.r_[False, np.diff(boot) < -1_000_000])  # a reboot restarts it
-    out = np.empty_like(boot)
-    for s in np.unique(segment):
-        sel = segment == s
-        out[sel] = boot[sel] + int(np.median(log_us[sel] - boot[sel]))
-    return out
+def on_receive_clock(streams: Mapping[str, tuple[I64, I64]]) -> dict[str, I64]:
+    """Each stream's vehicle clock [us] put on the receive clock, one offset per boot for all.
+
+    ``streams`` maps a name to (vehicle clock [us], receive time [us]) of its records.
+    A reboot (the vehicle's clock falling back by more than :data:`REBOOT_US` between
+    records received one after the other, whichever stream they belong to) starts a
+    new offset: the median of receive - vehicle time over every record of that boot.
+    One offset for every stream keeps them on the vehicle's clock together: one per
+    stream would shift each by where its own median falls when the receive clock runs
+    at another speed (``cuav_flight.tlog``, 4.63x: RAW_IMU and ATTITUDE 2.35 s apart).
+    """
+    if not streams:
+        return {}
+    boot = np.concatenate([b for b, _ in streams.values()])
+    recv = np.concatenate([r for _, r in streams.values()])
+    order = np.argsort(recv, kind="stable")
+    boot, recv = boot[order], recv[order]
+    starts = np.flatnonzero(np.diff(boot) < -REBOOT_US) + 1  # first record of each new boot
+    edges = recv[starts]
+    segment = np.searchsorted(edges, recv, side="right")
+    offsets = [int(np.median((recv - boot)[segment == s])) for s in range(len(edges) + 1)]
+    off = np.asarray(offsets, dtype=np.int64)
+    return {
+        name: b + off[np.searchsorted(edges, r, side="right")] for name, (b, r) in streams.items()
+    }
+
+
+def receive_to_placed(
+    streams: Mapping[str, tuple[I64, I64]], placed: Mapping[str, I64]
+) -> Callable[[I64], I64]:
+    """Receive time [us] -> the vehicle's clock as placed by :func:`on_receive_clock`.
+
+    Linear between the records that have both, so a message without a clock of its
+    own lands between the vehicle's records around it; before the first and after the
+    last such record, the receive clock's own steps (identity when there are none).
+    """
+    if not placed:
+        return lambda recv: recv
+    recv = np.concatenate([streams[name][1] for name in placed])
+    on = np.concatenate([placed[name] for name in placed])
+    order = np.argsort(recv, kind="stable")
+    xp, first = np.unique(recv[order], return_index=True)
+    fp = on[order][first].astype(np.float64)
+
+    def place(times: I64) -> I64:
+        x = times.astype(np.float64)
+        y = np.interp(x, xp, fp)
+        y = np.where(x < xp[0], fp[0] + (x - xp[0]), y)
+        y = np.where(x > xp[-1], fp[-1] + (x - xp[-1]), y)
+        out: I64 = np.rint(y).astype(np.int64)
+        return out
+
+    return place
 
 
 def clock_note(boot: I64 | None, log_us: I64) -> str:

@@ -4,10 +4,11 @@ Each row is an IMU sample; the other streams contribute their latest value at
 or before that row's time (causal, ``merge_asof`` backward), NaN before their
 first sample.  Columns: ``t, acc_*, gyro_*`` then whichever of ``q_*``, ``z``,
 ``z_dot``, ``q_usr_*``, ``z_usr`` the log has, then the ``controller`` stream's
-columns (those whose names would collide with the canonical ones are left out,
-with a warning).  The table has no place for the absolute start time or for a
-``truth`` stream; both are left out with a warning.  Floats are written in
-their shortest round-trip form, so IMU values read back bit for bit.
+columns (Trace columns, motor commands ``u_i``; those whose names would collide
+with the canonical ones are left out, with a warning).  The table has no place
+for the absolute start time or for a ``truth`` stream; both are left out with a
+warning.  Floats are written in their shortest round-trip form, so IMU values
+read back bit for bit.
 """
 
 from __future__ import annotations

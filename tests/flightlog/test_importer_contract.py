@@ -2,10 +2,14 @@
 
 Each case is opened with :func:`flightlog.importers.open_log`, as users do, and must give
 
-* **time**: every stream's ``t`` finite and strictly increasing, the earliest sample at exactly 0;
+* **time**: every stream's ``t`` finite and strictly increasing, the earliest sample at
+  exactly 0; the log's events finite and in time order, and allowed before 0 (below);
 * **columns**: known roles only, ``t`` first, the role's canonical columns
   (:data:`flightlog.types.STREAM_COLUMNS`), every column float64, IMU values finite,
-  attitude quaternions of unit norm, controller columns named as in the Trace;
+  attitude quaternions of unit norm, controller columns named as in the Trace or as
+  the documented normalised motor commands ``u_i``
+  (:data:`flightlog.types.MOTOR_COMMANDS`: ArduPilot's ``RCOU`` are neither newtons
+  like the Trace's ``f_i`` nor rad/s like its ``omega_i``);
 * **gravity**: on every *still* window (below) the mean specific force has
   ``|a|`` within 3 % of 9.81 m/s^2, and, turned into the world by the log's own
   attitude (sampled at or before each IMU sample), its world z component is within
@@ -16,9 +20,21 @@ Each case is opened with :func:`flightlog.importers.open_log`, as users do, and 
   ``rotvec(q_k^-1 q_k+1) / dt`` points along the mean gyro (median cosine >= 0.95)
   and has its size (least-squares gain within 10 % of 1).  Level rest cannot show a
   swapped quaternion order (identity read as xyzw is 180 deg about z, gravity
-  unchanged) or a gyro in deg/s; this does;
+  unchanged) or a gyro in deg/s; this does.  Telemetry at a few Hz, a vehicle
+  that never turns, or receive times that misstate the vehicle's clock get their
+  own documented settings per case (:class:`Turning`), never a blanket skip;
 * **metadata**: source, format, a topic-map entry for every stream, time source,
   and the absolute start (``start_ns``) where the file records one.
+
+*Events before t = 0.*  ``t = 0`` is the first sample of the streams, the ones
+the controller reads: replay ticks from it and every figure's time axis starts
+there.  A log records things before that: the firmware banner and the flight
+mode at boot (DataFlash ``MSG``/``MODE``, 1-30 ms before the first ``IMU`` on the
+two DataFlash cases), the HEARTBEAT mode of a tlog 2.3 s before its first
+``RAW_IMU``.  Those keep their true, negative time rather than moving the data's
+origin (which would shift every stream, every Trace and every golden of the
+format by a banner's lead) or being dropped; figures draw events inside the data's
+span, the report lists them all.
 
 *Still* is decided from the log alone and not from the quantity under test:
 a 0.5 s window (consecutive from the first IMU sample, at least 5 samples) is
@@ -44,10 +60,33 @@ from scipy.spatial.transform import Rotation
 
 from controller import TRACE_COLUMNS
 from flightlog.importers import ImportOptions, open_log
-from flightlog.types import OPTIONAL_COLUMNS, ROLES, STREAM_COLUMNS, FlightLog
+from flightlog.types import MOTOR_COMMANDS, OPTIONAL_COLUMNS, ROLES, STREAM_COLUMNS, FlightLog
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
+
+
+@dataclass(frozen=True)
+class Turning:
+    """How the turning check reads one case; the defaults suit logs at 10 Hz and faster.
+
+    Attributes
+    ----------
+    why : what about the log needs settings other than the defaults (required then).
+    max_dt : the longest attitude interval compared [s].
+    min_rate : the smallest mean gyro rate of a compared interval [rad/s].
+    time_source : the clock the log is opened with for this check: ``header`` for
+        telemetry, whose receive times carry the radio link's latency (or a replay's
+        speed) while the gyro and the attitude are both stamped by the vehicle.
+    turns : False for a log that never turns; the check then asserts that no interval
+        reaches ``min_rate`` by the gyro, so the setting cannot hide a log that turns.
+    """
+
+    why: str = ""
+    max_dt: float = 0.1
+    min_rate: float = 0.5
+    time_source: str = "log"
+    turns: bool = True
 
 
 @dataclass(frozen=True)
@@ -65,6 +104,7 @@ class Case:
     imu_count : IMU samples as the format's own library counts them (``SOURCES.md``).
     attitude_off : why the log's own attitude is known to disagree with its own
         accelerometer when still; then only the sign of world z is checked, the rest holds.
+    turning : how the turning check reads the log, when the defaults do not fit it.
     """
 
     path: str
@@ -74,6 +114,7 @@ class Case:
     mapping: str | None = None
     imu_count: int | None = None
     attitude_off: str = ""
+    turning: Turning = Turning()
 
 
 # ---- the cases ------------------------------------------------------------------------------
@@ -119,14 +160,68 @@ CASES = [
     Case("real:ansfl_vertical_path_1/IMU_1.csv", "csv", 0.0, mapping="ansfl.toml", imu_count=3901),
     Case("real:ansfl_vertical_path_7/IMU_1.csv", "csv", 0.0, mapping="ansfl.toml", imu_count=2796),
     # ArduPilot (ardupilot/SOURCES.md): IMU counts as pymavlink reads them; DataFlash logs
-    # have one clock and the importer picks one IMU instance (each instance has this count).
+    # have one clock and the importer picks one IMU instance (IMU, IMU2, IMU3 in log171,
+    # 11916 each; IMU records with I = 0 and I = 1 in ADGFuzz, 363 each, 726 in all).
+    # Start times: pymavlink's DFReader clock (GPS based) at the first IMU record, put on
+    # UTC with the leap seconds of the date (pymavlink always takes 18; 2015 had 17, IERS).
+    # Still: pymavlink's raw IMU records through this file's detector.
     # diaven-LogAnalyzer_sample01.bin has no IMU records at all: it is not a case here
     # (tests/flightlog/test_ardupilot_import.py checks that it is refused clearly).
-    Case("real:ardupilot/dronekit-la-testdata_log171.bin", "dataflash", 0.0, imu_count=11916),
-    Case("real:ardupilot/ADGFuzz_sitl_copter_00000001.BIN", "dataflash", 0.0, imu_count=726),
-    # telemetry: RAW_IMU at a few Hz over a radio link, so no 0.5 s window has 5 samples
-    Case("real:ardupilot/dronekit-python_flight.tlog", "tlog", 0.0, start_utc="2015-07-05"),
-    Case("real:ardupilot/cuav_flight.tlog", "tlog", 0.0, start_utc="2016-11-12"),
+    # log171: 61.1 s still in 0-71 s on the ground (the rest of 0-71 s is the vehicle
+    # handled); RCOU leaves the 1000 us idle pulse at 71.6 s, take-off; DFReader's first
+    # IMU at 23:43:50.72 with 18 leap seconds, so 23:43:51.72 UTC
+    Case(
+        "real:ardupilot/dronekit-la-testdata_log171.bin",
+        "dataflash",
+        still_s=60.0,
+        start_utc="2015-11-21T23:43:51",
+        imu_count=11916,
+    ),
+    # ADGFuzz: SITL on the ground for all of its 14.5 s (|gyro| <= 0.0005 rad/s, every
+    # accelerometer axis within 0.003 m/s^2; RCOU at 1000 us throughout): still, never
+    # turning.  Its attitude moves anyway, without rotation: EKF3 yaw steps 20 deg at its
+    # "initial yaw alignment" (2.41 s) and drifts 16 deg as it converges (6.5-12.7 s)
+    Case(
+        "real:ardupilot/ADGFuzz_sitl_copter_00000001.BIN",
+        "dataflash",
+        still_s=14.0,
+        start_utc="2025-08-21T10:57:57",
+        imu_count=363,
+        turning=Turning("SITL resting on the ground: |gyro| <= 0.0005 rad/s", turns=False),
+    ),
+    # telemetry: RAW_IMU at a few Hz over a radio link, so no 0.5 s window has 5 samples.
+    # Start: pymavlink's receive time of the first RAW_IMU (the default clock); dronekit's
+    # agrees with the vehicle's GPS time (SYSTEM_TIME) to 0.16 s
+    Case(
+        "real:ardupilot/dronekit-python_flight.tlog",
+        "tlog",
+        0.0,
+        start_utc="2015-07-05T00:26:45",
+        turning=Turning(
+            "RAW_IMU and ATTITUDE at 2.9 Hz (0.34 s apart on the vehicle's clock, 95 % "
+            "within 0.49 s); receive times add the link's latency (gain 1.10 on them, "
+            "1.02 on the vehicle's)",
+            max_dt=0.5,
+            time_source="header",
+        ),
+    ),
+    # cuav: the receive clock runs 4.63x fast (a replay recorded on 2016-11-12; the
+    # vehicle's GPS time says the flight was on 2016-09-07): the default start is the
+    # receive clock's, as pymavlink reads it
+    Case(
+        "real:ardupilot/cuav_flight.tlog",
+        "tlog",
+        0.0,
+        start_utc="2016-11-12T23:45:46",
+        turning=Turning(
+            "receive clock 4.63x the vehicle's (a replay); on the vehicle's clock "
+            "ATTITUDE at 1.9 Hz (0.50-0.56 s apart), RAW_IMU at 1 Hz, and a plane "
+            "banking gently (|gyro| <= 0.66 rad/s: no 0.5-s interval reaches 0.5 rad/s)",
+            max_dt=0.6,
+            min_rate=0.3,
+            time_source="header",
+        ),
+    ),
 ]
 
 G = 9.81
@@ -146,15 +241,21 @@ def _resolve(case: Case, request: pytest.FixtureRequest) -> Path:
 
 
 @cache
-def _open(path: Path, mapping: str | None) -> FlightLog:
-    options = ImportOptions(progress=False, mapping=SAMPLES / "maps" / mapping if mapping else None)
+def _open(path: Path, mapping: str | None, time_source: str = "log") -> FlightLog:
+    options = ImportOptions(
+        progress=False,
+        mapping=SAMPLES / "maps" / mapping if mapping else None,
+        time_source=time_source,
+    )
     return open_log(path, options)
 
 
-def _log(case: Case, request: pytest.FixtureRequest) -> tuple[Path, FlightLog]:
+def _log(
+    case: Case, request: pytest.FixtureRequest, time_source: str = "log"
+) -> tuple[Path, FlightLog]:
     path = _resolve(case, request)
     assert path.exists(), f"{path} is missing"
-    return path, _open(path, case.mapping)
+    return path, _open(path, case.mapping, time_source)
 
 
 ids = [c.path.split(":", 1)[1] for c in CASES]
@@ -174,8 +275,11 @@ def test_time_starts_at_zero_and_increases(case: Case, request: pytest.FixtureRe
         assert (steps > 0).all(), f"{role}: t not increasing at row {int(np.argmin(steps > 0)) + 1}"
         starts.append(t[0])
     assert min(starts) == 0.0
-    for event in log.events:
-        assert np.isfinite(event.t) and event.t >= -1e-9
+    te = np.array([e.t for e in log.events], dtype=np.float64)
+    assert np.isfinite(te).all()  # before 0 allowed: see the module docstring
+    assert (np.diff(te) >= 0).all(), (
+        f"events out of time order at {int(np.argmin(np.diff(te) >= 0)) + 1}"
+    )
 
 
 @each
@@ -192,7 +296,8 @@ def test_canonical_columns_and_dtypes(case: Case, request: pytest.FixtureRequest
         if role in ("pilot",):
             assert set(cols[1:]) & set(OPTIONAL_COLUMNS[role]), f"{role}: no reference column"
         if role == "controller":
-            assert set(cols[1:]) <= set(TRACE_COLUMNS), set(cols[1:]) - set(TRACE_COLUMNS)
+            named = set(TRACE_COLUMNS) | set(MOTOR_COMMANDS)
+            assert set(cols[1:]) <= named, set(cols[1:]) - named
     imu = log["imu"][list(STREAM_COLUMNS["imu"])].to_numpy()
     assert np.isfinite(imu).all()
     if case.imu_count is not None:
@@ -251,14 +356,14 @@ def test_gravity_on_still_segments(case: Case, request: pytest.FixtureRequest) -
     assert not bad_up, f"world z [m/s^2] off +9.81 at (t, world z): {bad_up}"
 
 
-TURN_MIN_RATE = 0.5  # [rad/s]
-TURN_MAX_DT = 0.1  # [s]
 TURN_MIN_INTERVALS = 5
 
 
 @each
 def test_attitude_turns_at_the_gyro_rate(case: Case, request: pytest.FixtureRequest) -> None:
-    _, log = _log(case, request)
+    turn = case.turning
+    assert turn.why or turn == Turning(), "a case with its own turning settings says why"
+    _, log = _log(case, request, turn.time_source)
     if "attitude" not in log:
         return
     imu, att = log["imu"], log["attitude"]
@@ -274,8 +379,11 @@ def test_attitude_turns_at_the_gyro_rate(case: Case, request: pytest.FixtureRequ
     )
     at = np.stack([np.interp(ta, t, integral[:, i]) for i in range(3)], axis=1)
     w_gyro = np.diff(at, axis=0) / dt[:, None]
-    use = (ta[:-1] >= t[0]) & (ta[1:] <= t[-1]) & (dt <= TURN_MAX_DT)
-    use &= np.linalg.norm(w_gyro, axis=1) > TURN_MIN_RATE
+    use = (ta[:-1] >= t[0]) & (ta[1:] <= t[-1]) & (dt <= turn.max_dt)
+    use &= np.linalg.norm(w_gyro, axis=1) > turn.min_rate
+    if not turn.turns:
+        assert use.sum() == 0, f"{use.sum()} turning intervals in a log said not to turn"
+        return
     assert use.sum() >= TURN_MIN_INTERVALS, f"only {use.sum()} turning intervals"
     a, g = w_att[use], w_gyro[use]
     cos = np.sum(a * g, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(g, axis=1))

@@ -17,7 +17,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from flightlog.importers import ImportOptions, detect_format, open_log
-from flightlog.importers.mavlink_scan import clock_note, on_receive_clock
+from flightlog.importers.mavlink_scan import clock_note, on_receive_clock, receive_to_placed
 from flightlog.importers.sanity import still_mask
 from flightlog.types import FlightLog
 
@@ -133,21 +133,58 @@ def test_corrupt_timestamp_is_ignored_with_a_warning(real_logs: Path) -> None:
 
 
 def test_header_time_is_the_vehicles_clock(real_logs: Path) -> None:
+    """Every stream on the vehicle's clock together, the events placed among them.
+
+    cuav's receive clock runs 4.63x the vehicle's: one offset per stream would put
+    RAW_IMU and ATTITUDE 2.35 s of vehicle time apart (each at its own median).
+    """
     path = real_logs / "ardupilot" / "cuav_flight.tlog"
     log = open_log(path, ImportOptions(progress=False, time_source="header"))
     ref = pymavlink_read(path)
     sysid = log.metadata.extra["vehicle_system"]["sysid"]
-    usec = np.array([r[2]["time_usec"] for r in ref["recs"]["RAW_IMU"] if r[1] == sysid], np.int64)
-    np.testing.assert_allclose(np.diff(log["imu"]["t"].to_numpy()), np.diff(usec) * 1e-6, atol=1e-9)
+    mine = {k: [r for r in v if r[1] == sysid] for k, v in ref["recs"].items()}
+    usec = np.array([r[2]["time_usec"] for r in mine["RAW_IMU"]], np.int64)
+    t_imu = log["imu"]["t"].to_numpy()
+    np.testing.assert_allclose(np.diff(t_imu), np.diff(usec) * 1e-6, atol=1e-9)
+    att_ms = np.array([r[2]["time_boot_ms"] for r in mine["ATTITUDE"]], np.int64)
+    np.testing.assert_allclose(  # the attitude where the vehicle says, relative to the IMU
+        log["attitude"]["t"].to_numpy() - t_imu[0], (att_ms * 1000 - usec[0]) * 1e-6, atol=1e-6
+    )
     assert "time_boot_ms/time_usec" in log.metadata.conversions[0]
+    # a HEARTBEAT has no clock of its own: it lands between the RAW_IMU received around it
+    recv_imu = np.array([r[0] for r in mine["RAW_IMU"]])
+    first_mode = next(e for e in log.events if e.kind == "mode")
+    hb = next(r[0] for r in mine["HEARTBEAT"] if r[1] == sysid and r[2]["type"] != 6)
+    k = int(np.searchsorted(recv_imu, hb))
+    assert t_imu[k - 1] <= first_mode.t <= t_imu[k]
 
 
 def test_receive_clock_helpers() -> None:
     boot = np.r_[np.arange(0, 10_000_000, 100_000), np.arange(0, 5_000_000, 100_000)]
     log_us = np.r_[np.arange(100) * 100_000 + 7_000_000, np.arange(50) * 100_000 + 30_000_000]
-    placed = on_receive_clock(boot.astype(np.int64), log_us.astype(np.int64))
-    np.testing.assert_array_equal(placed, log_us)  # one offset per boot, the reboot found
+    placed = on_receive_clock({"imu": (boot.astype(np.int64), log_us.astype(np.int64))})
+    np.testing.assert_array_equal(placed["imu"], log_us)  # one offset per boot, the reboot found
     assert clock_note(boot[:100].astype(np.int64), log_us[:100].astype(np.int64)) == ""
     burst = log_us[:100].copy()
     burst[1::2] = burst[::2] + 700  # pairs 0.7 ms apart
     assert "bursts" in clock_note(boot[:100].astype(np.int64), burst.astype(np.int64))
+
+
+def test_receive_clock_at_another_speed_keeps_the_streams_together() -> None:
+    """A receive clock at 1/4 of the vehicle's speed, two streams, a reboot of both."""
+    a = np.r_[np.arange(0, 10_000_000, 100_000), np.arange(0, 6_000_000, 100_000)]
+    b = np.r_[np.arange(50_000, 4_000_000, 500_000), np.arange(50_000, 6_000_000, 500_000)]
+    boots_a = np.r_[np.zeros(100), np.ones(60)].astype(int)
+    boots_b = np.r_[np.zeros(8), np.ones(12)].astype(int)
+    start = np.array([1_000_000_000_000, 1_000_100_000_000])  # receive time of each boot
+    recv_a, recv_b = start[boots_a] + a // 4, start[boots_b] + b // 4
+    placed = on_receive_clock({"a": (a, recv_a), "b": (b, recv_b)})
+    for boot in (0, 1):  # within a boot, both streams shifted by one offset: vehicle time kept
+        off_a = np.unique(placed["a"][boots_a == boot] - a[boots_a == boot])
+        off_b = np.unique(placed["b"][boots_b == boot] - b[boots_b == boot])
+        assert len(off_a) == 1 and off_a.tolist() == off_b.tolist()
+    place = receive_to_placed({"a": (a, recv_a), "b": (b, recv_b)}, placed)
+    mid = (recv_a[10] + recv_a[11]) // 2  # halfway between two records: halfway in vehicle time
+    assert place(np.array([mid]))[0] == (placed["a"][10] + placed["a"][11]) // 2
+    before = recv_a[0] - 1_000  # before the first record: the receive clock's own steps
+    assert place(np.array([before]))[0] == placed["a"][0] - 1_000
