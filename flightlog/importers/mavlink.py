@@ -28,7 +28,11 @@ for every stream, so the streams keep the vehicle's own spacing.  When
 the receive times misrepresent the vehicle's clock (bursts, or a log recorded
 at another speed) a warning says so.  ``BAD_DATA`` packets are counted and
 reported; a record whose receive time is more than a day from the log's median
-(a corrupt timestamp) is ignored, with a warning.
+(a corrupt timestamp) is ignored, with a warning.  Where the vehicle sends its
+GPS time (``SYSTEM_TIME.time_unix_usec``), the first IMU sample's UTC by it is
+kept in ``extra["gps_time_of_first_imu_sample"]``, and a receive clock more than
+a minute from it is warned about (``cuav_flight.tlog`` was recorded 67 days after
+its flight, at 4.63x).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -76,9 +81,13 @@ WANTED = {t for kinds in CANDIDATES.values() for t in kinds} | {
     "HEARTBEAT",
     "STATUSTEXT",
     "PARAM_VALUE",
+    "SYSTEM_TIME",
 }
 CORRUPT_S = 86_400.0
 """A receive time further than this from the log's median [s] is a corrupt timestamp."""
+ISO = "%Y-%m-%d %H:%M:%S UTC"
+GPS_AGREE_S = 60.0
+"""The receive clock further than this from the vehicle's GPS time [s] is warned about."""
 TIME_MIN_US, TIME_MAX_US = 946_684_800 * 10**6, 4_102_444_800 * 10**6  # 2000 .. 2100
 
 
@@ -234,10 +243,15 @@ class TlogImporter:
         events += ms.text_events(mine.get("STATUSTEXT", ms.Rows()))
         events.sort(key=lambda e: e[0])
         at = place(np.array([tu for tu, _ in events], dtype=np.int64))
-        log.events = [
-            LogEvent((int(tu) - t0) * 1e-6, e.kind, e.text, e.code)
-            for tu, (_, e) in zip(at, events, strict=True)
-        ]
+        log.events = sorted(  # placed on the vehicle's clock, the order can change by a jitter
+            (
+                LogEvent((int(tu) - t0) * 1e-6, e.kind, e.text, e.code)
+                for tu, (_, e) in zip(at, events, strict=True)
+            ),
+            key=lambda e: e.t,
+        )
+        if "imu" in picked and "SYSTEM_TIME" in mine:
+            self._gps_check(log, picked["imu"].rows, mine["SYSTEM_TIME"])
         bad = found.counts.get("BAD_DATA", 0)
         if bad:
             log.warn(
@@ -254,6 +268,27 @@ class TlogImporter:
             pymavlink_notes=found.notes[:20],
         )
         return log
+
+    @staticmethod
+    def _gps_check(log: FlightLog, imu: ms.Rows, st: ms.Rows) -> None:
+        """The first IMU sample's UTC by the vehicle's GPS; a warning when the receive clock
+        is more than :data:`GPS_AGREE_S` from it (a tlog recorded from a replay)."""
+        boot = ms.boot_us(imu)
+        off = ms.gps_offset_us(st, imu.log_us[0]) if boot is not None else None
+        if boot is None or off is None:
+            return
+        gps_us, recv_us = int(boot[0]) + off, imu.log_us[0]
+        gps = datetime.fromtimestamp(gps_us * 1e-6, tz=UTC).strftime(ISO)
+        log.metadata.extra["gps_time_of_first_imu_sample"] = gps
+        lead = (recv_us - gps_us) * 1e-6
+        if abs(lead) > GPS_AGREE_S:
+            by = f"{abs(lead) / 86_400:.1f} days" if abs(lead) > 86_400 else f"{abs(lead):.0f} s"
+            recv = datetime.fromtimestamp(recv_us * 1e-6, tz=UTC).strftime(ISO)
+            log.warn(
+                f"the vehicle's GPS time (SYSTEM_TIME) puts the first IMU sample at {gps}, "
+                f"{by} {'before' if lead > 0 else 'after'} the tlog's receive clock ({recv}): "
+                "recorded later, from a replay?  Absolute times here are the receive clock's"
+            )
 
     @staticmethod
     def _time_check(log: FlightLog, times: F64) -> float:

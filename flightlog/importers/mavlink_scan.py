@@ -204,6 +204,20 @@ def receive_to_placed(
     return place
 
 
+def gps_offset_us(st: Rows, recv_us: int) -> int | None:
+    """UTC - vehicle clock [us] by the vehicle's GPS time (``SYSTEM_TIME``), or None.
+
+    From the record received nearest ``recv_us`` among those with a GPS time
+    (``time_unix_usec`` > 0; 0 before the GPS has one).
+    """
+    have = [
+        (abs(tu - recv_us), int(f["time_unix_usec"]) - int(f["time_boot_ms"]) * 1000)
+        for tu, f in zip(st.log_us, st.fields, strict=True)
+        if int(f["time_unix_usec"]) > 0
+    ]
+    return min(have)[1] if have else None
+
+
 def clock_note(boot: I64 | None, log_us: I64) -> str:
     """A warning when the receive times misrepresent the vehicle's own clock, else ``""``.
 

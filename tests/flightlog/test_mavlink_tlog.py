@@ -9,6 +9,7 @@ every message type (``BAD_DATA`` too), receive times, field values, mode names
 from __future__ import annotations
 
 from collections import Counter, defaultdict
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,10 @@ from flightlog.types import FlightLog
 
 OPTS = ImportOptions(progress=False)
 TLOGS = ("dronekit-python_flight.tlog", "cuav_flight.tlog")
-KEEP = ("RAW_IMU", "ATTITUDE", "GLOBAL_POSITION_INT", "HEARTBEAT", "STATUSTEXT", "SERVO_OUTPUT_RAW")
+KEEP = (
+    *("RAW_IMU", "ATTITUDE", "GLOBAL_POSITION_INT", "HEARTBEAT", "STATUSTEXT"),
+    *("SERVO_OUTPUT_RAW", "SYSTEM_TIME"),
+)
 G0 = 9.80665
 
 
@@ -157,6 +161,28 @@ def test_header_time_is_the_vehicles_clock(real_logs: Path) -> None:
     hb = next(r[0] for r in mine["HEARTBEAT"] if r[1] == sysid and r[2]["type"] != 6)
     k = int(np.searchsorted(recv_imu, hb))
     assert t_imu[k - 1] <= first_mode.t <= t_imu[k]
+
+
+def test_gps_time_of_the_first_sample_and_a_replayed_tlog(
+    tlog: tuple[Path, FlightLog, dict[str, Any]],
+) -> None:
+    """The vehicle's GPS time (pymavlink's SYSTEM_TIME fields) against the receive clock.
+
+    dronekit's ground station clock agrees with it (0.16 s); cuav's tlog was
+    recorded on 2016-11-12 from a flight that GPS dates 2016-09-07.
+    """
+    _, log, ref = tlog
+    sysid = log.metadata.extra["vehicle_system"]["sysid"]
+    imu = next(r for r in ref["recs"]["RAW_IMU"] if r[1] == sysid)
+    st = next(r[2] for r in ref["recs"]["SYSTEM_TIME"] if r[1] == sysid and r[2]["time_unix_usec"])
+    gps_s = (st["time_unix_usec"] - st["time_boot_ms"] * 1000 + imu[2]["time_usec"]) * 1e-6
+    want = datetime.fromtimestamp(gps_s, tz=UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+    assert log.metadata.extra["gps_time_of_first_imu_sample"] == want
+    warned = [w for w in log.metadata.warnings if "GPS time (SYSTEM_TIME)" in w]
+    if abs(imu[0] - gps_s) < 60:
+        assert not warned and want.startswith("2015-07-05 00:26:45")
+    else:
+        assert want.startswith("2016-09-07 00:14:08") and "67.0 days before" in warned[0]
 
 
 def test_receive_clock_helpers() -> None:
