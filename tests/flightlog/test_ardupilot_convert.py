@@ -28,7 +28,7 @@ TARGETS = {  # format -> output name, streams it carries back
     "bag": ("out.bag", ("imu", "attitude", "altitude", "controller")),
     "ros2bag": ("out_bag2", ("imu", "attitude", "altitude", "controller")),
     "ros2bag-mcap": ("out_bag2m", ("imu", "attitude", "altitude", "controller")),
-    # the canonical CSV is ticked on the IMU; its importer keeps only Trace-named columns
+    # the canonical CSV is ticked on the IMU: the other streams are checked below
     "csv": ("out.csv", ("imu",)),
 }
 
@@ -58,6 +58,13 @@ def test_convert_round_trip(
             np.testing.assert_allclose(b[col], a[col], rtol=1e-12, atol=0, err_msg=f"{role}.{col}")
     if fmt != "csv":
         assert back.metadata.start_ns == original.metadata.start_ns
+    elif "controller" in original:  # motor commands u_i, the last value at or before each row
+        ctl, t_imu = original["controller"], original["imu"]["t"].to_numpy()
+        k = np.searchsorted(ctl["t"].to_numpy(), t_imu, side="right") - 1
+        assert list(back["controller"].columns) == list(ctl.columns)
+        for col in ctl.columns[1:]:
+            want = np.where(k >= 0, ctl[col].to_numpy()[np.maximum(k, 0)], np.nan)
+            np.testing.assert_allclose(back["controller"][col], want, rtol=1e-12, err_msg=col)
 
 
 def test_replay_runs_on_each(source: Path) -> None:
@@ -67,3 +74,5 @@ def test_replay_runs_on_each(source: Path) -> None:
     ticks = int(np.sum(t_imu >= log["attitude"]["t"].iloc[0]))  # ticks before any attitude: skipped
     assert len(result.trace) == ticks
     assert np.isfinite(result.trace["gamma_a"]).all()
+    # the logged motor commands u_i are normalised, the Trace's f_i newtons: never compared
+    assert "controller" in log and result.comparison == {}

@@ -20,6 +20,7 @@ from flightlog.importers import ImportOptions, detect_format, open_log
 from flightlog.importers.sanity import still_mask
 from flightlog.replay import replay_log
 from flightlog.types import STREAM_COLUMNS, FlightLog
+from flightlog.writers import write_log
 from tests.flightlog.dataflash_synth import throw_log
 from tests.flightlog.dataflash_text import bin_to_text
 from tests.hostile.harness import assert_clean_failure, run_cli
@@ -228,9 +229,23 @@ def test_made_throw_log(tmp_path: Path) -> None:
     # FLU x = FRD x: 0.25 s at 6 rad/s about body x in FRD is 1.5 rad about body x in FLU
     turn = (rot[before].inv() * rot[mid]).as_rotvec()
     np.testing.assert_allclose(turn, [6.0 * (t_att[mid] - 1.5), 0.0, 0.0], atol=1e-4)
-    trace = replay_log(log).trace
-    (fall,) = [(a, b) for a, b in trace.events.free_falls if b - a > 0.3]
+    result = replay_log(log)
+    (fall,) = [(a, b) for a, b in result.trace.events.free_falls if b - a > 0.3]
     assert fall[0] == pytest.approx(1.5, abs=0.02) and fall[1] == pytest.approx(2.1, abs=0.02)
+    assert result.comparison == {}  # u_i are normalised commands, not the Trace's f_i [N]
+
+
+def test_motor_commands_survive_the_canonical_csv(tmp_path: Path) -> None:
+    """u_i (MOTOR_COMMANDS) are a documented controller column set: written and read back."""
+    log = open_log(throw_log(tmp_path / "throw.bin"), OPTS)
+    out = write_log(log, tmp_path / "throw.csv")
+    back = open_log(out, OPTS)
+    assert list(back["controller"].columns) == ["t", "u_1", "u_2", "u_3", "u_4"]
+    t = back["controller"]["t"].to_numpy()
+    np.testing.assert_allclose(back["controller"].loc[t > 1.6, "u_1"], 0.5)  # (1500 - 1100) / 800
+    u_1 = back["controller"]["u_1"].to_numpy()
+    assert np.isnan(u_1[0]) and t[0] < log["controller"]["t"].iloc[0]  # none logged yet
+    np.testing.assert_allclose(u_1[(t < 1.4)][1:], 0.0)
 
 
 def test_header_time_source_is_refused(tmp_path: Path) -> None:

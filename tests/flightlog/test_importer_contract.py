@@ -7,7 +7,7 @@ Each case is opened with :func:`flightlog.importers.open_log`, as users do, and 
 * **columns**: known roles only, ``t`` first, the role's canonical columns
   (:data:`flightlog.types.STREAM_COLUMNS`), every column float64, IMU values finite,
   attitude quaternions of unit norm, controller columns named as in the Trace or as
-  the documented normalised motor commands ``u_i``
+  the documented normalised motor commands ``u_i`` in [0, 1]
   (:data:`flightlog.types.MOTOR_COMMANDS`: ArduPilot's ``RCOU`` are neither newtons
   like the Trace's ``f_i`` nor rad/s like its ``omega_i``);
 * **gravity**: on every *still* window (below) the mean specific force has
@@ -167,9 +167,10 @@ CASES = [
     # Still: pymavlink's raw IMU records through this file's detector.
     # diaven-LogAnalyzer_sample01.bin has no IMU records at all: it is not a case here
     # (tests/flightlog/test_ardupilot_import.py checks that it is refused clearly).
-    # log171: 61.1 s still in 0-71 s on the ground (the rest of 0-71 s is the vehicle
-    # handled); RCOU leaves the 1000 us idle pulse at 71.6 s, take-off; DFReader's first
-    # IMU at 23:43:50.72 with 18 leap seconds, so 23:43:51.72 UTC
+    # log171: 61.1 s still before take-off: at rest 0-2.5 s, moved about 2.5-17.5 s
+    # (|gyro| up to 1.1 rad/s), at rest 17.5-71 s but for a knock at 63-64 s; RCOU leaves
+    # the 1000 us idle pulse at 71.6 s.  DFReader's first IMU is at 23:43:50.72 with 18
+    # leap seconds, so 23:43:51.72 UTC
     Case(
         "real:ardupilot/dronekit-la-testdata_log171.bin",
         "dataflash",
@@ -298,6 +299,8 @@ def test_canonical_columns_and_dtypes(case: Case, request: pytest.FixtureRequest
         if role == "controller":
             named = set(TRACE_COLUMNS) | set(MOTOR_COMMANDS)
             assert set(cols[1:]) <= named, set(cols[1:]) - named
+            u = df[[c for c in cols if c in MOTOR_COMMANDS]].to_numpy()
+            assert not ((u < 0.0) | (u > 1.0)).any(), "motor commands u_i outside [0, 1]"
     imu = log["imu"][list(STREAM_COLUMNS["imu"])].to_numpy()
     assert np.isfinite(imu).all()
     if case.imu_count is not None:
