@@ -5,12 +5,16 @@
 rates, and at every controller tick the Kalman filter and
 :func:`controller.kernel.step_kernel` (the very tick open-loop replay runs),
 whose rotor speed commands are held (zero-order hold) until the next tick and
-pass through the ESC model.  It computes the :mod:`~sim.outcome`
+pass through the ESC model.  A vehicle whose contender vector ``cp`` names a
+throw-mode contender (:mod:`sim.contenders`) runs
+:func:`sim.contenders.tick.contender_tick` there instead, on the same inputs
+plus the fixes of a GPS receiver (in the GPS setting): the plant, the sensors
+and their noise are the same for every contender.  It computes the :mod:`~sim.outcome`
 inline and, when given room, records every Trace row and the plant's truth.
 
 :func:`run_batch` runs :func:`run_vehicle` for N vehicles in parallel
 (``numba.prange``), recording nothing: the same arithmetic, so a vehicle's
-outcome is bit-identical alone or in any batch.
+outcome is bit-identical alone or in any batch, whichever contender flies it.
 """
 
 from __future__ import annotations
@@ -51,6 +55,9 @@ from plant.sensors import (
     vertical_acceleration,
 )
 from sim import outcome as O
+from sim.contenders import layout as C
+from sim.contenders.estimator import GPS_STREAM, gps_fix
+from sim.contenders.tick import contender_state, contender_tick
 
 Array = npt.NDArray[np.float64]
 
@@ -166,19 +173,23 @@ N_OV = 12
 
 
 @jit
-def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows: Array,
-                rec: Array, out: Array) -> int:  # fmt: skip
+def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: Array,
+                rows: Array, rec: Array, crec: Array, out: Array) -> int:  # fmt: skip
     """Simulate one throw; return the number of controller ticks run.
 
     Parameters
     ----------
     p, pp, sc : controller parameters ``(N_PARAMS,)``, plant parameters
         ``(N_PP,)``, scenario ``(N_SC,)``.
+    cp : contender vector ``(N_CP,)`` (:mod:`sim.contenders.layout`): which tick
+        flies (``cp[CP_KIND]``; 0 the paper's controller, whose airframe values
+        in ``p`` every contender uses too) and its parameters.
     seed : the vehicle's noise stream (:func:`plant.rng.vehicle_seeds`).
     ov : ``(M, N_OV)`` logged controller inputs for the ticks before the release
         (seeded from a recording, ``sc[SC_FROM_LOG] = 1``); ``(0, N_OV)`` otherwise.
-    rows, rec : ``(n_ticks, N_COLS)`` Trace rows and ``(n_ticks, N_REC)`` plant
-        rows to fill, or ``(0, ...)`` to record nothing (sweeps).
+    rows, rec, crec : ``(n_ticks, N_COLS)`` Trace rows, ``(n_ticks, N_REC)`` plant
+        rows and ``(n_ticks, N_CREC)`` contender rows to fill, or ``(0, ...)`` to
+        record nothing (sweeps).
     out : ``(N_OUT,)`` outcome, filled.
     """
     dt = sc[X.SC_DT]
@@ -190,6 +201,12 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
     step_ns = round(dt * 1e9)
     record = rows.shape[0] > 0
     rowbuf = np.empty(L.N_COLS)
+    crecbuf = np.empty(C.N_CREC)
+    kind = int(cp[C.CP_KIND])
+    gps_on = kind != C.KIND_PAPER and cp[C.CP_GPS] != 0.0
+    fix = np.zeros(4)
+    gctr = np.full(1, GPS_STREAM, dtype=np.uint64)
+    t_fix = 0.0
     s = new_state()
     x = np.zeros(X.N_X)
     work = scratch()
@@ -211,6 +228,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
         for i in range(X.X_M):
             x[i] = sc[X.SC_REL_X + i]
     kf_reset(kf, x[X.X_P + 2], 0.0)
+    cs = contender_state(x[X.X_P], x[X.X_P + 1])
     released = False
     acc = (0.0, 0.0, 0.0)
     gyro = (0.0, 0.0, 0.0)
@@ -275,8 +293,17 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
                 a_in, g_in, q_in = acc, gyro, q_est
                 z_in, zd_in = kf[KF_Z], kf[KF_ZD]
             q_usr, z_usr = pilot_reference(sc, t)
-            step_kernel(p, s, t, a_in[0], a_in[1], a_in[2], g_in[0], g_in[1], g_in[2],
-                        q_in, z_in, zd_in, q_usr, z_usr, row)  # fmt: skip
+            if kind == C.KIND_PAPER:
+                step_kernel(p, s, t, a_in[0], a_in[1], a_in[2], g_in[0], g_in[1], g_in[2],
+                            q_in, z_in, zd_in, q_usr, z_usr, row)  # fmt: skip
+            else:
+                new_fix = gps_on and t >= t_fix - 1e-9
+                if new_fix:
+                    gps_fix(cp, x, seed, gctr, fix)
+                    t_fix += cp[C.CP_GPS_PERIOD]
+                crow = crec[tick] if record else crecbuf
+                contender_tick(p, cp, cs, t, a_in, g_in, q_in, z_in, zd_in, fix, new_fix,
+                               sc[X.SC_KF_ACC_SIGMA], sc[X.SC_T_LAND], row, crow)  # fmt: skip
             cmd = (row[L.C_OMEGA], row[L.C_OMEGA + 1], row[L.C_OMEGA + 2], row[L.C_OMEGA + 3])
             _tick_outcome(out, sc, row, x, t, phase, released, acc_err)
             if record:
@@ -320,10 +347,23 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def run_batch(P: Array, PP: Array, SC: Array, seeds: npt.NDArray[np.uint64], OUT: Array) -> None:
-    """:func:`run_vehicle` for every row, in parallel, recording nothing; fills ``OUT``."""
+def _run_batch(P: Array, PP: Array, SC: Array, CP: Array, seeds: npt.NDArray[np.uint64],
+               OUT: Array) -> None:  # fmt: skip
     for v in numba.prange(P.shape[0]):
         ov = np.empty((0, N_OV))
         rows = np.empty((0, L.N_COLS))
         rec = np.empty((0, N_REC))
-        run_vehicle(P[v], PP[v], SC[v], seeds[v], ov, rows, rec, OUT[v])
+        crec = np.empty((0, C.N_CREC))
+        run_vehicle(P[v], PP[v], SC[v], CP[v], seeds[v], ov, rows, rec, crec, OUT[v])
+
+
+def run_batch(P: Array, PP: Array, SC: Array, seeds: npt.NDArray[np.uint64], OUT: Array,
+              CP: Array | None = None) -> None:  # fmt: skip
+    """:func:`run_vehicle` for every row, in parallel, recording nothing; fills ``OUT``.
+
+    ``CP`` ``(N, N_CP)``: each vehicle's contender vector (default: all the paper's
+    controller).  One contender per call keeps every thread on the same code path.
+    """
+    if CP is None:
+        CP = np.zeros((P.shape[0], C.N_CP))
+    _run_batch(P, PP, SC, np.ascontiguousarray(CP, dtype=np.float64), seeds, OUT)

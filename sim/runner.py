@@ -9,8 +9,13 @@
 (True, 8.395)
 
 The controller is :func:`controller.kernel.step_kernel`, the tick behind
-:class:`controller.DeploymentController` and open-loop replay; the plant is
-:mod:`plant`.  The controller's airframe is also the plant's unless
+:class:`controller.DeploymentController` and open-loop replay, or, given
+``contender=``, a throw-mode contender of :mod:`sim.contenders` (ArduPilot's
+Throw mode, PX4's throw launch) on the same plant and sensors::
+
+    simulate(scenario, contender=ArduPilotThrow(), gps=True)
+
+the plant is :mod:`plant`.  The controller's airframe is also the plant's unless
 ``plant_airframe`` is given (a sweep perturbs the real vehicle, not what the
 controller believes about it).
 """
@@ -33,6 +38,8 @@ from plant.params import pack_airframe
 from plant.rng import vehicle_seeds
 from plant.scenario import Scenario
 from sim import kernel as K
+from sim.contenders import STAGE_NAMES, Gps, Strategy, paper_vector
+from sim.contenders import layout as CL
 from sim.outcome import N_OUT, O_N_TICKS, Outcome
 
 FloatArray = npt.NDArray[np.float64]
@@ -61,6 +68,9 @@ class SimResult:
     plant : ``(n_ticks, N_REC)`` recorded plant rows, named by :data:`PLANT_COLUMNS`.
     outcome : what the throw came to.
     scenario, params, seed : what was run.
+    contender : the throw-mode strategy that flew (None: the paper's controller),
+        ``gps`` whether it had GPS fixes, ``nav`` its recorded rows (stage,
+        estimates, targets; :data:`sim.contenders.CREC_COLUMNS`), empty otherwise.
     """
 
     trace: Trace
@@ -70,6 +80,19 @@ class SimResult:
     params: ControllerParams
     seed: int
     airframe: Airframe = field(default_factory=Airframe)
+    contender: Strategy | None = None
+    gps: bool = False
+    nav: FloatArray = field(default_factory=lambda: np.zeros((0, CL.N_CREC)))
+
+    def stage_changes(self) -> list[tuple[float, int, str]]:
+        """``(t, stage code, stage name)`` at the first tick and each change of a contender."""
+        if self.contender is None or not len(self.nav):
+            return []
+        names = STAGE_NAMES[self.contender.name]
+        st = np.rint(self.nav[:, CL.R_STAGE]).astype(int)
+        k = np.flatnonzero(np.r_[True, st[1:] != st[:-1]])
+        t = self.trace.time
+        return [(float(t[i]), int(st[i]), names.get(int(st[i]), str(st[i]))) for i in k]
 
     def plant_frame(self) -> pd.DataFrame:
         """The plant rows as a DataFrame, ``t`` first."""
@@ -107,17 +130,37 @@ def run_packed(
     sc: FloatArray,
     seed: int,
     overrides: FloatArray | None = None,
+    cp: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Run one packed scenario recording everything: ``(trace rows, plant rows, outcome)``."""
+    """Run one packed scenario recording everything: ``(trace rows, plant rows, outcome)``.
+
+    ``cp``: a contender vector (default: the paper's controller); its recorded
+    rows are then :func:`run_contender`'s.
+    """
+    rows, rec, _, out = run_contender(params, plant, sc, seed, overrides, cp)
+    return rows, rec, out
+
+
+def run_contender(
+    params: ControllerParams,
+    plant: Airframe,
+    sc: FloatArray,
+    seed: int,
+    overrides: FloatArray | None = None,
+    cp: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`run_packed` with the contender rows too: ``(trace, plant, contender, outcome)``."""
     n = _n_ticks(sc)
     rows = np.zeros((n, L.N_COLS))
     rec = np.zeros((n, K.N_REC))
+    crec = np.zeros((n, CL.N_CREC))
     out = np.zeros(N_OUT)
     ov = np.zeros((0, K.N_OV)) if overrides is None else np.ascontiguousarray(overrides)
+    cp = paper_vector() if cp is None else cp
     s = vehicle_seeds(seed, [0])[0]
-    K.run_vehicle(params.pack(), pack_airframe(plant), sc, s, ov, rows, rec, out)
+    K.run_vehicle(params.pack(), pack_airframe(plant), sc, cp, s, ov, rows, rec, crec, out)
     k = int(out[O_N_TICKS])
-    return rows[:k], rec[:k], out
+    return rows[:k], rec[:k], crec[:k], out
 
 
 def simulate(
@@ -125,13 +168,29 @@ def simulate(
     params: ControllerParams | None = None,
     seed: int = 0,
     plant_airframe: Airframe | None = None,
+    contender: Strategy | None = None,
+    gps: bool = True,
+    gps_receiver: Gps | None = None,
 ) -> SimResult:
-    """Simulate one throw closed loop, recording every tick."""
+    """Simulate one throw closed loop, recording every tick.
+
+    ``contender``: fly a throw-mode strategy (:mod:`sim.contenders`) instead of the
+    paper's controller (whose ``params`` still give the airframe and the recovery
+    test), with GPS fixes (``gps``, receiver ``gps_receiver``) or without.
+    """
     params = params if params is not None else ControllerParams()
     plant = plant_airframe if plant_airframe is not None else params.airframe
-    rows, rec, out = run_packed(params, plant, scenario.pack(plant), seed)
-    return _result(rows, rec, out, _metadata(scenario, params, seed, plant), scenario, params,
-                   seed, plant)  # fmt: skip
+    cp = None if contender is None else contender.pack(gps, gps_receiver)
+    rows, rec, crec, out = run_contender(params, plant, scenario.pack(plant), seed, cp=cp)
+    meta = _metadata(scenario, params, seed, plant)
+    if contender is not None:
+        from sim.contenders import strategy_mapping
+
+        meta.update(contender=strategy_mapping(contender), gps=gps, mode="closed-loop")
+    res = _result(rows, rec, out, meta, scenario, params, seed, plant)
+    if contender is not None:
+        res.contender, res.gps, res.nav = contender, gps, crec
+    return res
 
 
 def _result(rows: FloatArray, rec: FloatArray, out: FloatArray, meta: dict[str, Any],
@@ -158,12 +217,15 @@ def simulate_batch(
     seed: int = 0,
     indices: Sequence[int] | None = None,
     plant_airframes: Airframe | Sequence[Airframe] | None = None,
+    contender: Strategy | None = None,
+    gps: bool | Sequence[bool] = True,
 ) -> FloatArray:
     """Outcomes of N throws, run in parallel without per-tick records: ``(N, N_OUT)``.
 
     Throw ``i`` draws its noise from ``SeedSequence([seed, indices[i]])`` (default
     ``indices = range(N)``), so its outcome does not depend on the batch it is in.
-    Read a row with :meth:`Outcome.from_vector`.
+    ``contender`` (one for the batch) flies instead of the paper's controller,
+    ``gps`` per throw or for all.  Read a row with :meth:`Outcome.from_vector`.
     """
     given = (scenarios, params, plant_airframes, indices)
     lengths = [len(x) for x in given if isinstance(x, Sequence)]
@@ -177,7 +239,11 @@ def simulate_batch(
     PP = np.stack([pack_airframe(a) for a in plants])
     SC = np.stack([s.pack(a) for s, a in zip(scs, plants, strict=True)])
     out = np.zeros((n, N_OUT))
-    K.run_batch(P, PP, SC, vehicle_seeds(seed, idx), out)
+    if contender is None:
+        CP = np.stack([paper_vector()] * n)
+    else:
+        CP = np.stack([contender.pack(bool(g)) for g in _broadcast(gps, n)])
+    K.run_batch(P, PP, SC, vehicle_seeds(seed, idx), out, CP)
     return out
 
 
