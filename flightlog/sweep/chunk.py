@@ -10,11 +10,21 @@ Mapping of the drawn parameters onto the scenario (documented choices):
 
 * the drawn attitude is the hand's attitude before the push (``hand.hold_attitude``);
 * the push direction has the drawn elevation above the horizon, towards +x;
-* the timeline is compressed for sweeps: grab at 0.2 s, lift 0.5 s, push at
-  0.8 s, and the run lasts ``duration`` seconds in all; the pilot does not land
-  within it;
+* the timeline is compressed for sweeps: grab at 0.2 s, lift ``lift`` seconds
+  (0.5 by default), push 0.1 s after, and the run lasts ``duration`` seconds in
+  all; the pilot does not land within it.  A throw-mode contender watches its
+  velocity in the hand: a quick lift to a high hold point is itself a fast
+  motion (0.5 s to 3 m peaks near 9 m/s and clips a 4 g accelerometer), so a
+  shoot-out lifts slowly (``lift = 2``);
 * the airframe's mass, inertia and thrust coefficient are scaled by the drawn
-  factors; ``f_max`` scales with ``k_f`` (same rotor speed limit).
+  factors; ``f_max`` scales with ``k_f`` (same rotor speed limit);
+* a throw-mode contender (:mod:`sim.contenders`) gets GPS fixes on the throws
+  whose drawn ``gps`` is 1 (``[gps] fraction``); the paper's controller uses none;
+* ``release_tilt`` is the angle [deg] between the body z axis and up at the
+  release (the hand's pose then, spin-up included), ``release_speed`` the speed
+  then [m/s], and ``attitude_class`` puts
+  it in one of :data:`ATTITUDE_CLASSES`: upright below 60 deg, inverted above
+  120 deg, sideways between.
 """
 
 from __future__ import annotations
@@ -30,6 +40,10 @@ import pandas as pd
 from controller import Airframe
 from flightlog.sweep.spec import SweepSpec, draw_chunk
 from sim import outcome as O
+from sim.contenders import paper_vector
+
+ATTITUDE_CLASSES = ("upright", "sideways", "inverted")
+"""Release attitude classes by tilt: below 60 deg, 60-120 deg, above 120 deg."""
 
 FAULT_ENV = "FLIGHTLOG_SWEEP_KILL_CHUNK"
 """Test hook: ``"K:MARKER"`` makes the worker running chunk ``K`` die (``os._exit``)
@@ -69,15 +83,15 @@ def _maybe_die(k: int) -> None:
         os._exit(17)
 
 
-def _scenario(base: Any, row: pd.Series, duration: float) -> Any:
+def _scenario(base: Any, row: pd.Series, duration: float, lift: float = 0.5) -> Any:
     """The drawn throw as a Scenario."""
     elev = math.radians(row["push_elevation"])
     q = (row["q_w"], row["q_x"], row["q_y"], row["q_z"])
     hand = dataclasses.replace(
         base.hand,
         t_grab=0.2,
-        t_lift=0.5,
-        t_push=0.8,
+        t_lift=lift,
+        t_push=0.3 + lift,
         hold_attitude=q,
         push_duration=row["push_duration"],
         push_acc=row["push_acceleration"],
@@ -131,6 +145,25 @@ def outcome_columns(vectors: np.ndarray) -> dict[str, Any]:
     }
 
 
+def release_state(sc: np.ndarray) -> tuple[float, float]:
+    """Tilt [deg] of the body z axis from up, and speed [m/s], at the release of packed ``sc``."""
+    from controller.quaternion import rotate
+    from plant.hand import H_Q, H_V, N_H, hand_state, release_time
+
+    hs = np.zeros(N_H)
+    hand_state(sc, release_time(sc), hs)
+    q = (hs[H_Q], hs[H_Q + 1], hs[H_Q + 2], hs[H_Q + 3])
+    cos_t = rotate(q, (0.0, 0.0, 1.0))[2]
+    speed = float(np.linalg.norm(hs[H_V : H_V + 3]))
+    return math.degrees(math.acos(min(max(cos_t, -1.0), 1.0))), speed
+
+
+def attitude_class(tilt_deg: np.ndarray | pd.Series) -> np.ndarray:
+    """:data:`ATTITUDE_CLASSES` entry of each release tilt [deg]."""
+    t = np.asarray(tilt_deg, dtype=np.float64)
+    return np.select([t < 60.0, t > 120.0], ["upright", "inverted"], default="sideways")
+
+
 def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     """Fly every throw of chunk ``k`` with every contender; one row per (throw, contender)."""
     from plant.builtin import load_scenario
@@ -143,19 +176,30 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     base = load_scenario(spec.scenario)
     seeds = vehicle_seeds(spec.seed, [int(i) for i in draws["throw"]])
     frames = []
+    rows = [row for _, row in draws.iterrows()]
+    SC0 = [_scenario(base, row, spec.duration, spec.lift) for row in rows]
+    rel = [release_state(s.pack(Airframe())) for s in SC0]
+    draws["release_tilt"] = [r[0] for r in rel]
+    draws["release_speed"] = [r[1] for r in rel]
+    draws["attitude_class"] = attitude_class(draws["release_tilt"])
+    draws["gps"] = draws["gps"] > 0.5
     for contender in spec.contenders:
         params = contender.params
-        P, PP, SC = [], [], []
-        for _, row in draws.iterrows():
+        P, PP, SC, CP = [], [], [], []
+        for row, scenario in zip(rows, SC0, strict=True):
             airframe = _airframe(params.airframe, row)
-            scenario = _scenario(base, row, spec.duration)
             P.append(params.replace(airframe=airframe).pack())
             PP.append(pack_airframe(airframe))
             SC.append(scenario.pack(airframe))
+            if contender.strategy is None:
+                CP.append(paper_vector())
+            else:
+                CP.append(contender.strategy.pack(bool(row["gps"]), spec.gps))
         out = np.full((len(draws), O.N_OUT), np.nan)
-        run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out)
+        run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out, np.stack(CP))
         frame = draws.copy()
         frame.insert(1, "contender", contender.label)
+        frame.insert(2, "strategy", "paper" if contender.strategy is None else contender.strategy.name)
         for name, col in outcome_columns(out).items():
             frame[name] = col
         frames.append(frame)

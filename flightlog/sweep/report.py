@@ -12,7 +12,11 @@ table here counts those categories, so their numbers agree and add up to 100 %:
   recovered (both "recovered ..." categories);
 * a table per contender: each category's share, the success share with its 95 %
   Wilson interval, median and 90th percentile recovery time, altitude lost, the
-  median impact speed of the crashes.
+  median impact speed of the crashes;
+* for a shoot-out (:mod:`flightlog.sweep.shootout`): success per release attitude,
+  GPS setting, release speed and spin, side by side with intervals (``regimes``),
+  a table of who wins where, and the throws the paper's controller loses and a
+  throw-mode contender flies, with the command that replays one.
 """
 
 from __future__ import annotations
@@ -203,6 +207,10 @@ CAPTIONS = {
     f"('{RECOVERED}' and '{RECOVERED_CRASHED}').",
     "altitude_lost": "Release height minus the lowest true height before the recovery, over the "
     "throws that recovered.",
+    "regimes": f"Share of '{SUCCESS}' per contender against the release attitude (tilt of the body "
+    "z axis from up: upright < 60 deg < sideways < 120 deg < inverted), the GPS setting, the "
+    "release speed and the spin magnitude at release; whiskers: 95 % Wilson intervals; n: "
+    "throws per group (every contender flies the same throws).",
 }
 """Caption of each sweep figure."""
 
@@ -221,11 +229,22 @@ DEFINITIONS = (
 """The categories in the order :func:`sim.outcome.classify` tests them."""
 
 
-def write_report(table: pd.DataFrame, out: Path, title: str = "flightlog sweep") -> Path:
-    """Write figures and ``index.html`` into directory ``out`` (created); returns the HTML path."""
+def write_report(
+    table: pd.DataFrame,
+    out: Path,
+    title: str = "flightlog sweep",
+    sweep_file: str | Path | None = None,
+) -> Path:
+    """Write figures and ``index.html`` into directory ``out`` (created); returns the HTML path.
+
+    ``sweep_file`` is named in the replay commands of a shoot-out's throw list.
+    """
     import matplotlib.pyplot as plt
 
+    from flightlog.sweep import shootout
+
     out.mkdir(parents=True, exist_ok=True)
+    shoot = has_shootout(table)
     figures = {
         "envelope": envelope_figure(table),
         "outcomes": outcome_figure(table),
@@ -234,6 +253,8 @@ def write_report(table: pd.DataFrame, out: Path, title: str = "flightlog sweep")
         ),
         "altitude_lost": distribution_figure(table, "altitude_lost", "altitude lost [m]"),
     }
+    if shoot:
+        figures["regimes"] = shootout.regime_figure(table)
     blocks = []
     for name, fig in figures.items():
         fig.savefig(out / f"{name}.svg")
@@ -257,8 +278,48 @@ img{{max-width:100%}}</style></head><body>
 <h2>Outcome categories</h2><p>Every throw is in exactly one, the first that applies:</p>
 <ol>{"".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in DEFINITIONS)}</ol>
 <h2>Side by side</h2>{summary.to_html(index=False, float_format=lambda v: f"{v:.3g}", na_rep="-")}
+{_shootout_html(table, sweep_file) if shoot else ""}
 <h2>Figures</h2>{"".join(blocks)}
 </body></html>"""
     path = out / "index.html"
     path.write_text(doc)
+    if shoot:
+        shootout.regime_table(table).to_csv(out / "who_wins.csv", index=False)
+        shootout.rescues(table).to_csv(out / "rescues.csv", index=False)
     return path
+
+
+def has_shootout(table: pd.DataFrame) -> bool:
+    """Whether ``table`` compares several contenders with the regime columns of a shoot-out."""
+    from flightlog.sweep.shootout import has_regimes
+
+    return has_regimes(table) and table["contender"].nunique() > 1
+
+
+RESCUES_SHOWN = 50
+"""Rows of the rescued-throws list on the page (all of them go to ``rescues.csv``)."""
+
+
+def _shootout_html(table: pd.DataFrame, sweep_file: str | Path | None) -> str:
+    from flightlog.sweep import shootout
+
+    wins = shootout.regime_table(table)
+    res = shootout.rescues(table)
+    parts = [
+        "<h2>Who wins where</h2><p>Share of throws '" + html.escape(SUCCESS) + "' with its 95 % "
+        "Wilson interval and the group's throw count; <i>wins</i> names the best, alone only "
+        "when its interval clears every other contender's.</p>",
+        wins.to_html(index=False, na_rep="-"),
+    ]
+    if not res.empty:
+        n_throws = table["throw"].nunique()
+        cmd = shootout.replay_command(sweep_file, int(res["throw"].iloc[0]))
+        parts += [
+            f"<h2>Throws the paper's controller loses</h2><p>{len(res)} of {n_throws} throws "
+            "fail with every paper-controller entry and succeed with a throw-mode contender. "
+            f"Replay one (every contender, figure report):</p><pre>{html.escape(cmd)}</pre>",
+            res.head(RESCUES_SHOWN).to_html(index=False, float_format=lambda v: f"{v:.3g}"),
+        ]
+        if len(res) > RESCUES_SHOWN:
+            parts.append(f"<p>First {RESCUES_SHOWN} shown; all in rescues.csv.</p>")
+    return "".join(parts)

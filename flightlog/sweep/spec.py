@@ -7,6 +7,7 @@ uniformly; a single number fixes the value)::
     throws = 2000
     scenario = "paper-test-1" # base throw (built-in name or a scenario TOML path)
     duration = 5.0            # simulated seconds per throw, from the grab on
+    lift = 0.5                # seconds the hand takes from the ground to the hold point
     chunk = 250               # throws per work unit (one batched plant call)
 
     [attitude]                # at release (the hand's pose), degrees
@@ -38,13 +39,23 @@ uniformly; a single number fixes the value)::
     inertia = 0.10
     k_f = 0.05
 
+    [gps]                     # the contenders' GPS receiver (sim.contenders.Gps)
+    fraction = 0.5            # share of throws flown with GPS fixes (drawn per throw)
+    position_noise = 0.5      # [m]
+    velocity_noise = 0.1      # [m/s]
+    rate = 5.0                # [Hz]
+
     [[compare]]               # each throw is flown by every entry (default: paper)
     label = "paper"
-    variant = "paper"
+    variant = "paper"         # "default": controller.params.DEFAULT_VARIANT
     [[compare]]
     label = "robust"
     variant = "robust"
     params = "my-gains.toml"  # optional, relative to the sweep file
+    [[compare]]               # a throw-mode contender (sim.contenders) instead
+    label = "ardupilot-throw"
+    contender = "ardupilot-throw"   # or "px4-throw"
+    settings = { THROW_MOT_START = 1, setting = "2026" }   # its parameters, by name
 
 Draws depend only on (seed, throw index), never on the backend, the number of
 workers or the chunking: the same file gives the same table.
@@ -64,8 +75,10 @@ import numpy as np
 import pandas as pd
 
 from controller import ControllerParams
-from controller.config import read_toml
+from controller.config import from_mapping, read_toml
 from controller.errors import ParameterError
+from controller.params import DEFAULT_VARIANT
+from sim.contenders import Gps, Strategy, strategy_from, strategy_mapping
 
 Range = tuple[float, float]
 
@@ -78,15 +91,24 @@ RANGE_KEYS: dict[str, dict[str, Range]] = {
 """Ranged tables and their defaults (a fixed value is a range of width 0)."""
 
 SPREAD_KEYS = ("mass", "inertia", "k_f")
-TOP_KEYS = {"seed", "throws", "scenario", "duration", "chunk", "attitude", "airframe", "compare"}
+TOP_KEYS = {
+    "seed", "throws", "scenario", "duration", "chunk", "attitude", "airframe", "compare", "gps",
+    "lift",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Contender:
-    """One controller configuration every throw is flown with."""
+    """One controller configuration every throw is flown with.
+
+    ``strategy`` is a throw-mode contender (:mod:`sim.contenders`) flying instead of
+    the paper's controller; ``params`` then gives the airframe it flies and the
+    recovery test its verdict is judged by.
+    """
 
     label: str
     params: ControllerParams
+    strategy: Strategy | None = None
 
 
 @dataclass(frozen=True)
@@ -104,6 +126,9 @@ class SweepSpec:
     spread: dict[str, float] = field(default_factory=dict)
     contenders: tuple[Contender, ...] = ()
     source_text: str = ""
+    gps_fraction: float = 1.0
+    gps: Gps = field(default_factory=Gps)
+    lift: float = 0.5
 
     @property
     def n_chunks(self) -> int:
@@ -120,6 +145,10 @@ class SweepSpec:
             {
                 "text": self.source_text,
                 "params": [c.params.to_mapping() for c in self.contenders],
+                "strategies": [
+                    None if c.strategy is None else strategy_mapping(c.strategy)
+                    for c in self.contenders
+                ],
             },
             sort_keys=True,
             default=str,
@@ -160,18 +189,40 @@ def _contenders(entries: Any, base: Path) -> tuple[Contender, ...]:
         key = f"compare[{i}]"
         if not isinstance(entry, Mapping):
             raise ParameterError(key, "expected a table")
-        unknown = set(entry) - {"label", "variant", "params"}
+        unknown = set(entry) - {"label", "variant", "params", "contender", "settings"}
         if unknown:
             raise ParameterError(
-                f"{key}.{sorted(unknown)[0]}", "unknown key (label, variant, params)"
+                f"{key}.{sorted(unknown)[0]}",
+                "unknown key (label, variant, params, contender, settings)",
             )
         params = ControllerParams()
         if "params" in entry:
             params = ControllerParams.from_toml(base / str(entry["params"]))
+        default_label = params.variant
         if "variant" in entry:
-            params = params.replace(variant=str(entry["variant"]))
-        label = str(entry.get("label", params.variant))
-        out.append(Contender(label, params))
+            variant = str(entry["variant"])
+            if variant == "default":
+                variant, default_label = DEFAULT_VARIANT, f"default ({DEFAULT_VARIANT})"
+            else:
+                default_label = variant
+            params = params.replace(variant=variant)
+        strategy = None
+        name = entry.get("contender", "paper")
+        if not isinstance(name, str):
+            raise ParameterError(f"{key}.contender", f"expected a name, got {name!r}")
+        settings = entry.get("settings", {})
+        if not isinstance(settings, Mapping):
+            raise ParameterError(f"{key}.settings", "expected a table of parameters")
+        if name != "paper":
+            if "variant" in entry:
+                raise ParameterError(f"{key}.variant", f"a variant of the paper's controller, "
+                                     f"not of {name!r}")  # fmt: skip
+            strategy = strategy_from(name, settings, prefix=f"{key}.settings")
+            default_label = name
+        elif settings:
+            raise ParameterError(f"{key}.settings", "only a throw-mode contender takes settings")
+        label = str(entry.get("label", default_label))
+        out.append(Contender(label, params, strategy))
     labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
         raise ParameterError("compare", f"labels must be unique, got {labels}")
@@ -221,6 +272,20 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
     scenario = data.get("scenario", "paper-test-1")
     if not isinstance(scenario, str):
         raise ParameterError("scenario", "expected a built-in name or a TOML path")
+    gps_t = data.get("gps", {})
+    if not isinstance(gps_t, Mapping):
+        raise ParameterError("gps", "expected a table")
+    gps_t = dict(gps_t)
+    fraction = gps_t.pop("fraction", 1.0)
+    if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0 <= fraction <= 1:
+        raise ParameterError("gps.fraction", f"expected a share in [0, 1], got {fraction!r}")
+    gps = from_mapping(Gps, gps_t, prefix="gps")
+    lift = data.get("lift", 0.5)
+    if isinstance(lift, bool) or not isinstance(lift, (int, float)) or lift <= 0:
+        raise ParameterError("lift", f"expected a positive number of seconds, got {lift!r}")
+    if float(duration) <= 0.5 + float(lift):
+        raise ParameterError("duration", f"ends before the release (lift {lift} s, push from "
+                             f"{0.3 + lift:g} s)")  # fmt: skip
     return SweepSpec(
         seed=_int("seed", data.get("seed", 0), 0),
         throws=_int("throws", data.get("throws", 100), 1),
@@ -233,6 +298,9 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
         spread=spread,
         contenders=_contenders(data.get("compare"), base),
         source_text=text or json.dumps(dict(data), sort_keys=True, default=str),
+        gps_fraction=float(fraction),
+        gps=gps,
+        lift=float(lift),
     )
 
 
@@ -299,6 +367,7 @@ def draw_throw(spec: SweepSpec, index: int) -> dict[str, float]:
         s = spec.spread.get(k, 0.0)
         row[f"scale_{k}"] = float(1.0 + rng.uniform(-s, s))
     row["spin_norm"] = math.sqrt(row["spin_x"] ** 2 + row["spin_y"] ** 2 + row["spin_z"] ** 2)
+    row["gps"] = float(rng.random() < spec.gps_fraction)  # drawn last: earlier draws unchanged
     return row
 
 

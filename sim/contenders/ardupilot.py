@@ -22,9 +22,10 @@ thresholds below are the facts those give.  Stages (``layout.ST_*``):
    ArduPilot's source accepts free fall *or* speed (so a slower throw in free
    fall is detected too): ``speed_gate = "source"`` selects that reading.
 2. **spool-up** (Throw_Wait_Throttle_Unlimited): the motors ramp to MOT_SPIN_MIN
-   and then to full range, MOT_SPOOL_TIME each (from stopped) or once (from
-   THROW_MOT_START = 1), with no attitude control; the ESCs' own start-up is the
-   plant's.
+   (ground idle, MOT_SPOOL_TIME from stopped; from MOT_SPIN_ARM when THROW_MOT_START
+   = 1, the rest of that ramp) and then to full range (another MOT_SPOOL_TIME),
+   as ArduPilot's motor spool logic does, with no attitude control (1.0 s at
+   the defaults, 0.67 s spinning slowly); the ESCs' own start-up is the plant's.
 3. **uprighting** (Throw_Uprighting): level and stop rotating, 50 % throttle without
    angle boost (for the largest righting moment); the heading target is the one
    latched at detection.  Done when the tilt is below 30 deg.
@@ -181,8 +182,10 @@ def ardupilot_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec
         if throw_detected(cp, cs, t, acc, w, q, g, v, nav_ok):
             _enter(cs, C.ST_SPOOL, t)
     elif stage == C.ST_SPOOL:
-        n = 1.0 if cp[C.CP_MOT_START] != 0.0 else 2.0
-        if t - cs[C.CS_T_STAGE] >= n * cp[C.CP_SPOOL_TIME]:
+        # ground idle ramps from where it is (0, or MOT_SPIN_ARM / MOT_SPIN_MIN when spinning
+        # slowly) to MOT_SPIN_MIN in MOT_SPOOL_TIME, then the throttle range opens in another
+        ramp = 1.0 - (cp[C.CP_SPIN_ARM] / cp[C.CP_SPIN_MIN] if cp[C.CP_MOT_START] != 0.0 else 0.0)
+        if t - cs[C.CS_T_STAGE] >= (1.0 + ramp) * cp[C.CP_SPOOL_TIME]:
             _enter(cs, C.ST_UPRIGHT, t)
     elif stage == C.ST_UPRIGHT:
         if uprighting_done(cp, cs, t, q):

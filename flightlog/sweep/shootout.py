@@ -1,0 +1,184 @@
+"""The shoot-out side by side: success per regime with intervals, who wins where, rescues.
+
+A sweep that compares the paper's controller with throw-mode contenders
+(:mod:`sim.contenders`) asks which strategy recovers from which throws.  Every
+number here counts the exclusive outcome categories of :func:`sim.outcome.classify`
+(success is "recovered and flew on", as in the rest of the report):
+
+* :func:`success_by`: the success share of each contender within each value of a
+  regime column, with its 95 % Wilson interval and count;
+* :func:`regime_table`: those shares for every regime of :data:`REGIMES`
+  (release attitude, GPS, release speed, spin) and who wins each: the contender
+  with the highest share, named alone only when its interval clears every other
+  contender's (otherwise the ones whose intervals overlap it are named with it);
+* :func:`regime_figure`: the same as grouped bars with interval whiskers;
+* :func:`rescues`: the throws every paper-controller entry fails and a
+  throw-mode contender flies, by index and seed, with the command that replays one.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from flightlog.sweep.chunk import ATTITUDE_CLASSES
+from sim.outcome import RECOVERED
+
+SUCCESS = RECOVERED
+
+
+def _band(edges: tuple[float, ...], unit: str) -> Callable[[pd.Series], pd.Series]:
+    labels = [f"< {edges[0]:g} {unit}"]
+    labels += [f"{a:g}-{b:g} {unit}" for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    labels += [f">= {edges[-1]:g} {unit}"]
+
+    def cut(x: pd.Series) -> pd.Series:
+        idx = np.searchsorted(np.asarray(edges), np.asarray(x, dtype=np.float64), side="right")
+        return pd.Series(np.asarray(labels, dtype=object)[idx], index=x.index)
+
+    cut.order = labels  # type: ignore[attr-defined]
+    return cut
+
+
+def _attitude(t: pd.DataFrame) -> pd.Series:
+    return t["attitude_class"].astype(str)
+
+
+def _gps(t: pd.DataFrame) -> pd.Series:
+    return pd.Series(np.where(t["gps"].astype(bool), "GPS", "no GPS"), index=t.index)
+
+
+_SPEED = _band((5.0,), "m/s")
+_SPIN = _band((4.0, 8.0), "rad/s")
+
+REGIMES: dict[str, tuple[str, Callable[[pd.DataFrame], pd.Series], list[str]]] = {
+    "attitude": ("release attitude", _attitude, list(ATTITUDE_CLASSES)),
+    "gps": ("GPS fixes", _gps, ["GPS", "no GPS"]),
+    "speed": ("release speed", lambda t: _SPEED(t["release_speed"]), _SPEED.order),  # type: ignore[attr-defined]
+    "spin": ("spin at release", lambda t: _SPIN(t["spin_norm"]), _SPIN.order),  # type: ignore[attr-defined]
+}
+"""Regime name -> (title, labeller of each row, order of its values)."""
+
+
+def has_regimes(table: pd.DataFrame) -> bool:
+    """Whether ``table`` has the columns the regimes need (sweeps since the shoot-out)."""
+    return {"attitude_class", "gps", "release_speed", "spin_norm"} <= set(table.columns)
+
+
+def success_by(table: pd.DataFrame, labels: pd.Series) -> pd.DataFrame:
+    """Per (regime value, contender): ``k``, ``n``, ``rate``, ``lo``, ``hi`` (95 % Wilson)."""
+    from flightlog.sweep.report import categories, wilson
+
+    ok = categories(table) == SUCCESS
+    rows = []
+    for (value, label), idx in table.groupby([labels, table["contender"]], sort=False).groups.items():
+        k, n = int(ok[idx].sum()), len(idx)
+        lo, hi = wilson(k, n)
+        rows.append({"regime": value, "contender": label, "k": k, "n": n,
+                     "rate": k / n if n else math.nan, "lo": lo, "hi": hi})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _winner(cells: pd.DataFrame) -> str:
+    cells = cells[cells["n"] > 0]
+    if cells.empty:
+        return "-"
+    best = cells.loc[cells["rate"].idxmax()]
+    tied = cells[(cells["contender"] != best["contender"]) & (cells["hi"] >= best["lo"])]
+    if tied.empty:
+        return str(best["contender"])
+    names = [str(best["contender"]), *[str(c) for c in tied["contender"]]]
+    return " ~ ".join(names) + " (intervals overlap)"
+
+
+def regime_table(table: pd.DataFrame) -> pd.DataFrame:
+    """One row per regime value: each contender's success ``%`` [95 % CI] (n), and who wins."""
+    contenders = list(dict.fromkeys(table["contender"]))
+    rows = []
+    for title, labeller, order in REGIMES.values():
+        cells = success_by(table, labeller(table))
+        for value in order:
+            c = cells[cells["regime"] == value]
+            if c.empty:
+                continue
+            row: dict[str, object] = {"regime": title, "value": value}
+            for label in contenders:
+                x = c[c["contender"] == label]
+                if x.empty:
+                    row[label] = "-"
+                    continue
+                r = x.iloc[0]
+                row[label] = f"{100 * r['rate']:.0f} % [{100 * r['lo']:.0f}-{100 * r['hi']:.0f}] (n={r['n']})"
+            row["wins"] = _winner(c)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
+    """Success share per regime value and contender, with 95 % Wilson whiskers."""
+    import matplotlib.pyplot as plt
+
+    contenders = list(dict.fromkeys(table["contender"]))
+    fig, axes = plt.subplots(1, len(REGIMES), figsize=(4.2 * len(REGIMES), 4.0),
+                             layout="constrained", sharey=True)  # fmt: skip
+    width = 0.8 / max(len(contenders), 1)
+    for ax, (title, labeller, order) in zip(axes, REGIMES.values(), strict=True):
+        cells = success_by(table, labeller(table))
+        values = [v for v in order if (cells["regime"] == v).any()]
+        for j, label in enumerate(contenders):
+            c = cells[cells["contender"] == label].set_index("regime").reindex(values)
+            x = np.arange(len(values)) + (j - (len(contenders) - 1) / 2) * width
+            rate = 100 * c["rate"].to_numpy(dtype=float)
+            err = np.vstack([rate - 100 * c["lo"].to_numpy(dtype=float),
+                             100 * c["hi"].to_numpy(dtype=float) - rate])  # fmt: skip
+            ax.bar(x, rate, width, label=label, color=f"C{j}")
+            ax.errorbar(x, rate, yerr=err, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
+        ns = [int(cells.loc[cells["regime"] == v, "n"].max()) for v in values]
+        ax.set_xticks(np.arange(len(values)), [f"{v}\nn={n}" for v, n in zip(values, ns, strict=True)],
+                      fontsize=8)  # fmt: skip
+        ax.set_title(title)
+        ax.set_ylim(0, 100)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel(f"{SUCCESS} [%]")
+    fig.legend(*axes[0].get_legend_handles_labels(), ncols=len(contenders),
+               loc="outside lower center", frameon=False)  # fmt: skip
+    return fig
+
+
+def rescues(table: pd.DataFrame) -> pd.DataFrame:
+    """Throws every paper-controller entry fails and at least one throw-mode contender flies.
+
+    Needs the ``strategy`` column (``"paper"`` for the paper's controller); one row
+    per throw: index, seed, the paper's outcome, who succeeded, the release.
+    """
+    from flightlog.sweep.report import categories
+
+    if "strategy" not in table or not (table["strategy"] != "paper").any():
+        return pd.DataFrame()
+    t = table.assign(_ok=categories(table) == SUCCESS)
+    paper = t[t["strategy"] == "paper"]
+    if paper.empty:
+        return pd.DataFrame()
+    paper_ok = paper.groupby("throw")["_ok"].any()
+    paper_outcome = paper.groupby("throw")["outcome"].first()
+    others = t[(t["strategy"] != "paper") & t["_ok"]]
+    winners = others.groupby("throw")["contender"].apply(lambda s: ", ".join(map(str, s)))
+    lost = [i for i in winners.index if not paper_ok.get(i, True)]
+    first = t[t["strategy"] == "paper"].drop_duplicates("throw").set_index("throw")
+    cols = ["seed", "release_height", "release_speed", "spin_norm", "attitude_class", "gps"]
+    out = first.loc[lost, [c for c in cols if c in first]].copy()
+    out.insert(0, "paper outcome", paper_outcome.loc[lost])
+    out.insert(1, "succeeded", winners.loc[lost])
+    out.index.name = "throw"
+    return out.reset_index()
+
+
+def replay_command(sweep_file: str | Path | None, throw: int) -> str:
+    """The command that replays throw ``throw`` of ``sweep_file`` with every contender."""
+    f = shlex.quote(str(sweep_file)) if sweep_file is not None else "SWEEP.toml"
+    return f"flightlog sweep {f} --replay {throw} --out out/throw-{throw}"
