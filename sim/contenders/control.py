@@ -16,9 +16,12 @@ Both throw modes fly the same structure, in the style of ArduPilot's
 * **height** (P on position, PI on velocity): a vertical acceleration, limited;
   **position** (P on position, PI on velocity): a horizontal acceleration; the
   thrust direction is ``(a_x, a_y, g + a_z)`` with the tilt limited to ``CP_TILT_MAX``.
-* the torque and the collective go through the project's one mixer
-  (:func:`controller.laws.mix`, (42): thrust kept first, then roll/pitch scaled
-  together, then yaw) and become rotor speed commands ``sqrt(f / k_f)``.
+* the torque and the collective go through the airframe's allocation (the same
+  ``A^-1`` as the paper's mixer (42)) with the priority the two projects give
+  (:func:`mix_attitude_first`): roll and pitch first, the collective moved into
+  what they leave, yaw last; then rotor speed commands ``sqrt(f / k_f)``.  (The
+  paper's mixer keeps the thrust first: at full collective it has no torque
+  left, which is not how either autopilot saturates.)
 
 Tuning for the ``ardrone2`` airframe (inertia 2.2e-3 to 4.8e-3 kg m^2, rotor
 time constant 30 ms, 200 Hz ticks), by loop shaping, inner loop first: the rate
@@ -47,7 +50,7 @@ import numpy.typing as npt
 
 from controller import layout as L
 from controller.jit import jit
-from controller.laws import mix, motor_speeds
+from controller.laws import _largest_scale, motor_speeds
 from controller.quaternion import (
     Quat,
     Vec3,
@@ -175,9 +178,44 @@ def thrust_direction(cp: Array, ax: float, ay: float, az: float, g: float) -> tu
 
 
 @jit
+def mix_attitude_first(p: Array, tau: Vec3, F: float) -> Motors:
+    """Motor thrusts [N] for torque ``tau`` and collective ``F``, attitude before thrust.
+
+    ``f = A^-1 (tau, F)`` per motor, within ``[0, f_max]``: the roll/pitch part is
+    kept whole if its spread fits a motor's range (else scaled down, direction
+    kept), the collective is moved into the range that leaves (ArduPilot's
+    ``AP_MotorsMatrix`` and PX4's control allocation both lower, or raise, the
+    throttle to keep roll and pitch), and the yaw part gets what is left.
+    """
+    m = p[L.P_MIXINV : L.P_MIXINV + 16]
+    f_max = p[L.P_FMOTOR]
+    rp = [m[4 * i] * tau[0] + m[4 * i + 1] * tau[1] for i in range(4)]
+    c = [m[4 * i + 3] for i in range(4)]
+    spread = max(rp) - min(rp)
+    if spread > f_max:
+        k = f_max / spread
+        rp = [r * k for r in rp]
+    lo = 0.0
+    hi = math.inf
+    for i in range(4):
+        lo = max(lo, -rp[i] / c[i])
+        hi = min(hi, (f_max - rp[i]) / c[i])
+    F = min(max(F, lo), max(hi, lo))
+    base = (c[0] * F + rp[0], c[1] * F + rp[1], c[2] * F + rp[2], c[3] * F + rp[3])
+    yw = (m[2] * tau[2], m[6] * tau[2], m[10] * tau[2], m[14] * tau[2])
+    b = _largest_scale(base, yw, f_max)
+    return (
+        min(max(base[0] + b * yw[0], 0.0), f_max),
+        min(max(base[1] + b * yw[1], 0.0), f_max),
+        min(max(base[2] + b * yw[2], 0.0), f_max),
+        min(max(base[3] + b * yw[3], 0.0), f_max),
+    )
+
+
+@jit
 def motor_commands(p: Array, tau: Vec3, F: float) -> tuple[Motors, Motors]:
-    """Motor thrusts [N] (the mixer (42)) and rotor speed commands [rad/s]."""
-    f = mix(p, tau, F)
+    """Motor thrusts [N] (:func:`mix_attitude_first`) and rotor speed commands [rad/s]."""
+    f = mix_attitude_first(p, tau, F)
     return f, motor_speeds(f, 1.0, p[L.P_KF])
 
 
