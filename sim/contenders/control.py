@@ -27,9 +27,10 @@ Tuning for the ``ardrone2`` airframe (inertia 2.2e-3 to 4.8e-3 kg m^2, rotor
 time constant 30 ms, 200 Hz ticks), by loop shaping, inner loop first: the rate
 loop sees ``Kp / (s (tau_m s + 1))`` (the torque through the rotor lag); for a
 60 deg phase margin its crossover is ``tan(30 deg) / tau_m = 19 rad/s``, less the
-5 ms of tick and IMU-averaging delay (-5 deg there): ``Kp = 18 /s`` roll/pitch,
-``Ki = Kp * 4 /s`` (the PI zero a factor 5 below crossover), ``Kd = 0``
-(no phase to spare for noise at 200 Hz); yaw ``Kp = 6 /s`` (the weak yaw
+5 ms of tick and IMU-averaging delay (-5 deg there): ``Kp = 18 /s`` roll/pitch;
+then ``Ki`` lowered from ``4 Kp`` until the step check below passed (``4 Kp``
+overshoots 27 %, ``2 Kp`` 17 %, ``Kp`` 12 %): ``Ki = 18 /s^2``; ``Kd = 0`` (no
+phase to spare for noise at 200 Hz); yaw ``Kp = Ki = 6`` (the weak yaw
 authority, ``c_tau = 3 cm``, saturates beyond that).  The angle loop sits a
 factor ~4 below: ArduPilot's default ``ATC_ANG_*_P = 4.5`` and PX4's
 ``MC_ROLL_P = MC_PITCH_P = 6.5`` both give 2.5-3 rad/s bandwidth here and are kept.
@@ -38,7 +39,7 @@ Height and position loops keep the projects' defaults (ArduPilot ``PSC_POSZ_P 1`
 ``MPC_Z_P 1``, ``MPC_Z_VEL_P_ACC 4``, ``MPC_Z_VEL_I_ACC 2``, ``MPC_XY_P 0.95``,
 ``MPC_XY_VEL_P_ACC 1.8``, ``MPC_XY_VEL_I_ACC 0.4``), which are in SI units and
 airframe-independent.  ``tests/sim/test_contenders.py`` checks the result: a
-1 rad/s roll-rate step in hover settles within 0.3 s with < 25 % overshoot.
+1 rad/s roll-rate step in hover settles (within 5 %) in 0.3 s with < 15 % overshoot.
 """
 
 from __future__ import annotations

@@ -64,7 +64,7 @@ class Cascade:
 
     angle_p: Vec3T = (4.5, 4.5, 4.5)
     rate_p: Vec3T = (18.0, 18.0, 6.0)
-    rate_i: Vec3T = (72.0, 72.0, 24.0)
+    rate_i: Vec3T = (18.0, 18.0, 6.0)
     rate_d: Vec3T = (0.0, 0.0, 0.0)
     rate_max: Vec3T = (360 * DEG, 360 * DEG, 360 * DEG)
     rate_imax: float = 100.0
