@@ -10,7 +10,7 @@ from pathlib import Path
 from flightlog.sweep.chunk import run_chunk
 from flightlog.sweep.report import summary_table, write_report
 from flightlog.sweep.runner import run_sweep
-from flightlog.sweep.spec import load_spec
+from flightlog.sweep.spec import SweepSpec, load_spec
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -36,12 +36,22 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in OUT")
     p.add_argument("--force", action="store_true", help="replace OUT if it holds something else")
     p.add_argument("--no-report", action="store_true", help="write the table only")
+    p.add_argument(
+        "--replay",
+        type=int,
+        metavar="THROW",
+        help="fly throw THROW of the file with every contender, recording every tick, and "
+        "write each one's figure report into OUT/LABEL (a throw mode's stage changes drawn "
+        "as log events)",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``sweep``."""
     spec = load_spec(args.sweep)
+    if args.replay is not None:
+        return _replay(spec, args)
     t0 = time.perf_counter()
     table = run_sweep(
         spec,
@@ -59,6 +69,28 @@ def run(args: argparse.Namespace) -> int:
     print(f"table: {args.out / 'results.parquet'}")
     if not args.no_report:
         print(
-            f"report: {write_report(table, args.out / 'report', title=f'sweep {args.sweep.name}')}"
+            "report: "
+            + str(write_report(table, args.out / "report", title=f"sweep {args.sweep.name}",
+                               sweep_file=args.sweep))  # fmt: skip
         )
+    return 0
+
+
+def _replay(spec: SweepSpec, args: argparse.Namespace) -> int:
+    """``--replay THROW``: one throw, every contender, one figure report."""
+    from flightlog.report.build import write_report as write_figures
+    from flightlog.sweep.chunk import fly_throw
+    from flightlog.throwlog import contender_runs
+
+    flown = fly_throw(spec, args.replay)
+    for label, res in flown:
+        print(f"{label}: {res.outcome.summary().splitlines()[0]}")
+        for t, _, name in res.stage_changes():
+            print(f"    {t:7.3f} s  {name}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    for (label, _), run in zip(flown, contender_runs(flown), strict=True):
+        slug = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label).strip("-")
+        title = f"{args.sweep.name}, throw {args.replay}: {label}"
+        rep = write_figures([run], args.out / slug, force=args.force, title=title)
+        print(f"report ({label}): {rep.index}")
     return 0

@@ -148,8 +148,12 @@ def run_contender(
     seed: int,
     overrides: FloatArray | None = None,
     cp: FloatArray | None = None,
+    index: int = 0,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """:func:`run_packed` with the contender rows too: ``(trace, plant, contender, outcome)``."""
+    """:func:`run_packed` with the contender rows too: ``(trace, plant, contender, outcome)``.
+
+    The noise stream is throw ``index`` of ``seed`` (a sweep's throw replays exactly).
+    """
     n = _n_ticks(sc)
     rows = np.zeros((n, L.N_COLS))
     rec = np.zeros((n, K.N_REC))
@@ -157,7 +161,7 @@ def run_contender(
     out = np.zeros(N_OUT)
     ov = np.zeros((0, K.N_OV)) if overrides is None else np.ascontiguousarray(overrides)
     cp = paper_vector() if cp is None else cp
-    s = vehicle_seeds(seed, [0])[0]
+    s = vehicle_seeds(seed, [index])[0]
     K.run_vehicle(params.pack(), pack_airframe(plant), sc, cp, s, ov, rows, rec, crec, out)
     k = int(out[O_N_TICKS])
     return rows[:k], rec[:k], crec[:k], out

@@ -206,3 +206,36 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     table = pd.concat(frames, ignore_index=True)
     table["throw"] = table["throw"].astype(np.int64)
     return table
+
+
+def fly_throw(spec: SweepSpec, index: int) -> list[tuple[str, Any]]:
+    """Throw ``index`` of ``spec`` flown by every contender, recording every tick.
+
+    The same scenario, airframe, noise stream and GPS setting as the sweep's row,
+    so each outcome equals the table's: ``(label, sim.SimResult)`` per contender.
+    """
+    from plant.builtin import load_scenario
+    from sim.runner import _metadata, _result, run_contender
+
+    if not 0 <= index < spec.throws:
+        from controller.errors import ParameterError
+
+        raise ParameterError("--replay", f"throw {index} is not in 0..{spec.throws - 1}")
+    from flightlog.sweep.spec import draw_throw
+
+    row = pd.Series(draw_throw(spec, index))
+    scenario = _scenario(load_scenario(spec.scenario), row, spec.duration, spec.lift)
+    out = []
+    for c in spec.contenders:
+        airframe = _airframe(c.params.airframe, row)
+        params = c.params.replace(airframe=airframe)
+        gps = bool(row["gps"] > 0.5)
+        cp = None if c.strategy is None else c.strategy.pack(gps, spec.gps)
+        rows, rec, crec, o = run_contender(params, airframe, scenario.pack(airframe), spec.seed,
+                                           cp=cp, index=index)  # fmt: skip
+        res = _result(rows, rec, o, _metadata(scenario, params, spec.seed, airframe), scenario,
+                      params, spec.seed, airframe)  # fmt: skip
+        if c.strategy is not None:
+            res.contender, res.gps, res.nav = c.strategy, gps, crec
+        out.append((c.label, res))
+    return out
