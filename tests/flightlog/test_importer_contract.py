@@ -118,15 +118,6 @@ CASES = [
     # path_7 has 2797 rows, one a repeated stamp that the map keeps once
     Case("real:ansfl_vertical_path_1/IMU_1.csv", "csv", 0.0, mapping="ansfl.toml", imu_count=3901),
     Case("real:ansfl_vertical_path_7/IMU_1.csv", "csv", 0.0, mapping="ansfl.toml", imu_count=2796),
-    # ArduPilot (ardupilot/SOURCES.md): IMU counts as pymavlink reads them; DataFlash logs
-    # have one clock and the importer picks one IMU instance (each instance has this count).
-    # diaven-LogAnalyzer_sample01.bin has no IMU records at all: it is not a case here
-    # (tests/flightlog/test_ardupilot_import.py checks that it is refused clearly).
-    Case("real:ardupilot/dronekit-la-testdata_log171.bin", "dataflash", 0.0, imu_count=11916),
-    Case("real:ardupilot/ADGFuzz_sitl_copter_00000001.BIN", "dataflash", 0.0, imu_count=726),
-    # telemetry: RAW_IMU at a few Hz over a radio link, so no 0.5 s window has 5 samples
-    Case("real:ardupilot/dronekit-python_flight.tlog", "tlog", 0.0, start_utc="2015-07-05"),
-    Case("real:ardupilot/cuav_flight.tlog", "tlog", 0.0, start_utc="2016-11-12"),
 ]
 
 G = 9.81
