@@ -70,8 +70,14 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_report:
         print(
             "report: "
-            + str(write_report(table, args.out / "report", title=f"sweep {args.sweep.name}",
-                               sweep_file=args.sweep))  # fmt: skip
+            + str(
+                write_report(
+                    table,
+                    args.out / "report",
+                    title=f"sweep {args.sweep.name}",
+                    sweep_file=args.sweep,
+                )
+            )
         )
     return 0
 

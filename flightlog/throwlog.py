@@ -28,7 +28,7 @@ from flightlog.to_log import result_to_log
 from flightlog.types import FlightLog, LogEvent
 from plant.scenario import Scenario
 from sim import SimResult, simulate
-from sim.contenders import ArduPilotThrow, Strategy
+from sim.contenders import ArduPilotThrow
 
 COPTER_THROW = 18
 """ArduCopter's mode number of Throw."""

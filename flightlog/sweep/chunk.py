@@ -199,7 +199,9 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out, np.stack(CP))
         frame = draws.copy()
         frame.insert(1, "contender", contender.label)
-        frame.insert(2, "strategy", "paper" if contender.strategy is None else contender.strategy.name)
+        frame.insert(
+            2, "strategy", "paper" if contender.strategy is None else contender.strategy.name
+        )
         for name, col in outcome_columns(out).items():
             frame[name] = col
         frames.append(frame)

@@ -18,6 +18,7 @@ number here counts the exclusive outcome categories of :func:`sim.outcome.classi
 
 from __future__ import annotations
 
+import itertools
 import math
 import shlex
 from collections.abc import Callable
@@ -34,7 +35,7 @@ SUCCESS = RECOVERED
 
 def _band(edges: tuple[float, ...], unit: str) -> Callable[[pd.Series], pd.Series]:
     labels = [f"< {edges[0]:g} {unit}"]
-    labels += [f"{a:g}-{b:g} {unit}" for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    labels += [f"{a:g}-{b:g} {unit}" for a, b in itertools.pairwise(edges)]
     labels += [f">= {edges[-1]:g} {unit}"]
 
     def cut(x: pd.Series) -> pd.Series:
@@ -76,7 +77,9 @@ def success_by(table: pd.DataFrame, labels: pd.Series) -> pd.DataFrame:
 
     ok = categories(table) == SUCCESS
     rows = []
-    for (value, label), idx in table.groupby([labels, table["contender"]], sort=False).groups.items():
+    keys = pd.DataFrame({"regime": labels.to_numpy(), "contender": table["contender"].to_numpy()})
+    for (value, label), g in keys.groupby(["regime", "contender"], sort=False):
+        idx = table.index[g.index]
         k, n = int(ok[idx].sum()), len(idx)
         lo, hi = wilson(k, n)
         rows.append({"regime": value, "contender": label, "k": k, "n": n,
@@ -88,7 +91,7 @@ def _winner(cells: pd.DataFrame) -> str:
     cells = cells[cells["n"] > 0]
     if cells.empty:
         return "-"
-    best = cells.loc[cells["rate"].idxmax()]
+    best = cells.iloc[int(np.argmax(cells["rate"].to_numpy(dtype=float)))]
     tied = cells[(cells["contender"] != best["contender"]) & (cells["hi"] >= best["lo"])]
     if tied.empty:
         return str(best["contender"])
@@ -113,7 +116,8 @@ def regime_table(table: pd.DataFrame) -> pd.DataFrame:
                     row[label] = "-"
                     continue
                 r = x.iloc[0]
-                row[label] = f"{100 * r['rate']:.0f} % [{100 * r['lo']:.0f}-{100 * r['hi']:.0f}] (n={r['n']})"
+                ci = f"[{100 * r['lo']:.0f}-{100 * r['hi']:.0f}]"
+                row[label] = f"{100 * r['rate']:.0f} % {ci} (n={r['n']})"
             row["wins"] = _winner(c)
             rows.append(row)
     return pd.DataFrame(rows)
@@ -139,8 +143,8 @@ def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
             ax.bar(x, rate, width, label=label, color=f"C{j}")
             ax.errorbar(x, rate, yerr=err, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
         ns = [int(cells.loc[cells["regime"] == v, "n"].max()) for v in values]
-        ax.set_xticks(np.arange(len(values)), [f"{v}\nn={n}" for v, n in zip(values, ns, strict=True)],
-                      fontsize=8)  # fmt: skip
+        ticks = [f"{v}\nn={n}" for v, n in zip(values, ns, strict=True)]
+        ax.set_xticks(np.arange(len(values)), ticks, fontsize=8)
         ax.set_title(title)
         ax.set_ylim(0, 100)
         ax.grid(axis="y", alpha=0.3)

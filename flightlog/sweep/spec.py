@@ -277,7 +277,11 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
         raise ParameterError("gps", "expected a table")
     gps_t = dict(gps_t)
     fraction = gps_t.pop("fraction", 1.0)
-    if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0 <= fraction <= 1:
+    if (
+        isinstance(fraction, bool)
+        or not isinstance(fraction, (int, float))
+        or not 0 <= fraction <= 1
+    ):
         raise ParameterError("gps.fraction", f"expected a share in [0, 1], got {fraction!r}")
     gps = from_mapping(Gps, gps_t, prefix="gps")
     lift = data.get("lift", 0.5)

@@ -121,7 +121,7 @@ def throw_detected(cp: Array, cs: Array, t: float, acc: Vec3, w: Vec3, q: Quat, 
     if possible and t - cs[C.CS_FF_T] > CONFIRM_WINDOW:
         cs[C.CS_FF_T] = t
         cs[C.CS_FF_VZ] = v[2]
-    return t - cs[C.CS_FF_T] < CONFIRM_WINDOW and v[2] - cs[C.CS_FF_VZ] < -CONFIRM_DROP
+    return bool(t - cs[C.CS_FF_T] < CONFIRM_WINDOW and v[2] - cs[C.CS_FF_VZ] < -CONFIRM_DROP)
 
 
 @jit
@@ -139,12 +139,12 @@ def height_done(cp: Array, cs: Array, t: float, z: float, vz: float) -> bool:
     """Throw_HgtStabilise's exit (classic: within 0.5 m; 2026: and slow, or a timeout)."""
     good = abs(cs[C.CS_TARGET + 2] - z) < 0.5
     if cp[C.CP_NEWER] == 0.0:
-        return good
+        return bool(good)
     t_in = t - cs[C.CS_T_STAGE]
     slow = abs(vz) < 0.5
     if cp[C.CP_THROW_TYPE] != 0.0:
-        return slow or t_in > 3.0
-    return good and (slow or t_in > 2.0)
+        return bool(slow or t_in > 3.0)
+    return bool(good and (slow or t_in > 2.0))
 
 
 @jit
@@ -160,13 +160,14 @@ def _boosted(p: Array, az: float, cos_tilt: float) -> float:
     boost = 1.0 / min(max(cos_tilt, 0.5), 1.0)
     inverted = min(max(10.0 * cos_tilt, 0.0), 1.0)
     f = p[L.P_MASS] * (p[L.P_G] + az) * boost * inverted
-    return min(max(f, 0.0), p[L.P_FMAX])
+    return float(min(max(f, 0.0), p[L.P_FMAX]))
 
 
 @jit
 def ardupilot_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec3, w: Vec3,
                    q: Quat, z: float, vz: float, nav: tuple[float, float, float, float],
-                   nav_ok: bool, t_land: float) -> tuple[Vec3, float, Quat, float, bool]:  # fmt: skip
+                   nav_ok: bool, t_land: float
+                   ) -> tuple[Vec3, float, Quat, float, bool]:  # fmt: skip
     """One tick of Throw mode: stage changes, then the stage's control.
 
     Returns ``(torque [N m], collective [N], attitude target, height target [m],
@@ -194,12 +195,11 @@ def ardupilot_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec
             cs[C.CS_TARGET + 2] = z + cp[C.CP_ALT_ACSND] if up else z - cp[C.CP_ALT_DCSND]
             cs[C.CS_VZ_FF] = max(vz, 0.0)
             cs[C.CS_I_VZ] = 0.0
-    elif stage == C.ST_HEIGHT:
-        if height_done(cp, cs, t, z, vz):
-            _enter(cs, C.ST_HOLD, t)
-            cs[C.CS_TARGET] = x
-            cs[C.CS_TARGET + 1] = y
-            cs[C.CS_XY_HOLD] = 1.0 if nav_ok else 0.0
+    elif stage == C.ST_HEIGHT and height_done(cp, cs, t, z, vz):
+        _enter(cs, C.ST_HOLD, t)
+        cs[C.CS_TARGET] = x
+        cs[C.CS_TARGET + 1] = y
+        cs[C.CS_XY_HOLD] = 1.0 if nav_ok else 0.0
     stage = int(cs[C.CS_STAGE])
     if (stage == C.ST_HEIGHT or stage == C.ST_HOLD) and t >= t_land:
         _enter(cs, C.ST_LAND, t)

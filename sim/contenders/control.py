@@ -148,7 +148,7 @@ def vertical_accel(cp: Array, cs: Array, z_t: float, z: float, vz: float, vz_ff:
     e = vz_sp - vz
     amax = cp[C.CP_AZ_MAX]
     cs[C.CS_I_VZ] = min(max(cs[C.CS_I_VZ] + cp[C.CP_VZ_I] * e * dt, -amax), amax)
-    return min(max(cp[C.CP_VZ_P] * e + cs[C.CS_I_VZ], -amax), amax)
+    return float(min(max(cp[C.CP_VZ_P] * e + cs[C.CS_I_VZ], -amax), amax))
 
 
 @jit
@@ -245,8 +245,9 @@ def fill_row(p: Array, cs: Array, row: Array, t: float, dt: float, acc: Vec3, w:
     g_r = saturating_integral(cs[C.CS_I_R], p[L.P_BETA_R])
     q_r = attitude_target(UP, heading(q))
     q_e = qmul(qconj(q_d), q)
-    err = axis_angle(q_e) if rotation_angle(q_e) <= math.pi else axis_angle((-q_e[0], -q_e[1],
-                                                                            -q_e[2], -q_e[3]))  # fmt: skip
+    if rotation_angle(q_e) > math.pi:  # the short way
+        q_e = (-q_e[0], -q_e[1], -q_e[2], -q_e[3])
+    err = axis_angle(q_e)
     row[L.C_T] = t
     row[L.C_ACC_NORM] = acc_norm
     row[L.C_GAMMA_A] = g_a

@@ -233,7 +233,9 @@ STRATEGIES: dict[str, type[ArduPilotThrow] | type[Px4Throw]] = {
 """Contender name -> its parameter class."""
 
 
-def strategy_from(name: str, settings: Mapping[str, Any] | None = None, prefix: str = "") -> Strategy:
+def strategy_from(
+    name: str, settings: Mapping[str, Any] | None = None, prefix: str = ""
+) -> Strategy:
     """A strategy by name with ``settings`` (its parameters by name) applied."""
     if name not in STRATEGIES:
         raise ParameterError(prefix or "contender", f"unknown {name!r} (known: {list(STRATEGIES)})")

@@ -145,7 +145,7 @@ def test_dead_reckoning_drifts_as_the_closed_form() -> None:
     b, dt, n = 0.3, 0.005, 400
     for _ in range(n):
         nav_predict(cs, LEVEL, (b, -b / 2, G), dt, 0.5)
-    x, y, vx, vy = nav_state(cs)
+    x, _, vx, vy = nav_state(cs)
     t = n * dt
     assert math.isclose(vx, b * t, rel_tol=1e-12) and math.isclose(vy, -b * t / 2, rel_tol=1e-12)
     assert math.isclose(x, b * t * t / 2, rel_tol=1e-9)
@@ -154,7 +154,7 @@ def test_dead_reckoning_drifts_as_the_closed_form() -> None:
         nav_fix(cs, cp, np.array([0.0, 0.0, 0.0, 0.0]))
         for _ in range(40):
             nav_predict(cs, LEVEL, (0.0, 0.0, G), dt, 0.5)
-    x2, y2, vx2, vy2 = nav_state(cs)
+    x2, _, vx2, _ = nav_state(cs)
     assert abs(vx2) < 0.05 and abs(x2) < 0.5 * abs(x)
 
 
@@ -165,11 +165,15 @@ def _throw(speed: float, height: float = 2.5, duration: float = 9.0) -> Scenario
     hand = dataclasses.replace(base.hand, t_grab=0.5, t_lift=2.0, t_push=3.0, push_duration=0.3,
                                push_acc=acc, push_direction=(0.3, 0.0, 1.0), spin=(0.0, 0.0, 1.0),
                                release_height=height)  # fmt: skip
-    return base.replace(hand=hand, duration=duration, pilot=dataclasses.replace(base.pilot, t_land=99.0))
+    return base.replace(
+        hand=hand, duration=duration, pilot=dataclasses.replace(base.pilot, t_land=99.0)
+    )
 
 
-@pytest.mark.parametrize("contender", [ArduPilotThrow(), ArduPilotThrow(setting="2026"), Px4Throw()],
-                         ids=["ardupilot", "ardupilot-2026", "px4"])  # fmt: skip
+GENTLE = [ArduPilotThrow(), ArduPilotThrow(setting="2026"), Px4Throw()]
+
+
+@pytest.mark.parametrize("contender", GENTLE, ids=["ardupilot", "ardupilot-2026", "px4"])
 def test_each_contender_recovers_a_gentle_throw(contender: ArduPilotThrow | Px4Throw) -> None:
     r = simulate(_throw(7.5, height=3.0), contender=contender, gps=True)
     o = r.outcome
@@ -198,7 +202,7 @@ def test_px4_no_throw_detected_below_5_m_s() -> None:
     k = int(np.searchsorted(r.trace.time, t_detect))
     pf = r.plant_frame()
     assert pf["vz"].iloc[k] < -4.7  # detected on the way down, at about 5 m/s
-    assert (pf["t"].iloc[: k] >= r.outcome.t_release).any()
+    assert (pf["t"].iloc[:k] >= r.outcome.t_release).any()
     assert r.outcome.t_launch is not None and r.outcome.t_launch >= t_detect
 
 
