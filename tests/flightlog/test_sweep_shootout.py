@@ -1,0 +1,108 @@
+"""The shoot-out sweep: throw-mode contenders in [[compare]], the side-by-side report, replay.
+
+Counts are checked against the table itself (independent recount with pandas)
+and against the closed loop flown alone (a sweep row replays exactly).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from controller.errors import ParameterError
+from flightlog.sweep import parse_spec, run_chunk, write_report
+from flightlog.sweep.chunk import fly_throw
+from flightlog.sweep.report import wilson
+from flightlog.sweep.shootout import regime_table, rescues, success_by
+from sim.contenders import ArduPilotThrow, Px4Throw
+
+SPEC = {
+    "seed": 3,
+    "throws": 24,
+    "chunk": 24,
+    "duration": 5.0,
+    "lift": 1.5,
+    "push": {"acceleration": [30, 60], "duration": 0.3, "elevation": [60, 90]},
+    "release": {"height": [2.0, 4.0]},
+    "spin": {"x": [-3, 3], "y": [-3, 3], "z": [-3, 3]},
+    "gps": {"fraction": 0.5},
+    "compare": [
+        {"label": "paper", "variant": "paper"},
+        {"contender": "ardupilot-throw", "settings": {"THROW_MOT_START": 1}},
+        {"contender": "px4-throw"},
+    ],
+}
+
+
+@pytest.fixture(scope="module")
+def table() -> pd.DataFrame:
+    return run_chunk(parse_spec(SPEC), 0)
+
+
+def test_compare_entries_become_contenders() -> None:
+    spec = parse_spec(SPEC)
+    labels = [c.label for c in spec.contenders]
+    assert labels == ["paper", "ardupilot-throw", "px4-throw"]
+    assert spec.contenders[0].strategy is None
+    assert spec.contenders[1].strategy == ArduPilotThrow(THROW_MOT_START=1)
+    assert spec.contenders[2].strategy == Px4Throw()
+    with pytest.raises(ParameterError, match="compare\\[0\\].settings.THROW_NOPE"):
+        parse_spec({**SPEC, "compare": [{"contender": "ardupilot-throw",
+                                         "settings": {"THROW_NOPE": 1}}]})  # fmt: skip
+    with pytest.raises(ParameterError, match="unknown 'betaflight-throw'"):
+        parse_spec({**SPEC, "compare": [{"contender": "betaflight-throw"}]})
+    with pytest.raises(ParameterError, match="gps.fraction"):
+        parse_spec({**SPEC, "gps": {"fraction": 2}})
+
+
+def test_every_contender_flies_the_same_throws(table: pd.DataFrame) -> None:
+    per = table.groupby("contender")
+    assert per.size().nunique() == 1
+    for col in ("release_height", "release_speed", "gps", "attitude_class", "spin_norm"):
+        assert per[col].apply(lambda s: tuple(s)).nunique() == 1, col
+    assert set(table["attitude_class"]) <= {"upright", "sideways", "inverted"}
+    # GPS only matters to the throw modes: ArduPilot never starts without it
+    ap = table[table["contender"] == "ardupilot-throw"]
+    assert not ap.loc[~ap["gps"], "launched"].any()
+
+
+def test_regime_shares_are_recounts_with_wilson_intervals(table: pd.DataFrame) -> None:
+    cells = success_by(table, table["attitude_class"])
+    for _, c in cells.iterrows():
+        g = table[(table["attitude_class"] == c["regime"]) & (table["contender"] == c["contender"])]
+        k = int((g["outcome"] == "recovered and flew on").sum())
+        assert (c["k"], c["n"]) == (k, len(g))
+        assert (c["lo"], c["hi"]) == pytest.approx(wilson(k, len(g)))
+    wins = regime_table(table)
+    assert set(wins["regime"]) == {"release attitude", "GPS fixes", "release speed",
+                                   "spin at release"}  # fmt: skip
+    assert wins["wins"].str.len().gt(0).all()
+
+
+def test_rescues_are_throws_the_paper_loses_and_a_throw_mode_flies(table: pd.DataFrame) -> None:
+    res = rescues(table)
+    ok = table["outcome"] == "recovered and flew on"
+    for i in res["throw"]:
+        rows = table[table["throw"] == i]
+        assert not ok[rows.index[rows["strategy"] == "paper"]].any()
+        assert ok[rows.index[rows["strategy"] != "paper"]].any()
+
+
+def test_report_has_the_side_by_side_sections(table: pd.DataFrame, tmp_path: Path) -> None:
+    page = write_report(table, tmp_path, sweep_file="shoot.toml").read_text()
+    assert "Who wins where" in page and "regimes" in page
+    assert (tmp_path / "regimes.png").stat().st_size > 10_000
+    assert len(pd.read_csv(tmp_path / "who_wins.csv")) == len(regime_table(table))
+
+
+def test_a_sweep_row_replays_exactly(table: pd.DataFrame) -> None:
+    spec = parse_spec(SPEC)
+    for i in (0, 7):
+        for label, res in fly_throw(spec, i):
+            row = table[(table["throw"] == i) & (table["contender"] == label)].iloc[0]
+            assert res.outcome.category == row["outcome"]
+            np.testing.assert_equal(res.outcome.impact_speed or np.nan, row["impact_speed"])
+            np.testing.assert_equal(res.outcome.time_to_recovery or np.nan, row["time_to_recover"])
