@@ -106,7 +106,14 @@ def mix(p: Params, tau: Vec3, F: float) -> Motors:
     )
     a = _largest_scale(base, rp, f_max)
     base = (base[0] + a * rp[0], base[1] + a * rp[1], base[2] + a * rp[2], base[3] + a * rp[3])
-    yw = (m[2] * tau[2], m[6] * tau[2], m[10] * tau[2], m[14] * tau[2])
+    return add_yaw_last(m, base, tau[2], f_max)
+
+
+@jit
+def add_yaw_last(m: Params, base: Motors, tau_z: float, f_max: float) -> Motors:
+    """Motor thrusts ``base`` plus the yaw column of ``A^-1`` (``m``) times ``tau_z``, scaled
+    to what the motors' ``[0, f_max]`` leaves (yaw last in every saturating mixer)."""
+    yw = (m[2] * tau_z, m[6] * tau_z, m[10] * tau_z, m[14] * tau_z)
     b = _largest_scale(base, yw, f_max)
     return (
         min(max(base[0] + b * yw[0], 0.0), f_max),

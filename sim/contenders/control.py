@@ -51,7 +51,7 @@ import numpy.typing as npt
 
 from controller import layout as L
 from controller.jit import jit
-from controller.laws import _largest_scale, motor_speeds
+from controller.laws import add_yaw_last, motor_speeds
 from controller.quaternion import (
     Quat,
     Vec3,
@@ -203,14 +203,7 @@ def mix_attitude_first(p: Array, tau: Vec3, F: float) -> Motors:
         hi = min(hi, (f_max - rp[i]) / c[i])
     F = min(max(F, lo), max(hi, lo))
     base = (c[0] * F + rp[0], c[1] * F + rp[1], c[2] * F + rp[2], c[3] * F + rp[3])
-    yw = (m[2] * tau[2], m[6] * tau[2], m[10] * tau[2], m[14] * tau[2])
-    b = _largest_scale(base, yw, f_max)
-    return (
-        min(max(base[0] + b * yw[0], 0.0), f_max),
-        min(max(base[1] + b * yw[1], 0.0), f_max),
-        min(max(base[2] + b * yw[2], 0.0), f_max),
-        min(max(base[3] + b * yw[3], 0.0), f_max),
-    )
+    return add_yaw_last(m, base, tau[2], f_max)
 
 
 @jit

@@ -49,12 +49,12 @@ def test_compare_entries_become_contenders() -> None:
     assert spec.contenders[0].strategy is None
     assert spec.contenders[1].strategy == ArduPilotThrow(THROW_MOT_START=1)
     assert spec.contenders[2].strategy == Px4Throw()
-    with pytest.raises(ParameterError, match="compare\\[0\\].settings.THROW_NOPE"):
+    with pytest.raises(ParameterError, match=r"compare\[0\]\.settings\.THROW_NOPE"):
         parse_spec({**SPEC, "compare": [{"contender": "ardupilot-throw",
                                          "settings": {"THROW_NOPE": 1}}]})  # fmt: skip
-    with pytest.raises(ParameterError, match="unknown 'betaflight-throw'"):
+    with pytest.raises(ParameterError, match=r"unknown 'betaflight-throw'"):
         parse_spec({**SPEC, "compare": [{"contender": "betaflight-throw"}]})
-    with pytest.raises(ParameterError, match="gps.fraction"):
+    with pytest.raises(ParameterError, match=r"gps\.fraction"):
         parse_spec({**SPEC, "gps": {"fraction": 2}})
 
 

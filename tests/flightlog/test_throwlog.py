@@ -1,4 +1,4 @@
-"""A Throw-mode flight as a log (simulated: no public mode-18 log exists) beside the paper's view."""
+"""A Throw-mode flight as a log (simulated: no public mode-18 log) beside the paper's view."""
 
 from __future__ import annotations
 
