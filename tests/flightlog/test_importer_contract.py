@@ -206,16 +206,16 @@ CASES = [
             time_source="header",
         ),
     ),
-    # cuav: the receive clock runs 4.63x fast (a replay recorded on 2016-11-12; the
-    # vehicle's GPS time says the flight was on 2016-09-07): the default start is the
-    # receive clock's, as pymavlink reads it
+    # cuav: the vehicle's clock runs 4.63x as fast as the receive clock (a replay recorded
+    # on 2016-11-12; the vehicle's GPS time says the flight was on 2016-09-07): the
+    # default start is the receive clock's, as pymavlink reads it
     Case(
         "real:ardupilot/cuav_flight.tlog",
         "tlog",
         0.0,
         start_utc="2016-11-12T23:45:46",
         turning=Turning(
-            "receive clock 4.63x the vehicle's (a replay); on the vehicle's clock "
+            "the vehicle's clock runs 4.63x the receive clock (a replay); on its own clock "
             "ATTITUDE at 1.9 Hz (0.50-0.56 s apart), RAW_IMU at 1 Hz, and a plane "
             "banking gently (|gyro| <= 0.66 rad/s: no 0.5-s interval reaches 0.5 rad/s)",
             max_dt=0.6,
