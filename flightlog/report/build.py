@@ -31,6 +31,7 @@ from flightlog.fileio import atomic_dir
 from flightlog.report import figures
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.html import FigureEntry, render_html
+from flightlog.report.interactive import write_interactive
 from flightlog.report.metrics import metrics_dict, run_metrics
 from flightlog.report.style import RC, save_figure
 
@@ -164,6 +165,7 @@ def write_report(
         metrics = [run_metrics(r.trace) for r in ctx.runs]
         page = render_html(ctx, entries, metrics, title or default_title(runs))
         (tmp / "index.html").write_text(page, encoding="utf-8")
+        write_interactive(ctx, tmp, title or default_title(runs))
         payload = {
             "runs": [
                 {"label": r.label, "events": r.trace.events.to_dict(), "metrics": metrics_dict(m)}

@@ -1,0 +1,392 @@
+"""The interactive report: ``interactive.html``, every time figure zoomable, in one file.
+
+Bokeh, with its JavaScript inline (:data:`bokeh.resources.INLINE`): the page
+needs no server, no network and no other file, so it opens from a mail or an
+archive like ``index.html``.  Bokeh rather than Plotly because it is what PX4
+Flight Review (the tool PX4 users open first) is built on, so its tools behave
+as they expect; because its models let every plot share one time range object,
+which is what "zoom one, all follow" is; and because its ``CustomJS`` callbacks
+let the page swap the resolution of the data on zoom (:mod:`.interactive_js`),
+which long logs need (Plotly's offline bundle is also three times larger).
+
+Bokeh has no 3-D plot.  The trajectory is a small canvas view written for this
+page (drag to turn, wheel to zoom; the visible time span is drawn bold): a
+WebGL library would add a dependency and megabytes for a polyline, a few
+arrows and letters, and linked top/side projections lose the shape of a throw.
+
+What is on the page:
+
+* one section per time figure of :data:`flightlog.report.figures.FIGURES`
+  (:mod:`.interactive_panels`), all time axes one range: box-zoom (x by
+  default, both with the second tool), pan, wheel zoom, reset;
+* the hover on every line gives its name, the sample's time [s] and value with
+  its unit; clicking a legend entry hides the line;
+* events from the report's own data (:attr:`ReportContext.marks`, the
+  free-fall intervals of the Trace, :attr:`Run.log_events`) as shaded bands
+  (free falls), lettered lines (a launch, b free fall, c recovery, and any
+  further kinds the marks carry) and grey lines for the log's mode changes and
+  messages, each with a hover; a bar of zoom buttons and an event list;
+* data decimated for display and at full resolution around the events
+  (:mod:`.interactive_data`), dots at the samples when few are in view.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from bokeh.document import Document
+from bokeh.embed import components
+from bokeh.models import (
+    ColumnDataSource,
+    CustomJS,
+    HoverTool,
+    LabelSet,
+    Legend,
+    LegendItem,
+    Range1d,
+)
+from bokeh.plotting import figure
+from bokeh.resources import Resources
+
+from flightlog.report import interactive_js as js
+from flightlog.report.context import ReportContext
+from flightlog.report.fig_switching import zoom_span
+from flightlog.report.interactive_data import RunData, build_run_data, event_spans
+from flightlog.report.interactive_panels import Panel, Section, sections, signal_table
+from flightlog.report.interactive_view3d import view3d_html
+from flightlog.report.style import MIN_MARKED_FALL, SIGNAL
+
+FRAME_WIDTH = 860
+"""Width of a plot's data area [px] (legends sit to its right, outside the data)."""
+
+MODE_COLOUR = "#555555"
+MESSAGE_COLOUR = "#9a9a9a"
+_RESOURCES = Resources(mode="inline", components=["bokeh"])
+"""BokehJS itself, inline (no widgets, tables or MathJax: the page uses none)."""
+
+DOTTED = ("acc_norm", "gamma_a", "gamma_mu", "gamma_R")
+"""Signals drawn with a dot at each sample when few samples are in view (as the zoomed figure)."""
+
+TOOLS = "xbox_zoom,xpan,xwheel_zoom,reset,save"
+
+
+def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSource]:
+    """Sources of the event lines (marks, then the log's modes and messages) and free-fall bands."""
+    lines: dict[str, list[Any]] = {k: [] for k in ("t", "colour", "dash", "letter", "label", "text")}
+
+    def add(t: float, colour: str, dash: str, letter: str, label: str, text: str) -> None:
+        for key, v in zip(lines, (t, colour, dash, letter, label, text), strict=True):
+            lines[key].append(v)
+
+    for m in ctx.marks:
+        add(m.t, m.colour, "solid" if m.run == 0 else "dashed", m.letter, "", f"{m.meaning} at {m.t:.3f} s")
+    for k, run in enumerate(ctx.runs):
+        if k > 0 and run.log_events == ctx.runs[0].log_events:
+            continue
+        for e in run.log_events:
+            mode = e.kind == "mode"
+            what = "mode" if mode else "message"
+            colour = MODE_COLOUR if mode else MESSAGE_COLOUR
+            add(e.t, colour, "dotted", "", e.text if mode else "", f"{what} at {e.t:.3f} s: {e.text}")
+    falls: dict[str, list[Any]] = {"t0": [], "t1": [], "text": [], "alpha": []}
+    for k, run in enumerate(ctx.runs):
+        for a, b in run.trace.events.free_falls:
+            falls["t0"].append(a)
+            falls["t1"].append(b)
+            falls["text"].append(f"free fall {a:.3f} to {b:.3f} s ({b - a:.3f} s)")
+            falls["alpha"].append(0.16 if k == 0 else 0.09)
+    return ColumnDataSource(lines), ColumnDataSource(falls)
+
+
+def _run_sources(
+    data: RunData,
+) -> tuple[ColumnDataSource, list[ColumnDataSource], list[ColumnDataSource]]:
+    """The displayed source (first level) and the hidden sources of every level and window."""
+
+    def cds(block: Any) -> ColumnDataSource:
+        cols: dict[str, Any] = {"t": block.t}
+        cols.update({key: block.values[:, j] for j, key in enumerate(data.columns)})
+        return ColumnDataSource(cols)
+
+    levels = [cds(b) for b in data.levels]
+    windows = [cds(b) for b in data.windows]
+    shown = cds(data.levels[0])
+    return shown, levels, windows
+
+
+def _y_range(panel: Panel, tables: Sequence[tuple[dict[str, int], Any]]) -> tuple[float, float]:
+    if panel.y_range is not None:
+        return panel.y_range
+    lo, hi = np.inf, -np.inf
+    for c in panel.curves:
+        index, values = tables[c.run]
+        col = values[:, index[c.key]]
+        finite = col[np.isfinite(col)]
+        if finite.size:
+            lo, hi = min(lo, float(finite.min())), max(hi, float(finite.max()))
+    for lv in panel.levels:
+        lo, hi = min(lo, lv.y), max(hi, lv.y)
+    if not np.isfinite(lo):
+        return -1.0, 1.0
+    pad = 0.06 * (hi - lo) if hi > lo else max(abs(hi) * 0.1, 0.5)
+    return lo - pad, hi + pad
+
+
+class _Builder:
+    """Builds the plots of one page, sharing the time range, sources and event glyphs."""
+
+    def __init__(
+        self, ctx: ReportContext, shown: list[ColumnDataSource], tables: list[Any]
+    ) -> None:
+        self.ctx = ctx
+        self.shown = shown
+        self.tables = tables
+        self.xr = Range1d(ctx.t0, ctx.t1, bounds=(ctx.t0, ctx.t1), name="fl-time")
+        self.events, self.falls = _events_source(ctx)
+        self.lines: list[list[Any]] = [[] for _ in ctx.runs]
+        self.visible_cb = CustomJS(code=js.VISIBLE_CALLBACK)
+
+    def _events(self, p: Any, first: bool) -> list[Any]:
+        """Free-fall bands and event lines on ``p``; letters and mode names on a section's first."""
+        band = p.vstrip(
+            x0="t0", x1="t1", source=self.falls, fill_color=SIGNAL["gamma_a"],
+            fill_alpha="alpha", line_alpha=0.0,
+        )  # fmt: skip
+        lines = p.vspan(
+            x="t", source=self.events, line_color="colour", line_width=1.2, line_alpha=0.8,
+            line_dash="dash",
+        )  # fmt: skip
+        if first:
+            h = p.frame_height
+            for y, col, size, style in ((h - 16, "letter", "11pt", "bold"), (h - 30, "label", "8pt", "normal")):
+                p.add_layout(
+                    LabelSet(
+                        x="t", y=y, y_units="screen", text=col, source=self.events,
+                        text_color="colour", text_font_style=style, text_font_size=size, x_offset=3,
+                    )
+                )  # fmt: skip
+        return [band, lines]
+
+    def plot(self, panel: Panel, width: int, first: bool, bottom: bool) -> Any:
+        """One panel: curves with hover and legend, limits, event bands and lines."""
+        p = figure(
+            x_range=self.xr,
+            y_range=Range1d(*_y_range(panel, self.tables)),
+            frame_width=width,
+            frame_height=panel.height,
+            tools=TOOLS,
+            active_drag="xbox_zoom",
+            toolbar_location="right",
+            min_border_left=72,
+            output_backend="canvas",
+        )
+        p.toolbar.autohide = True
+        p.yaxis.axis_label = panel.ylabel
+        p.xaxis.axis_label = "time [s]" if bottom else None
+        p.grid.grid_line_alpha = 0.35
+        events = self._events(p, first)
+        items = []
+        hover_renderers = []
+        for c in panel.curves:
+            src = self.shown[c.run]
+            line = p.line(
+                "t",
+                c.key,
+                source=src,
+                line_color=c.colour,
+                line_width=c.width,
+                line_dash=c.dash,
+                name=c.label,
+            )
+            if c.key in DOTTED:
+                dots = p.scatter("t", c.key, source=src, size=4, color=c.colour, visible=False)
+                line.tags = [dots, c.run]
+                line.js_on_change("visible", self.visible_cb)
+                self.lines[c.run].append(line)
+            items.append(LegendItem(label=c.label, renderers=[line]))
+            hover_renderers.append(line)
+        for lv in panel.levels:
+            r = p.hspan(y=[lv.y], line_color=lv.colour, line_dash=lv.dash, line_width=1.0)
+            items.append(LegendItem(label=lv.label, renderers=[r]))
+        unit = f" {panel.unit}" if panel.unit else ""
+        p.add_tools(
+            HoverTool(
+                renderers=hover_renderers,
+                tooltips=[
+                    ("", "$name"),
+                    ("t", "$snap_x{0.0000} s"),
+                    ("value", f"$snap_y{{0.0000}}{unit}"),
+                ],
+                line_policy="nearest",
+                mode="mouse",
+            ),
+        )
+        if first:
+            p.add_tools(HoverTool(renderers=events, tooltips=[("event", "@text")], mode="mouse"))
+        legend = Legend(
+            items=items,
+            click_policy="hide",
+            label_text_font_size="8.5pt",
+            spacing=0,
+            padding=4,
+            margin=4,
+            border_line_alpha=0.0,
+        )
+        p.add_layout(legend, "right")
+        return p
+
+    def section(self, sec: Section) -> Any:
+        from bokeh.layouts import column, gridplot
+
+        cols = sec.columns
+        width = FRAME_WIDTH if cols == 1 else FRAME_WIDTH // 2 - 60
+        plots = [
+            self.plot(panel, width, i < cols, i >= len(sec.panels) - cols)
+            for i, panel in enumerate(sec.panels)
+        ]
+        if cols == 1:
+            return column(*plots)
+        return gridplot(
+            [plots[i : i + cols] for i in range(0, len(plots), cols)], merge_tools=False
+        )
+
+
+def _nav(ctx: ReportContext) -> str:
+    """Zoom buttons (whole log, first free fall) and the list of events."""
+    buttons = [f"<button data-zoom='{ctx.t0},{ctx.t1}'>whole log</button>"]
+    span = zoom_span(ctx)
+    if span is not None:
+        buttons.append(f"<button data-zoom='{span[0]},{span[1]}'>first free fall</button>")
+    options = ["<option value=''>go to an event…</option>"]
+    entries: list[tuple[float, str, float, float]] = []
+    for m in ctx.marks:
+        entries.append(
+            (m.t, f"{m.letter}  {m.t:.3f} s  {m.meaning.split(': ', 1)[-1]}", m.t - 1.0, m.t + 1.0)
+        )
+    for k, run in enumerate(ctx.runs):
+        for a, b in run.trace.events.free_falls:
+            if b - a >= MIN_MARKED_FALL:
+                who = f" [{run.label}]" if ctx.compare else ""
+                entries.append(
+                    (a, f"free fall {a:.3f} to {b:.3f} s ({b - a:.3f} s){who}", a - 0.5, b + 0.5)
+                )
+        for e in run.log_events:
+            if e.kind == "mode":
+                entries.append((e.t, f"mode {e.text} at {e.t:.3f} s", e.t - 2.0, e.t + 2.0))
+    for _, text, a, b in sorted(entries):
+        options.append(
+            f"<option value='{max(a, ctx.t0)},{min(b, ctx.t1)}'>{html.escape(text)}</option>"
+        )
+    return (
+        "<div class='nav'>zoom: "
+        + " ".join(buttons)
+        + f" <select id='fl-events'>{''.join(options)}</select>"
+        + " <span id='fl-status' class='mono'></span></div>"
+    )
+
+
+_CSS = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto; max-width: 1260px;
+       padding: 0 1.2rem 3rem; color: #222; line-height: 1.45; }
+h1 { font-size: 1.5rem; margin-top: 1.4rem; }
+h2 { font-size: 1.2rem; border-bottom: 1px solid #ddd; padding-bottom: .2rem; margin-top: 2rem; }
+p.caption { font-size: .9rem; color: #444; margin: .2rem 0 .6rem; max-width: 980px; }
+.nav { position: sticky; top: 0; z-index: 10; background: #fafafa; border-bottom: 1px solid #ddd;
+       padding: .45rem .6rem; font-size: .9rem; }
+.nav button, .nav select { font-size: .85rem; margin-right: .3rem; }
+.mono { font-family: ui-monospace, 'SFMono-Regular', Menlo, monospace; font-size: .8rem; color: #555; }
+.note { background: #f3f6fb; border-left: 4px solid #7aa7d8; padding: .4rem .8rem; font-size: .9rem; }
+canvas#fl-traj { border: 1px solid #eee; cursor: grab; }
+"""
+
+
+def render_interactive(ctx: ReportContext, title: str) -> str:
+    """The whole ``interactive.html`` of the report's runs, as a string."""
+    secs, skipped = sections(ctx)
+    keys = list(dict.fromkeys(k for s in secs for k in s.keys))
+    datas: list[RunData] = []
+    tables = []
+    for k, run in enumerate(ctx.runs):
+        values = signal_table(ctx, k, keys)
+        ev = run.trace.events
+        spans = event_spans(ev.launches, ev.free_falls, ev.recoveries)
+        datas.append(build_run_data(run.trace.time, values, keys, spans))
+        tables.append(({key: j for j, key in enumerate(keys)}, values))
+    sources = [_run_sources(d) for d in datas]
+    shown = [s[0] for s in sources]
+    b = _Builder(ctx, shown, tables)
+    layouts = {s.name: b.section(s) for s in secs}
+    callback = CustomJS(
+        args={
+            "xr": b.xr,
+            "shown": shown,
+            "levels": [s[1] for s in sources],
+            "groups": [[blk.group for blk in d.levels] for d in datas],
+            "windows": [s[2] for s in sources],
+            "lines": b.lines,
+            "labels": ctx.labels,
+            "px": float(FRAME_WIDTH),
+            "sparse_max": js.SPARSE_SAMPLES,
+        },
+        code=js.RANGE_CALLBACK,
+    )
+    b.xr.js_on_change("start", callback)
+    b.xr.js_on_change("end", callback)
+    callback.name = "fl-update"
+    doc = Document()
+    with doc.models.freeze():  # one recomputation of the model graph, not one per root
+        for root in layouts.values():
+            doc.add_root(root)
+    script, divs = components(layouts)
+    body = [f"<h1>{html.escape(title)}</h1>", _intro(ctx, datas, skipped), _nav(ctx)]
+    for s in secs:
+        body.append(
+            f"<h2 id='{s.name}'>{html.escape(s.title)}</h2><p class='caption'>{html.escape(s.caption)}</p>"
+        )
+        body.append(divs[s.name])
+    body.append(view3d_html(ctx))
+    return (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        f"<title>{html.escape(title)} (interactive)</title><style>{_CSS}</style>"
+        f"{_RESOURCES.render_js()}</head><body>"
+        + "".join(body)
+        + script
+        + f"<script>{js.PAGE_SCRIPT}</script><script>{js.VIEW3D_SCRIPT}</script>"
+        + "<p style='color:#888;font-size:.8rem'>Written by flightlog.</p></body></html>\n"
+    )
+
+
+def _intro(ctx: ReportContext, datas: Sequence[RunData], skipped: Sequence[tuple[str, str]]) -> str:
+    """How to use the page, what resolution it carries, and what is left out."""
+    lines = [
+        "Drag on a plot to zoom in time (every plot follows; the second box tool zooms both axes), "
+        "shift-drag or the pan tool to move, the wheel tool to zoom, reset to go back. Hover a line "
+        "for its time and value; click a legend entry to hide a line. "
+        "<a href='index.html'>Figure report</a>."
+    ]
+    for k, d in enumerate(datas):
+        who = f"{html.escape(ctx.labels[k])}: " if ctx.compare else ""
+        if d.full:
+            lines.append(f"{who}every sample is in this page ({len(ctx.runs[k].trace)} ticks).")
+        else:
+            kept = len(d.windows)
+            lines.append(
+                f"{who}{len(ctx.runs[k].trace)} ticks, shown as min/max envelopes (spikes and free "
+                f"falls kept) and sample by sample around {kept} of {d.wanted} event windows"
+                + (" (the earliest; the page's size limit)" if kept < d.wanted else "")
+                + "."
+            )
+    for title, reason in skipped:
+        lines.append(f"{html.escape(title)}: not drawn, {html.escape(reason)}.")
+    return "<p class='note'>" + "<br>".join(lines) + "</p>"
+
+
+def write_interactive(ctx: ReportContext, directory: Path, title: str) -> Path:
+    """Write ``interactive.html`` into ``directory``; its path."""
+    path = directory / "interactive.html"
+    path.write_text(render_interactive(ctx, title), encoding="utf-8")
+    return path
