@@ -58,7 +58,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--out", type=Path, help="write the Trace here (.csv or .parquet)")
     p.add_argument("--rate", type=float, help="controller rate [Hz] (default: tick on IMU samples)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--report", type=Path, metavar="DIR", help="write the figure report into DIR")
+    p.add_argument(
+        "--report",
+        type=Path,
+        metavar="DIR",
+        help="write the figure and interactive reports into DIR (batch mode: one per log, "
+        "and DIR/index.html listing them all)",
+    )
     p.add_argument(
         "--force", action="store_true", help="replace an existing non-empty --report DIR"
     )
@@ -167,7 +173,7 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
     """Every log of a directory or glob; one summary table."""
     from flightlog.batch import find_logs, replay_many
 
-    for flag in ("out", "report", "rerun"):
+    for flag in ("out", "rerun"):
         if getattr(args, flag) is not None:
             raise OutputError(
                 str(args.log), f"--{flag} names one output; in batch mode use --summary"
@@ -178,7 +184,14 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
     if not logs:
         raise OutputError(str(args.log), "no readable logs found")
     scheduler = args.scheduler or ("inline" if args.workers == 1 else None)
-    table = replay_many(logs, params, scheduler, args.workers, sys.stderr.isatty())
+    if args.report is not None:
+        from flightlog.report.batch_index import replay_with_index
+
+        ensure_not_input(args.report, logs)
+        table = replay_with_index(args.log, logs, args.report, args.force, params, scheduler,
+                                  args.workers, sys.stderr.isatty())  # fmt: skip
+    else:
+        table = replay_many(logs, params, scheduler, args.workers, sys.stderr.isatty())
     if args.summary is not None:
         ensure_not_input(args.summary, logs)
         with atomic_path(args.summary) as tmp:
@@ -197,4 +210,6 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
     print(f"{len(table)} logs replayed, {failed} unreadable")
     if args.summary is not None:
         print(f"summary written to {args.summary}")
+    if args.report is not None:
+        print(f"reports and index written to {args.report / 'index.html'}")
     return 0

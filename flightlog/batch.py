@@ -45,9 +45,16 @@ def find_logs(target: str | Path) -> list[Path]:
 
 
 def summarise(
-    path: Path, params: ControllerParams | None, label: str | None = None
+    path: Path,
+    params: ControllerParams | None,
+    label: str | None = None,
+    report: Path | None = None,
 ) -> dict[str, Any]:
-    """Replay one log and summarise it as one table row (errors become a row too)."""
+    """Replay one log and summarise it as one table row (errors become a row too).
+
+    ``report``: also write the log's report into that directory
+    (:func:`flightlog.report.batch_index.log_report`).
+    """
     from flightlog.replay import replay
 
     row: dict[str, Any] = {"log": label or str(path)}
@@ -80,6 +87,13 @@ def summarise(
             "error": None,
         }
     )
+    if report is not None:
+        from flightlog.report.batch_index import log_report
+
+        try:
+            row.update(log_report(result, report))
+        except FlightlogError as err:
+            row["error"] = f"report not written: {err}"
     return row
 
 
@@ -89,13 +103,21 @@ def replay_many(
     scheduler: str | None = None,
     workers: int | None = None,
     show_progress: bool = True,
+    report: Path | None = None,
 ) -> pd.DataFrame:
-    """Replay ``logs`` on the chosen backend (``"inline"``: in this process, in order)."""
+    """Replay ``logs`` on the chosen backend (``"inline"``: in this process, in order).
+
+    ``report``: a directory that gets each log's report (see
+    :func:`flightlog.report.batch_index.report_dirs`).
+    """
+    from flightlog.report.batch_index import report_dirs
+
+    dirs = report_dirs(logs, report) if report is not None else {}
     rows: list[dict[str, Any]] = []
     with progress("logs", len(logs), enabled=show_progress) as bar:
         if scheduler == "inline" or len(logs) <= 1:
             for path in logs:
-                rows.append(summarise(path, params))
+                rows.append(summarise(path, params, None, dirs.get(path)))
                 bar.advance()
         else:
             from distributed import as_completed
@@ -104,7 +126,10 @@ def replay_many(
 
             with dask_client(scheduler, workers) as client:
                 futures = [
-                    client.submit(summarise, p.resolve(), params, str(p), pure=False) for p in logs
+                    client.submit(
+                        summarise, p.resolve(), params, str(p), dirs.get(p), pure=False
+                    )
+                    for p in logs
                 ]
                 for fut in as_completed(futures):
                     rows.append(fut.result())

@@ -33,6 +33,7 @@ What is on the page:
 from __future__ import annotations
 
 import html
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,7 @@ from bokeh.models import (
 )
 from bokeh.plotting import figure
 from bokeh.resources import Resources
+from bokeh.settings import settings
 
 from flightlog.report import interactive_js as js
 from flightlog.report.context import ReportContext
@@ -118,22 +120,25 @@ def _run_sources(
     return shown, levels, windows
 
 
-def _y_range(panel: Panel, tables: Sequence[tuple[dict[str, int], Any]]) -> tuple[float, float]:
+def _y_range(panel: Panel, bounds: Sequence[dict[str, tuple[float, float]]]) -> tuple[float, float]:
+    """The panel's fixed y range, or its data's (all runs, finite values) with a margin."""
     if panel.y_range is not None:
         return panel.y_range
-    lo, hi = np.inf, -np.inf
-    for c in panel.curves:
-        index, values = tables[c.run]
-        col = values[:, index[c.key]]
-        finite = col[np.isfinite(col)]
-        if finite.size:
-            lo, hi = min(lo, float(finite.min())), max(hi, float(finite.max()))
-    for lv in panel.levels:
-        lo, hi = min(lo, lv.y), max(hi, lv.y)
+    spans = [bounds[c.run][c.key] for c in panel.curves] + [(lv.y, lv.y) for lv in panel.levels]
+    lo = min((a for a, _ in spans if np.isfinite(a)), default=np.inf)
+    hi = max((b for _, b in spans if np.isfinite(b)), default=-np.inf)
     if not np.isfinite(lo):
         return -1.0, 1.0
     pad = 0.06 * (hi - lo) if hi > lo else max(abs(hi) * 0.1, 0.5)
     return lo - pad, hi + pad
+
+
+def _bounds(keys: Sequence[str], values: Any) -> dict[str, tuple[float, float]]:
+    """Smallest and largest finite value of each column (NaN when it has none)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+        lo, hi = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
+    return {k: (float(lo[j]), float(hi[j])) for j, k in enumerate(keys)}
 
 
 class _Builder:
@@ -304,10 +309,28 @@ canvas#fl-traj { border: 1px solid #eee; cursor: grab; }
 """
 
 
+def _components(layouts: dict[str, Any]) -> tuple[str, dict[str, str]]:
+    """Bokeh's script and divs, without its model validation (a second walk over every model)."""
+    validate = settings.perform_document_validation
+    validate.set_value(False)
+    try:
+        return components(layouts)  # type: ignore[no-any-return]
+    finally:
+        validate.unset_value()
+
+
+def _column_order(ctx: ReportContext, key: str) -> int:
+    """Trace columns in the Trace's order (so they are copied as slices), derived ones last."""
+    cols = ctx.runs[0].trace.columns
+    return cols.index(key) if key in cols else len(cols)
+
+
 def render_interactive(ctx: ReportContext, title: str) -> str:
     """The whole ``interactive.html`` of the report's runs, as a string."""
     secs, skipped = sections(ctx)
-    keys = list(dict.fromkeys(k for s in secs for k in s.keys))
+    keys = sorted(
+        dict.fromkeys(k for s in secs for k in s.keys), key=lambda k: _column_order(ctx, k)
+    )
     datas: list[RunData] = []
     tables = []
     for k, run in enumerate(ctx.runs):
@@ -315,7 +338,7 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
         ev = run.trace.events
         spans = event_spans(ev.launches, ev.free_falls, ev.recoveries)
         datas.append(build_run_data(run.trace.time, values, keys, spans))
-        tables.append(({key: j for j, key in enumerate(keys)}, values))
+        tables.append(_bounds(keys, values))
     sources = [_run_sources(d) for d in datas]
     shown = [s[0] for s in sources]
     b = _Builder(ctx, shown, tables)
@@ -341,7 +364,7 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
     with doc.models.freeze():  # one recomputation of the model graph, not one per root
         for root in layouts.values():
             doc.add_root(root)
-    script, divs = components(layouts)
+    script, divs = _components(layouts)
     body = [f"<h1>{html.escape(title)}</h1>", _intro(ctx, datas, skipped), _nav(ctx)]
     for s in secs:
         body.append(
@@ -352,7 +375,7 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
     return (
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         f"<title>{html.escape(title)} (interactive)</title><style>{_CSS}</style>"
-        f"{_RESOURCES.render_js()}</head><body>"
+        f"{_RESOURCES.render_js()}</head><body data-fl-interactive>"
         + "".join(body)
         + script
         + f"<script>{js.PAGE_SCRIPT}</script><script>{js.VIEW3D_SCRIPT}</script>"

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -44,10 +45,10 @@ OVERVIEW_BINS = 2048
 LEVEL_FACTOR = 4
 """Each level has this many times more groups than the one before."""
 
-LEVEL_BUDGET = 4_000_000
+LEVEL_BUDGET = 6_000_000
 """Bytes all levels of one run may take."""
 
-WINDOW_BUDGET = 8_000_000
+WINDOW_BUDGET = 12_000_000
 """Bytes the full-resolution windows of one run may take."""
 
 WINDOW_BEFORE = 1.0
@@ -131,13 +132,13 @@ def event_spans(
     return merge_windows(spans)
 
 
-def _block(t: FloatArray, values: FloatArray, group: float) -> Block:
+def _block(t: FloatArray, values: npt.NDArray[np.floating[Any]], group: float) -> Block:
     return Block(np.ascontiguousarray(t), np.ascontiguousarray(values, dtype=np.float32), group)
 
 
 def build_run_data(
     t: FloatArray,
-    values: FloatArray,
+    values: npt.NDArray[np.floating[Any]],
     columns: Sequence[str],
     spans: Sequence[tuple[float, float]] = (),
     *,

@@ -23,6 +23,7 @@ from flightlog.report.fig_switching import thresholds
 from flightlog.report.style import COMPONENT, MOTOR, MOTOR_WIDTHS, SIGNAL
 
 FloatArray = npt.NDArray[np.float64]
+F32Array = npt.NDArray[np.float32]
 
 DEG = 180.0 / np.pi
 _EULER = ("roll", "pitch", "yaw")
@@ -77,23 +78,39 @@ class Section:
     keys: tuple[str, ...] = field(default=())
 
 
-def signal_table(ctx: ReportContext, run: int, keys: list[str]) -> FloatArray:
-    """``(N, len(keys))`` values of run ``run`` in display units (degrees for angles and rates)."""
+def signal_table(ctx: ReportContext, run: int, keys: list[str]) -> F32Array:
+    """``(N, len(keys))`` float32 values of run ``run`` in display units (degrees for angles).
+
+    Trace columns are copied as blocks of adjacent columns (numpy gathers
+    single columns of a wide table slowly; ``keys`` in the Trace's order make
+    few blocks), in float32 as the page carries them.
+    """
     tr = ctx.runs[run].trace
-    out = np.empty((len(tr), len(keys)))
+    out = np.empty((len(tr), len(keys)), dtype=np.float32)
+    trace_keys = [(j, tr.columns.index(k)) for j, k in enumerate(keys) if k in tr.columns]
+    for j0, j1, i0 in _runs(trace_keys):
+        out[:, j0:j1] = tr.data[:, i0 : i0 + j1 - j0]
     euler: dict[tuple[str, bool], FloatArray] = {}
     for j, key in enumerate(keys):
-        if key.startswith(("eul_", "eulu_")):
+        if key.startswith(("gyro_", "err_")):
+            out[:, j] *= np.float32(DEG)
+        elif key.startswith(("eul_", "eulu_")):
             unwrap = key.startswith("eulu_")
-            name = key.split("_")[1]
             prefix = "q_d" if key.endswith("_d") else "q"
             if (prefix, unwrap) not in euler:
                 euler[(prefix, unwrap)] = euler_zyx_array(ctx.quaternion(run, prefix), unwrap)
-            out[:, j] = euler[(prefix, unwrap)][:, _EULER.index(name)] * DEG
-        elif key.startswith(("gyro_", "err_")):
-            out[:, j] = tr[key] * DEG
+            out[:, j] = euler[(prefix, unwrap)][:, _EULER.index(key.split("_")[1])] * DEG
+    return out
+
+
+def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
+    """``(j0, j1, i0)``: maximal runs where target ``j`` and source ``i`` both step by one."""
+    out: list[tuple[int, int, int]] = []
+    for j, i in pairs:
+        if out and out[-1][1] == j and out[-1][2] + (j - out[-1][0]) == i:
+            out[-1] = (out[-1][0], j + 1, out[-1][2])
         else:
-            out[:, j] = tr[key]
+            out.append((j, j + 1, i))
     return out
 
 

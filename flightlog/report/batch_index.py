@@ -1,0 +1,287 @@
+"""A day's logs at a glance: ``OUT/index.html`` of ``flightlog replay DIR/ --report OUT``.
+
+Every log of the batch gets its own report (figures and ``interactive.html``)
+in ``OUT/<name>/``, written by the worker that replayed it
+(:func:`log_report`, called from :func:`flightlog.batch.summarise`).  The
+index (:func:`write_batch_index`) has one row per log (file, format,
+duration, launch, first free fall, recovery, outcome, warnings; an unreadable
+log is a row with its error), sortable by any column (click its heading) and
+filterable (text, outcome), each row linking to that log's reports, and the
+batch's summary figures: the events of every log on one time axis, and the
+recovery time against the free-fall duration.  Self-contained like the
+reports: styles, script and figures (base64 PNG, also saved beside it) inline.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+import os
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import pandas as pd
+
+from flightlog.report.metrics import first_fall_after
+
+if TYPE_CHECKING:
+    from flightlog.replay import ReplayResult
+
+OUTCOMES = ("recovered", "not recovered", "no launch", "unreadable")
+"""What became of a log's throw, in the index (open-loop replay: what the controller saw)."""
+
+OUTCOME_COLOURS = {
+    "recovered": "#2ca02c",
+    "not recovered": "#d62728",
+    "no launch": "#7f7f7f",
+    "unreadable": "#9467bd",
+}
+
+
+def report_dirs(logs: Sequence[Path], out: Path) -> dict[Path, Path]:
+    """Each log's report directory under ``out``: its path below the logs' common folder.
+
+    Folders become ``__`` (``ardupilot/x.bin`` -> ``ardupilot__x.bin``); names
+    are made unique.
+    """
+    if not logs:
+        return {}
+    parents = [str(p.resolve().parent) for p in logs]
+    root = Path(os.path.commonpath(parents)) if len(logs) > 1 else Path(parents[0])
+    seen: set[str] = set()
+    dirs: dict[Path, Path] = {}
+    for p in logs:
+        rel = os.path.relpath(p.resolve(), root)
+        name = re.sub(r"[^A-Za-z0-9._-]+", "_", rel.replace(os.sep, "__")).strip("._") or "log"
+        base, k = name, 2
+        while name in seen:
+            name, k = f"{base}-{k}", k + 1
+        seen.add(name)
+        dirs[p] = out / name
+    return dirs
+
+
+def outcome(t_launch: float | None, t_recovered: float | None, error: str | None) -> str:
+    """One of :data:`OUTCOMES`."""
+    if error:
+        return "unreadable"
+    if t_launch is None:
+        return "no launch"
+    return "recovered" if t_recovered is not None else "not recovered"
+
+
+def log_report(result: ReplayResult, directory: Path) -> dict[str, Any]:
+    """Write one log's report into ``directory``; the index's extra fields of its row."""
+    from flightlog.report.build import write_report
+    from flightlog.report.sources import replay_run
+
+    # PNG only and one process per log: the batch already runs the logs in parallel
+    write_report([replay_run(result)], directory, formats=("png",), workers=1)
+    ev = result.trace.events
+    fall = first_fall_after(result.trace, ev.t_launch)
+    return {
+        "report": directory.name,
+        "free_fall_start_s": None if fall is None else fall[0],
+        "free_fall_s": None if fall is None else fall[1] - fall[0],
+        "outcome": outcome(ev.t_launch, ev.t_recovered, None),
+    }
+
+
+def _num(x: Any) -> float | None:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return None
+    return float(x)
+
+
+def _cell(x: Any, digits: int = 3) -> str:
+    v = _num(x)
+    if v is None:
+        return "<td class='num' data-sort=''>—</td>"
+    return f"<td class='num' data-sort='{v!r}'>{v:.{digits}f}</td>"
+
+
+def _e(x: object) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def _row(r: dict[str, Any]) -> str:
+    error = r.get("error") if isinstance(r.get("error"), str) else None
+    out = r.get("outcome") if isinstance(r.get("outcome"), str) else None
+    out = out or outcome(_num(r.get("t_launch")), _num(r.get("t_recovered")), error)
+    name = Path(str(r["log"])).name
+    if r.get("report") and not error:
+        link = _e(r["report"])
+        file_cell = (
+            f"<a href='{link}/interactive.html'>{_e(name)}</a> "
+            f"<a class='small' href='{link}/index.html'>figures</a>"
+        )
+    else:
+        file_cell = _e(name)
+    warnings = str(r.get("warning_text") or "")
+    n_warn = int(_num(r.get("warnings")) or 0)
+    warn_cell = (
+        f"<td class='num' data-sort='{n_warn}' title='{_e(warnings)}'>{n_warn}"
+        + (f"<details><summary></summary>{_e(warnings)}</details>" if warnings else "")
+        + "</td>"
+    )
+    ff = _num(r.get("free_fall_start_s"))
+    return (
+        f"<tr data-outcome='{_e(out)}'><td data-sort='{_e(r['log'])}' title='{_e(r['log'])}'>"
+        f"{file_cell}</td><td>{_e(r.get('format') or '—')}</td>"
+        + _cell(r.get("duration_s"), 2)
+        + _cell(r.get("t_launch"))
+        + _cell(ff)
+        + _cell(r.get("free_fall_s"))
+        + _cell(r.get("t_recovered"))
+        + _cell(r.get("recovery_after_launch_s"))
+        + f"<td data-sort='{_e(out)}'><span class='o' style='background:"
+        f"{OUTCOME_COLOURS[out]}'></span>{_e(out)}</td>"
+        + warn_cell
+        + f"<td class='err'>{_e(error or '')}</td></tr>"
+    )
+
+
+_HEAD = (
+    ("file", "the log; its interactive report, and its figure report"),
+    ("format", "importer"),
+    ("duration [s]", ""),
+    ("launch [s]", "first launch detected (γ_μ ≥ 0.5)"),
+    ("free fall [s]", "start of the first free fall of at least 0.1 s after the launch"),
+    ("fall duration [s]", ""),
+    ("recovery [s]", "first recovery (γ_R ≥ 0.5)"),
+    ("recovery after launch [s]", ""),
+    ("outcome", "recovered / not recovered / no launch / unreadable"),
+    ("warnings", "import warnings (hover or open for the text)"),
+    ("error", "why the log could not be replayed"),
+)
+
+_CSS = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;
+       max-width: 1300px; padding: 0 1.2rem 3rem; color: #222; line-height: 1.45; }
+h1 { font-size: 1.5rem; margin-top: 1.4rem; }
+h2 { font-size: 1.2rem; border-bottom: 1px solid #ddd; padding-bottom: .2rem; margin-top: 2rem; }
+table { border-collapse: collapse; font-size: .88rem; margin: .4rem 0 1rem; }
+th, td { border: 1px solid #ddd; padding: .25rem .5rem; text-align: left; vertical-align: top; }
+th { background: #f4f4f4; cursor: pointer; user-select: none; white-space: nowrap; }
+th.asc::after { content: ' ▲'; } th.desc::after { content: ' ▼'; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+td:first-child, td[data-outcome], #logs td:nth-child(9) { white-space: nowrap; }
+td.err { color: #a61b1b; max-width: 28rem; }
+a.small { font-size: .8rem; color: #666; }
+span.o { display: inline-block; width: .7rem; height: .7rem; border-radius: 50%;
+         margin-right: .35rem; vertical-align: middle; }
+.controls { margin: .6rem 0; font-size: .9rem; }
+.controls input { width: 20rem; }
+details { display: inline; } details summary { display: inline; cursor: pointer; }
+img { max-width: 100%; height: auto; border: 1px solid #eee; }
+"""
+
+_SCRIPT = """
+(function () {
+  const table = document.getElementById('logs'), body = table.tBodies[0];
+  const heads = table.tHead.rows[0].cells;
+  Array.from(heads).forEach(function (th, col) {
+    th.addEventListener('click', function () {
+      const asc = !th.classList.contains('asc');
+      Array.from(heads).forEach(h => h.classList.remove('asc', 'desc'));
+      th.classList.add(asc ? 'asc' : 'desc');
+      const rows = Array.from(body.rows);
+      const key = r => r.cells[col].getAttribute('data-sort') ?? r.cells[col].textContent;
+      rows.sort(function (a, b) {
+        const x = key(a), y = key(b), nx = parseFloat(x), ny = parseFloat(y);
+        if (x === '' && y !== '') return 1;
+        if (y === '' && x !== '') return -1;
+        const c = (!isNaN(nx) && !isNaN(ny)) ? nx - ny : x.localeCompare(y);
+        return asc ? c : -c;
+      });
+      rows.forEach(r => body.appendChild(r));
+    });
+  });
+  const text = document.getElementById('filter'), which = document.getElementById('outcome');
+  function filter() {
+    const q = text.value.toLowerCase(), o = which.value;
+    let shown = 0;
+    Array.from(body.rows).forEach(function (r) {
+      const ok = r.textContent.toLowerCase().includes(q) && (!o || r.dataset.outcome === o);
+      r.style.display = ok ? '' : 'none';
+      if (ok) shown++;
+    });
+    document.getElementById('count').textContent = shown + ' of ' + body.rows.length + ' logs';
+  }
+  text.addEventListener('input', filter);
+  which.addEventListener('change', filter);
+  filter();
+})();
+"""
+
+
+def render_batch_index(table: pd.DataFrame, title: str, figures: Sequence[tuple[str, bytes]]) -> str:
+    """The index page of a batch: ``table`` is :func:`flightlog.batch.replay_many`'s."""
+    rows = table.to_dict("records")
+    counts = {o: 0 for o in OUTCOMES}
+    for r in rows:
+        error = r.get("error") if isinstance(r.get("error"), str) else None
+        o = r.get("outcome") if isinstance(r.get("outcome"), str) else None
+        counts[o or outcome(_num(r.get("t_launch")), _num(r.get("t_recovered")), error)] += 1
+    summary = ", ".join(f"{n} {o}" for o, n in counts.items() if n)
+    head = "".join(f"<th title='{_e(tip)}'>{_e(name)}</th>" for name, tip in _HEAD)
+    options = "".join(f"<option value='{_e(o)}'>{_e(o)}</option>" for o in OUTCOMES)
+    figs = "".join(
+        f"<figure><img alt='{_e(cap)}' src='data:image/png;base64,"
+        f"{base64.b64encode(png).decode('ascii')}'><figcaption>{_e(cap)}</figcaption></figure>"
+        for cap, png in figures
+    )
+    return (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
+        f"<h1>{_e(title)}</h1><p>{len(rows)} logs: {_e(summary)}. Click a heading to sort, "
+        "a file name for its interactive report (“figures” for the figure report).</p>"
+        "<div class='controls'><input id='filter' type='search' placeholder='filter: any text "
+        f"in a row'> <select id='outcome'><option value=''>every outcome</option>{options}"
+        "</select> <span id='count'></span></div>"
+        f"<table id='logs'><thead><tr>{head}</tr></thead><tbody>"
+        + "".join(_row(r) for r in rows)
+        + f"</tbody></table><h2>Summary figures</h2>{figs}"
+        + f"<script>{_SCRIPT}</script>"
+        "<p style='color:#888;font-size:.8rem'>Written by flightlog.</p></body></html>\n"
+    )
+
+
+def write_batch_index(table: pd.DataFrame, directory: Path, title: str) -> Path:
+    """Write ``index.html`` and the summary figures (PNG) into ``directory``; the index path."""
+    from flightlog.report.batch_figures import summary_figures
+
+    figures = summary_figures(table, directory)
+    path = directory / "index.html"
+    path.write_text(render_batch_index(table, title, figures), encoding="utf-8")
+    return path
+
+
+def replay_with_index(
+    target: Path,
+    logs: list[Path],
+    out: Path,
+    force: bool,
+    params: Any,
+    scheduler: str | None,
+    workers: int | None,
+    show_progress: bool,
+) -> pd.DataFrame:
+    """Replay ``logs`` with a report each and the index, all into ``out`` (atomically).
+
+    Nothing is left in ``out`` unless everything was written; ``force``
+    replaces an existing non-empty directory.
+    """
+    from flightlog.batch import replay_many
+    from flightlog.fileio import atomic_dir
+    from flightlog.report.sources import check_output_dir
+
+    check_output_dir(out, force)
+    with atomic_dir(out, force) as tmp:
+        table = replay_many(logs, params, scheduler, workers, show_progress, report=tmp)
+        write_batch_index(table, tmp, f"flightlog batch: {target}")
+    return table
