@@ -104,7 +104,9 @@ def main() -> None:
             f"{os.cpu_count()} cores"
         )
         if zoom_s is not None:
-            print(f"zoom onto the first free fall until its samples show: {zoom_s:.2f} s ({status})")
+            print(
+                f"zoom onto the first free fall until its samples show: {zoom_s:.2f} s ({status})"
+            )
         ok = mb < TARGET_MB and statistics.median(stamps) < TARGET_OPEN_S
         print(
             f"targets (< {TARGET_MB:g} MB, open < {TARGET_OPEN_S:g} s) {'met' if ok else 'NOT met'}"

@@ -126,9 +126,7 @@ def replay_many(
 
             with dask_client(scheduler, workers) as client:
                 futures = [
-                    client.submit(
-                        summarise, p.resolve(), params, str(p), dirs.get(p), pure=False
-                    )
+                    client.submit(summarise, p.resolve(), params, str(p), dirs.get(p), pure=False)
                     for p in logs
                 ]
                 for fut in as_completed(futures):

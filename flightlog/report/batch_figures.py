@@ -64,7 +64,9 @@ def timeline(table: pd.DataFrame) -> Figure:
         Line2D([], [], color="#c8c8c8", lw=3.0, label="log"),
         Line2D([], [], marker="^", color=SIGNAL["gamma_mu"], ls="none", label="launch (γ_μ ≥ 0.5)"),
         Line2D([], [], color=SIGNAL["gamma_a"], lw=6.0, label="first free fall (≥ 0.1 s)"),
-        Line2D([], [], marker="o", color=SIGNAL["gamma_R"], ls="none", label="recovery (γ_R ≥ 0.5)"),
+        Line2D(
+            [], [], marker="o", color=SIGNAL["gamma_R"], ls="none", label="recovery (γ_R ≥ 0.5)"
+        ),
     ]
     fig.legend(handles=handles, loc="outside upper center", ncols=4, frameon=False)
     return fig
@@ -73,12 +75,12 @@ def timeline(table: pd.DataFrame) -> Figure:
 def recovery_scatter(table: pd.DataFrame) -> Figure:
     """Recovery time after launch against the first free fall's duration, one dot per log."""
     rows = _rows(table)
-    pts = [
-        (_val(r.get("free_fall_s")), _val(r.get("recovery_after_launch_s")), r) for r in rows
-    ]
+    pts = [(_val(r.get("free_fall_s")), _val(r.get("recovery_after_launch_s")), r) for r in rows]
     done = [(x, y) for x, y, _ in pts if x is not None and y is not None]
     never = sum(
-        1 for r in rows if _val(r.get("t_launch")) is not None and _val(r.get("t_recovered")) is None
+        1
+        for r in rows
+        if _val(r.get("t_launch")) is not None and _val(r.get("t_recovered")) is None
     )
     fig = Figure(figsize=(7.0, 4.6), layout="constrained")
     ax = fig.add_subplot()
@@ -90,7 +92,9 @@ def recovery_scatter(table: pd.DataFrame) -> Figure:
     ax.set_xlim(left=0.0)
     ax.set_ylim(bottom=0.0)
     ax.set_title(
-        f"{len(done)} logs recovered; {never} launched and never recovered", loc="left", fontsize=10.5
+        f"{len(done)} logs recovered; {never} launched and never recovered",
+        loc="left",
+        fontsize=10.5,
     )
     return fig
 

@@ -21,7 +21,7 @@ import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import pandas as pd
 
@@ -218,9 +218,11 @@ _SCRIPT = """
 """
 
 
-def render_batch_index(table: pd.DataFrame, title: str, figures: Sequence[tuple[str, bytes]]) -> str:
+def render_batch_index(
+    table: pd.DataFrame, title: str, figures: Sequence[tuple[str, bytes]]
+) -> str:
     """The index page of a batch: ``table`` is :func:`flightlog.batch.replay_many`'s."""
-    rows = table.to_dict("records")
+    rows = cast(list[dict[str, Any]], table.to_dict("records"))
     counts = {o: 0 for o in OUTCOMES}
     for r in rows:
         error = r.get("error") if isinstance(r.get("error"), str) else None

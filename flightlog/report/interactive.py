@@ -41,15 +41,8 @@ from typing import Any
 import numpy as np
 from bokeh.document import Document
 from bokeh.embed import components
-from bokeh.models import (
-    ColumnDataSource,
-    CustomJS,
-    HoverTool,
-    LabelSet,
-    Legend,
-    LegendItem,
-    Range1d,
-)
+from bokeh.models import ColumnDataSource, CustomJS, HoverTool, Range1d
+from bokeh.models.annotations import LabelSet, Legend, LegendItem
 from bokeh.plotting import figure
 from bokeh.resources import Resources
 from bokeh.settings import settings
@@ -78,14 +71,23 @@ TOOLS = "xbox_zoom,xpan,xwheel_zoom,reset,save"
 
 def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSource]:
     """Sources of the event lines (marks, then the log's modes and messages) and free-fall bands."""
-    lines: dict[str, list[Any]] = {k: [] for k in ("t", "colour", "dash", "letter", "label", "text")}
+    lines: dict[str, list[Any]] = {
+        k: [] for k in ("t", "colour", "dash", "letter", "label", "text")
+    }
 
     def add(t: float, colour: str, dash: str, letter: str, label: str, text: str) -> None:
         for key, v in zip(lines, (t, colour, dash, letter, label, text), strict=True):
             lines[key].append(v)
 
     for m in ctx.marks:
-        add(m.t, m.colour, "solid" if m.run == 0 else "dashed", m.letter, "", f"{m.meaning} at {m.t:.3f} s")
+        add(
+            m.t,
+            m.colour,
+            "solid" if m.run == 0 else "dashed",
+            m.letter,
+            "",
+            f"{m.meaning} at {m.t:.3f} s",
+        )
     for k, run in enumerate(ctx.runs):
         if k > 0 and run.log_events == ctx.runs[0].log_events:
             continue
@@ -93,7 +95,14 @@ def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSour
             mode = e.kind == "mode"
             what = "mode" if mode else "message"
             colour = MODE_COLOUR if mode else MESSAGE_COLOUR
-            add(e.t, colour, "dotted", "", e.text if mode else "", f"{what} at {e.t:.3f} s: {e.text}")
+            add(
+                e.t,
+                colour,
+                "dotted",
+                "",
+                e.text if mode else "",
+                f"{what} at {e.t:.3f} s: {e.text}",
+            )
     falls: dict[str, list[Any]] = {"t0": [], "t1": [], "text": [], "alpha": []}
     for k, run in enumerate(ctx.runs):
         for a, b in run.trace.events.free_falls:
@@ -101,7 +110,7 @@ def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSour
             falls["t1"].append(b)
             falls["text"].append(f"free fall {a:.3f} to {b:.3f} s ({b - a:.3f} s)")
             falls["alpha"].append(0.16 if k == 0 else 0.09)
-    return ColumnDataSource(lines), ColumnDataSource(falls)
+    return ColumnDataSource(dict(lines)), ColumnDataSource(dict(falls))
 
 
 def _run_sources(
@@ -150,7 +159,7 @@ class _Builder:
         self.ctx = ctx
         self.shown = shown
         self.tables = tables
-        self.xr = Range1d(ctx.t0, ctx.t1, bounds=(ctx.t0, ctx.t1), name="fl-time")
+        self.xr = Range1d(start=ctx.t0, end=ctx.t1, bounds=(ctx.t0, ctx.t1), name="fl-time")
         self.events, self.falls = _events_source(ctx)
         self.lines: list[list[Any]] = [[] for _ in ctx.runs]
         self.visible_cb = CustomJS(code=js.VISIBLE_CALLBACK)
@@ -167,7 +176,10 @@ class _Builder:
         )  # fmt: skip
         if first:
             h = p.frame_height
-            for y, col, size, style in ((h - 16, "letter", "11pt", "bold"), (h - 30, "label", "8pt", "normal")):
+            for y, col, size, style in (
+                (h - 16, "letter", "11pt", "bold"),
+                (h - 30, "label", "8pt", "normal"),
+            ):
                 p.add_layout(
                     LabelSet(
                         x="t", y=y, y_units="screen", text=col, source=self.events,
@@ -178,9 +190,10 @@ class _Builder:
 
     def plot(self, panel: Panel, width: int, first: bool, bottom: bool) -> Any:
         """One panel: curves with hover and legend, limits, event bands and lines."""
+        y0, y1 = _y_range(panel, self.tables)
         p = figure(
             x_range=self.xr,
-            y_range=Range1d(*_y_range(panel, self.tables)),
+            y_range=Range1d(start=y0, end=y1),
             frame_width=width,
             frame_height=panel.height,
             tools=TOOLS,
@@ -195,10 +208,10 @@ class _Builder:
         p.grid.grid_line_alpha = 0.35
         events = self._events(p, first)
         items = []
-        hover_renderers = []
+        hover_renderers: list[Any] = []
         for c in panel.curves:
             src = self.shown[c.run]
-            line = p.line(
+            line: Any = p.line(
                 "t",
                 c.key,
                 source=src,
@@ -215,7 +228,7 @@ class _Builder:
             items.append(LegendItem(label=c.label, renderers=[line]))
             hover_renderers.append(line)
         for lv in panel.levels:
-            r = p.hspan(y=[lv.y], line_color=lv.colour, line_dash=lv.dash, line_width=1.0)
+            r: Any = p.hspan(y=[lv.y], line_color=lv.colour, line_dash=lv.dash, line_width=1.0)
             items.append(LegendItem(label=lv.label, renderers=[r]))
         unit = f" {panel.unit}" if panel.unit else ""
         p.add_tools(
@@ -237,7 +250,7 @@ class _Builder:
             click_policy="hide",
             label_text_font_size="8.5pt",
             spacing=0,
-            padding=4,
+            padding=4,  # type: ignore[arg-type]  # typed as a Property in bokeh
             margin=4,
             border_line_alpha=0.0,
         )
@@ -272,7 +285,7 @@ def _nav(ctx: ReportContext) -> str:
         entries.append(
             (m.t, f"{m.letter}  {m.t:.3f} s  {m.meaning.split(': ', 1)[-1]}", m.t - 1.0, m.t + 1.0)
         )
-    for k, run in enumerate(ctx.runs):
+    for run in ctx.runs:
         for a, b in run.trace.events.free_falls:
             if b - a >= MIN_MARKED_FALL:
                 who = f" [{run.label}]" if ctx.compare else ""
@@ -295,16 +308,18 @@ def _nav(ctx: ReportContext) -> str:
 
 
 _CSS = """
-body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto; max-width: 1260px;
-       padding: 0 1.2rem 3rem; color: #222; line-height: 1.45; }
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;
+       max-width: 1260px; padding: 0 1.2rem 3rem; color: #222; line-height: 1.45; }
 h1 { font-size: 1.5rem; margin-top: 1.4rem; }
 h2 { font-size: 1.2rem; border-bottom: 1px solid #ddd; padding-bottom: .2rem; margin-top: 2rem; }
 p.caption { font-size: .9rem; color: #444; margin: .2rem 0 .6rem; max-width: 980px; }
 .nav { position: sticky; top: 0; z-index: 10; background: #fafafa; border-bottom: 1px solid #ddd;
        padding: .45rem .6rem; font-size: .9rem; }
 .nav button, .nav select { font-size: .85rem; margin-right: .3rem; }
-.mono { font-family: ui-monospace, 'SFMono-Regular', Menlo, monospace; font-size: .8rem; color: #555; }
-.note { background: #f3f6fb; border-left: 4px solid #7aa7d8; padding: .4rem .8rem; font-size: .9rem; }
+.mono { font-family: ui-monospace, 'SFMono-Regular', Menlo, monospace; font-size: .8rem;
+        color: #555; }
+.note { background: #f3f6fb; border-left: 4px solid #7aa7d8; padding: .4rem .8rem;
+        font-size: .9rem; }
 canvas#fl-traj { border: 1px solid #eee; cursor: grab; }
 """
 
@@ -367,9 +382,8 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
     script, divs = _components(layouts)
     body = [f"<h1>{html.escape(title)}</h1>", _intro(ctx, datas, skipped), _nav(ctx)]
     for s in secs:
-        body.append(
-            f"<h2 id='{s.name}'>{html.escape(s.title)}</h2><p class='caption'>{html.escape(s.caption)}</p>"
-        )
+        title_html, caption = html.escape(s.title), html.escape(s.caption)
+        body.append(f"<h2 id='{s.name}'>{title_html}</h2><p class='caption'>{caption}</p>")
         body.append(divs[s.name])
     body.append(view3d_html(ctx))
     return (
@@ -387,8 +401,8 @@ def _intro(ctx: ReportContext, datas: Sequence[RunData], skipped: Sequence[tuple
     """How to use the page, what resolution it carries, and what is left out."""
     lines = [
         "Drag on a plot to zoom in time (every plot follows; the second box tool zooms both axes), "
-        "shift-drag or the pan tool to move, the wheel tool to zoom, reset to go back. Hover a line "
-        "for its time and value; click a legend entry to hide a line. "
+        "shift-drag or the pan tool to move, the wheel tool to zoom, reset to go back. "
+        "Hover a line for its time and value; click a legend entry to hide a line. "
         "<a href='index.html'>Figure report</a>."
     ]
     for k, d in enumerate(datas):

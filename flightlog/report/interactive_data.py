@@ -166,7 +166,7 @@ def build_run_data(
             break
         if levels and used + 2 * bins * row > level_budget:
             break
-        td, vd = envelope(t, values, bins)
+        td, vd = envelope(t, values, bins)  # type: ignore[arg-type]  # float32 works as well
         levels.append(_block(td, vd, span * size / n))
         used += levels[-1].nbytes
         bins *= LEVEL_FACTOR

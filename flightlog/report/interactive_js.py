@@ -62,7 +62,10 @@ for (let r = 0; r < shown.length; r++) {
   }
   const out = {};
   for (const key of Object.keys(base)) {
-    if (parts.length === 1) { out[key] = view(parts[0][0][key], parts[0][1], parts[0][2]); continue; }
+    if (parts.length === 1) {
+      out[key] = view(parts[0][0][key], parts[0][1], parts[0][2]);
+      continue;
+    }
     let n = 0;
     for (const p of parts) n += p[2] - p[1];
     const C = base[key] instanceof Float64Array ? Float64Array : Float32Array;
@@ -118,7 +121,8 @@ PAGE_SCRIPT = """
     const cb = d.get_model_by_name('fl-update');
     if (cb) cb.execute(d.get_model_by_name('fl-time'));
     const done = function () {
-      if (!document.body.dataset.rendered) document.body.dataset.rendered = performance.now().toFixed(1);
+      const b = document.body;
+      if (!b.dataset.rendered) b.dataset.rendered = performance.now().toFixed(1);
     };
     if (d.is_idle) done(); else d.idle.connect(done);
   }
@@ -158,7 +162,11 @@ VIEW3D_SCRIPT = """
     }
     g.stroke();
   }
-  function lower(t, x) { let l = 0, h = t.length; while (l < h) { const k = (l + h) >> 1; if (t[k] < x) l = k + 1; else h = k; } return l; }
+  function lower(t, x) {
+    let l = 0, h = t.length;
+    while (l < h) { const k = (l + h) >> 1; if (t[k] < x) l = k + 1; else h = k; }
+    return l;
+  }
   function text(s, x, y, z, colour, dx) {
     const q = P(x, y, z); g.fillStyle = colour; g.fillText(s, q[0] + (dx || 0), q[1]);
   }
@@ -185,7 +193,10 @@ VIEW3D_SCRIPT = """
       const n = run.t.length;
       path(run, 0, n, lo[2], '#b0b0b0', 1);
       let i0 = 0, i1 = n;
-      if (win) { i0 = Math.max(lower(run.t, win[0]) - 1, 0); i1 = Math.min(lower(run.t, win[1]) + 1, n); }
+      if (win) {
+        i0 = Math.max(lower(run.t, win[0]) - 1, 0);
+        i1 = Math.min(lower(run.t, win[1]) + 1, n);
+      }
       const part = win && (i0 > 0 || i1 < n);
       path(run, 0, n, null, part ? 'rgba(48,48,48,0.25)' : '#303030', 1.4);
       if (part && i1 > i0) path(run, i0, i1, null, '#303030', 2.6);
@@ -193,7 +204,8 @@ VIEW3D_SCRIPT = """
       for (const f of run.frames) {
         if (win && (f.t < win[0] || f.t > win[1])) continue;
         for (let k = 0; k < 3; k++) {
-          const e = [f.p[0] + D.arrow * f.R[k], f.p[1] + D.arrow * f.R[3 + k], f.p[2] + D.arrow * f.R[6 + k]];
+          const a = D.arrow;
+          const e = [f.p[0] + a * f.R[k], f.p[1] + a * f.R[3 + k], f.p[2] + a * f.R[6 + k]];
           seg(f.p, e, D.axis[k], 1.6);
         }
       }
@@ -214,7 +226,9 @@ VIEW3D_SCRIPT = """
     el = Math.max(-1.5, Math.min(1.5, el + (e.clientY - drag[1]) * 0.01));
     drag = [e.clientX, e.clientY]; draw();
   });
-  cv.addEventListener('wheel', e => { e.preventDefault(); zoom *= Math.exp(-e.deltaY * 0.001); draw(); }, {passive: false});
+  cv.addEventListener('wheel', e => {
+    e.preventDefault(); zoom *= Math.exp(-e.deltaY * 0.001); draw();
+  }, {passive: false});
   cv.addEventListener('dblclick', () => { az = -0.8; el = 0.5; zoom = 1.0; draw(); });
   window.flightlog3d = {span: function (a, b) { win = [a, b]; draw(); }, draw: draw};
   draw();

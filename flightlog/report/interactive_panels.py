@@ -163,11 +163,7 @@ def _switching(ctx: ReportContext) -> tuple[Panel, ...]:
 
 def _references(ctx: ReportContext) -> tuple[Panel, ...]:
     panels = []
-    for prefix, title in (
-        ("q_r", "recovery q_r (30)"),
-        ("q_j", "user q_j (31)"),
-        ("q_d", "desired q_d (32)"),
-    ):
+    for prefix in ("q_r", "q_j", "q_d"):
         names = [f"{prefix}_{c}" for c in "wxyz"]
         curves = [
             Curve(f"{prefix}_{c}", f"{prefix}{_SUB[c]} ({c}){sfx}", COMPONENT[c], k, d, 1.1)

@@ -1,4 +1,4 @@
-"""Headless Chromium for the browser tests and the benchmark: Debian's browser, driven by Playwright.
+"""Headless Chromium for the browser tests and the benchmark: Debian's, driven by Playwright.
 
 Playwright never downloads a browser here: it drives ``/usr/bin/chromium``
 (``$FLIGHTLOG_CHROMIUM`` to use another) through ``executable_path``, with
