@@ -53,7 +53,7 @@ def timeline(table: pd.DataFrame) -> Figure:
             ax.barh(y, dur, left=start, height=0.55, color=SIGNAL["gamma_a"])
         if (t := _val(r.get("t_launch"))) is not None:
             ax.plot([t], [y], marker="^", color=SIGNAL["gamma_mu"], ms=7, ls="none")
-        if (t := _val(r.get("t_recovered"))) is not None:
+        if (t := _val(r.get("recovery_s"))) is not None:
             ax.plot([t], [y], marker="o", color=SIGNAL["gamma_R"], ms=6, ls="none")
     ax.set_yticks(range(len(rows)), [Path(str(r["log"])).name for r in reversed(rows)])
     ax.set_ylim(-0.7, len(rows) - 0.3)

@@ -82,11 +82,15 @@ def log_report(result: ReplayResult, directory: Path) -> dict[str, Any]:
     write_report([replay_run(result)], directory, formats=("png",), workers=1)
     ev = result.trace.events
     fall = first_fall_after(result.trace, ev.t_launch)
+    t0 = ev.t_launch
+    rec = None if t0 is None else next((t for t in ev.recoveries if t >= t0), None)
     return {
         "report": directory.name,
         "free_fall_start_s": None if fall is None else fall[0],
         "free_fall_s": None if fall is None else fall[1] - fall[0],
-        "outcome": outcome(ev.t_launch, ev.t_recovered, None),
+        "recovery_s": rec,
+        "recovery_after_s": None if rec is None or t0 is None else rec - t0,
+        "outcome": outcome(t0, rec, None),
     }
 
 
@@ -107,11 +111,28 @@ def _e(x: object) -> str:
     return html.escape(str(x), quote=True)
 
 
-def _row(r: dict[str, Any]) -> str:
-    error = r.get("error") if isinstance(r.get("error"), str) else None
-    out = r.get("outcome") if isinstance(r.get("outcome"), str) else None
-    out = out or outcome(_num(r.get("t_launch")), _num(r.get("t_recovered")), error)
-    name = Path(str(r["log"])).name
+def _text(x: Any) -> str | None:
+    """A string cell, or None for a missing one (pandas fills missing cells with NaN)."""
+    return x if isinstance(x, str) and x else None
+
+
+def _recovery(r: dict[str, Any]) -> tuple[float | None, float | None]:
+    """First recovery at or after the launch and its delay [s] (the report's, else the table's)."""
+    if "recovery_s" in r and r.get("report"):
+        return _num(r.get("recovery_s")), _num(r.get("recovery_after_s"))
+    return _num(r.get("t_recovered")), _num(r.get("recovery_after_launch_s"))
+
+
+def _outcome(r: dict[str, Any]) -> str:
+    return _text(r.get("outcome")) or outcome(
+        _num(r.get("t_launch")), _recovery(r)[0], _text(r.get("error"))
+    )
+
+
+def _row(r: dict[str, Any], root: str) -> str:
+    error = _text(r.get("error"))
+    out = _outcome(r)
+    name = os.path.relpath(str(r["log"]), root) if root else Path(str(r["log"])).name
     if r.get("report") and not error:
         link = _e(r["report"])
         file_cell = (
@@ -130,13 +151,12 @@ def _row(r: dict[str, Any]) -> str:
     ff = _num(r.get("free_fall_start_s"))
     return (
         f"<tr data-outcome='{_e(out)}'><td data-sort='{_e(r['log'])}' title='{_e(r['log'])}'>"
-        f"{file_cell}</td><td>{_e(r.get('format') or '—')}</td>"
+        f"{file_cell}</td><td>{_e(_text(r.get('format')) or '—')}</td>"
         + _cell(r.get("duration_s"), 2)
         + _cell(r.get("t_launch"))
         + _cell(ff)
         + _cell(r.get("free_fall_s"))
-        + _cell(r.get("t_recovered"))
-        + _cell(r.get("recovery_after_launch_s"))
+        + "".join(_cell(x) for x in _recovery(r))
         + f"<td data-sort='{_e(out)}'><span class='o' style='background:"
         f"{OUTCOME_COLOURS[out]}'></span>{_e(out)}</td>"
         + warn_cell
@@ -151,7 +171,7 @@ _HEAD = (
     ("launch [s]", "first launch detected (γ_μ ≥ 0.5)"),
     ("free fall [s]", "start of the first free fall of at least 0.1 s after the launch"),
     ("fall duration [s]", ""),
-    ("recovery [s]", "first recovery (γ_R ≥ 0.5)"),
+    ("recovery [s]", "first recovery (γ_R ≥ 0.5) at or after the launch"),
     ("recovery after launch [s]", ""),
     ("outcome", "recovered / not recovered / no launch / unreadable"),
     ("warnings", "import warnings (hover or open for the text)"),
@@ -225,9 +245,9 @@ def render_batch_index(
     rows = cast(list[dict[str, Any]], table.to_dict("records"))
     counts = {o: 0 for o in OUTCOMES}
     for r in rows:
-        error = r.get("error") if isinstance(r.get("error"), str) else None
-        o = r.get("outcome") if isinstance(r.get("outcome"), str) else None
-        counts[o or outcome(_num(r.get("t_launch")), _num(r.get("t_recovered")), error)] += 1
+        counts[_outcome(r)] += 1
+    parents = [os.path.dirname(str(r["log"])) or "." for r in rows]
+    root = os.path.commonpath(parents) if len({os.path.isabs(p) for p in parents}) == 1 else ""
     summary = ", ".join(f"{n} {o}" for o, n in counts.items() if n)
     head = "".join(f"<th title='{_e(tip)}'>{_e(name)}</th>" for name, tip in _HEAD)
     options = "".join(f"<option value='{_e(o)}'>{_e(o)}</option>" for o in OUTCOMES)
@@ -246,7 +266,7 @@ def render_batch_index(
         f"in a row'> <select id='outcome'><option value=''>every outcome</option>{options}"
         "</select> <span id='count'></span></div>"
         f"<table id='logs'><thead><tr>{head}</tr></thead><tbody>"
-        + "".join(_row(r) for r in rows)
+        + "".join(_row(r, root) for r in rows)
         + f"</tbody></table><h2>Summary figures</h2>{figs}"
         + f"<script>{_SCRIPT}</script>"
         "<p style='color:#888;font-size:.8rem'>Written by flightlog.</p></body></html>\n"

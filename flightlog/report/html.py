@@ -223,6 +223,7 @@ def render_html(
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
         f"<h1>{_e(title)}</h1>"
+        "<p class='note'><a href='interactive.html'>Interactive view</a>: zoom into any figure.</p>"
         f"<h2>Input</h2>{_inputs(ctx)}"
         f"<h2>Events</h2>{_events(ctx)}"
         f"<h2>Metrics</h2>{_metrics(ctx, metrics)}"

@@ -143,7 +143,7 @@ VIEW3D_SCRIPT = """
   const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
   let az = -0.8, el = 0.5, zoom = 1.0, win = null;
   function P(x, y, z) {
-    const s = 0.62 * Math.min(W, H) / size * zoom;
+    const s = 0.8 * Math.min(W, H) / size * zoom;
     const X = x - c[0], Y = y - c[1], Z = z - c[2];
     const ca = Math.cos(az), sa = Math.sin(az), ce = Math.cos(el), se = Math.sin(el);
     const x1 = ca * X - sa * Y, y1 = sa * X + ca * Y;
@@ -198,7 +198,7 @@ VIEW3D_SCRIPT = """
         i1 = Math.min(lower(run.t, win[1]) + 1, n);
       }
       const part = win && (i0 > 0 || i1 < n);
-      path(run, 0, n, null, part ? 'rgba(48,48,48,0.25)' : '#303030', 1.4);
+      path(run, 0, n, null, part ? 'rgba(48,48,48,0.4)' : '#303030', 1.4);
       if (part && i1 > i0) path(run, i0, i1, null, '#303030', 2.6);
       g.setLineDash([]);
       for (const f of run.frames) {
