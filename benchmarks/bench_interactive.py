@@ -11,7 +11,9 @@ write_interactive`, timed) and opened ``--runs`` times from ``file://`` in
 headless Chromium (``/usr/bin/chromium`` driven by Playwright, a fresh page
 each time).  Open time is the page's own ``data-rendered`` stamp: milliseconds
 from the start of navigation until every plot has drawn for the first time
-(BokehJS's document-idle signal).  Then it zooms onto the first free fall and
+(BokehJS's document-idle signal); beside it the main-thread CPU time of
+the page's renderer until then (Chromium's ``ThreadTime`` metric), which a
+busy machine inflates less than the wall time.  Then it zooms onto the first free fall and
 times until the page shows its samples (the level swap of the zoom callback).
 
 Targets (issue 14): file under 25 MB, open in under 3 s.  The machine is
@@ -53,17 +55,27 @@ def build(log: Path, out: Path) -> tuple[Path, float, int]:
     return page, time.perf_counter() - t0, len(run.trace)
 
 
-def open_times(page: Path, runs: int) -> tuple[list[float], float | None, str]:
-    """Open-time stamps [s] of ``runs`` fresh loads, the zoom-to-samples time [s], the status."""
-    from tests.browser.browser import launch, open_page
+def open_times(page: Path, runs: int) -> tuple[list[float], list[float], float | None, str]:
+    """Per fresh load: the open-time stamp [s] and the page's main-thread CPU time [s] until
+    then; the zoom-to-samples time [s] and the status line after it."""
+    from tests.browser.browser import RENDER_TIMEOUT_MS, launch
 
     stamps: list[float] = []
+    cpu: list[float] = []
     zoom_s: float | None = None
     status = ""
     with launch() as browser:
         for i in range(runs):
-            pg, errors = open_page(browser, page)
+            pg = browser.new_page()
+            errors: list[str] = []
+            pg.on("console", lambda m, e=errors: e.append(m.text) if m.type == "error" else None)
+            cdp = pg.context.new_cdp_session(pg)
+            cdp.send("Performance.enable")
+            pg.goto(page.resolve().as_uri())
+            pg.wait_for_selector("body[data-rendered]", timeout=RENDER_TIMEOUT_MS)
             stamps.append(float(pg.evaluate("document.body.dataset.rendered")) / 1000.0)
+            metrics = {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
+            cpu.append(float(metrics["ThreadTime"]))
             if errors:
                 print(f"console errors: {errors}")
             if i == runs - 1:
@@ -75,7 +87,7 @@ def open_times(page: Path, runs: int) -> tuple[list[float], float | None, str]:
                 zoom_s = time.perf_counter() - t0
                 status = pg.evaluate("document.getElementById('fl-status').textContent")
             pg.close()
-    return stamps, zoom_s, status
+    return stamps, cpu, zoom_s, status
 
 
 def main() -> None:
@@ -95,13 +107,17 @@ def main() -> None:
         page, secs, ticks = build(log, work / "report")
         mb = page.stat().st_size / 1e6
         print(f"page: {mb:.1f} MB for {ticks} ticks, written in {secs:.2f} s")
-        stamps, zoom_s, status = open_times(page, args.runs)
+        stamps, cpu, zoom_s, status = open_times(page, args.runs)
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         shown = ", ".join(f"{s:.2f}" for s in stamps)
         print(
             f"open (navigation start to every plot drawn): median {statistics.median(stamps):.2f} s"
             f" of {len(stamps)} loads ({shown} s); 1-min load average {load:.2f} on "
             f"{os.cpu_count()} cores"
+        )
+        print(
+            f"renderer main-thread CPU time until then (less sensitive to the load): median "
+            f"{statistics.median(cpu):.2f} s ({', '.join(f'{c:.2f}' for c in cpu)} s)"
         )
         if zoom_s is not None:
             print(
