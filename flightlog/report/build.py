@@ -4,7 +4,8 @@
 from a :class:`~flightlog.report.context.ReportContext` and may decline with a
 reason (no altitude, no position), which the page shows as a note.
 :func:`write_report` renders every figure as PNG and SVG, writes
-``index.html`` and ``metrics.json`` into a temporary directory beside the
+``index.html``, ``interactive.html`` (:mod:`.interactive`) and
+``metrics.json`` into a temporary directory beside the
 target and renames it into place only when everything succeeded
 (:func:`flightlog.fileio.atomic_dir`): an interrupted or failed run leaves no
 half-written report, and an existing non-empty directory is refused unless
@@ -31,7 +32,7 @@ from flightlog.fileio import atomic_dir
 from flightlog.report import figures
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.html import FigureEntry, render_html
-from flightlog.report.interactive import write_interactive
+from flightlog.report.interactive import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
 from flightlog.report.style import RC, save_figure
 
@@ -161,11 +162,14 @@ def write_report(
     ctx = ReportContext(tuple(runs))
     target = Path(out)
     with atomic_dir(target, force) as tmp:
-        entries, timings = render_figures(ctx, tmp, formats, workers)
+        interactive = InteractiveJob(ctx, tmp, title or default_title(runs))  # interactive.html
+        try:
+            entries, timings = render_figures(ctx, tmp, formats, workers)
+        finally:
+            interactive.wait()
         metrics = [run_metrics(r.trace) for r in ctx.runs]
         page = render_html(ctx, entries, metrics, title or default_title(runs))
         (tmp / "index.html").write_text(page, encoding="utf-8")
-        write_interactive(ctx, tmp, title or default_title(runs))
         payload = {
             "runs": [
                 {"label": r.label, "events": r.trace.events.to_dict(), "metrics": metrics_dict(m)}

@@ -33,8 +33,11 @@ What is on the page:
 from __future__ import annotations
 
 import html
+import multiprocessing as mp
+import threading
 import warnings
 from collections.abc import Sequence
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -47,13 +50,14 @@ from bokeh.plotting import figure
 from bokeh.resources import Resources
 from bokeh.settings import settings
 
+from flightlog.errors import OutputError
 from flightlog.report import interactive_js as js
 from flightlog.report.context import ReportContext
-from flightlog.report.fig_switching import zoom_span
 from flightlog.report.interactive_data import RunData, build_run_data, event_spans
+from flightlog.report.interactive_page import CSS, intro, nav
 from flightlog.report.interactive_panels import Panel, Section, sections, signal_table
 from flightlog.report.interactive_view3d import view3d_html
-from flightlog.report.style import MIN_MARKED_FALL, SIGNAL
+from flightlog.report.style import SIGNAL
 
 FRAME_WIDTH = 860
 """Width of a plot's data area [px] (legends sit to its right, outside the data)."""
@@ -66,7 +70,7 @@ _RESOURCES = Resources(mode="inline", components=["bokeh"])
 DOTTED = ("acc_norm", "gamma_a", "gamma_mu", "gamma_R")
 """Signals drawn with a dot at each sample when few samples are in view (as the zoomed figure)."""
 
-TOOLS = "xbox_zoom,xpan,xwheel_zoom,reset,save"
+TOOLS = "xbox_zoom,box_zoom,xpan,xwheel_zoom,reset,save"
 
 
 def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSource]:
@@ -273,57 +277,6 @@ class _Builder:
         )
 
 
-def _nav(ctx: ReportContext) -> str:
-    """Zoom buttons (whole log, first free fall) and the list of events."""
-    buttons = [f"<button data-zoom='{ctx.t0},{ctx.t1}'>whole log</button>"]
-    span = zoom_span(ctx)
-    if span is not None:
-        buttons.append(f"<button data-zoom='{span[0]},{span[1]}'>first free fall</button>")
-    options = ["<option value=''>go to an event…</option>"]
-    entries: list[tuple[float, str, float, float]] = []
-    for m in ctx.marks:
-        entries.append(
-            (m.t, f"{m.letter}  {m.t:.3f} s  {m.meaning.split(': ', 1)[-1]}", m.t - 1.0, m.t + 1.0)
-        )
-    for run in ctx.runs:
-        for a, b in run.trace.events.free_falls:
-            if b - a >= MIN_MARKED_FALL:
-                who = f" [{run.label}]" if ctx.compare else ""
-                entries.append(
-                    (a, f"free fall {a:.3f} to {b:.3f} s ({b - a:.3f} s){who}", a - 0.5, b + 0.5)
-                )
-        for e in run.log_events:
-            if e.kind == "mode":
-                entries.append((e.t, f"mode {e.text} at {e.t:.3f} s", e.t - 2.0, e.t + 2.0))
-    for _, text, a, b in sorted(entries):
-        options.append(
-            f"<option value='{max(a, ctx.t0)},{min(b, ctx.t1)}'>{html.escape(text)}</option>"
-        )
-    return (
-        "<div class='nav'>zoom: "
-        + " ".join(buttons)
-        + f" <select id='fl-events'>{''.join(options)}</select>"
-        + " <span id='fl-status' class='mono'></span></div>"
-    )
-
-
-_CSS = """
-body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;
-       max-width: 1260px; padding: 0 1.2rem 3rem; color: #222; line-height: 1.45; }
-h1 { font-size: 1.5rem; margin-top: 1.4rem; }
-h2 { font-size: 1.2rem; border-bottom: 1px solid #ddd; padding-bottom: .2rem; margin-top: 2rem; }
-p.caption { font-size: .9rem; color: #444; margin: .2rem 0 .6rem; max-width: 980px; }
-.nav { position: sticky; top: 0; z-index: 10; background: #fafafa; border-bottom: 1px solid #ddd;
-       padding: .45rem .6rem; font-size: .9rem; }
-.nav button, .nav select { font-size: .85rem; margin-right: .3rem; }
-.mono { font-family: ui-monospace, 'SFMono-Regular', Menlo, monospace; font-size: .8rem;
-        color: #555; }
-.note { background: #f3f6fb; border-left: 4px solid #7aa7d8; padding: .4rem .8rem;
-        font-size: .9rem; }
-canvas#fl-traj { border: 1px solid #eee; cursor: grab; }
-"""
-
-
 def _components(layouts: dict[str, Any]) -> tuple[str, dict[str, str]]:
     """Bokeh's script and divs, without its model validation (a second walk over every model)."""
     validate = settings.perform_document_validation
@@ -380,7 +333,7 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
         for root in layouts.values():
             doc.add_root(root)
     script, divs = _components(layouts)
-    body = [f"<h1>{html.escape(title)}</h1>", _intro(ctx, datas, skipped), _nav(ctx)]
+    body = [f"<h1>{html.escape(title)}</h1>", intro(ctx, datas, skipped), nav(ctx)]
     for s in secs:
         title_html, caption = html.escape(s.title), html.escape(s.caption)
         body.append(f"<h2 id='{s.name}'>{title_html}</h2><p class='caption'>{caption}</p>")
@@ -388,7 +341,7 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
     body.append(view3d_html(ctx))
     return (
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-        f"<title>{html.escape(title)} (interactive)</title><style>{_CSS}</style>"
+        f"<title>{html.escape(title)} (interactive)</title><style>{CSS}</style>"
         f"{_RESOURCES.render_js()}</head><body data-fl-interactive>"
         + "".join(body)
         + script
@@ -397,33 +350,65 @@ def render_interactive(ctx: ReportContext, title: str) -> str:
     )
 
 
-def _intro(ctx: ReportContext, datas: Sequence[RunData], skipped: Sequence[tuple[str, str]]) -> str:
-    """How to use the page, what resolution it carries, and what is left out."""
-    lines = [
-        "Drag on a plot to zoom in time (every plot follows; the second box tool zooms both axes), "
-        "shift-drag or the pan tool to move, the wheel tool to zoom, reset to go back. "
-        "Hover a line for its time and value; click a legend entry to hide a line. "
-        "<a href='index.html'>Figure report</a>."
-    ]
-    for k, d in enumerate(datas):
-        who = f"{html.escape(ctx.labels[k])}: " if ctx.compare else ""
-        if d.full:
-            lines.append(f"{who}every sample is in this page ({len(ctx.runs[k].trace)} ticks).")
-        else:
-            kept = len(d.windows)
-            lines.append(
-                f"{who}{len(ctx.runs[k].trace)} ticks, shown as min/max envelopes (spikes and free "
-                f"falls kept) and sample by sample around {kept} of {d.wanted} event windows"
-                + (" (the earliest; the page's size limit)" if kept < d.wanted else "")
-                + "."
-            )
-    for title, reason in skipped:
-        lines.append(f"{html.escape(title)}: not drawn, {html.escape(reason)}.")
-    return "<p class='note'>" + "<br>".join(lines) + "</p>"
-
-
 def write_interactive(ctx: ReportContext, directory: Path, title: str) -> Path:
     """Write ``interactive.html`` into ``directory``; its path."""
     path = directory / "interactive.html"
     path.write_text(render_interactive(ctx, title), encoding="utf-8")
     return path
+
+
+FORK_MIN_TICKS = 100_000
+"""Pages of runs this long are written by a forked child while the figures are drawn."""
+
+
+def _write_in_child(conn: Connection, ctx: ReportContext, directory: Path, title: str) -> None:
+    try:
+        write_interactive(ctx, directory, title)
+        conn.send(None)
+    except BaseException as err:
+        conn.send(f"{type(err).__name__}: {err}")
+    finally:
+        conn.close()
+
+
+class InteractiveJob:
+    """``interactive.html`` being written: by a forked child for long runs, else at once.
+
+    The child shares the runs without copying them, so on two cores the page
+    and the figures are made side by side; :meth:`wait` raises an
+    :class:`~flightlog.errors.OutputError` when it failed.
+    """
+
+    def __init__(self, ctx: ReportContext, directory: Path, title: str) -> None:
+        self.path = directory / "interactive.html"
+        self._proc: mp.process.BaseProcess | None = None
+        ticks = sum(len(r.trace) for r in ctx.runs)
+        fork = (
+            "fork" in mp.get_all_start_methods()
+            and threading.active_count() == 1
+            and not mp.current_process().daemon  # a pool or Dask worker may not have children
+        )
+        if ticks < FORK_MIN_TICKS or not fork:
+            write_interactive(ctx, directory, title)
+            return
+        mpc = mp.get_context("fork")
+        self._conn, child = mpc.Pipe(duplex=False)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", ".*fork.*", DeprecationWarning)
+            self._proc = mpc.Process(target=_write_in_child, args=(child, ctx, directory, title))
+            self._proc.start()
+        child.close()
+
+    def wait(self) -> None:
+        """Wait for the child, if any; raise its error."""
+        if self._proc is None:
+            return
+        try:
+            message = self._conn.recv()
+        except EOFError:
+            message = "the process writing it ended without a word"
+        self._proc.join()
+        self._conn.close()
+        self._proc = None
+        if message is not None:
+            raise OutputError(self.path, f"interactive page not written: {message}")
