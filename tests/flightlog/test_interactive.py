@@ -206,3 +206,24 @@ def test_batch_cli_writes_reports_and_index(tmp_path: Path, capsys: pytest.Captu
     assert main(["replay", str(logs), "--report", str(out), "--workers", "1"]) != 0
     assert "exists and is not empty" in capsys.readouterr().err
     assert (out / "index.html").read_text(encoding="utf-8") == page
+
+
+def test_mode_changes_and_messages_are_drawn_and_listed(run: Run):
+    import dataclasses
+
+    from flightlog.types import LogEvent
+
+    events = (LogEvent(1.5, "mode", "THROW", 18), LogEvent(2.0, "message", "Throw detected"))
+    page = render_interactive(ReportContext((dataclasses.replace(run, log_events=events),)), "t")
+    assert "mode at 1.500 s: THROW" in page  # the hover text of the event line
+    assert "message at 2.000 s: Throw detected" in page
+    assert "mode THROW at 1.500 s" in page  # the event list of the zoom bar
+
+
+def test_comparison_draws_both_runs(run: Run):
+    import dataclasses
+
+    other = dataclasses.replace(run, label="robust")
+    page = render_interactive(ReportContext((run, other)), "cmp")
+    assert "free fall (35) [robust]" in page  # run B's lines, named (JSON escapes the γ)
+    assert page.count("data-fl-interactive") == 1
