@@ -90,7 +90,8 @@ def test_html_is_self_contained(report: Path) -> None:
     assert "<link" not in page and "<script" not in page and "@import" not in page
     srcs = re.findall(r"src=['\"]([^'\"]*)", page)
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
-    assert all(h.startswith("#") for h in re.findall(r"href=['\"]([^'\"]*)", page))
+    hrefs = re.findall(r"href=['\"]([^'\"]*)", page)  # anchors, and the interactive view beside
+    assert all(h.startswith("#") or h == "interactive.html" for h in hrefs)
     assert len(srcs) == sum(1 for _ in report.glob("*.png"))
 
 
