@@ -142,6 +142,9 @@ def _y_range(panel: Panel, bounds: Sequence[dict[str, tuple[float, float]]]) -> 
     hi = max((b for _, b in spans if np.isfinite(b)), default=-np.inf)
     if not np.isfinite(lo):
         return -1.0, 1.0
+    if hi - lo < panel.min_span:
+        mid = 0.5 * (lo + hi)
+        return mid - panel.min_span / 2, mid + panel.min_span / 2
     pad = 0.06 * (hi - lo) if hi > lo else max(abs(hi) * 0.1, 0.5)
     return lo - pad, hi + pad
 

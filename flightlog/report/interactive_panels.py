@@ -64,6 +64,8 @@ class Panel:
     levels: tuple[Level, ...] = ()
     y_range: tuple[float, float] | None = None
     height: int = 190
+    min_span: float = 0.0
+    """A data range narrower than this is widened about its middle (a flat angle: readable)."""
 
 
 @dataclass(frozen=True)
@@ -206,7 +208,8 @@ def _euler(ctx: ReportContext) -> tuple[Panel, ...]:
             ]
             lim = 90.0 if name == "pitch" else 180.0
             yr = (-lim * 1.08, lim * 1.08) if pre == "eul" else None
-            panels.append(Panel(f"{name} {what} [°]", "°", tuple(curves), (), yr, 150))
+            flat = 0.0 if pre == "eul" else 200.0  # as the Euler figure shows a flat angle
+            panels.append(Panel(f"{name} {what} [°]", "°", tuple(curves), (), yr, 150, flat))
     return tuple(panels)
 
 
