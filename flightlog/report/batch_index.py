@@ -26,18 +26,38 @@ from typing import TYPE_CHECKING, Any, cast
 import pandas as pd
 
 from flightlog.report.metrics import first_fall_after
+from sim.outcome import (
+    CATEGORIES,
+    CRASHED,
+    DIVERGED,
+    NO_LAUNCH,
+    NOT_RECOVERED,
+    RECOVERED,
+    RECOVERED_CRASHED,
+)
 
 if TYPE_CHECKING:
     from flightlog.replay import ReplayResult
 
-OUTCOMES = ("recovered", "not recovered", "no launch", "unreadable")
-"""What became of a log's throw, in the index (open-loop replay: what the controller saw)."""
+UNREADABLE = "unreadable"
+RECOVERED_UNKNOWN = "recovered (ground unknown)"
+NOT_RECOVERED_UNKNOWN = "not recovered (ground unknown)"
+
+OUTCOMES = (*CATEGORIES, RECOVERED_UNKNOWN, NOT_RECOVERED_UNKNOWN, UNREADABLE)
+"""What became of a log's throw: the sweep's exclusive categories (:data:`sim.outcome.CATEGORIES`)
+where the ground's side is known (a simulated log), else recovered or not with the ground
+unknown (a real log: an IMU cannot tell a catch from an impact), or unreadable."""
 
 OUTCOME_COLOURS = {
-    "recovered": "#2ca02c",
-    "not recovered": "#d62728",
-    "no launch": "#7f7f7f",
-    "unreadable": "#9467bd",
+    RECOVERED: "#2ca02c",
+    RECOVERED_CRASHED: "#e6a117",
+    CRASHED: "#b2182b",
+    NOT_RECOVERED: "#d62728",
+    NO_LAUNCH: "#7f7f7f",
+    DIVERGED: "#000000",
+    RECOVERED_UNKNOWN: "#98df8a",
+    NOT_RECOVERED_UNKNOWN: "#ff9896",
+    UNREADABLE: "#9467bd",
 }
 
 
@@ -64,13 +84,17 @@ def report_dirs(logs: Sequence[Path], out: Path) -> dict[Path, Path]:
     return dirs
 
 
-def outcome(t_launch: float | None, t_recovered: float | None, error: str | None) -> str:
-    """One of :data:`OUTCOMES`."""
+def outcome(
+    t_launch: float | None, recovered: bool, error: str | None, category: str | None = None
+) -> str:
+    """One of :data:`OUTCOMES`: ``category`` when the ground's side is known."""
     if error:
-        return "unreadable"
+        return UNREADABLE
+    if category:
+        return category
     if t_launch is None:
-        return "no launch"
-    return "recovered" if t_recovered is not None else "not recovered"
+        return NO_LAUNCH
+    return RECOVERED_UNKNOWN if recovered else NOT_RECOVERED_UNKNOWN
 
 
 def log_report(result: ReplayResult, directory: Path) -> dict[str, Any]:
@@ -80,17 +104,20 @@ def log_report(result: ReplayResult, directory: Path) -> dict[str, Any]:
 
     # PNG only and one process per log: the batch already runs the logs in parallel
     write_report([replay_run(result)], directory, formats=("png",), workers=1)
+    from flightlog.outcome import run_outcome
+
     ev = result.trace.events
     fall = first_fall_after(result.trace, ev.t_launch)
     t0 = ev.t_launch
     rec = None if t0 is None else next((t for t in ev.recoveries if t >= t0), None)
+    out = run_outcome(result.trace)
     return {
         "report": directory.name,
         "free_fall_start_s": None if fall is None else fall[0],
         "free_fall_s": None if fall is None else fall[1] - fall[0],
         "recovery_s": rec,
         "recovery_after_s": None if rec is None or t0 is None else rec - t0,
-        "outcome": outcome(t0, rec, None),
+        "outcome": outcome(t0, bool(out["recovered"]), None, out.get("category")),
     }
 
 
@@ -124,8 +151,10 @@ def _recovery(r: dict[str, Any]) -> tuple[float | None, float | None]:
 
 
 def _outcome(r: dict[str, Any]) -> str:
+    launch = _num(r.get("t_launch"))
+    recovered = _recovery(r)[0] is not None
     return _text(r.get("outcome")) or outcome(
-        _num(r.get("t_launch")), _recovery(r)[0], _text(r.get("error"))
+        launch, recovered, _text(r.get("error")), _text(r.get("category"))
     )
 
 
@@ -173,7 +202,11 @@ _HEAD = (
     ("fall duration [s]", ""),
     ("recovery [s]", "first recovery (γ_R ≥ 0.5) at or after the launch"),
     ("recovery after launch [s]", ""),
-    ("outcome", "recovered / not recovered / no launch / unreadable"),
+    (
+        "outcome",
+        "the sweep's categories where the ground is known (simulated logs), else "
+        "recovered or not with the ground unknown (real logs), or unreadable",
+    ),
     ("warnings", "import warnings (hover or open for the text)"),
     ("error", "why the log could not be replayed"),
 )

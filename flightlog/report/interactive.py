@@ -62,8 +62,11 @@ from flightlog.report.style import SIGNAL
 FRAME_WIDTH = 860
 """Width of a plot's data area [px] (legends sit to its right, outside the data)."""
 
-MODE_COLOUR = "#555555"
-MESSAGE_COLOUR = "#9a9a9a"
+LOG_KINDS = ("mode", "message")
+"""Mark kinds that come from the log itself (drawn dotted)."""
+
+MAX_LABEL = 22
+"""Mode names longer than this are cut on the plot (the hover has them whole)."""
 _RESOURCES = Resources(mode="inline", components=["bokeh"])
 """BokehJS itself, inline (no widgets, tables or MathJax: the page uses none)."""
 
@@ -74,39 +77,24 @@ TOOLS = "xbox_zoom,box_zoom,xpan,xwheel_zoom,reset,save"
 
 
 def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSource]:
-    """Sources of the event lines (marks, then the log's modes and messages) and free-fall bands."""
+    """Sources of the event lines (every mark of :attr:`ReportContext.marks`) and free-fall bands.
+
+    Lettered events get their letter above the first panel of each section,
+    mode changes their name; run B's lines are dashed, the log's own dotted
+    (as in the figures); the hover text is the mark's own label.
+    """
     lines: dict[str, list[Any]] = {
         k: [] for k in ("t", "colour", "dash", "letter", "label", "text")
     }
-
-    def add(t: float, colour: str, dash: str, letter: str, label: str, text: str) -> None:
-        for key, v in zip(lines, (t, colour, dash, letter, label, text), strict=True):
-            lines[key].append(v)
-
     for m in ctx.marks:
-        add(
-            m.t,
-            m.colour,
-            "solid" if m.run == 0 else "dashed",
-            m.letter,
-            "",
-            f"{m.meaning} at {m.t:.3f} s",
-        )
-    for k, run in enumerate(ctx.runs):
-        if k > 0 and run.log_events == ctx.runs[0].log_events:
-            continue
-        for e in run.log_events:
-            mode = e.kind == "mode"
-            what = "mode" if mode else "message"
-            colour = MODE_COLOUR if mode else MESSAGE_COLOUR
-            add(
-                e.t,
-                colour,
-                "dotted",
-                "",
-                e.text if mode else "",
-                f"{what} at {e.t:.3f} s: {e.text}",
-            )
+        logged = m.kind in LOG_KINDS
+        lines["t"].append(m.t)
+        lines["colour"].append(m.colour)
+        lines["dash"].append("dotted" if logged else ("solid" if m.run == 0 else "dashed"))
+        lines["letter"].append(m.letter)
+        lines["label"].append(m.label[:MAX_LABEL] if m.kind == "mode" else "")
+        what = m.meaning.split(": ", 1)[-1] if m.letter else m.meaning
+        lines["text"].append(f"{m.letter + ' ' if m.letter else ''}{m.label or what} ({m.t:.3f} s)")
     falls: dict[str, list[Any]] = {"t0": [], "t1": [], "text": [], "alpha": []}
     for k, run in enumerate(ctx.runs):
         for a, b in run.trace.events.free_falls:

@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from flightlog.report.context import ReportContext
 from flightlog.report.fig_switching import zoom_span
 from flightlog.report.interactive_data import RunData
-from flightlog.report.style import MIN_MARKED_FALL
 
 
 def nav(ctx: ReportContext) -> str:
@@ -28,19 +27,18 @@ def nav(ctx: ReportContext) -> str:
     options = ["<option value=''>go to an event…</option>"]
     entries: list[tuple[float, str, float, float]] = []
     for m in ctx.marks:
-        entries.append(
-            (m.t, f"{m.letter}  {m.t:.3f} s  {m.meaning.split(': ', 1)[-1]}", m.t - 1.0, m.t + 1.0)
-        )
-    for run in ctx.runs:
-        for a, b in run.trace.events.free_falls:
-            if b - a >= MIN_MARKED_FALL:
-                who = f" [{run.label}]" if ctx.compare else ""
-                entries.append(
-                    (a, f"free fall {a:.3f} to {b:.3f} s ({b - a:.3f} s){who}", a - 0.5, b + 0.5)
-                )
-        for e in run.log_events:
-            if e.kind == "mode":
-                entries.append((e.t, f"mode {e.text} at {e.t:.3f} s", e.t - 2.0, e.t + 2.0))
+        if m.kind == "message":
+            continue  # logs can hold thousands; their lines and hovers are on the plots
+        who = f" [{ctx.labels[m.run]}]" if ctx.compare else ""
+        if m.kind == "free_fall":
+            b = next((e for s, e in ctx.runs[m.run].trace.events.free_falls if s == m.t), m.t)
+            text = f"{m.letter}  free fall {m.t:.3f} to {b:.3f} s ({b - m.t:.3f} s){who}"
+            entries.append((m.t, text, m.t - 0.5, b + 0.5))
+            continue
+        what = m.label or m.meaning.split(": ", 1)[-1]
+        pad = 2.0 if m.kind == "mode" else 1.0
+        head = f"{m.letter}  " if m.letter else f"{m.kind} "
+        entries.append((m.t, f"{head}{what} at {m.t:.3f} s{who}", m.t - pad, m.t + pad))
     for _, text, a, b in sorted(entries):
         options.append(
             f"<option value='{max(a, ctx.t0)},{min(b, ctx.t1)}'>{html.escape(text)}</option>"

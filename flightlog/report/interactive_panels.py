@@ -310,7 +310,12 @@ def sections(ctx: ReportContext) -> tuple[list[Section], list[tuple[str, str]]]:
         keys = tuple(dict.fromkeys(c.key for p in panels for c in p.curves))
         out.append(
             Section(
-                spec.name, spec.title, spec.caption, panels, 2 if spec.name == "euler" else 1, keys
+                spec.name,
+                spec.title,
+                spec.caption_for(ctx),
+                panels,
+                2 if spec.name == "euler" else 1,
+                keys,
             )
         )
     return out, skipped

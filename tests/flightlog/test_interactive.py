@@ -164,10 +164,11 @@ def test_report_dirs_are_unique_and_readable(tmp_path: Path):
 
 
 def test_outcomes():
-    assert outcome(None, None, "bad file") == "unreadable"
-    assert outcome(None, None, None) == "no launch"
-    assert outcome(2.0, None, None) == "not recovered"
-    assert outcome(2.0, 3.0, None) == "recovered"
+    assert outcome(None, False, "bad file") == "unreadable"
+    assert outcome(None, False, None) == "no launch detected"
+    assert outcome(2.0, False, None) == "not recovered (ground unknown)"
+    assert outcome(2.0, True, None) == "recovered (ground unknown)"
+    assert outcome(2.0, True, None, "recovered, then crashed") == "recovered, then crashed"
 
 
 def test_index_rows_and_errors():
@@ -176,7 +177,7 @@ def test_index_rows_and_errors():
             {"log": "logs/a.mcap", "format": "mcap", "duration_s": 8.5, "t_launch": 2.3,
              "t_recovered": 3.6, "recovery_after_launch_s": 1.3, "warnings": 0,
              "warning_text": "", "error": None, "report": "a.mcap", "free_fall_start_s": 2.5,
-             "free_fall_s": 0.32, "outcome": "recovered"},
+             "free_fall_s": 0.32, "outcome": "recovered and flew on"},
             {"log": "logs/bad.csv", "error": "logs/bad.csv: not a number in column acc_x"},
         ]
     )  # fmt: skip
@@ -184,7 +185,7 @@ def test_index_rows_and_errors():
     assert page.count("<tr data-outcome=") == 2
     assert "href='a.mcap/interactive.html'" in page and "href='a.mcap/index.html'" in page
     assert "not a number in column acc_x" in page
-    assert "1 recovered, 1 unreadable" in page
+    assert "1 recovered and flew on, 1 unreadable" in page
 
 
 def test_batch_cli_writes_reports_and_index(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
