@@ -93,8 +93,9 @@ def _events_source(ctx: ReportContext) -> tuple[ColumnDataSource, ColumnDataSour
         lines["dash"].append("dotted" if logged else ("solid" if m.run == 0 else "dashed"))
         lines["letter"].append(m.letter)
         lines["label"].append(m.label[:MAX_LABEL] if m.kind == "mode" else "")
-        what = m.meaning.split(": ", 1)[-1] if m.letter else m.meaning
-        lines["text"].append(f"{m.letter + ' ' if m.letter else ''}{m.label or what} ({m.t:.3f} s)")
+        what = m.label or m.meaning.split(": ", 1)[-1]
+        head = f"{m.kind}: " if logged else (f"{m.letter} " if m.letter else "")
+        lines["text"].append(f"{head}{what} ({m.t:.3f} s)")
     falls: dict[str, list[Any]] = {"t0": [], "t1": [], "text": [], "alpha": []}
     for k, run in enumerate(ctx.runs):
         for a, b in run.trace.events.free_falls:

@@ -216,8 +216,8 @@ def test_mode_changes_and_messages_are_drawn_and_listed(run: Run):
 
     events = (LogEvent(1.5, "mode", "THROW", 18), LogEvent(2.0, "message", "Throw detected"))
     page = render_interactive(ReportContext((dataclasses.replace(run, log_events=events),)), "t")
-    assert "mode at 1.500 s: THROW" in page  # the hover text of the event line
-    assert "message at 2.000 s: Throw detected" in page
+    assert "mode: THROW (1.500 s)" in page  # the hover text of the event line
+    assert "message: Throw detected (2.000 s)" in page
     assert "mode THROW at 1.500 s" in page  # the event list of the zoom bar
 
 
