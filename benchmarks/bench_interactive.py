@@ -35,6 +35,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+import _harness as H  # noqa: E402  (before anything that imports numba: its temporary cache)
+
 TARGET_MB = 25.0
 TARGET_OPEN_S = 3.0
 
@@ -91,8 +93,6 @@ def open_times(page: Path, runs: int) -> tuple[list[float], list[float], float |
 
 
 def main() -> None:
-    from bench_replay import make_log
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--rate", type=float, default=1000.0, help="IMU rate [Hz]")
@@ -101,6 +101,14 @@ def main() -> None:
     args = ap.parse_args()
     work = args.keep or Path(tempfile.mkdtemp(prefix="flightlog-bench-"))
     work.mkdir(parents=True, exist_ok=True)
+    with H.session("interactive.html of a long replay: size and open time"):
+        _run(args, work)
+
+
+def _run(args: argparse.Namespace, work: Path) -> None:
+    """Make the log and the page, open it; print the figures."""
+    from bench_replay import make_log
+
     try:
         log, note = make_log(work, args.minutes, args.rate)
         print(f"input: {args.minutes:g} min at {args.rate:g} Hz, {note}")
