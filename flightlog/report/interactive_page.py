@@ -60,6 +60,7 @@ p.caption { font-size: .9rem; color: #444; margin: .2rem 0 .6rem; max-width: 980
 .nav { position: sticky; top: 0; z-index: 10; background: #fafafa; border-bottom: 1px solid #ddd;
        padding: .45rem .6rem; font-size: .9rem; }
 .nav button, .nav select { font-size: .85rem; margin-right: .3rem; }
+.nav select { max-width: 30rem; }
 .mono { font-family: ui-monospace, 'SFMono-Regular', Menlo, monospace; font-size: .8rem;
         color: #555; }
 .note { background: #f3f6fb; border-left: 4px solid #7aa7d8; padding: .4rem .8rem;
