@@ -395,12 +395,9 @@ class InteractiveJob:
         """Wait for the child, if any; raise its error."""
         if self._proc is None:
             return
-        try:
-            message = self._conn.recv()
-        except EOFError:
-            message = "the process writing it ended without a word"
-        self._proc.join()
-        self._conn.close()
+        from flightlog.report.views import child_result
+
+        message = child_result(self._conn, self._proc)
         self._proc = None
         if message is not None:
             raise OutputError(self.path, f"interactive page not written: {message}")

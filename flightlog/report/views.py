@@ -36,6 +36,17 @@ def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
         conn.close()
 
 
+def child_result(conn: Connection, proc: mp.process.BaseProcess) -> str | None:
+    """What a forked writer sent back (None: done, else its error's text), once it ended."""
+    try:
+        message: str | None = conn.recv()
+    except EOFError:
+        message = "the process writing it ended without a word"
+    proc.join()
+    conn.close()
+    return message
+
+
 def _can_fork() -> bool:
     """Fork for the recording only where fork exists and rerun's native runtime has not
     started in this process (its threads would be missing, their locks maybe held, in a child).
@@ -74,12 +85,7 @@ class _Recording:
         if self._thread is not None:
             self._thread.join()
         if self._proc is not None:
-            try:
-                message = self._conn.recv()
-            except EOFError:
-                message = "the process writing it ended without a word"
-            self._proc.join()
-            self._conn.close()
+            message = child_result(self._conn, self._proc)
             if message is not None:
                 self.error = message
         if isinstance(self.error, BaseException):
