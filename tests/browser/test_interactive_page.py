@@ -9,6 +9,7 @@ tooltip, and the pixels of a screenshot.
 from __future__ import annotations
 
 import io
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,8 @@ from tests.browser.browser import chromium_missing, launch, open_page
 
 REPO = Path(__file__).resolve().parents[2]
 
+if chromium_missing() is not None and os.environ.get("FLIGHTLOG_REQUIRE_BROWSER"):
+    raise RuntimeError(f"FLIGHTLOG_REQUIRE_BROWSER is set but {chromium_missing()}")
 pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 
 PLOTS = """() => [...Bokeh.index.query(v => v.model.type === 'Figure')].map(p => {
