@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from pathlib import Path
 
 from controller import ControllerParams, airframe_preset
 from controller.errors import ParameterError
 from controller.params import DEFAULT_VARIANT, VARIANTS
+from flightlog.fileio import Output, check_input
 from flightlog.importers import ImportOptions
 
 
@@ -66,3 +68,46 @@ def controller_params(args: argparse.Namespace) -> ControllerParams:
     if args.variant:
         params = params.replace(variant=args.variant)
     return params
+
+
+def checked_inputs(args: argparse.Namespace, logs: Sequence[Path] = ()) -> list[Path]:
+    """Check every file the command will read; return them all, for :func:`check_outputs`.
+
+    ``logs`` are log files or ROS 2 bag directories; ``--params`` (and the
+    per-side ``--params-a/-b``), ``--mapping`` and the files a CSV map names
+    must be regular files.  Raises before any work when one is not.
+    """
+    inputs: list[Path] = []
+    for log in logs:
+        inputs.append(check_input(log, "log", directory=True))
+    for flag in ("params", "params_a", "params_b", "mapping"):
+        path: Path | None = getattr(args, flag, None)
+        if path is not None:
+            inputs.append(check_input(path, f"--{flag.replace('_', '-')} file"))
+    mapping: Path | None = getattr(args, "mapping", None)
+    if mapping is not None:
+        from flightlog.importers.csv_mapping import named_files
+
+        for log in logs:
+            if log.is_file() and log.suffix.lower() == ".csv":
+                inputs.extend(
+                    check_input(p, "file named by the map") for p in named_files(log, mapping)
+                )
+    return inputs
+
+
+def trace_output(path: Path | None, flag: str, force: bool) -> list[Output]:
+    """A Trace output (``.csv`` with its ``.json`` sidecar, or ``.parquet``), if asked for."""
+    if path is None:
+        return []
+    sidecars = (path.with_name(path.name + ".json"),) if path.suffix.lower() == ".csv" else ()
+    return [Output(path, flag, force=force, suffixes=(".csv", ".parquet"), sidecars=sidecars)]
+
+
+def log_output(path: Path, flag: str, fmt: str, force: bool) -> Output:
+    """A log output: a ROS 2 bag folder, or a file of the format's suffix."""
+    from flightlog.writers import SUFFIXES
+
+    if fmt.startswith("ros2bag"):
+        return Output(path, flag, folder=True, force=force)
+    return Output(path, flag, force=force, suffixes=(SUFFIXES.get(fmt, path.suffix.lower()),))

@@ -13,13 +13,19 @@ import argparse
 import sys
 from pathlib import Path
 
-from cli.common import add_import_options, add_param_options, controller_params, import_options
+from cli.common import (
+    add_import_options,
+    add_param_options,
+    checked_inputs,
+    controller_params,
+    import_options,
+)
 from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
-from flightlog.fileio import ensure_not_input
+from flightlog.fileio import Output, check_outputs
 from flightlog.report import Run, unique_labels, write_report
 from flightlog.report.metrics import run_metrics
-from flightlog.report.sources import check_output_dir, is_trace_file, load_run
+from flightlog.report.sources import is_trace_file, load_run
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -38,7 +44,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("a", type=Path, help="run A: a Trace file or a log")
     p.add_argument("b", type=Path, nargs="?", help="run B (default: A again, with B's settings)")
     p.add_argument("--report", type=Path, required=True, metavar="DIR", help="report directory")
-    p.add_argument("--force", action="store_true", help="replace an existing non-empty DIR")
+    p.add_argument(
+        "--force", action="store_true", help="replace an existing DIR that flightlog wrote"
+    )
     p.add_argument("--labels", nargs=2, metavar=("LABEL_A", "LABEL_B"), help="names in legends")
     p.add_argument("--rate", type=float, help="controller rate [Hz] for replayed logs")
     p.add_argument("--title", help="page title")
@@ -88,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
     a: Path = args.a
     b: Path = args.b if args.b is not None else args.a
-    ensure_not_input(args.report, [a, b])
-    check_output_dir(args.report, args.force)
+    inputs = checked_inputs(args, [a, b])
+    check_outputs([Output(args.report, "--report", folder=True, force=args.force)], inputs)
     options = import_options(args, sys.stderr.isatty())
     sides = (("a", a, b), ("b", b, a))
     loaded = [load_run(p, _side_params(args, s, p), options, rate=args.rate) for s, p, _ in sides]

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import importlib
 import sys
 from pathlib import Path
 
-from cli.common import add_import_options, import_options
+from cli.common import add_import_options, checked_inputs, import_options, log_output
 from flightlog.errors import OutputError
-from flightlog.fileio import ensure_not_input
+from flightlog.fileio import check_outputs
 from flightlog.importers import open_log
 from flightlog.types import FlightLog
-from flightlog.writers import REGISTRY, Writer, format_for
+from flightlog.writers import REGISTRY, format_for, write_log
 
 EPILOG = """\
 OUT's format comes from --format or its name: .mcap, .bag, .csv; a name without
@@ -45,23 +43,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.set_defaults(func=run)
 
 
-def _writer(fmt: str, force: bool) -> Writer:
-    module, attr = REGISTRY[fmt].split(":")
-    writer: Writer = getattr(importlib.import_module(module), attr)
-    if force and dataclasses.is_dataclass(writer) and hasattr(writer, "force"):
-        writer = dataclasses.replace(writer, force=True)
-    return writer
-
-
-def check_output(inp: Path, out: Path, fmt: str, force: bool) -> None:
-    """Refuse an output that is, holds or lies inside the input, or exists without ``force``."""
-    ensure_not_input(out, [inp])
-    if out.resolve() in inp.resolve().parents:
-        raise OutputError(out, f"refusing to write over the directory that holds the input {inp}")
+def check_output(inputs: list[Path], out: Path, fmt: str, force: bool) -> None:
+    """Refuse an output that is, holds or lies inside an input, or exists without ``force``."""
     if not fmt:
         raise OutputError(out, f"cannot tell the output format (use --format {'|'.join(REGISTRY)})")
-    if out.exists() and not force and (out.is_file() or any(out.iterdir())):
-        raise OutputError(out, "exists (use --force to replace it)")
+    check_outputs([log_output(out, "OUT", fmt, force)], inputs)
 
 
 def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
@@ -77,11 +63,11 @@ def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Execute ``convert``."""
     fmt = args.format or format_for(args.output)
-    check_output(args.input, args.output, fmt, args.force)
+    check_output(checked_inputs(args, [args.input]), args.output, fmt, args.force)
     log = open_log(args.input, import_options(args, sys.stderr.isatty()))
     for w in log.metadata.warnings:
         print(f"flightlog convert: warning: {args.input}: {w}", file=sys.stderr)
-    _writer(fmt, args.force).write(log, args.output)
+    write_log(log, args.output, fmt, force=True)  # replacing was allowed by check_output
     print("\n".join(summary(log, args.output, fmt)))
     lost = log.metadata.extra.get("lost")
     return 1 if lost and lost.get("messages_lost") != 0 else 0

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from cli.common import add_import_options, import_options
+from cli.common import add_import_options, checked_inputs, import_options
 from flightlog.importers import open_log
 from flightlog.info import describe, format_text, render_rich
 
@@ -32,6 +32,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``info``."""
+    checked_inputs(args, [args.log])
     log = open_log(args.log, import_options(args, sys.stderr.isatty()))
     info = describe(log)
     if args.json:

@@ -14,15 +14,33 @@ from pathlib import Path
 
 import pandas as pd
 
-from cli.common import add_import_options, add_param_options, controller_params, import_options
+from cli.common import (
+    add_import_options,
+    add_param_options,
+    checked_inputs,
+    controller_params,
+    import_options,
+    trace_output,
+)
 from controller import ControllerParams
 from flightlog.errors import OutputError
-from flightlog.fileio import atomic_path, ensure_not_input
+from flightlog.fileio import Output, atomic_path, check_outputs
 from flightlog.replay import file_digest, replay
 from flightlog.report.context import Run, Trajectory
-from flightlog.report.sources import check_output_dir, replay_run
+from flightlog.report.sources import replay_run
 from flightlog.report.views import write_views
 from flightlog.trace_io import write_trace
+
+EPILOG = """\
+batch mode: LOG is a directory (searched recursively) or a quoted glob such as
+'logs/**/*.mcap'; a ROS 2 bag directory counts as one log and a glob never looks
+inside it.  --mapping, --topic, --time-source, --params and --variant apply to
+every log.  The table (and --summary FILE) has one row per log; the last line
+says how many logs were replayed, skipped (not a log) and unreadable.
+
+exit status: 0 done; 1 batch mode with at least one unreadable log (unless
+--allow-partial); 2 error (nothing written).
+"""
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -38,6 +56,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "Given a directory or a quoted glob, every log in it is replayed (on the local "
             "cores, or --scheduler) into one summary table."
         ),
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
         "log",
@@ -60,9 +80,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--report", type=Path, metavar="DIR", help="write the figure report into DIR")
     p.add_argument(
-        "--force", action="store_true", help="replace an existing non-empty --report DIR"
+        "--force",
+        action="store_true",
+        help=(
+            "replace existing outputs: files named by --out/--rerun/--summary, and a --report "
+            "folder that flightlog wrote (never a folder holding other files)"
+        ),
     )
     p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="write a rerun recording")
+    p.add_argument(
+        "--allow-partial",
+        action="store_true",
+        help="batch mode: exit 0 even when some logs were unreadable (default: exit 1)",
+    )
     add_import_options(p)
     add_param_options(p)
     p.set_defaults(func=run)
@@ -70,9 +100,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def is_batch(target: Path) -> bool:
     """A glob, or a directory of logs (not itself a ROS 2 bag, which has a metadata.yaml)."""
-    from flightlog.batch import find_logs
+    from flightlog.batch import find_logs, is_glob
 
-    if any(c in str(target) for c in "*?["):
+    if is_glob(target):
         return True
     if not target.is_dir() or (target / "metadata.yaml").is_file():
         return False
@@ -84,11 +114,26 @@ def run(args: argparse.Namespace) -> int:
     params = controller_params(args)
     if is_batch(args.log):
         return _run_batch(args, params)
-    for out in (args.out, args.report, args.rerun):
-        if out is not None:
-            ensure_not_input(out, [args.log])
-    if args.report is not None:
-        check_output_dir(args.report, args.force)  # refuse before the replay, not after
+    if args.summary is not None:
+        raise OutputError(
+            args.summary,
+            f"--summary is the table of a batch (a directory or glob of logs); {args.log} is "
+            "one log: use --json for its summary, --out for its Trace",
+        )
+    for flag in ("allow_partial", "scheduler", "workers"):
+        if getattr(args, flag):
+            raise OutputError(str(args.log), f"--{flag.replace('_', '-')} is for batch mode only")
+    inputs = checked_inputs(args, [args.log])
+    outputs = [
+        *trace_output(args.out, "--out", args.force),
+        *([Output(args.report, "--report", folder=True, force=args.force)] if args.report else []),
+        *(
+            [Output(args.rerun, "--rerun", force=args.force, suffixes=(".rrd",))]
+            if args.rerun
+            else []
+        ),
+    ]
+    check_outputs(outputs, inputs)  # before the replay, not after
     options = import_options(args, sys.stderr.isatty())
     if args.closed_loop:
         return _run_closed_loop(args, params, options)
@@ -97,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
         write_trace(result.trace, args.out)
     summary = result.summary()
     summary.update(_write_views(args, replay_run(result)))
+    _warn(args, summary["warnings"])
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -105,8 +151,6 @@ def run(args: argparse.Namespace) -> int:
         f"{summary['duration_s']:.2f} s, variant {summary['variant']}, scaling {summary['scaling']}"
     )
     print(result.trace.events.summary())
-    for w in summary["warnings"]:
-        print(f"warning: {w}")
     if args.out is not None:
         print(f"trace written to {args.out}")
     if args.report is not None:
@@ -114,6 +158,12 @@ def run(args: argparse.Namespace) -> int:
     if args.rerun is not None:
         print(f"rerun recording written to {summary['rerun']}")
     return 0
+
+
+def _warn(args: argparse.Namespace, warnings: list[str]) -> None:
+    """The log's warnings, on stderr (stdout carries results only, e.g. ``--json``)."""
+    for w in warnings:
+        print(f"warning: {args.log}: {w}", file=sys.stderr)
 
 
 def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
@@ -137,7 +187,7 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
         write_trace(trace, args.out)
     plant = sim.plant_frame()
     trajectory = Trajectory.from_truth(plant)
-    warnings = list(log.metadata.warnings)
+    warnings = list(log.metadata.warnings) + list(trace.metadata.get("assumptions", []))
     t_release = float(trace.metadata.get("t_release_from_log", float("nan")))
     summary = {
         "source": str(args.log),
@@ -148,6 +198,7 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
         "warnings": warnings,
     }
     summary.update(_write_views(args, Run(f"{args.log.stem} (closed loop)", trace, trajectory)))
+    _warn(args, warnings)
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
         return 0
@@ -155,8 +206,6 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
           f"variant {params.variant}")  # fmt: skip
     print(trace.events.summary())
     print(sim.outcome.summary())
-    for w in warnings:
-        print(f"warning: {w}")
     for key in ("report", "rerun"):
         if key in summary:
             print(f"{key} written to {summary[key]}")
@@ -164,8 +213,8 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
 
 
 def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
-    """Every log of a directory or glob; one summary table."""
-    from flightlog.batch import find_logs, replay_many
+    """Every log of a directory or glob; one summary table (exit 1 when any is unreadable)."""
+    from flightlog.batch import replay_many, scan_logs
 
     for flag in ("out", "report", "rerun"):
         if getattr(args, flag) is not None:
@@ -174,27 +223,46 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
             )
     if args.closed_loop:
         raise OutputError(str(args.log), "--closed-loop replays one log at a time")
-    logs = find_logs(args.log)
-    if not logs:
+    scan = scan_logs(args.log)
+    if not scan.logs:
         raise OutputError(str(args.log), "no readable logs found")
-    scheduler = args.scheduler or ("inline" if args.workers == 1 else None)
-    table = replay_many(logs, params, scheduler, args.workers, sys.stderr.isatty())
+    inputs = checked_inputs(args, scan.logs)
     if args.summary is not None:
-        ensure_not_input(args.summary, logs)
+        check_outputs(
+            [Output(args.summary, "--summary", force=args.force, suffixes=(".csv", ".parquet"))],
+            inputs,
+        )
+    scheduler = args.scheduler or ("inline" if args.workers == 1 else None)
+    options = import_options(args, progress=False)
+    table = replay_many(scan.logs, params, scheduler, args.workers, sys.stderr.isatty(), options)
+    if args.summary is not None:
         with atomic_path(args.summary) as tmp:
             if args.summary.suffix.lower() == ".parquet":
                 table.to_parquet(tmp, index=False)
             else:
                 table.to_csv(tmp, index=False)
+    failed = int(table["error"].notna().sum()) if "error" in table else 0
+    counts = (
+        f"{len(table) - failed} logs replayed, {len(scan.skipped)} skipped (not a log), "
+        f"{failed} unreadable"
+    )
     if args.json:
         print(table.to_json(orient="records", indent=2))
-        return 0
-    shown = ["log", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
-             "recovery_after_launch_s", "warnings", "error"]  # fmt: skip
-    with pd.option_context("display.width", 200, "display.max_colwidth", 60):
-        print(table[[c for c in shown if c in table]].to_string(index=False, float_format="%.3f"))
-    failed = int(table["error"].notna().sum()) if "error" in table else 0
-    print(f"{len(table)} logs replayed, {failed} unreadable")
-    if args.summary is not None:
-        print(f"summary written to {args.summary}")
+    else:
+        shown = ["log", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
+                 "recovery_after_launch_s", "warnings", "error"]  # fmt: skip
+        with pd.option_context("display.width", 200, "display.max_colwidth", 60):
+            print(
+                table[[c for c in shown if c in table]].to_string(index=False, float_format="%.3f")
+            )
+        print(counts)
+        if args.summary is not None:
+            print(f"summary written to {args.summary}")
+    if failed and not args.allow_partial:
+        print(
+            f"flightlog replay: {failed} of {len(table)} logs unreadable "
+            "(exit 1; --allow-partial accepts a partial batch)",
+            file=sys.stderr,
+        )
+        return 1
     return 0

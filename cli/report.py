@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flightlog.fileio import ensure_not_input
+from flightlog.fileio import Output, check_input, check_outputs
 from flightlog.report import write_report
-from flightlog.report.sources import check_output_dir, trace_file_run
+from flightlog.report.sources import trace_file_run
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -29,7 +29,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         type=Path,
         help="report directory (default: <trace name>-report in the current directory)",
     )
-    p.add_argument("--force", action="store_true", help="replace an existing non-empty --out")
+    p.add_argument(
+        "--force", action="store_true", help="replace an existing --out folder that flightlog wrote"
+    )
     p.add_argument("--title", help="page title (default: from the input file's name)")
     p.add_argument("--label", help="name of the run in the legends (default: file and variant)")
     p.set_defaults(func=run)
@@ -38,8 +40,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute ``report``."""
     out: Path = args.out if args.out is not None else Path(f"{args.trace.stem}-report")
-    ensure_not_input(out, [args.trace])
-    check_output_dir(out, args.force)
+    inputs = [check_input(args.trace, "Trace file")]
+    check_outputs([Output(out, "--out", folder=True, force=args.force)], inputs)
     result = write_report(
         [trace_file_run(args.trace, args.label)], out, force=args.force, title=args.title
     )

@@ -4,14 +4,23 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import warnings
 from pathlib import Path
 
-from cli.common import add_param_options, controller_params
+from cli.common import (
+    add_param_options,
+    checked_inputs,
+    controller_params,
+    log_output,
+    trace_output,
+)
 from controller.errors import FlightlogWarning
+from flightlog.errors import OutputError
+from flightlog.fileio import check_input, check_outputs
 from flightlog.to_log import result_to_log
 from flightlog.trace_io import write_trace
-from flightlog.writers import REGISTRY, write_log
+from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
 from sim import simulate
 
@@ -37,7 +46,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--no-controller-stream", action="store_true",
                    help="leave the controller's outputs out of the log")  # fmt: skip
     p.add_argument("--truth-rate", type=float, help="decimate the truth stream to this rate [Hz]")
-    p.add_argument("--force", action="store_true", help="replace an existing ROS 2 bag directory")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace existing --out/--trace (a ROS 2 bag folder only if flightlog wrote it)",
+    )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     add_param_options(p)
     p.set_defaults(func=run)
@@ -45,28 +58,30 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
+    fmt = args.format or format_for(args.out)
+    if not fmt:
+        known = ", ".join(REGISTRY)
+        raise OutputError(args.out, f"cannot tell the output format (use --format: {known})")
+    inputs = checked_inputs(args, [args.from_log] if args.from_log is not None else [])
+    if args.scenario not in BUILTIN:
+        inputs.append(check_input(Path(args.scenario), "scenario file"))
+    outputs = [log_output(args.out, "--out", fmt, args.force)]
+    check_outputs([*outputs, *trace_output(args.trace, "--trace", args.force)], inputs)
     params = controller_params(args)
     scenario = load_scenario(args.scenario)
     if args.from_log is not None:
-        from flightlog.fileio import ensure_not_input
         from flightlog.importers import open_log
         from flightlog.seeded import simulate_log
 
-        ensure_not_input(args.out, [args.from_log])
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)
     else:
         result = simulate(scenario, params, seed=args.seed)
     log = result_to_log(
         result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
     )
-    fmt = args.format
-    if args.force and args.out.is_dir():  # a ROS 2 bag directory from an earlier run
-        import shutil
-
-        shutil.rmtree(args.out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FlightlogWarning)
-        written = write_log(log, args.out, fmt)
+        written = write_log(log, args.out, fmt, force=args.force)
     notes = [str(w.message) for w in caught]
     if args.trace is not None:
         write_trace(result.trace, args.trace)
@@ -86,6 +101,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {len(result.trace)} ticks, variant {params.variant}, seed {args.seed}")
     print(result.outcome.summary())
     for note in notes:
-        print(f"note: {note}")
+        print(f"note: {note}", file=sys.stderr)
     print(f"log written to {written}")
     return 0

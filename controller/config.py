@@ -105,11 +105,15 @@ def to_mapping(obj: Any) -> dict[str, Any]:
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, turning syntax errors into a :class:`ParameterError`."""
     p = Path(path)
+    if p.exists() and not p.is_file():  # a FIFO would block, /dev/zero never ends
+        raise ParameterError(str(p), "not a regular file (a directory, FIFO or device)")
     try:
         with p.open("rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError as err:
         raise ParameterError(str(p), "file not found") from err
+    except UnicodeDecodeError as err:
+        raise ParameterError(str(p), f"not UTF-8 text (byte {err.start})") from err
     except tomllib.TOMLDecodeError as err:
         raise ParameterError(str(p), f"not valid TOML: {err}") from err
 

@@ -1,24 +1,171 @@
-"""Typed wrapper around numba's ``njit``.
+"""Typed wrapper around numba's ``njit``, with the compiled-code cache kept per user.
 
 The controller and the plant are written once, as plain Python functions on
 floats and tuples, and compiled with numba so that the same code serves a
 single ``step`` call, a 3.6 M-sample open-loop replay and a batch of 1000
-simulated vehicles.  ``cache=True`` keeps the compiled machine code on disk
-beside the sources, so only the very first call on a machine pays the compile
-time (``benchmarks/bench_controller.py`` prints it).  Set ``NUMBA_DISABLE_JIT=1``
-to run everything as plain Python (slow, but debuggable).
+simulated vehicles.  Every kernel is compiled through :func:`jit` (or
+:func:`parallel_jit`), lazily: a command compiles only the kernels it calls,
+each for one signature.
+
+Where the compiled code is kept
+-------------------------------
+numba's own default is a ``__pycache__`` beside the sources, which puts
+compiled files into ``site-packages`` (left behind by ``pip uninstall``, where
+they shadow a later editable install as namespace packages) or into the source
+tree.  This module points numba at a per-user cache directory instead
+(:func:`cache_directory`): ``$NUMBA_CACHE_DIR`` when set, else the platform's
+convention (``$XDG_CACHE_HOME/flightlog/numba``, by default
+``~/.cache/flightlog/numba`` on Linux; ``~/Library/Caches/flightlog/numba`` on
+macOS; ``%LOCALAPPDATA%\\flightlog\\Cache\\numba`` on Windows).  When that
+directory cannot be created or written, the kernels are compiled in memory for
+the run, and :data:`CACHE` says why (the command line prints it as one warning
+line).  Set ``NUMBA_DISABLE_JIT=1`` to run everything as plain Python (slow,
+but debuggable).
+
+First-run notice
+----------------
+Compiling takes seconds, once per machine.  :func:`set_compile_listener`
+installs an object told when the first of this package's kernels starts
+compiling in this process and when that compilation ends (the command line
+shows one line, with a spinner on a terminal).
 """
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+import time
 from collections.abc import Callable
-from typing import Any, TypeVar, cast
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, TypeVar, cast
 
 import numba
+from numba.core import event as _event
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+PACKAGES = ("controller", "plant", "sim", "flightlog")
+"""Modules whose kernels count for the compile notice."""
+
+
+def cache_directory(environ: dict[str, str] | None = None, platform: str | None = None) -> Path:
+    """The per-user directory for compiled kernels (see the module docstring)."""
+    env = os.environ if environ is None else environ
+    plat = sys.platform if platform is None else platform
+    if env.get("NUMBA_CACHE_DIR"):
+        return Path(env["NUMBA_CACHE_DIR"])
+    try:
+        home = Path(env.get("HOME") or env.get("USERPROFILE") or Path.home())
+    except RuntimeError:  # no home directory at all: a per-user folder in the temp dir
+        uid = os.getuid() if hasattr(os, "getuid") else 0
+        home = Path(tempfile.gettempdir()) / f"flightlog-{uid}"
+    if plat.startswith("win"):
+        base = Path(env.get("LOCALAPPDATA") or home / "AppData" / "Local")
+        return base / "flightlog" / "Cache" / "numba"
+    if plat == "darwin":
+        return home / "Library" / "Caches" / "flightlog" / "numba"
+    xdg = env.get("XDG_CACHE_HOME", "")
+    base = Path(xdg) if os.path.isabs(xdg) else home / ".cache"  # XDG: relative paths are ignored
+    return base / "flightlog" / "numba"
+
+
+@dataclass(frozen=True)
+class CacheStatus:
+    """Where compiled code is kept, or why it cannot be (``error``: the OS's reason)."""
+
+    path: Path
+    error: str | None = None
+
+    @property
+    def enabled(self) -> bool:
+        """True when compiled kernels are written to and read from :attr:`path`."""
+        return self.error is None
+
+    def describe(self) -> str:
+        """One line for a user: where the cache is, or why compiled code is not kept."""
+        if self.error is None:
+            return f"compiled kernels are cached in {self.path}"
+        return (
+            f"cannot keep compiled kernels in {self.path}: {self.error}; compiling them for "
+            "this run only (set NUMBA_CACHE_DIR to a writable folder)"
+        )
+
+
+def _prepare_cache(path: Path) -> CacheStatus:
+    """Create ``path`` and prove it writable (what numba's own locator would check)."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError as err:
+        return CacheStatus(path, err.strerror or type(err).__name__)
+    return CacheStatus(path)
+
+
+CACHE = _prepare_cache(cache_directory())
+"""The cache this process uses (decided once, before any kernel is decorated)."""
+
+if CACHE.enabled:
+    # numba reads this when a cached function is decorated; every kernel is decorated
+    # after this module is imported, so none of them falls back to ``__pycache__``
+    numba.config.CACHE_DIR = str(CACHE.path)  # type: ignore[attr-defined]
+
 
 def jit(fn: F) -> F:
-    """Compile ``fn`` in nopython mode with an on-disk cache, keeping its type."""
-    return cast(F, numba.njit(cache=True, error_model="numpy")(fn))
+    """Compile ``fn`` in nopython mode, cached in :data:`CACHE`, keeping its type."""
+    return cast(F, numba.njit(cache=CACHE.enabled, error_model="numpy")(fn))
+
+
+def parallel_jit(fn: F) -> F:
+    """:func:`jit` with ``parallel=True`` (``numba.prange`` loops over vehicles)."""
+    return cast(F, numba.njit(cache=CACHE.enabled, parallel=True, error_model="numpy")(fn))
+
+
+class CompileListener(Protocol):
+    """Told when this package's kernels start and stop compiling in this process."""
+
+    def started(self, cache: CacheStatus) -> None:
+        """The first kernel started compiling (a cache miss)."""
+        ...
+
+    def finished(self, seconds: float) -> None:
+        """That compilation (with everything it pulled in) ended after ``seconds``."""
+        ...
+
+
+class _Watcher(_event.Listener):  # type: ignore[misc]
+    """numba's compile events, folded into one start and one end per outermost kernel."""
+
+    def __init__(self) -> None:
+        self.listener: CompileListener | None = None
+        self.depth = 0
+        self.t0 = 0.0
+
+    def on_start(self, event: Any) -> None:
+        self.depth += 1
+        if self.depth != 1 or self.listener is None:
+            return
+        module = getattr(getattr(event.data.get("dispatcher"), "py_func", None), "__module__", "")
+        if str(module).split(".")[0] not in PACKAGES:
+            return
+        self.t0 = time.perf_counter()
+        self.listener.started(CACHE)
+
+    def on_end(self, event: Any) -> None:
+        self.depth -= 1
+        if self.depth == 0 and self.t0 and self.listener is not None:
+            self.listener.finished(time.perf_counter() - self.t0)
+        if self.depth == 0:
+            self.t0 = 0.0
+
+
+_WATCHER = _Watcher()
+_event.register("numba:compile", _WATCHER)  # type: ignore[no-untyped-call]
+
+
+def set_compile_listener(listener: CompileListener | None) -> CompileListener | None:
+    """Install ``listener`` (None: none); returns the one it replaces."""
+    old = _WATCHER.listener
+    _WATCHER.listener = listener
+    return old

@@ -8,6 +8,7 @@ read is a row with its error, not a failed batch.
 from __future__ import annotations
 
 import glob as globlib
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -15,46 +16,88 @@ import pandas as pd
 
 from controller import ControllerParams
 from flightlog.errors import FlightlogError
-from flightlog.importers import detect_format
+from flightlog.importers import ImportOptions, detect_format
 from flightlog.progress import progress
 
+NOT_LOGS = (".json", ".md", ".toml", ".parquet", ".py", ".yaml", ".txt", ".html", ".png", ".svg")
+"""Names never tried as logs (side files: sidecars, maps, goldens, reports)."""
 
-def find_logs(target: str | Path) -> list[Path]:
+
+@dataclass(frozen=True)
+class LogScan:
+    """What a directory or glob holds: the logs, and the files that are not logs."""
+
+    logs: list[Path] = field(default_factory=list)
+    skipped: list[Path] = field(default_factory=list)
+
+
+def is_glob(target: str | Path) -> bool:
+    """True when ``target`` is a glob pattern rather than a path."""
+    return any(c in str(target) for c in "*?[")
+
+
+def _in_bag(path: Path) -> bool:
+    """True when ``path`` lies inside a ROS 2 bag directory (one with a metadata.yaml)."""
+    return any((parent / "metadata.yaml").is_file() for parent in path.parents)
+
+
+def scan_logs(target: str | Path) -> LogScan:
     """Logs named by a directory (searched recursively) or a glob pattern.
 
-    A ROS 2 bag directory counts as one log; files inside it are not listed again.
+    A ROS 2 bag directory counts as one log: neither the directory walk nor
+    a glob (``logs/**/*.mcap``) lists the files inside it.  Hidden names are
+    ignored; side files (:data:`NOT_LOGS`) and unrecognised files are skipped.
     """
-    text = str(target)
-    if any(c in text for c in "*?["):
-        candidates = [Path(p) for p in sorted(globlib.glob(text, recursive=True))]
+    if is_glob(target):
+        candidates = [Path(p) for p in sorted(globlib.glob(str(target), recursive=True))]
+        candidates = [p for p in candidates if not _in_bag(p)]
     else:
         root = Path(target)
-        candidates = sorted(p for p in root.rglob("*") if p.name[0] != ".")
-    logs: list[Path] = []
+        hidden = (p for p in root.rglob("*") if any(n[0] == "." for n in p.relative_to(root).parts))
+        candidates = sorted(set(root.rglob("*")) - set(hidden))
+    scan = LogScan()
     for path in candidates:
-        if any(parent in logs for parent in path.parents):
+        if any(parent in scan.logs for parent in path.parents):
             continue  # inside a bag directory already listed
-        if path.name.endswith((".json", ".md", ".toml", ".parquet", ".py", ".yaml")):
+        if path.is_dir() and not (path / "metadata.yaml").is_file():
+            continue  # a plain folder: its files are candidates themselves
+        if path.name.lower().endswith(NOT_LOGS):
+            scan.skipped.append(path)
             continue
         try:
             detect_format(path)
         except FlightlogError:
+            scan.skipped.append(path)
             continue
-        logs.append(path)
-    return logs
+        scan.logs.append(path)
+    return scan
+
+
+def find_logs(target: str | Path) -> list[Path]:
+    """The logs of :func:`scan_logs`."""
+    return scan_logs(target).logs
 
 
 def summarise(
-    path: Path, params: ControllerParams | None, label: str | None = None
+    path: Path,
+    params: ControllerParams | None,
+    label: str | None = None,
+    options: ImportOptions | None = None,
 ) -> dict[str, Any]:
-    """Replay one log and summarise it as one table row (errors become a row too)."""
+    """Replay one log and summarise it as one table row (any failure becomes a row too)."""
     from flightlog.replay import replay
 
     row: dict[str, Any] = {"log": label or str(path)}
     try:
-        result = replay(path, params)
+        result = replay(path, params, options)
     except FlightlogError as err:
         row["error"] = str(err)
+        return row
+    except OSError as err:
+        row["error"] = f"{err.filename or path}: {err.strerror or err}"
+        return row
+    except Exception as err:  # a damaged log must not end the batch: the row says what
+        row["error"] = f"{path}: {type(err).__name__}: {err}"
         return row
     ev = result.trace.events
     t = result.trace.time
@@ -89,13 +132,17 @@ def replay_many(
     scheduler: str | None = None,
     workers: int | None = None,
     show_progress: bool = True,
+    options: ImportOptions | None = None,
 ) -> pd.DataFrame:
-    """Replay ``logs`` on the chosen backend (``"inline"``: in this process, in order)."""
+    """Replay ``logs`` on the chosen backend (``"inline"``: in this process, in order).
+
+    ``options`` (topics, time source, mapping) apply to every log.
+    """
     rows: list[dict[str, Any]] = []
     with progress("logs", len(logs), enabled=show_progress) as bar:
         if scheduler == "inline" or len(logs) <= 1:
             for path in logs:
-                rows.append(summarise(path, params))
+                rows.append(summarise(path, params, None, options))
                 bar.advance()
         else:
             from distributed import as_completed
@@ -104,7 +151,8 @@ def replay_many(
 
             with dask_client(scheduler, workers) as client:
                 futures = [
-                    client.submit(summarise, p.resolve(), params, str(p), pure=False) for p in logs
+                    client.submit(summarise, p.resolve(), params, str(p), options, pure=False)
+                    for p in logs
                 ]
                 for fut in as_completed(futures):
                     rows.append(fut.result())

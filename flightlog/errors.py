@@ -10,6 +10,7 @@ __all__ = [
     "FlightlogError",
     "FlightlogWarning",
     "InputError",
+    "InputFileError",
     "LogFormatError",
     "MissingStreamError",
     "OutputError",
@@ -43,3 +44,13 @@ class OutputError(FlightlogError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"{self.path}: {reason}")
+
+
+class InputFileError(FlightlogError):
+    """An input file cannot be read: missing, not a regular file, unreadable, not UTF-8, ..."""
+
+    def __init__(self, path: str | Path, what: str, reason: str) -> None:
+        self.path = str(path)
+        self.what = what
+        self.reason = reason
+        super().__init__(f"{self.path} ({what}): {reason}")

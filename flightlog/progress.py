@@ -1,11 +1,15 @@
-"""Progress bars for long work: rich on a TTY, silent otherwise."""
+"""Progress on stderr: bars for long work (rich on a TTY, silent otherwise), the compile notice."""
 
 from __future__ import annotations
 
 import sys
+import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Protocol
+from typing import Protocol, TextIO
+
+from controller.jit import CacheStatus
 
 
 class Progress(Protocol):
@@ -85,3 +89,56 @@ def progress(
     ) as bar:
         task = bar.add_task(description, total=total)
         yield _Rich(bar, task)
+
+
+COMPILE_TEXT = "compiling the controller and plant kernels, first run only"
+"""The line shown while the kernels compile (once per machine, see :mod:`controller.jit`)."""
+
+
+class CompileNotice:
+    """Says on stderr that the kernels are compiling: one line, a spinner on a terminal.
+
+    Installed by the command line with :func:`controller.jit.set_compile_listener`.
+    Only the first compilation of a process is announced; when compiled code
+    cannot be cached, a warning line says where and why first.
+    """
+
+    FRAMES = "|/-\\"
+
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.shown = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def started(self, cache: CacheStatus) -> None:
+        """Print the line (and start the spinner) the first time."""
+        if self.shown:
+            return
+        self.shown = True
+        if not cache.enabled:
+            print(f"warning: {cache.describe()}", file=self.stream, flush=True)
+        if not self.stream.isatty():
+            print(COMPILE_TEXT, file=self.stream, flush=True)
+            return
+        self._thread = threading.Thread(target=self._spin, name="flightlog-compile", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        t0 = time.monotonic()
+        k = 0
+        while not self._stop.wait(0.1 if k else 0.0):
+            frame = self.FRAMES[k % len(self.FRAMES)]
+            self.stream.write(f"\r{COMPILE_TEXT} {frame} {time.monotonic() - t0:.0f} s")
+            self.stream.flush()
+            k += 1
+
+    def finished(self, seconds: float) -> None:
+        """Stop the spinner and leave the line with the time it took."""
+        if self._thread is None:
+            return
+        self._stop.set()
+        self._thread.join()
+        self._thread = None
+        self.stream.write(f"\r{COMPILE_TEXT}: done in {seconds:.1f} s\x1b[K\n")
+        self.stream.flush()

@@ -100,5 +100,11 @@ def simulate_log(
     meta = _metadata(base, params, seed, plant)
     meta.update({"mode": "closed-loop, seeded from a log", "source": log.metadata.source,
                  "t_release_from_log": t_rel})  # fmt: skip
+    if not math.isfinite(inputs.z[k_rel]):
+        meta["assumptions"] = [
+            f"the log has no altitude at the release ({t_rel:.3f} s): the plant starts at "
+            f"{release_height:g} m (release_height) with vertical speed "
+            f"{zd:g} m/s, so impact and recovery height are assumed, not measured"
+        ]
     trace = Trace.from_array(rows, meta)
     return SimResult(trace, rec, Outcome.from_vector(out), base, params, seed, plant)

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from controller.jit import jit
+from controller.jit import jit, parallel_jit
 from controller.quaternion import Quat, Vec3, qconj, qmul, rotate
 from plant import layout as X
 
@@ -172,7 +172,7 @@ def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Moto
     return (out[0], out[1], out[2], out[3])
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
+@parallel_jit
 def _step_many(pp: Array, x: Array, cmd: Array, dt: float, n_steps: int) -> None:
     for v in numba.prange(x.shape[0]):
         work = scratch()

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
-from controller.jit import jit
+from controller.jit import jit, parallel_jit
 from controller.kernel import new_state, step_kernel
 from controller.quaternion import Quat, qconj, qmul, rotate, rotation_angle
 from plant import layout as X
@@ -319,7 +319,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, seed: np.uint64, ov: Array, rows
     return tick
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
+@parallel_jit
 def run_batch(P: Array, PP: Array, SC: Array, seeds: npt.NDArray[np.uint64], OUT: Array) -> None:
     """:func:`run_vehicle` for every row, in parallel, recording nothing; fills ``OUT``."""
     for v in numba.prange(P.shape[0]):

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Protocol
 
 from flightlog.errors import LogFormatError
+from flightlog.fileio import check_input
 from flightlog.types import FlightLog
 
 __all__ = ["REGISTRY", "ImportOptions", "Importer", "detect_format", "get_importer", "open_log"]
@@ -74,6 +75,7 @@ def detect_format(path: Path) -> str:
     """Name of the importer that recognises ``path`` by content."""
     if not path.exists():
         raise LogFormatError(path, "no such file or directory")
+    check_input(path, "log", directory=True)  # a FIFO or a device is never read
     if path.is_file() and path.stat().st_size == 0:
         raise LogFormatError(path, "the file is empty (0 bytes)")
     for name in REGISTRY:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from flightlog.errors import LogFormatError, MissingStreamError
+from flightlog.fileio import read_text
 from flightlog.importers import ImportOptions
 from flightlog.importers._frames import RoleFrame, role_frame
 from flightlog.importers._ros import ALLOWED_ROLES, NO_STAMP, JoyMapping, auto_roles, kind_of
@@ -63,8 +64,8 @@ def make_plan(path: Path, options: ImportOptions) -> Plan:
     if options.mapping is not None:
         m = options.mapping
         try:
-            table = tomllib.loads(m.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+            table = tomllib.loads(read_text(m, "--mapping file"))
+        except tomllib.TOMLDecodeError as err:
             raise LogFormatError(m, f"cannot read the topic map: {err}") from err
         unknown = sorted(set(table) - {"topics", "joy"})
         if unknown:

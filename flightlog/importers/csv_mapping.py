@@ -61,6 +61,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from flightlog.errors import LogFormatError
+from flightlog.fileio import check_input, read_text
 from flightlog.importers import ImportOptions
 from flightlog.importers.frames import (
     FRAMES,
@@ -103,10 +104,8 @@ class _Map:
     def __init__(self, path: Path) -> None:
         self.path = path
         try:
-            self.doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError as err:
-            raise LogFormatError(path, "mapping file not found") from err
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            self.doc = tomllib.loads(read_text(path, "--mapping file"))
+        except tomllib.TOMLDecodeError as err:
             raise LogFormatError(path, f"not a valid TOML map: {err}") from err
         self.check(self.doc, "", {"version", "description", "time", *STREAM_KEYS})
         if "imu" not in self.doc:
@@ -154,8 +153,9 @@ class _Reader:
     def table(self, path: Path, delimiter: str) -> pd.DataFrame:
         key = (path.resolve(), delimiter)
         if key not in self.frames:
-            if not path.is_file():
+            if not path.exists():
                 raise LogFormatError(path, "file named in the map not found")
+            check_input(path, "file named by the map")
             try:
                 df = pd.read_csv(path, sep=delimiter)
             except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
@@ -393,6 +393,14 @@ def _clean(
             )
         out[[f"{p}{a}" for a in "wxyz"]] = q
     return out[keep].reset_index(drop=True)
+
+
+def named_files(path: Path, mapping: Path) -> list[Path]:
+    """Every file the map ``mapping`` reads for the CSV ``path`` (``path`` itself included)."""
+    spec = _Map(Path(mapping))
+    reader = _Reader(Path(path), spec, FlightLog(metadata=LogMetadata(source=str(path))))
+    files = {reader.file_of(spec.doc[role]) for role in STREAM_KEYS if role in spec.doc}
+    return sorted(files | {Path(path)})
 
 
 def read_mapped_csv(path: Path, options: ImportOptions) -> FlightLog:

@@ -9,6 +9,7 @@ Every writer writes atomically and refuses to overwrite its input.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from pathlib import Path
 from typing import Protocol
@@ -16,7 +17,7 @@ from typing import Protocol
 from flightlog.errors import OutputError
 from flightlog.types import FlightLog
 
-__all__ = ["REGISTRY", "Writer", "format_for", "write_log"]
+__all__ = ["REGISTRY", "SUFFIXES", "Writer", "format_for", "write_log"]
 
 
 class Writer(Protocol):
@@ -40,20 +41,30 @@ REGISTRY: dict[str, str] = {
 }
 
 
+SUFFIXES: dict[str, str] = {"mcap": ".mcap", "bag": ".bag", "csv": ".csv"}
+"""The file suffix of each file format (the ROS 2 bag formats are folders)."""
+
+
 def format_for(path: Path) -> str:
     """Writer name implied by an output path."""
     suffix = path.suffix.lower()
-    return {".mcap": "mcap", ".bag": "bag", ".csv": "csv"}.get(
-        suffix, "ros2bag" if not suffix else ""
-    )
+    by_suffix = {s: name for name, s in SUFFIXES.items()}
+    return by_suffix.get(suffix, "ros2bag" if not suffix else "")
 
 
-def write_log(log: FlightLog, path: str | Path, fmt: str | None = None) -> Path:
-    """Write ``log`` in format ``fmt`` (default: from the path)."""
+def write_log(
+    log: FlightLog, path: str | Path, fmt: str | None = None, force: bool = False
+) -> Path:
+    """Write ``log`` in format ``fmt`` (default: from the path).
+
+    ``force``: a ROS 2 bag folder that flightlog wrote is replaced (files are always).
+    """
     p = Path(path)
     name = fmt or format_for(p)
     if name not in REGISTRY:
         raise OutputError(p, f"cannot tell the output format (use one of {', '.join(REGISTRY)})")
     module, attr = REGISTRY[name].split(":")
     writer: Writer = getattr(importlib.import_module(module), attr)
+    if force and dataclasses.is_dataclass(writer) and hasattr(writer, "force"):
+        writer = dataclasses.replace(writer, force=True)
     return writer.write(log, p)

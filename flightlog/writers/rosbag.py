@@ -15,16 +15,13 @@ storage file inside is already named after the final directory.
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from flightlog.errors import OutputError
-from flightlog.fileio import atomic_path
+from flightlog.fileio import atomic_path, replace_folder, staging_dir
 from flightlog.types import FlightLog
 from flightlog.writers._ros_msgs import Serializer, Topic, merged_order, prepare, role_map
 
@@ -121,9 +118,7 @@ class Ros2BagWriter:
         topics = prepare(log, path)
         ser = Serializer(ros1=False)
         plugin = StoragePlugin.MCAP if self.storage == "mcap" else StoragePlugin.SQLITE3
-        path.parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-        try:
+        with staging_dir(path) as stage:
             bag = stage / path.name
             w = Writer(bag, version=Writer.VERSION_LATEST, storage_plugin=plugin)
             w.set_custom_data("flightlog.roles", json.dumps(role_map(topics)))
@@ -134,12 +129,7 @@ class Ros2BagWriter:
                 return w.add_connection(tp.name, tp.msgtype, msgdef=text, rihs01=digest)
 
             _fill(w, path, topics, ser, connect, WriterError)
-            if path.exists():
-                old = stage / ".replaced"
-                path.rename(old)
-            os.replace(bag, path)
-        finally:
-            shutil.rmtree(stage, ignore_errors=True)
+            replace_folder(bag, path)
         return path
 
 
