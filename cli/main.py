@@ -89,6 +89,7 @@ def parse_args(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> a
 def os_error_line(err: OSError) -> str:
     """``PATH: reason`` for an operating-system error (both paths of a rename)."""
     reason = err.strerror or str(err) or type(err).__name__
+    reason = reason[:1].lower() + reason[1:]
     if err.filename is None:
         return reason
     paths = str(err.filename) + (f" -> {err.filename2}" if err.filename2 else "")

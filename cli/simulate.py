@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         known = ", ".join(REGISTRY)
         raise OutputError(args.out, f"cannot tell the output format (use --format: {known})")
     inputs = checked_inputs(args, [args.from_log] if args.from_log is not None else [])
-    if args.scenario not in BUILTIN:
+    if args.scenario not in BUILTIN and Path(args.scenario).exists():
         inputs.append(check_input(Path(args.scenario), "scenario file"))
     outputs = [log_output(args.out, "--out", fmt, args.force)]
     check_outputs([*outputs, *trace_output(args.trace, "--trace", args.force)], inputs)

@@ -69,9 +69,9 @@ def _kind(mode: int) -> str:
 
 
 def _reason(err: BaseException) -> str:
-    """The OS's words for ``err`` (``Permission denied``), else its own text."""
+    """The OS's words for ``err`` (``permission denied``), else its own text."""
     if isinstance(err, OSError) and err.strerror:
-        return err.strerror
+        return err.strerror[:1].lower() + err.strerror[1:]
     return str(err) or type(err).__name__
 
 

@@ -153,8 +153,9 @@ def test_nan_rows_warn_and_still_work(tmp_path: Path, capsys: pytest.CaptureFixt
         in capsys.readouterr().out
     )
     assert main(["replay", str(csv)]) == 0
-    out = capsys.readouterr().out
-    assert "launch (gamma_mu >= 0.5):   2.0" in out and "warning: 3 row(s) with NaN" in out
+    out, err = capsys.readouterr()
+    assert "launch (gamma_mu >= 0.5):   2.0" in out and "warning" not in out  # results only
+    assert f"warning: {csv}: 3 row(s) with NaN" in err
 
 
 def test_imu_without_attitude_replays_through_the_filter(
@@ -165,8 +166,8 @@ def test_imu_without_attitude_replays_through_the_filter(
     info = _json(capsys, str(csv))
     assert [s["role"] for s in info["streams"]] == ["imu"]
     assert main(["replay", str(csv)]) == 0
-    out = capsys.readouterr().out
-    assert "warning: no attitude stream: attitude estimated from the IMU" in out
+    out, err = capsys.readouterr()
+    assert "no attitude stream: attitude estimated from the IMU" in err
     assert "launch (gamma_mu >= 0.5):   2.0" in out
     assert "free fall (gamma_a < 0.5):  2.3" in out
     assert "recovered (gamma_R >= 0.5): " in out and "none" not in out.split("recovered")[1]

@@ -30,9 +30,15 @@ def day_of_logs(tmp_path: Path) -> Path:
 def test_batch_replay_of_a_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     d = day_of_logs(tmp_path)
     summary = tmp_path / "summary.csv"
-    assert main(["replay", str(d), "--workers", "1", "--summary", str(summary)]) == 0
-    out = capsys.readouterr().out
-    assert "5 logs replayed, 1 unreadable" in out
+    # one log is unreadable: exit 1 (documented), unless a partial batch is accepted
+    assert main(["replay", str(d), "--workers", "1", "--summary", str(summary)]) == 1
+    out, err = capsys.readouterr()
+    assert "4 logs replayed, 1 skipped (not a log), 1 unreadable" in out  # notes.txt
+    assert "1 of 5 logs unreadable" in err and "--allow-partial" in err
+    args = ["replay", str(d), "--workers", "1", "--summary", str(summary), "--allow-partial"]
+    assert main(args) == 2  # the summary exists now
+    assert main([*args, "--force"]) == 0
+    capsys.readouterr()
     table = pd.read_csv(summary)
     by_name = {
         Path(p).name: row for p, row in zip(table["log"], table.to_dict("records"), strict=True)

@@ -62,10 +62,15 @@ def test_replay_refuses_a_non_empty_report_dir_before_replaying(
     (rep / "notes.txt").write_text("keep")
     trace = tmp_path / "t.csv"
     assert main(["replay", str(log), "--report", str(rep), "--out", str(trace)]) == 2
-    assert "exists and is not empty (use --force" in _one_line_error(capsys)
+    assert "holds files flightlog did not write" in _one_line_error(capsys)
     assert not trace.exists()  # refused before any work
-    assert main(["replay", str(log), "--report", str(rep), "--force"]) == 0
-    assert (rep / "index.html").is_file() and not (rep / "notes.txt").exists()
+    assert main(["replay", str(log), "--report", str(rep), "--force"]) == 2  # not even forced
+    assert "holds files flightlog did not write" in _one_line_error(capsys)
+    assert [p.name for p in rep.iterdir()] == ["notes.txt"]
+    (rep / "notes.txt").unlink()
+    assert main(["replay", str(log), "--report", str(rep)]) == 0  # an empty folder is filled
+    assert main(["replay", str(log), "--report", str(rep), "--force"]) == 0  # its own: replaced
+    assert (rep / "index.html").is_file()
 
 
 def test_report_of_a_trace_file(
@@ -78,7 +83,7 @@ def test_report_of_a_trace_file(
     page = (rep / "index.html").read_text()
     assert "throw.csv" in page and "throw.parquet" in page  # the log and the Trace file
     assert main(["report", str(trace_file), "--out", str(rep)]) == 2
-    assert "not empty" in _one_line_error(capsys)
+    assert "exists (use --force to replace it)" in _one_line_error(capsys)
 
 
 def test_report_of_a_wrong_shaped_trace(

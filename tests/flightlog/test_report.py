@@ -14,6 +14,7 @@ from matplotlib.collections import LineCollection
 
 from controller import Trace
 from flightlog.errors import OutputError
+from flightlog.fileio import MARKER
 from flightlog.replay import replay
 from flightlog.report import (
     FIGURES,
@@ -68,7 +69,8 @@ def test_every_figure_is_written_as_png_and_svg(report: Path) -> None:
             f = report / f"{name}.{ext}"
             assert f.is_file() and f.stat().st_size > 1000, f
     assert (report / "index.html").is_file()
-    assert {p.name for p in report.iterdir() if p.name.startswith(".")} == set()
+    # nothing hidden but the marker that lets --force replace this folder later
+    assert {p.name for p in report.iterdir() if p.name.startswith(".")} == {MARKER}
 
 
 def test_figures_without_data_are_skipped_with_a_note(report: Path) -> None:
@@ -155,11 +157,18 @@ def test_refuses_a_non_empty_directory_unless_forced(tmp_path: Path, trace: Trac
     out = tmp_path / "rep"
     out.mkdir()
     (out / "keep.txt").write_text("mine")
-    with pytest.raises(OutputError, match="not empty"):
+    with pytest.raises(OutputError, match="flightlog did not write"):
         write_report([Run("paper", trace)], out)
-    assert (out / "keep.txt").read_text() == "mine"
-    write_report([Run("paper", trace)], out, force=True)
-    assert (out / "index.html").is_file() and not (out / "keep.txt").exists()
+    with pytest.raises(OutputError, match="flightlog did not write"):
+        write_report([Run("paper", trace)], out, force=True)  # never someone else's files
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    (out / "keep.txt").unlink()
+    write_report([Run("paper", trace)], out)  # an empty folder is filled
+    with pytest.raises(OutputError, match="use --force"):
+        write_report([Run("paper", trace)], out)
+    first = (out / "index.html").stat().st_mtime_ns
+    write_report([Run("paper", trace)], out, force=True)  # flightlog's own: replaced
+    assert (out / "index.html").stat().st_mtime_ns >= first and (out / MARKER).is_file()
 
 
 def test_a_failure_mid_report_leaves_nothing_half_written(
@@ -175,11 +184,14 @@ def test_a_failure_mid_report_leaves_nothing_half_written(
         write_report([Run("paper", trace)], out)
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []  # no temporary directory left behind
-    out.mkdir()
-    (out / "old.txt").write_text("previous report")
+    monkeypatch.setattr(report_figures, "FIGURES", FIGURES)
+    write_report([Run("paper", trace)], out)
+    before = sorted(p.name for p in out.iterdir())
+    monkeypatch.setattr(report_figures, "FIGURES", failing)
     with pytest.raises(RuntimeError):
         write_report([Run("paper", trace)], out, force=True)
-    assert [p.name for p in out.iterdir()] == ["old.txt"]
+    assert sorted(p.name for p in out.iterdir()) == before  # the old report stays whole
+    assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 
 def test_compare_overlays_both_runs(tmp_path: Path, trace: Trace) -> None:

@@ -250,8 +250,12 @@ def test_ros2_writer_refuses_a_non_empty_directory_unless_forced(tmp_path: Path)
     with pytest.raises(OutputError, match="not empty"):
         Ros2BagWriter().write(full_log(), target)
     assert (target / "keep.txt").read_text() == "mine"
-    Ros2BagWriter(force=True).write(full_log(), target)
-    assert not (target / "keep.txt").exists() and (target / "metadata.yaml").is_file()
+    with pytest.raises(OutputError, match="flightlog did not write"):
+        Ros2BagWriter(force=True).write(full_log(), target)  # never someone else's folder
+    assert [p.name for p in target.iterdir()] == ["keep.txt"]
+    (target / "keep.txt").unlink()
+    Ros2BagWriter().write(full_log(), target)
+    Ros2BagWriter(force=True).write(full_log(), target)  # a bag flightlog wrote: replaced
     assert sorted(p.name for p in target.iterdir()) == ["bag2.db3", "metadata.yaml"]
     assert [p.name for p in tmp_path.iterdir()] == ["bag2"]
 
