@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from cli.common import add_param_options, controller_params
+from cli.common import (
+    add_import_options,
+    add_param_options,
+    checked_inputs,
+    controller_params,
+    import_options,
+)
+from controller import ControllerParams
 from controller.errors import ParameterError
 from flightlog import golden
+from flightlog.importers import ImportOptions
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -17,8 +26,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="compare replays of the sample logs with their golden Traces",
         description=(
             "check: replay every log that has a NAME.golden.parquet beside it and compare "
-            "per signal (exit 1 when any departs). update: rewrite the goldens from the "
-            "current controller, showing what changed."
+            "per signal (exit 1 when any departs). update --force: rewrite the goldens from "
+            "the current controller, showing what changed (without --force: what would "
+            "change, nothing written). Each golden records the settings it was made with "
+            "(variant, parameters, --mapping/--topic/--time-source) and both actions replay "
+            "with those; --params/--variant/--airframe or the import options given here "
+            "replace them (update records the new ones)."
         ),
     )
     p.add_argument("action", choices=("check", "update"))
@@ -31,6 +44,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="absolute tolerance for a signal or glob (e.g. 'omega_*=0.01'); repeatable",
     )
     p.add_argument("--all", action="store_true", help="list every signal, not only the worst")
+    p.add_argument(
+        "--force", action="store_true", help="update: rewrite the goldens (without it: a dry run)"
+    )
+    add_import_options(p)
+    p.set_defaults(time_source=None)
     add_param_options(p)
     p.set_defaults(func=run)
 
@@ -48,22 +66,40 @@ def _overrides(items: list[str]) -> dict[str, float]:
     return out
 
 
+def _explicit(args: argparse.Namespace) -> tuple[ControllerParams | None, ImportOptions | None]:
+    """Settings the user gave on the command line (None: use each golden's own)."""
+    params = controller_params(args) if args.params or args.airframe or args.variant else None
+    given = args.mapping is not None or args.topic or args.time_source is not None
+    if args.time_source is None:
+        args.time_source = "log"
+    options = import_options(args, progress=False) if given else None
+    return params, options
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``golden``."""
     if not args.directory.is_dir():
         raise ParameterError("directory", f"{args.directory} is not a directory")
-    params = controller_params(args)
+    checked_inputs(args)
+    params, options = _explicit(args)
     overrides = _overrides(args.tolerance)
     if args.action == "update":
-        changes = golden.update(args.directory, params, overrides)
+        changes = golden.update(args.directory, params, overrides, options, write=args.force)
         if not changes:
             print(f"no goldens under {args.directory}")
             return 1
         print(golden.format_table(changes, only_departing=not args.all))
         changed = sum(not c.passed for c in changes)
+        if not args.force:
+            print(
+                f"{len(changes)} golden(s) would be rewritten ({changed} changed beyond "
+                "tolerance); nothing written: use --force to rewrite them",
+                file=sys.stderr,
+            )
+            return 1
         print(f"{len(changes)} golden(s) rewritten; {changed} changed beyond tolerance")
         return 0
-    results = golden.check(args.directory, params, overrides)
+    results = golden.check(args.directory, params, overrides, options)
     if not results:
         print(f"no golden logs under {args.directory}")
         return 1

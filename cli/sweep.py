@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from flightlog.fileio import Output, check_input, check_outputs, ensure_not_input
 from flightlog.sweep.chunk import run_chunk
 from flightlog.sweep.report import summary_table, write_report
 from flightlog.sweep.runner import run_sweep
@@ -34,13 +35,20 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in OUT")
-    p.add_argument("--force", action="store_true", help="replace OUT if it holds something else")
+    p.add_argument(
+        "--force", action="store_true", help="replace OUT if it holds another sweep flightlog wrote"
+    )
     p.add_argument("--no-report", action="store_true", help="write the table only")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``sweep``."""
+    inputs = [check_input(args.sweep, "sweep file")]
+    if not args.resume:
+        check_outputs([Output(args.out, "--out", folder=True, force=args.force)], inputs)
+    else:
+        ensure_not_input(args.out, inputs)
     spec = load_spec(args.sweep)
     t0 = time.perf_counter()
     table = run_sweep(

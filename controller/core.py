@@ -77,6 +77,19 @@ def _unit(name: str, q: FloatArray) -> FloatArray:
     return q
 
 
+def _read_only(a: FloatArray) -> FloatArray:
+    """A read-only C-contiguous view (no copy when possible).
+
+    numba compiles a kernel once per argument type, and a read-only array is
+    another type than a writable one: logs read from Arrow or memory maps give
+    read-only arrays, others writable ones.  Passing every series read-only
+    makes :func:`~controller.kernel.run_kernel` compile for one signature only.
+    """
+    view = np.ascontiguousarray(a, dtype=np.float64).view()
+    view.flags.writeable = False
+    return view
+
+
 @dataclass(frozen=True)
 class ControllerInputs:
     """A logged or simulated series of controller inputs (N samples, SI, body FLU, world ENU).
@@ -246,10 +259,9 @@ class DeploymentController:
             out = np.empty(shape)
         elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise InputError("out", None, f"expected a C-contiguous float64 array of shape {shape}")
-        run_kernel(
-            self._p, self._s, inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z,
-            inputs.z_dot, inputs.q_usr, inputs.z_usr, out,
-        )  # fmt: skip
+        series = [_read_only(a) for a in (inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z,
+                                           inputs.z_dot, inputs.q_usr, inputs.z_usr)]  # fmt: skip
+        run_kernel(self._p, self._s, *series, out)
         if len(inputs):
             self._t_last = float(inputs.t[-1])
         return Trace.from_array(out, self.metadata())

@@ -10,6 +10,12 @@ far above float64 noise from a different libm or CPU and far below any change
 of behaviour a controller edit would make.  A signal *departs* where
 ``|replayed - golden| > tolerance`` (NaN against non-NaN departs too); the
 report gives each signal's worst difference and the first time it departs.
+
+A golden remembers the settings it was made with (:class:`GoldenSettings`:
+the controller parameters, hence the variant, and the import options: topic
+map or CSV column map, topics, time source) in its metadata; ``check`` and
+``update`` replay with those unless the caller gives others.  Goldens written
+before settings were recorded fall back to the parameters their Trace carries.
 """
 
 from __future__ import annotations
@@ -17,12 +23,13 @@ from __future__ import annotations
 import fnmatch
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from controller import ControllerParams, Trace
-from flightlog.errors import FlightlogError
-from flightlog.importers import detect_format
+from flightlog.errors import FlightlogError, ParameterError
+from flightlog.importers import ImportOptions, detect_format
 from flightlog.replay import replay
 from flightlog.trace_io import read_trace, write_trace
 
@@ -113,6 +120,90 @@ def compare_traces(
     return out
 
 
+SETTINGS_KEY = "golden_settings"
+"""The metadata key under which a golden records its settings."""
+
+
+@dataclass(frozen=True)
+class GoldenSettings:
+    """What a golden was replayed with: controller parameters and import options.
+
+    ``mapping`` is relative to the golden's folder when it lies under it.
+    """
+
+    params: ControllerParams = field(default_factory=ControllerParams)
+    mapping: str | None = None
+    topics: tuple[tuple[str, str], ...] = ()
+    time_source: str = "log"
+
+    def options(self, folder: Path) -> ImportOptions:
+        """The import options, the mapping resolved against the golden's ``folder``."""
+        mapping = None if self.mapping is None else folder / self.mapping
+        return ImportOptions(
+            topics=dict(self.topics), time_source=self.time_source, mapping=mapping, progress=False
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form stored in the golden's metadata."""
+        return {
+            "variant": self.params.variant,
+            "params": self.params.to_mapping(),
+            "mapping": self.mapping,
+            "topics": dict(self.topics),
+            "time_source": self.time_source,
+        }
+
+    @classmethod
+    def from_trace(cls, golden: Trace, path: Path) -> GoldenSettings:
+        """The settings a golden recorded (older goldens: the parameters their Trace carries)."""
+        meta = golden.metadata
+        rec = meta.get(SETTINGS_KEY) or {"params": meta.get("params")}
+        try:
+            params = (
+                ControllerParams.from_mapping(rec["params"])
+                if rec.get("params")
+                else ControllerParams()
+            )
+        except ParameterError as err:
+            raise ParameterError(
+                f"{path}: recorded {err.key}", f"{err.reason} (rewrite it: golden update --force)"
+            ) from None
+        topics = tuple(sorted((str(k), str(v)) for k, v in (rec.get("topics") or {}).items()))
+        return cls(params, rec.get("mapping"), topics, str(rec.get("time_source") or "log"))
+
+    @classmethod
+    def given(
+        cls, params: ControllerParams, options: ImportOptions | None, folder: Path
+    ) -> GoldenSettings:
+        """Settings from a caller's parameters and options (the mapping made relative)."""
+        options = options or ImportOptions()
+        mapping = None
+        if options.mapping is not None:
+            m = Path(options.mapping).resolve()
+            try:
+                mapping = str(m.relative_to(folder.resolve()))
+            except ValueError:
+                mapping = str(m)
+        topics = tuple(sorted(options.topics.items()))
+        return cls(params, mapping, topics, options.time_source)
+
+
+def _settings(
+    golden: Trace,
+    path: Path,
+    params: ControllerParams | None,
+    options: ImportOptions | None,
+) -> GoldenSettings:
+    """The golden's own settings, with what the caller gave in their place."""
+    own = GoldenSettings.from_trace(golden, path)
+    if params is None and options is None:
+        return own
+    given = GoldenSettings.given(params or own.params, options, path.parent)
+    if options is None:
+        return GoldenSettings(given.params, own.mapping, own.topics, own.time_source)
+    return given
+
+
 def golden_pairs(directory: Path) -> list[tuple[Path, Path]]:
     """Every (log, golden) pair under ``directory``."""
     pairs: list[tuple[Path, Path]] = []
@@ -135,14 +226,20 @@ def check(
     directory: Path,
     params: ControllerParams | None = None,
     overrides: dict[str, float] | None = None,
+    options: ImportOptions | None = None,
 ) -> list[Comparison]:
-    """Replay every sample log under ``directory`` and compare with its golden."""
+    """Replay every sample log under ``directory`` and compare with its golden.
+
+    Each log is replayed with its golden's recorded settings; ``params`` /
+    ``options``, when given, replace them (to see what a change would do).
+    """
     results: list[Comparison] = []
     for log, golden_path in golden_pairs(directory):
         comp = Comparison(log, golden_path)
         try:
             golden = read_trace(golden_path)
-            trace = replay(log, params).trace
+            settings = _settings(golden, golden_path, params, options)
+            trace = replay(log, settings.params, settings.options(golden_path.parent)).trace
             comp.signals = compare_traces(trace, golden, overrides)
         except FlightlogError as err:
             comp.error = str(err)
@@ -164,19 +261,33 @@ def update(
     directory: Path,
     params: ControllerParams | None = None,
     overrides: dict[str, float] | None = None,
+    options: ImportOptions | None = None,
+    write: bool = True,
 ) -> list[Comparison]:
-    """Rewrite every golden from its primary log; returns what changed (old vs new)."""
+    """Rewrite every golden from its primary log; returns what changed (old vs new).
+
+    The settings are the golden's own unless ``params``/``options`` are given;
+    they are recorded in the new golden.  ``write=False`` only compares.
+    """
     pairs = golden_pairs(directory)
     changes: list[Comparison] = []
     for golden_path in sorted({g for _, g in pairs}):
         log = primary_log(golden_path, pairs)
-        new = replay(log, params).trace
         comp = Comparison(log, golden_path)
         try:
-            comp.signals = compare_traces(new, read_trace(golden_path), overrides)
+            old: Trace | None = read_trace(golden_path)
         except FlightlogError as err:
-            comp.error = f"old golden unreadable: {err}"
-        write_trace(new, golden_path)
+            old, comp.error = None, f"old golden unreadable: {err}"
+        if old is not None:
+            settings = _settings(old, golden_path, params, options)
+        else:
+            settings = GoldenSettings.given(params or ControllerParams(), options, directory)
+        new = replay(log, settings.params, settings.options(golden_path.parent)).trace
+        new.metadata[SETTINGS_KEY] = settings.to_dict()
+        if old is not None:
+            comp.signals = compare_traces(new, old, overrides)
+        if write:
+            write_trace(new, golden_path)
         changes.append(comp)
     return changes
 

@@ -76,11 +76,18 @@ def compare_logged(trace: Trace, log: FlightLog) -> dict[str, float]:
 
 
 def replay_log(
-    log: FlightLog,
+    log: FlightLog | str | Path,
     params: ControllerParams | None = None,
     rate: float | None = None,
 ) -> ReplayResult:
-    """Replay an already opened log."""
+    """Replay a log: an opened :class:`FlightLog`, or the path of one (see :func:`replay`)."""
+    if isinstance(log, str | Path):
+        return replay(log, params, rate=rate)
+    if not isinstance(log, FlightLog):
+        raise TypeError(
+            f"replay_log takes a FlightLog or the path of a log (str or Path), "
+            f"not {type(log).__name__}"
+        )
     inputs, alignment = controller_inputs(log, rate=rate)
     ctl = DeploymentController(params)
     trace = ctl.run(inputs)

@@ -118,10 +118,10 @@ def hand_state(sc: Array, t: float, out: Array) -> int:
         q0 = _quat(sc, X.SC_GROUND_Q)
         phi = axis_angle(qpositive(qmul(qconj(q0), hold_q)))
         q = qmul(q0, from_axis_angle((phi[0] * m, phi[1] * m, phi[2] * m)))
-        _put(out, H_P, (hold_p[0] * m, hold_p[1] * m, hold_p[2] * m))
-        _put(out, H_V, (hold_p[0] * md, hold_p[1] * md, hold_p[2] * md))
-        _put(out, H_A, (hold_p[0] * mdd, hold_p[1] * mdd, hold_p[2] * mdd))
-        _put(out, H_W, (phi[0] * md, phi[1] * md, phi[2] * md))
+        _put(out, int(H_P), (hold_p[0] * m, hold_p[1] * m, hold_p[2] * m))
+        _put(out, int(H_V), (hold_p[0] * md, hold_p[1] * md, hold_p[2] * md))
+        _put(out, int(H_A), (hold_p[0] * mdd, hold_p[1] * mdd, hold_p[2] * mdd))
+        _put(out, int(H_W), (phi[0] * md, phi[1] * md, phi[2] * md))
         for k in range(4):
             out[H_Q + k] = q[k]
         return X.PHASE_HAND

@@ -47,7 +47,12 @@ def frame_to_log(path: Path, df: pd.DataFrame, fmt: str = "csv") -> FlightLog:
     """Split a canonical wide table into streams (shared by the CSV importer and writers' tests)."""
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
-        raise LogFormatError(path, f"missing required column(s) {', '.join(missing)}")
+        raise LogFormatError(
+            path,
+            f"missing required column(s) {', '.join(missing)} of the canonical CSV; for another "
+            "layout give a column/unit map with --mapping MAP.toml "
+            "(e.g. sample_logs/maps/ansfl.toml; see flightlog.importers.csv_mapping)",
+        )
     log = FlightLog(metadata=LogMetadata(source=str(path), format=fmt, time_source="log"))
     bad = df[list(REQUIRED)].isna().any(axis=1).to_numpy()
     if len(bad) == 0:

@@ -24,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from flightlog.errors import OutputError
-from flightlog.fileio import atomic_path
+from flightlog.fileio import MARKER, MARKER_TEXT, atomic_path, flightlog_made
 from flightlog.progress import progress
 from flightlog.sweep.backend import dask_client
 from flightlog.sweep.spec import SweepSpec
@@ -47,12 +47,17 @@ def _prepare(spec: SweepSpec, out: Path, resume: bool, force: bool) -> None:
             if old.get("digest") != spec.digest():
                 raise OutputError(out, "cannot resume: it holds a different sweep (digest differs)")
             return
+        if not flightlog_made(out):
+            raise OutputError(
+                out, "holds files flightlog did not write; name a new or empty folder"
+            )
         if not force:
             raise OutputError(
                 out, "exists and is not empty (use --resume to continue it, --force to replace)"
             )
         shutil.rmtree(out)
     (out / "chunks").mkdir(parents=True, exist_ok=True)
+    (out / MARKER).write_text(MARKER_TEXT)
     with atomic_path(meta) as tmp:
         tmp.write_text(
             json.dumps(

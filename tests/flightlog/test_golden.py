@@ -57,9 +57,13 @@ def test_update_rewrites_only_when_asked(
     ControllerParams(gains=Gains(beta_R=5.0)).to_toml(params)
     assert main(["golden", "check", str(d), "--params", str(params)]) == 1
     assert gold.read_bytes() == before  # check never writes
-    assert main(["golden", "update", str(d), "--params", str(params)]) == 0
+    assert main(["golden", "update", str(d), "--params", str(params)]) == 1  # a dry run
+    assert "nothing written: use --force" in capsys.readouterr().err
+    assert gold.read_bytes() == before
+    assert main(["golden", "update", str(d), "--params", str(params), "--force"]) == 0
     assert "changed beyond tolerance" in capsys.readouterr().out
     assert main(["golden", "check", str(d), "--params", str(params)]) == 0
+    assert main(["golden", "check", str(d)]) == 0  # the golden remembers its parameters
 
 
 def test_tolerance_override(tmp_path: Path) -> None:
