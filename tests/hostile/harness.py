@@ -17,13 +17,14 @@ failure, not a stuck suite.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import resource
 import subprocess
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,11 +64,18 @@ def run_cli(
     memory: int = DEFAULT_MEMORY,
     env: dict[str, str] | None = None,
     stdin: str | None = None,
+    fsize: int | None = None,
 ) -> CliResult:
-    """Run ``flightlog ARGS`` in a fresh interpreter with time and memory limits."""
+    """Run ``flightlog ARGS`` in a fresh interpreter with time and memory limits.
+
+    ``fsize``: the largest file [B] the command may write (``RLIMIT_FSIZE``;
+    past it a write fails with ``EFBIG``, as a full disk fails with ``ENOSPC``).
+    """
 
     def limit() -> None:  # in the child, before exec
         resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+        if fsize is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
 
     full_env = {**os.environ, "PYTHONPATH": str(REPO), "COLUMNS": "200"}
     full_env.update(env or {})
@@ -139,3 +147,39 @@ def assert_unchanged(
         if outside(rel) and before.get(rel) != after.get(rel)
     )
     assert changed == [], f"changed, created or removed under {folder}: {changed}"
+
+
+@contextlib.contextmanager
+def tmpfs(where: Path, size: str = "256k", read_only: bool = False) -> Iterator[Path]:
+    """A small tmpfs mounted at ``where`` (a full disk, or a read-only file system).
+
+    Needs the right to mount (root, as in CI); skips the test, saying why, without it.
+    """
+    import pytest
+
+    where.mkdir(parents=True, exist_ok=True)
+    opts = f"size={size}" + (",ro" if read_only else "")
+    proc = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", opts, "flightlog-test", str(where)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.strip() or 'not permitted'})")
+    try:
+        yield where
+    finally:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True, check=False)
+
+
+def fill(folder: Path, leave: int = 8192) -> None:
+    """Fill the file system of ``folder`` until about ``leave`` bytes are free."""
+    block = b"\0" * 4096
+    with open(folder / "filler.bin", "wb") as fh:
+        try:
+            while os.statvfs(folder).f_bavail * os.statvfs(folder).f_frsize > leave:
+                fh.write(block)
+                fh.flush()
+        except OSError:
+            pass
