@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import importlib
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -111,6 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     warnings.showwarning = _show_warning  # type: ignore[assignment]
     warnings.simplefilter("default", FlightlogWarning)
+    # rerun's native log lines would be extra, unformatted stderr lines; its errors reach us
+    os.environ.setdefault("RUST_LOG", "off")
     notice = set_compile_listener(CompileNotice())
     try:
         code: int = args.func(args)

@@ -99,7 +99,8 @@ def _prepare_cache(path: Path) -> CacheStatus:
         path.mkdir(parents=True, exist_ok=True)
         tempfile.TemporaryFile(dir=path).close()
     except OSError as err:
-        return CacheStatus(path, err.strerror or type(err).__name__)
+        reason = err.strerror or type(err).__name__
+        return CacheStatus(path, reason[:1].lower() + reason[1:])
     return CacheStatus(path)
 
 

@@ -137,7 +137,9 @@ class Output:
 def _resolved(path: Path) -> Path:
     try:
         return path.resolve()
-    except (OSError, RuntimeError) as err:  # a symlink loop
+    except RuntimeError:  # Python 3.11 reports a symlink loop so
+        raise OutputError(path, "too many levels of symbolic links (a symlink loop)") from None
+    except OSError as err:
         raise OutputError(path, _reason(err)) from None
 
 

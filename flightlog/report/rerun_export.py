@@ -176,7 +176,9 @@ def export_rerun(
     rec_id = str(trace.metadata.get("source_sha256") or "flightlog")
     with atomic_path(out) as tmp:
         rec = rr.RecordingStream("flightlog", recording_id=rec_id, send_properties=False)
-        rec.save(tmp)
+        # recorded in memory and written here, so a full disk or a read-only folder is an
+        # OSError of this process (one line naming the file), not a log line of rerun's thread
+        stream = rec.binary_stream()
         with rec:
             time_col = rr.TimeColumn(TIMELINE, duration=t)
             _static_scene(rec, rr, trace, trajectory)
@@ -194,5 +196,6 @@ def export_rerun(
                     columns=rr.Scalars.columns(scalars=values),
                 )
             _events(rec, rr, trace)
+        tmp.write_bytes(stream.read(flush=True) or b"")
         rec.disconnect()
     return out
