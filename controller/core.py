@@ -259,9 +259,12 @@ class DeploymentController:
             out = np.empty(shape)
         elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise InputError("out", None, f"expected a C-contiguous float64 array of shape {shape}")
-        series = [_read_only(a) for a in (inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z,
-                                           inputs.z_dot, inputs.q_usr, inputs.z_usr)]  # fmt: skip
-        run_kernel(self._p, self._s, *series, out)
+        t, acc, gyro, q, z, z_dot, q_usr, z_usr = (
+            _read_only(a)
+            for a in (inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z, inputs.z_dot,
+                      inputs.q_usr, inputs.z_usr)
+        )  # fmt: skip
+        run_kernel(self._p, self._s, t, acc, gyro, q, z, z_dot, q_usr, z_usr, out)
         if len(inputs):
             self._t_last = float(inputs.t[-1])
         return Trace.from_array(out, self.metadata())

@@ -178,7 +178,7 @@ def export_rerun(
         rec = rr.RecordingStream("flightlog", recording_id=rec_id, send_properties=False)
         # recorded in memory and written here, so a full disk or a read-only folder is an
         # OSError of this process (one line naming the file), not a log line of rerun's thread
-        stream = rec.binary_stream()
+        stream = rec.binary_stream()  # type: ignore[misc]
         with rec:
             time_col = rr.TimeColumn(TIMELINE, duration=t)
             _static_scene(rec, rr, trace, trajectory)
