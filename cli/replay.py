@@ -111,9 +111,8 @@ def is_batch(target: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
-    params = controller_params(args)
     if is_batch(args.log):
-        return _run_batch(args, params)
+        return _run_batch(args)
     if args.summary is not None:
         raise OutputError(
             args.summary,
@@ -134,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         ),
     ]
     check_outputs(outputs, inputs)  # before the replay, not after
+    params = controller_params(args)
     options = import_options(args, sys.stderr.isatty())
     if args.closed_loop:
         return _run_closed_loop(args, params, options)
@@ -212,7 +212,7 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
     return 0
 
 
-def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
+def _run_batch(args: argparse.Namespace) -> int:
     """Every log of a directory or glob; one summary table (exit 1 when any is unreadable)."""
     from flightlog.batch import replay_many, scan_logs
 
@@ -227,6 +227,7 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
     if not scan.logs:
         raise OutputError(str(args.log), "no readable logs found")
     inputs = checked_inputs(args, scan.logs)
+    params = controller_params(args)
     if args.summary is not None:
         check_outputs(
             [Output(args.summary, "--summary", force=args.force, suffixes=(".csv", ".parquet"))],
