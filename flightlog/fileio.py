@@ -158,8 +158,8 @@ def flightlog_made(folder: Path) -> bool:
         return False
 
 
-def _check_folder(out: Output, target: Path) -> None:
-    """A folder output: not a special place, not a file, replaced only when flightlog's."""
+def _check_special(out: Output, target: Path) -> None:
+    """A folder output is never ``/``, the current folder or one of its parents, the home."""
     path = out.path
     cwd = Path.cwd().resolve()
     if target == Path(target.anchor):
@@ -170,6 +170,11 @@ def _check_folder(out: Output, target: Path) -> None:
     with contextlib.suppress(RuntimeError, OSError):
         if target == Path.home().resolve():
             raise OutputError(path, f"is your home folder; {out.flag} needs a folder of its own")
+
+
+def _check_folder(out: Output, target: Path) -> None:
+    """A folder output: not a file, replaced only when flightlog wrote it."""
+    path = out.path
     if target.exists() and not target.is_dir():
         raise OutputError(path, f"is a file; {out.flag} writes a folder and never replaces a file")
     if target.is_dir() and any(target.iterdir()):
@@ -227,6 +232,8 @@ def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path]) -> None:
             if target in seen:
                 raise OutputError(p, f"{out.flag} names the same path as {seen[target]}")
             seen[target] = out.flag
+            if out.folder and p == out.path:
+                _check_special(out, target)
             for given, r in ins:
                 if target == r or (r.is_dir() and _inside(target, r)):
                     raise OutputError(p, f"refusing to write over the input {given}")

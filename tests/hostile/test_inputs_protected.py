@@ -57,7 +57,7 @@ def logs(tmp_path: Path) -> Path:
 # (arguments, the output that must be named, what the line must say); {d} is the logs folder
 CASES = [
     (["replay", "{d}/in.mcap", "--report", "{d}", "--force"], "logs", "holds the input"),
-    (["replay", "{d}/in.mcap", "--report", "."], "", "holds the input"),
+    (["replay", "{d}/in.mcap", "--report", "."], "", "current folder"),
     (["replay", "{d}/in.mcap", "--out", "{d}/in.mcap", "--force"], "in.mcap", "the input"),
     (["replay", "{d}/throw.csv", "--out", "{d}/throw.csv", "--force"], "throw.csv", "the input"),
     (["replay", "{d}/imu.csv", "--mapping", "{d}/map.toml", "--out", "{d}/height.csv",
