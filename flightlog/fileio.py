@@ -307,8 +307,16 @@ def remove_stale_temps(path: Path) -> list[Path]:
     return removed
 
 
-def _temp_prefix(path: Path) -> str:
-    return f".{path.name}.flightlog-{os.getpid()}-"
+def _new_temp(path: Path, folder: bool) -> Path:
+    """A new temporary file or folder beside ``path``, after clearing stale ones."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(path)
+    prefix = f".{path.name}.flightlog-{os.getpid()}-"
+    if folder:
+        return Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=path.parent))
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
 
 
 @contextlib.contextmanager
@@ -334,11 +342,7 @@ def _as_output_errors(path: Path) -> Iterator[None]:
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success."""
     with _as_output_errors(path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        remove_stale_temps(path)
-        fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(path), suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        tmp_path = Path(tmp)
+        tmp_path = _new_temp(path, folder=False)
         try:
             yield tmp_path
             _publish_mode(tmp_path, directory=False)
@@ -353,9 +357,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
 def staging_dir(path: Path) -> Iterator[Path]:
     """A marked temporary folder beside ``path``, removed afterwards whatever happens."""
     with _as_output_errors(path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        remove_stale_temps(path)
-        tmp = Path(tempfile.mkdtemp(prefix=_temp_prefix(path), suffix=".tmp", dir=path.parent))
+        tmp = _new_temp(path, folder=True)
         try:
             (tmp / MARKER).write_text(MARKER_TEXT)
             yield tmp

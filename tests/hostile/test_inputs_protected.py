@@ -16,23 +16,10 @@ from pathlib import Path
 import pytest
 
 from tests.hostile.harness import assert_clean_failure, assert_unchanged, run_cli, snapshot
+from tests.hostile.mapped import write_mapped_pair
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
-
-MAP = """\
-[time]
-column = "time"
-unit = "s"
-
-[imu]
-acc = { columns = ["ax", "ay", "az"], unit = "m/s^2" }
-gyro = { columns = ["wx", "wy", "wz"], unit = "rad/s" }
-
-[altitude]
-file = "{log_dir}/height.csv"
-z = { column = "h", unit = "m" }
-"""
 
 
 @pytest.fixture
@@ -42,10 +29,7 @@ def logs(tmp_path: Path) -> Path:
     d.mkdir()
     shutil.copy(SAMPLES / "synthetic-throw.csv", d / "throw.csv")
     shutil.copy(SAMPLES / "paper-test-1.mcap", d / "in.mcap")
-    rows = ["time,ax,ay,az,wx,wy,wz"] + [f"{k / 100},0,0,9.81,0,0,0" for k in range(300)]
-    (d / "imu.csv").write_text("\n".join(rows) + "\n")
-    (d / "height.csv").write_text("time,h\n" + "".join(f"{k / 10},1.0\n" for k in range(30)))
-    (d / "map.toml").write_text(MAP)
+    write_mapped_pair(d)
     (d / "params.toml").write_text('variant = "robust"\n')
     shutil.copy(SAMPLES / "paper-test-1.toml", d / "scenario.toml")
     (d / "sweep.toml").write_text(

@@ -16,24 +16,12 @@ from pathlib import Path
 import pytest
 
 from tests.hostile.harness import assert_clean_failure, assert_unchanged, run_cli, snapshot
+from tests.hostile.mapped import write_mapped_pair
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
 TIMEOUT = 60.0  # [s] a blocked read fails the test instead of hanging it
 
-MAP = """\
-[time]
-column = "time"
-unit = "s"
-
-[imu]
-acc = { columns = ["ax", "ay", "az"], unit = "m/s^2" }
-gyro = { columns = ["wx", "wy", "wz"], unit = "rad/s" }
-
-[altitude]
-file = "{log_dir}/height.csv"
-z = { column = "h", unit = "m" }
-"""
 
 CASES = [
     (["info", "{special}"], "log"),
@@ -70,9 +58,7 @@ def test_a_non_regular_file_is_refused_at_once(
         special = Path("/dev/zero")
         what = "character device"
     # the mapped-CSV case: the map names the special file as its second CSV
-    rows = ["time,ax,ay,az,wx,wy,wz"] + [f"{k / 100},0,0,9.81,0,0,0" for k in range(50)]
-    (tmp_path / "imu.csv").write_text("\n".join(rows) + "\n")
-    (tmp_path / "map.toml").write_text(MAP.replace("{log_dir}/height.csv", str(special)))
+    write_mapped_pair(tmp_path, second=str(special), rows=50)
     args = [a.format(special=special, log=log, tmp=tmp_path) for a in argv]
     before = snapshot(tmp_path)
     result = run_cli(args, cwd=tmp_path, timeout=TIMEOUT)
