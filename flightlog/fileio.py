@@ -222,6 +222,14 @@ def _read_only_fs(folder: Path) -> bool:
         return False
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """True when ``a`` and ``b`` are one file (a hard link too)."""
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
 def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path]) -> None:
     """Refuse, before any work, an output that would destroy something (module docstring)."""
     ins = [(i, _resolved(i)) for i in inputs]
@@ -235,7 +243,7 @@ def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path]) -> None:
             if out.folder and p == out.path:
                 _check_special(out, target)
             for given, r in ins:
-                if target == r or (r.is_dir() and _inside(target, r)):
+                if target == r or (r.is_dir() and _inside(target, r)) or _same_file(target, r):
                     raise OutputError(p, f"refusing to write over the input {given}")
                 if out.folder and p == out.path and _inside(r, target):
                     raise OutputError(p, f"holds the input {given}; {out.flag} would replace it")
