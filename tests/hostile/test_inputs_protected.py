@@ -10,6 +10,7 @@ output and the reason, no traceback, and nothing under the folder changed.
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -89,6 +90,14 @@ def test_no_output_lands_on_an_input(
     assert_unchanged(tmp_path, before)
 
 
+def test_a_hard_link_to_an_input_is_the_input(logs: Path, tmp_path: Path) -> None:
+    os.link(logs / "throw.csv", logs / "alias.csv")
+    before = snapshot(tmp_path)
+    result = run_cli(["replay", logs / "throw.csv", "--out", logs / "alias.csv", "--force"])
+    assert_clean_failure(result, names="alias.csv", reason="the input")
+    assert_unchanged(tmp_path, before)
+
+
 def test_the_case_count() -> None:
-    """The report quotes this number."""
-    assert len(CASES) == 19
+    """The report quotes this number: the table, and the hard link."""
+    assert len(CASES) + 1 == 20
