@@ -109,5 +109,7 @@ def test_remove_stale_temps_only_touches_its_own(tmp_path: Path) -> None:
 
 
 def test_the_case_count() -> None:
-    """The report quotes this number: a killed report, a killed Trace, 6 look-alikes kept."""
-    assert 2 + 6 == 8
+    """The report quotes these numbers: 3 leftovers removed (a report killed mid-write, a
+    Trace's stale temporary, the unit case), 8 look-alikes kept (4 beside the killed report:
+    foreign name, no marker, live process, another output; 4 in the unit case)."""
+    assert 3 + 8 == 11
