@@ -16,6 +16,10 @@ the controller parameters, hence the variant, and the import options: topic
 map or CSV column map, topics, time source) in its metadata; ``check`` and
 ``update`` replay with those unless the caller gives others.  Goldens written
 before settings were recorded fall back to the parameters their Trace carries.
+
+Goldens are regression baselines produced by this code, not a correctness
+oracle: they say a change altered the output, not that either output is right;
+correctness is checked against scipy, closed forms and the paper's own numbers.
 """
 
 from __future__ import annotations

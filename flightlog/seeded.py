@@ -33,8 +33,7 @@ from plant import layout as X
 from plant.builtin import paper_test_1
 from plant.scenario import Scenario
 from sim import kernel as K
-from sim.outcome import Outcome
-from sim.runner import SimResult, _metadata, run_packed
+from sim.runner import SimResult, _metadata, _result, run_packed
 
 
 def find_release(trace: Trace) -> int:
@@ -106,5 +105,4 @@ def simulate_log(
             f"{release_height:g} m (release_height) with vertical speed "
             f"{zd:g} m/s, so impact and recovery height are assumed, not measured"
         ]
-    trace = Trace.from_array(rows, meta)
-    return SimResult(trace, rec, Outcome.from_vector(out), base, params, seed, plant)
+    return _result(rows, rec, out, meta, base, params, seed, plant)
