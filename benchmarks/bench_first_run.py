@@ -11,18 +11,19 @@ events, the wall and CPU time spent compiling this package's kernels and how
 many functions were compiled for more than one signature, beside the
 command's total wall and CPU time.  Target (issue 11): the first replay under
 8 s of compile.  On a loaded machine wall times are inflated; the CPU times
-are the steadier figure.
+are the steadier figure.  The cold caches come from :func:`_harness.scratch_cache`.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import _harness as H
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -69,9 +70,9 @@ CASES = {
 }  # fmt: skip
 
 
-def run_case(args: list[str], cache: Path, tmp: Path) -> dict[str, object]:
-    """One fresh process; the child's figures."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "MPLBACKEND": "Agg"}
+def run_case(args: list[str], env: dict[str, str], tmp: Path) -> dict[str, object]:
+    """One fresh process with the environment ``env``; the child's figures."""
+    env = {**env, "MPLBACKEND": "Agg"}
     argv = [sys.executable, "-c", CHILD, *(a.format(tmp=tmp) for a in args)]
     proc = subprocess.run(argv, cwd=REPO, env=env, capture_output=True, text=True, check=False)
     line = proc.stderr.strip().splitlines()[-1]
@@ -83,21 +84,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=1, help="cold/warm pairs per case")
     args = ap.parse_args()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"load average at start: {load:.1f} on {os.cpu_count()} cores (wall times are noisy)")
-    head = f"{'case':36} {'cache':5} {'compile wall':>12} {'compile cpu':>11} "
-    print(head + f"{'total wall':>10} {'total cpu':>9} {'fns':>4}  multi-signature")
-    for name, case in CASES.items():
-        for _ in range(args.repeat):
-            with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as tmp:
-                for label in ("cold", "warm"):
-                    r = run_case(case, Path(cache), Path(tmp))
-                    compiled = f"{r['compile_wall']:>10.2f} s {r['compile_cpu']:>9.2f} s"
-                    print(
-                        f"{name:36} {label:5} {compiled} "
-                        f"{r['wall']:>8.2f} s {r['cpu']:>7.2f} s {r['functions']:>4}  "
-                        f"{', '.join(r['multi_signature']) or '-'}"  # type: ignore[arg-type]
-                    )
+    with H.session("first run: cold and warm kernel cache, fresh processes"):
+        head = f"{'case':36} {'cache':5} {'compile wall':>12} {'compile cpu':>11} "
+        print(head + f"{'total wall':>10} {'total cpu':>9} {'fns':>4}  multi-signature")
+        for name, case in CASES.items():
+            for _ in range(args.repeat):
+                with H.scratch_cache() as env, tempfile.TemporaryDirectory() as tmp:
+                    for label in ("cold", "warm"):  # the second run reads what the first wrote
+                        r = run_case(case, env, Path(tmp))
+                        compiled = f"{r['compile_wall']:>10.2f} s {r['compile_cpu']:>9.2f} s"
+                        print(
+                            f"{name:36} {label:5} {compiled} "
+                            f"{r['wall']:>8.2f} s {r['cpu']:>7.2f} s {r['functions']:>4}  "
+                            f"{', '.join(r['multi_signature']) or '-'}"  # type: ignore[arg-type]
+                        )
 
 
 if __name__ == "__main__":
