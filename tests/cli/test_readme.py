@@ -78,3 +78,26 @@ def test_shell_block_commands_run(argv: list[str], tmp_path: Path) -> None:
         report = tmp_path / argv[argv.index("--report") + 1]
         assert (report / "index.html").is_file()
         assert f"report written to {report.relative_to(tmp_path) / 'index.html'}" in proc.stdout
+
+
+def test_the_documented_real_logs_variable_is_honoured(tmp_path: Path) -> None:
+    """The README's FLIGHTLOG_REAL_LOGS block: a test needing the recordings skips, naming
+    the folder, when the variable names an absent one (and runs when it names them)."""
+    block = next(b for b in blocks("sh") if "FLIGHTLOG_REAL_LOGS=" in b)
+    assert shlex.split(block)[0].startswith("FLIGHTLOG_REAL_LOGS=")
+    one = "tests/flightlog/test_csv_mapping.py"
+    for folder, expect in (
+        (tmp_path / "absent", "skipped"),
+        (REPO.parent / "shared" / "real_logs", "passed"),
+    ):
+        if expect == "passed" and not (folder / "SOURCES.md").is_file():
+            continue  # no recordings on this machine: only the skip can be shown
+        env = {**os.environ, "FLIGHTLOG_REAL_LOGS": str(folder), "MPLBACKEND": "Agg"}
+        proc = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider", one,
+             "-k", "ansfl_path_7"],
+            cwd=REPO, env=env, capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+        assert expect in proc.stdout, proc.stdout
+        if expect == "skipped":
+            assert str(folder) in proc.stdout, proc.stdout
