@@ -88,7 +88,10 @@ def test_the_documented_real_logs_variable_is_honoured(tmp_path: Path) -> None:
     one = "tests/flightlog/test_csv_mapping.py"
     for folder, expect in (
         (tmp_path / "absent", "skipped"),
-        (REPO.parent / "shared" / "real_logs", "passed"),
+        (
+            Path(os.environ.get("FLIGHTLOG_REAL_LOGS", REPO.parent / "shared" / "real_logs")),
+            "passed",
+        ),
     ):
         if expect == "passed" and not (folder / "SOURCES.md").is_file():
             continue  # no recordings on this machine: only the skip can be shown
