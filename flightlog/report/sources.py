@@ -13,7 +13,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from controller import ControllerParams, Trace
-from flightlog.errors import OutputError
 from flightlog.importers import ImportOptions
 from flightlog.replay import ReplayResult, file_digest, replay
 from flightlog.report.context import Run, Trajectory
@@ -33,16 +32,6 @@ def is_trace_file(path: Path) -> bool:
     with path.open("r", encoding="utf-8", errors="replace") as fh:
         header = {c.strip().strip('"') for c in fh.readline().split(",")}
     return any(m in header for m in TRACE_MARKERS)
-
-
-def check_output_dir(path: Path, force: bool) -> None:
-    """Refuse a report directory that exists and is not empty (unless ``force``), before any work.
-
-    The same rule :func:`flightlog.fileio.atomic_dir` applies when writing;
-    checking first spares a long replay that could not be saved.
-    """
-    if path.exists() and (not path.is_dir() or any(path.iterdir())) and not force:
-        raise OutputError(path, "exists and is not empty (use --force to replace it)")
 
 
 def trace_file_run(path: Path, label: str | None = None) -> Run:
