@@ -212,7 +212,8 @@ def test_batch_index_links_open_their_reports(browser: Any, tmp_path: Path):
     )
     (logs / "broken.csv").write_text("t,acc_x\n0,zero\n", encoding="utf-8")
     out = tmp_path / "out"
-    assert main(["replay", str(logs), "--report", str(out), "--workers", "1"]) == 0
+    argv = ["replay", str(logs), "--report", str(out), "--workers", "1", "--allow-partial"]
+    assert main(argv) == 0  # one of the two logs is broken on purpose
     page, errors = open_page(browser, out / "index.html")
     rows = page.locator("#logs tbody tr")
     assert rows.count() == 2
