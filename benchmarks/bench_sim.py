@@ -18,8 +18,13 @@ Prints (a script, not a test: nothing is asserted):
   a subprocess: ``Multirotor.step`` (scipy RK45, its default) for one vehicle
   and ``BatchedMultirotor`` (torch, ``rk4``, one thread) for 1000, with ratios.
 
-Targets (issue 4): one vehicle >= 1M plant steps/s; 1000 vehicles >= 4M
-vehicle-steps/s on 2 cores.
+Targets (issue 16): one vehicle recording every tick >= 4 M plant steps/s;
+1000 vehicles on 2 threads >= 10 M vehicle-steps/s (issue 4's were 1 M and 4 M).
+
+Previous and now: every closed-loop row is measured on this tree and, in its
+own process, on a baseline revision (:mod:`_baseline`; ``--baseline REV``,
+default the merge-base with main), their repeats interleaved, and printed one
+above the other with the ratio; the compile times are printed for both.
 
 Every figure is :mod:`_harness`'s: ``--warmup`` untimed calls, then the median of
 ``--repeat`` timed calls with min and max; the RotorPy runs get the same warm-up
@@ -41,11 +46,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import _harness as H
+import _baseline as B
+import _harness as H  # first: it points numba's cache at a temporary folder
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+ROOT = B.use_code_root()  # this tree, or the baseline's export inside its child process
 
 COLD = """
 import time, sys
@@ -63,19 +68,20 @@ print(f"{t1 - t0} {t2 - t1} {t3 - t2}")
 """
 
 
-def compile_times(repeat: int) -> tuple[list[H.Timing], list[H.Timing]]:
+def compile_times(repeat: int, root: Path) -> tuple[list[H.Timing], list[H.Timing]]:
     """(cold, warm) import / first ``simulate`` / first ``simulate_batch`` [s], fresh processes.
 
-    Each cold run gets its own empty numba cache; the warm run is the next process on it.
+    ``root`` is the source tree imported (this one, or the baseline's export).  Each
+    cold run gets its own empty numba cache; the warm run is the next process on it.
     """
     names = ("import", "first simulate", "first simulate_batch")
     runs: tuple[list[list[float]], list[list[float]]] = ([], [])
     for _ in range(repeat):
         with H.scratch_cache() as env:
-            env["PYTHONPATH"] = str(REPO)
+            env["PYTHONPATH"] = str(root)
             for which in runs:
                 out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True,
-                                     text=True, check=True, cwd=REPO)  # fmt: skip
+                                     text=True, check=True, cwd=root)  # fmt: skip
                 which.append([float(v) for v in out.stdout.split()])
     cold, warm = (
         [H.from_times(n, [r[i] for r in which]) for i, n in enumerate(names)] for which in runs
@@ -83,90 +89,83 @@ def compile_times(repeat: int) -> tuple[list[H.Timing], list[H.Timing]]:
     return cold, warm
 
 
-def timed(fn: Callable[[], object], steps: float, repeat: int, warmup: int) -> H.Timing:
-    """The harness's median of ``repeat`` calls after ``warmup``, ``steps`` executed per call."""
-    return H.measure(fn, repeat=repeat, warmup=warmup, count=steps, unit="steps")
-
-
-def _packed(scenarios: list[object], params: object) -> tuple[np.ndarray, ...]:
+def _packed(scenarios: list[Any], params: Any) -> tuple[np.ndarray, ...]:
     from plant.params import pack_airframe
     from plant.rng import vehicle_seeds
     from sim.outcome import N_OUT
 
-    air = params.airframe  # type: ignore[attr-defined]
-    P = np.stack([params.pack()] * len(scenarios))  # type: ignore[attr-defined]
+    air = params.airframe
+    P = np.stack([params.pack()] * len(scenarios))
     PP = np.stack([pack_airframe(air)] * len(scenarios))
-    SC = np.stack([s.pack(air) for s in scenarios])  # type: ignore[attr-defined]
+    SC = np.stack([s.pack(air) for s in scenarios])
     seeds = vehicle_seeds(0, range(len(scenarios)))
     return P, PP, SC, seeds, np.zeros((len(scenarios), N_OUT))
 
 
-def closed_loop(repeat: int, warmup: int) -> dict[str, Any]:
-    """Plant steps per second of the closed loop (steps actually executed), one vehicle and 1000.
-
-    The batch is ``paper-test-1`` with the spin drawn around the paper's (yaw
-    5-10 rad/s, roll/pitch +-1 rad/s), ``robust`` variant; the share of the
-    nominal steps actually flown is printed beside the rate.  Timed: the
-    compiled kernel on packed arrays (``simulate`` for the recording case).
-    """
-    import numba
-
+def _throws(kind: str) -> tuple[Any, list[Any]]:
+    """``robust`` params and the throws of a case: ``one`` paper-test-1 (20 s), ``batch``
+    1000 of it with the spin drawn around the paper's (yaw 5-10 rad/s, roll/pitch +-1
+    rad/s), ``sweep`` those on the sweep's compressed timeline (push at 0.8 s, 5 s:
+    nearly every step a free-flight step with the full rigid body)."""
     from controller import ControllerParams
     from plant.builtin import paper_test_1
-    from sim import kernel as K
-    from sim import simulate
-    from sim.outcome import O_T_END
 
     params = ControllerParams(variant="robust")
     s = paper_test_1()
-    dt = 1.0 / s.sim.physics_rate
-    steps = round(s.duration / dt)
-    all_threads = numba.config.NUMBA_NUM_THREADS
-
-    def executed(packed: tuple[np.ndarray, ...]) -> float:
-        K.run_batch(*packed)  # fills the outcomes (and compiles or loads the cache)
-        return float(np.round(packed[-1][:, O_T_END] / dt).sum())
-
-    out: dict[str, Any] = {"steps_per_throw": steps, "threads": all_threads}
-    flown_one = round(simulate(s, params).outcome.t_end / dt)
-    out["one_fraction_flown"] = flown_one / steps
-    out["one_recording"] = timed(lambda: simulate(s, params), flown_one, repeat, warmup)
-    one = _packed([s], params)
-    numba.set_num_threads(1)
-    out["one_outcome_only"] = timed(lambda: K.run_batch(*one), executed(one), repeat, warmup)
+    if kind == "one":
+        return params, [s]
     rng = np.random.default_rng(0)
     batch = [
         s.replace(hand=dataclasses.replace(
             s.hand, spin=(*rng.uniform(-1, 1, 2), float(rng.uniform(5, 10)))))
         for _ in range(1000)
     ]  # fmt: skip
-    many = _packed(batch, params)
-    flown = executed(many)
-    out["batch_fraction_flown"] = flown / (1000 * steps)
-    out["batch1000_1thread"] = timed(lambda: K.run_batch(*many), flown, repeat, warmup)
-    numba.set_num_threads(all_threads)
-    out["batch1000_all"] = timed(lambda: K.run_batch(*many), flown, repeat, warmup)
-    # sweep-like: the hand phase compressed as flightlog sweep does (push at 0.8 s), 5 s
-    # throws, so nearly every step is a free-flight step with the full rigid body
+    if kind == "batch":
+        return params, batch
     fast = []
     for b in batch:
         hand = dataclasses.replace(b.hand, t_grab=0.2, t_lift=0.5, t_push=0.8)
         fast.append(
             b.replace(duration=5.0, hand=hand, pilot=dataclasses.replace(b.pilot, t_land=100.0))
         )
-    sweep = _packed(fast, params)
-    flown = executed(sweep)
-    out["sweep_fraction_flown"] = flown / (1000 * round(5.0 / dt))
-    out["sweep_flight_fraction"] = float(np.mean([(5.0 - b.hand.t_release) / 5.0 for b in fast]))
-    out["sweep1000_all"] = timed(lambda: K.run_batch(*sweep), flown, repeat, warmup)
-    numba.set_num_threads(1)
-    out["sweep1000_1thread"] = timed(lambda: K.run_batch(*sweep), flown, repeat, warmup)
-    numba.set_num_threads(all_threads)
-    return out
+    return params, fast
 
 
-def plant_motors_off(repeat: int, warmup: int, n_steps: int = 20000) -> H.Timing:
-    """Plant-only RK4 steps per second on a motors-off throw (no controller, no sensors)."""
+def case_recording() -> tuple[Callable[[], object], float]:
+    """``simulate`` of paper-test-1, recording every tick; plant steps executed per call."""
+    from sim import simulate
+
+    params, (s,) = _throws("one")
+    flown = round(simulate(s, params).outcome.t_end * s.sim.physics_rate)
+    return (lambda: simulate(s, params)), float(flown)
+
+
+def case_outcomes(kind: str, threads: int) -> tuple[Callable[[], object], float]:
+    """``sim.kernel.run_batch`` (outcomes only) of :func:`_throws` ``kind`` on ``threads``.
+
+    The count is the plant steps actually executed (``O_T_END`` of each outcome): a
+    throw that crashes or diverges stops early and is not credited with the rest.
+    """
+    import numba
+
+    from sim import kernel as K
+    from sim.outcome import O_T_END
+
+    params, scenarios = _throws(kind)
+    packed = _packed(scenarios, params)
+    numba.set_num_threads(threads)
+    K.run_batch(*packed)  # fills the outcomes (and compiles or loads the cache)
+    flown = float(np.round(packed[-1][:, O_T_END] * scenarios[0].sim.physics_rate).sum())
+
+    def run() -> None:
+        numba.set_num_threads(threads)
+        K.run_batch(*packed)
+
+    return run, flown
+
+
+def case_plant_alone(n_steps: int = 20000) -> tuple[Callable[[], object], float]:
+    """Plant-only RK4 steps on a motors-off throw (no controller, no sensors), one vehicle."""
     from controller import ControllerParams
     from plant import layout as X
     from plant.dynamics import step_many
@@ -182,7 +181,32 @@ def plant_motors_off(repeat: int, warmup: int, n_steps: int = 20000) -> H.Timing
         step_many(pp, x, cmd, 0.001, n_steps)  # the compiled loop over rk4_step
 
     run()  # compile (or load the cache) before the harness's own warm-up
-    return timed(run, n_steps, repeat, warmup)
+    return run, float(n_steps)
+
+
+def nominal_steps(kind: str) -> float:
+    """Plant steps of :func:`_throws` ``kind`` if every throw flew to its end."""
+    _, scenarios = _throws(kind)
+    return float(sum(round(s.duration * s.sim.physics_rate) for s in scenarios))
+
+
+CASES: tuple[tuple[str, str, Any, dict[str, Any]], ...] = (
+    ("1 vehicle, recording every tick", "steps", case_recording, {}),
+    ("1 vehicle, outcome only", "steps", case_outcomes, {"kind": "one", "threads": 1}),
+    ("1000 vehicles, 1 thread", "vehicle-steps", case_outcomes, {"kind": "batch", "threads": 1}),
+    ("1000 vehicles, 2 threads", "vehicle-steps", case_outcomes, {"kind": "batch", "threads": 2}),
+    ("sweep-like 5 s, 1000, 1 thread", "vehicle-steps", case_outcomes,
+     {"kind": "sweep", "threads": 1}),
+    ("sweep-like 5 s, 1000, 2 threads", "vehicle-steps", case_outcomes,
+     {"kind": "sweep", "threads": 2}),
+    ("plant alone, motors off, 1 vehicle", "steps", case_plant_alone, {}),
+)  # fmt: skip
+"""(row, unit, case, arguments) of the side-by-side table."""
+TARGETS = {
+    "1 vehicle, recording every tick": 4e6,
+    "1000 vehicles, 2 threads": 10e6,
+}
+"""Issue 16's targets [per s], printed beside the rows."""
 
 
 ROTORPY = """
@@ -270,7 +294,13 @@ def main() -> int:
     ap.add_argument("--rotorpy-batch-steps", type=int, default=100, help="RotorPy batched steps")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=1)
-    ap.add_argument("--compile-repeat", type=int, default=1, help="cold compiles (each ~1 min)")
+    ap.add_argument(
+        "--compile-repeat",
+        type=int,
+        default=1,
+        help="cold compiles per tree (each ~1 min; 0: skip)",
+    )
+    B.add_argument(ap)
     args = ap.parse_args()
     with H.session("closed-loop simulation (bench_sim.py)"):
         return report(args)
@@ -278,35 +308,30 @@ def main() -> int:
 
 def report(args: argparse.Namespace) -> int:
     """Every measurement, printed."""
-    cold, warm = compile_times(args.compile_repeat)
-    print(f"compile (fresh processes, first calls; median of {args.compile_repeat}):")
-    print("  empty cache: " + ", ".join(f"{t.name} {t.median:6.2f} s" for t in cold))
-    print("  with cache:  " + ", ".join(f"{t.name} {t.median:6.2f} s" for t in warm))
+    base = B.start(args, "bench_sim")
+    roots = [("previous", base.tree)] if base else []
+    for side, root in [*roots, ("now", ROOT)] if args.compile_repeat > 0 else []:
+        cold, warm = compile_times(args.compile_repeat, root)
+        print(f"compile, {side} (fresh processes, first calls; median of {args.compile_repeat}):")
+        print("  empty cache: " + ", ".join(f"{t.name} {t.median:6.2f} s" for t in cold))
+        print("  with cache:  " + ", ".join(f"{t.name} {t.median:6.2f} s" for t in warm))
 
-    cl = closed_loop(args.repeat, args.warmup)
-    steps = cl["steps_per_throw"]
-    print(f"\nclosed loop, paper-test-1 ({steps:.0f} plant steps at 1 kHz, controller 200 Hz); "
-          f"median of {args.repeat} after {args.warmup} warm-up [slowest-fastest]:")  # fmt: skip
-    one = cl["one_recording"]
-    print(f"  1 vehicle, recording every tick   {_mrate(one)}  "
-          f"({one.median * 1e3:.1f} ms per 20 s throw, "
-          f"{cl['one_fraction_flown']:.0%} of it flown)")  # fmt: skip
-    print(f"  1 vehicle, outcome only           {_mrate(cl['one_outcome_only'])}"
-          "   (target >= 1 M)")  # fmt: skip
-    vs = "vehicle-steps/s"
-    print(f"  1000 vehicles, 1 thread           {_mrate(cl['batch1000_1thread'], vs)}"
-          f"   ({cl['batch_fraction_flown']:.0%} of the nominal steps flown)")  # fmt: skip
-    print(f"  1000 vehicles, {cl['threads']:.0f} threads          "
-          f"{_mrate(cl['batch1000_all'], vs)}   (target >= 4 M)")  # fmt: skip
-    print(f"  sweep-like 5 s throws ({cl['sweep_flight_fraction']:.0%} of steps in free flight, "
-          f"{cl['sweep_fraction_flown']:.0%} of the nominal steps flown):")  # fmt: skip
-    print(
-        f"    1000 vehicles, 1 thread         {_mrate(cl['sweep1000_1thread'], 'vehicle-steps/s')}"
-    )
-    print(f"    1000 vehicles, {cl['threads']:.0f} threads        "
-          f"{_mrate(cl['sweep1000_all'], 'vehicle-steps/s')}")  # fmt: skip
-
-    ours = plant_motors_off(args.repeat, args.warmup)
+    print(f"\nclosed loop, paper-test-1 (20 s at 1 kHz, controller 200 Hz, robust); "
+          f"median of {args.repeat} after {args.warmup} warm-up, previous and now interleaved; "
+          "rates count the plant steps executed:")  # fmt: skip
+    cl: dict[str, H.Timing] = {}
+    for name, unit, case, kw in CASES:
+        rows = B.compare([(name, case, kw)], base, repeat=args.repeat, warmup=args.warmup,
+                         unit=unit)[name]  # fmt: skip
+        cl[name] = rows[-1]
+        kind = kw.get("kind", "one")
+        flown = "" if case is case_plant_alone else (
+            f", {rows[-1].count / nominal_steps(kind):.0%} of the nominal steps flown")  # fmt: skip
+        target = f"; target >= {TARGETS[name] / 1e6:g} M/s" if name in TARGETS else ""
+        H.print_comparison(rows, baseline="previous", title=f"\n{name}{flown}{target}")
+        if base and rows[0].count != rows[1].count:
+            print(f"  NOTE: executed steps differ: previous {rows[0].count}, now {rows[1].count}")
+    ours = cl["plant alone, motors off, 1 vehicle"]
     rp = rotorpy(args.rotorpy_python, args.rotorpy_steps, args.rotorpy_batch_steps,
                  args.repeat, args.warmup)  # fmt: skip
     print("\nmotors-off throw (release at 1.6 m, 3 m/s forward, 0.8 m/s up, 9 rad/s yaw), 1 kHz:")
@@ -321,13 +346,14 @@ def report(args: argparse.Namespace) -> int:
     single = H.from_times("RotorPy Multirotor", rp["single_times"], args.rotorpy_steps, "steps")
     print(f"  RotorPy Multirotor (RK45)          {single.rate / 1e6:9.6f} M steps/s   "
           f"ratio plant/RotorPy {ours.rate / single.rate:,.0f}x; closed loop/RotorPy "
-          f"{cl['one_outcome_only'].rate / single.rate:,.0f}x")  # fmt: skip
+          f"{cl['1 vehicle, outcome only'].rate / single.rate:,.0f}x")  # fmt: skip
     if "batch_times" in rp:
         b = H.from_times("RotorPy batched", rp["batch_times"], 1000 * args.rotorpy_batch_steps)
-        one_thread, every = cl["batch1000_1thread"].rate / b.rate, cl["batch1000_all"].rate / b.rate
+        one_thread = cl["1000 vehicles, 1 thread"].rate / b.rate
+        every = cl["1000 vehicles, 2 threads"].rate / b.rate
         print(f"  RotorPy Batched, 1000, torch 1 thr {b.rate / 1e6:9.4f} M vehicle-steps/s   "
               f"ratio ours (1 thread, closed loop) {one_thread:,.0f}x, "
-              f"ours ({cl['threads']:.0f} threads) {every:,.0f}x")  # fmt: skip
+              f"ours (2 threads) {every:,.0f}x")  # fmt: skip
     else:
         print(f"  RotorPy Batched: not run: {rp.get('batch_error')}")
     return 0
