@@ -19,15 +19,26 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
 from controller.errors import FlightlogWarning, InputError
-from controller.kernel import new_state, reset_state, run_kernel, step_kernel
+from controller.kernel import (
+    DERIVED_COLUMNS,
+    N_DERIVED,
+    N_RUN,
+    RUN_COLUMNS,
+    derive_kernel,
+    new_state,
+    reset_state,
+    run_kernel,
+    step_kernel,
+)
 from controller.params import ControllerParams
-from controller.trace import Trace
+from controller.trace import Trace, TraceColumns
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -88,6 +99,26 @@ def _read_only(a: FloatArray) -> FloatArray:
     view = np.ascontiguousarray(a, dtype=np.float64).view()
     view.flags.writeable = False
     return view
+
+
+def _derived(p: FloatArray, gyro: FloatArray, q: FloatArray, q_usr: FloatArray) -> FloatArray:
+    """:data:`~controller.kernel.DERIVED_COLUMNS` of a run, ``(N_DERIVED, N)``."""
+    out = np.empty((N_DERIVED, len(q)))
+    derive_kernel(p, gyro, q, q_usr, out)
+    return out
+
+
+def _run_columns(
+    out: FloatArray, p: FloatArray, t: FloatArray, gyro: FloatArray, q: FloatArray,
+    z: FloatArray, z_dot: FloatArray, q_usr: FloatArray,
+) -> TraceColumns:  # fmt: skip
+    """A run's Trace columns: what the kernel wrote, the inputs, the derived group."""
+    cols = dict(zip(RUN_COLUMNS, out, strict=True))
+    cols.update(t=t, z=z, z_dot=z_dot)
+    cols.update({f"q_{c}": q[:, k] for k, c in enumerate("wxyz")})
+    cols.update({f"gyro_{c}": gyro[:, k] for k, c in enumerate("xyz")})
+    derive = partial(_derived, p.copy(), gyro, q, q_usr)
+    return TraceColumns(len(t), cols, [(DERIVED_COLUMNS, derive)])
 
 
 @dataclass(frozen=True)
@@ -247,14 +278,17 @@ class DeploymentController:
     def run(self, inputs: ControllerInputs, out: FloatArray | None = None) -> Trace:
         """Every sample of ``inputs`` through the controller, continuing from its state.
 
-        ``out``: an optional ``(len(inputs), N_COLS)`` float64 buffer to write the
-        Trace into (the Trace then views it).  An hour at 1 kHz is 1.3 GB of
-        Trace; the first touch of that much fresh memory costs the operating
-        system more time than the controller itself, so batch jobs may reuse one.
+        The Trace keeps the inputs it copies (``t``, ``q``, ``gyro``, ``z``, ``z_dot``)
+        and computes the signals of one sample alone when first read (see
+        :mod:`controller.trace`); the compiled loop stores only
+        :data:`~controller.kernel.RUN_COLUMNS`, 24 of the 45, into ``out``: an
+        optional C-contiguous float64 ``(N_RUN, len(inputs))`` buffer (the Trace
+        then views it).  Fresh memory costs the operating system time on its first
+        touch (an hour at 1 kHz is 0.7 GB of it), so batch jobs may reuse one.
         """
         if len(inputs) and inputs.t[0] <= self._t_last:
             raise InputError("t", 0, f"time {inputs.t[0]!r} does not follow {self._t_last!r}")
-        shape = (len(inputs), L.N_COLS)
+        shape = (N_RUN, len(inputs))
         if out is None:
             out = np.empty(shape)
         elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
@@ -267,7 +301,8 @@ class DeploymentController:
         run_kernel(self._p, self._s, t, acc, gyro, q, z, z_dot, q_usr, z_usr, out)
         if len(inputs):
             self._t_last = float(inputs.t[-1])
-        return Trace.from_array(out, self.metadata())
+        cols = _run_columns(out, self._p, t, gyro, q, z, z_dot, q_usr)
+        return Trace.from_columns(cols, self.metadata())
 
 
 def run(inputs: ControllerInputs, params: ControllerParams | None = None) -> Trace:

@@ -6,6 +6,16 @@ logged series; the closed-loop simulator calls :func:`step_kernel` from its own
 compiled loop.  Integrals use the actual time step between ticks (right-hand
 rectangle rule: the sample at ``t_k`` weighs ``t_k - t_(k-1)``; the first tick
 weighs 0).
+
+What :func:`run_kernel` stores (issue 16: the Trace of an hour at 1 kHz is 1.3 GB
+of fresh memory when every column is written per tick, and the first touch of
+that memory costs more than the controller): only the :data:`RUN_COLUMNS`, the
+signals that depend on the controller's state, one contiguous column each.  The
+inputs it copies into a Trace row (``t``, ``q``, ``gyro``, ``z``, ``z_dot``) are
+the inputs themselves, and the signals that depend on one sample's inputs only
+(:data:`DERIVED_COLUMNS`: the handover conditions, ``q_r``, ``q_j``, ``cos_xy``)
+are computed by :func:`derive_kernel` when a reader first asks for them, through
+the same :func:`stateless_part` the tick calls, so they are the same bits.
 """
 
 from __future__ import annotations
@@ -18,7 +28,7 @@ import numpy.typing as npt
 from controller import layout as L
 from controller.jit import jit
 from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
-from controller.quaternion import Quat, axis_angle, qconj, qmul, qpositive, rotation_angle
+from controller.quaternion import Quat, Vec3, axis_angle, qconj, qmul, qpositive, rotation_angle
 from controller.reference import blend_references, recovery_parts, user_reference
 from controller.switches import (
     below_switch,
@@ -28,6 +38,26 @@ from controller.switches import (
 )
 
 Array = npt.NDArray[np.float64]
+
+RUN_COLUMNS: tuple[str, ...] = (
+    "acc_norm", "gamma_a", "gamma_mu", "gamma_R",
+    "q_d_w", "q_d_x", "q_d_y", "q_d_z", "err_x", "err_y", "err_z",
+    "tau_x", "tau_y", "tau_z", "F", "f_1", "f_2", "f_3", "f_4",
+    "omega_1", "omega_2", "omega_3", "omega_4", "z_d",
+)  # fmt: skip
+"""Trace columns :func:`run_kernel` writes, in its output's row order (``acc_norm`` and
+``gamma_a`` depend on one sample only, but event detection reads them at once)."""
+RUN_INDEX = np.array([L.TRACE_COLUMNS.index(c) for c in RUN_COLUMNS], dtype=np.int64)
+""":data:`RUN_COLUMNS` as indices into a Trace row (a compile-time constant for numba)."""
+N_RUN = len(RUN_COLUMNS)
+
+DERIVED_COLUMNS: tuple[str, ...] = (
+    "gamma_theta", "gamma_Omega", "q_r_w", "q_r_x", "q_r_y", "q_r_z",
+    "q_j_w", "q_j_x", "q_j_y", "q_j_z", "cos_xy",
+)  # fmt: skip
+"""Trace columns that depend on one sample's ``q``, ``gyro`` and ``q_usr`` only, in the
+row order of :func:`derive_kernel`'s output."""
+N_DERIVED = len(DERIVED_COLUMNS)
 
 
 @jit
@@ -47,6 +77,21 @@ def new_state() -> Array:
     s = np.zeros(L.N_STATE)
     reset_state(s)
     return s
+
+
+@jit
+def stateless_part(p: Array, q: Quat, w: Vec3, q_usr: Quat) -> tuple[float, Quat, Quat, float, float]:
+    """What one tick computes from its own sample alone: ``(cos_xy, q_r, q_j, gamma_theta,
+    gamma_Omega)`` by (5), (28)-(31), (38), (39)."""
+    n, q_b, q_r = recovery_parts(q)  # (28)-(30)
+    cos_xy = n[2]  # (5): the world z of the body z axis is the body z of the world z
+    q_j = user_reference(q_usr, q)  # (31)
+    theta_err = rotation_angle(q_b)  # ||2 ln(q_re)||, q_re = q_r* (x) q = q_b by (30)
+    gamma_theta = below_switch(theta_err, p[L.P_ALPHA_TH], p[L.P_BETA_TH])  # (38)
+    gamma_Omega = below_switch(
+        math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]), p[L.P_ALPHA_OM], p[L.P_BETA_OM]
+    )  # (39)
+    return cos_xy, q_r, q_j, gamma_theta, gamma_Omega
 
 
 @jit
@@ -87,17 +132,10 @@ def step_kernel(
     s[L.S_I_MU] += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
     gamma_mu = saturating_integral(s[L.S_I_MU], p[L.P_ZETA_MU])  # (46)
 
-    # references: (28)-(31)
-    n, q_b, q_r = recovery_parts(q)  # (28)-(30)
-    cos_xy = n[2]  # (5): the world z of the body z axis is the body z of the world z
-    q_j = user_reference(q_usr, q)  # (31)
+    # references (28)-(31) and the handover conditions (38), (39)
+    cos_xy, q_r, q_j, gamma_theta, gamma_Omega = stateless_part(p, q, w, q_usr)
 
-    # handover: (38)-(40)
-    theta_err = rotation_angle(q_b)  # ||2 ln(q_re)||, q_re = q_r* (x) q = q_b by (30)
-    gamma_theta = below_switch(theta_err, p[L.P_ALPHA_TH], p[L.P_BETA_TH])  # (38)
-    gamma_Omega = below_switch(
-        math.sqrt(wx * wx + wy * wy + wz * wz), p[L.P_ALPHA_OM], p[L.P_BETA_OM]
-    )  # (39)
+    # handover: (40)
     gate = 1.0
     if p[L.P_GATED_HANDOVER] != 0.0:
         if gamma_mu >= 0.5 and gamma_a < 0.5:
@@ -178,7 +216,12 @@ def run_kernel(
     z_usr: Array,
     out: Array,
 ) -> None:
-    """:func:`step_kernel` over ``N`` samples; ``out`` is ``(N, N_COLS)``."""
+    """:func:`step_kernel` over ``N`` samples; ``out`` is ``(N_RUN, N)``: :data:`RUN_COLUMNS`.
+
+    Each tick's row goes to a small buffer that stays in the first-level cache; only
+    the :data:`RUN_COLUMNS` of it are stored, each into its own contiguous column.
+    """
+    row = np.empty(L.N_COLS)
     for i in range(t.shape[0]):
         step_kernel(
             p,
@@ -195,5 +238,26 @@ def run_kernel(
             z_dot[i],
             (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
             z_usr[i],
-            out[i],
+            row,
         )
+        for k in range(N_RUN):
+            out[k, i] = row[RUN_INDEX[k]]
+
+
+@jit
+def derive_kernel(p: Array, gyro: Array, q: Array, q_usr: Array, out: Array) -> None:
+    """:data:`DERIVED_COLUMNS` of ``N`` samples into ``out`` ``(N_DERIVED, N)``, by
+    :func:`stateless_part`, the very function each tick calls."""
+    for i in range(q.shape[0]):
+        cos_xy, q_r, q_j, g_th, g_om = stateless_part(
+            p,
+            (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
+            (gyro[i, 0], gyro[i, 1], gyro[i, 2]),
+            (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
+        )
+        out[0, i] = g_th
+        out[1, i] = g_om
+        for k in range(4):
+            out[2 + k, i] = q_r[k]
+            out[6 + k, i] = q_j[k]
+        out[10, i] = cos_xy

@@ -4,10 +4,21 @@ Like python-control's ``TimeResponseData``: one object with the time vector,
 named signals (:data:`controller.layout.TRACE_COLUMNS`), the detected events
 (:mod:`controller.events`) and metadata, convertible with :meth:`Trace.to_frame`
 and quick-looked with :meth:`Trace.plot`.  Writing it to files is :mod:`flightlog`'s job.
+
+Storage is by column (:class:`TraceColumns`): each signal is one float64 array,
+``trace["gamma_R"]``.  A Trace made by :meth:`controller.DeploymentController.run`
+holds what the compiled loop wrote (the signals that depend on the controller's
+state), the inputs themselves for the signals that are copies of them (``t``,
+``q``, ``gyro``, ``z``, ``z_dot``), and computes the signals that depend on one
+sample alone (``q_r``, ``q_j``, the handover conditions, ``cos_xy``) the first
+time one of them is read, once.  :attr:`Trace.data` is the ``(N, 45)`` table of
+every column (made on first use when the Trace was not built from one).
 """
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -23,6 +34,82 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
+Derive = Callable[[], FloatArray]
+"""Computes a group of columns: returns them as the rows of a ``(k, N)`` array."""
+
+
+class TraceColumns:
+    """A Trace's signals by name, each an ``(N,)`` float64 array, some made on first use.
+
+    ``arrays``: the columns at hand (views are kept, not copied); ``derived``:
+    ``(names, derive)`` groups computed together the first time one of ``names``
+    is read (thread-safe: a report draws figures and writes a recording at
+    once); ``table``: the ``(N, ncol)`` array the columns view, when there is one.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        arrays: Mapping[str, FloatArray],
+        derived: Sequence[tuple[tuple[str, ...], Derive]] = (),
+        table: FloatArray | None = None,
+        names: tuple[str, ...] = TRACE_COLUMNS,
+    ) -> None:
+        self.n = n
+        self.names = names
+        self._arrays = dict(arrays)
+        self._derived = {name: group for group in derived for name in group[0]}
+        self._table = table
+        self._lock = threading.Lock()
+        missing = set(names) - set(self._arrays) - set(self._derived)
+        if missing:
+            raise ValueError(f"no way to make Trace column(s) {sorted(missing)}")
+
+    @classmethod
+    def from_table(cls, table: FloatArray, names: tuple[str, ...] = TRACE_COLUMNS) -> TraceColumns:
+        """The columns of an ``(N, len(names))`` table, as views of it."""
+        return cls(len(table), {c: table[:, i] for i, c in enumerate(names)}, table=table,
+                   names=names)  # fmt: skip
+
+    def __getitem__(self, name: str) -> FloatArray:
+        a = self._arrays.get(name)
+        if a is not None:
+            return a
+        if name not in self._derived:
+            raise KeyError(f"no signal {name!r} in this Trace")
+        with self._lock:
+            if name not in self._arrays:
+                names, derive = self._derived[name]
+                block = derive()
+                self._arrays.update(zip(names, block, strict=True))
+        return self._arrays[name]
+
+    def resolve(self) -> None:
+        """Compute every derived column now (before forking workers that would each do it)."""
+        for name in self._derived:
+            self[name]
+
+    @property
+    def table(self) -> FloatArray:
+        """Every column as one ``(N, ncol)`` float64 array (column-major when made here)."""
+        if self._table is None:
+            block = np.empty((len(self.names), self.n))
+            for i, name in enumerate(self.names):
+                block[i] = self[name]
+            self._table = block.T
+        return self._table
+
+    def __getstate__(self) -> dict[str, Any]:
+        self.resolve()
+        state = dict(self.__dict__)
+        del state["_lock"]
+        state["_derived"] = {}
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
 
 def _gain(metadata: dict[str, Any], name: str) -> float | None:
     """A gain from the Trace's recorded parameters, or None."""
@@ -36,38 +123,55 @@ class Trace:
 
     Attributes
     ----------
-    data : ``(N, len(columns))`` float64, column ``t`` first [SI units].
-    columns : signal names (SPEC section 2, plus ``z_dot`` and ``gyro_*``).
+    store : the signals by name (:class:`TraceColumns`), SI units; read them as
+        ``trace["name"]``.
     events : launches, free falls, recoveries, resets, anomalies and, when known, what
         the ground did (:mod:`controller.events`).
     metadata : parameters, actuator scaling, variant, source (JSON-ready); ``ground``
         and ``log_anomalies`` (when present) are restored into ``events``.
     """
 
-    data: FloatArray
-    columns: tuple[str, ...] = TRACE_COLUMNS
+    store: TraceColumns
     events: Events = field(default_factory=Events)
     metadata: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def from_array(cls, data: FloatArray, metadata: dict[str, Any] | None = None) -> Trace:
-        """Wrap kernel output rows and detect the events in them."""
+        """Wrap ``(N, len(TRACE_COLUMNS))`` kernel output rows and detect the events in them."""
+        return cls.from_columns(TraceColumns.from_table(data), metadata)
+
+    @classmethod
+    def from_columns(cls, store: TraceColumns, metadata: dict[str, Any] | None = None) -> Trace:
+        """Wrap ``store`` and detect the events in it."""
         meta = dict(metadata or {})
-        col = {n: i for i, n in enumerate(TRACE_COLUMNS)}
         ground = meta.get("ground")
         events = Events.detect(
-            data[:, col["t"]],
-            data[:, col["gamma_mu"]],
-            data[:, col["gamma_a"]],
-            data[:, col["gamma_R"]],
+            store["t"],
+            store["gamma_mu"],
+            store["gamma_a"],
+            store["gamma_R"],
             GroundContact.from_dict(ground) if isinstance(ground, dict) else None,
-            data[:, col["acc_norm"]],
+            store["acc_norm"],
             _gain(meta, "alpha_mu"),
         )
         extra = meta.get("log_anomalies") or []
         if extra:
             events = events.with_anomalies(tuple(Anomaly.from_dict(a) for a in extra))
-        return cls(data=data, events=events, metadata=meta)
+        return cls(store=store, events=events, metadata=meta)
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Signal names (SPEC section 2, plus ``z_dot`` and ``gyro_*``)."""
+        return self.store.names
+
+    @property
+    def data(self) -> FloatArray:
+        """``(N, len(columns))`` float64 table, column ``t`` first [SI units].
+
+        Made (and kept) on first use when the Trace holds separate columns: reading
+        ``trace["name"]`` is the cheaper way to one signal.
+        """
+        return self.store.table
 
     def with_ground(self, ground: GroundContact | None) -> Trace:
         """This Trace with ``ground`` as what the ground did (kept in ``metadata["ground"]``)."""
@@ -88,13 +192,10 @@ class Trace:
         return self["t"]
 
     def __len__(self) -> int:
-        return int(self.data.shape[0])
+        return self.store.n
 
     def __getitem__(self, name: str) -> FloatArray:
-        try:
-            return self.data[:, self.columns.index(name)]
-        except ValueError:
-            raise KeyError(f"no signal {name!r} in this Trace") from None
+        return self.store[name]
 
     def quaternion(self, prefix: str = "q") -> FloatArray:
         """``(N, 4)`` quaternion series: ``q``, ``q_r``, ``q_j`` or ``q_d``."""
@@ -104,7 +205,7 @@ class Trace:
         """The signals as a pandas DataFrame with SPEC's column names."""
         import pandas as pd
 
-        return pd.DataFrame(self.data, columns=list(self.columns))
+        return pd.DataFrame({name: self[name] for name in self.columns}, columns=list(self.columns))
 
     def plot(self) -> Figure:
         """A quick look: switches, attitude error and motor speeds (full reports: flightlog)."""
