@@ -80,7 +80,9 @@ def new_state() -> Array:
 
 
 @jit
-def stateless_part(p: Array, q: Quat, w: Vec3, q_usr: Quat) -> tuple[float, Quat, Quat, float, float]:
+def stateless_part(
+    p: Array, q: Quat, w: Vec3, q_usr: Quat
+) -> tuple[float, Quat, Quat, float, float]:
     """What one tick computes from its own sample alone: ``(cos_xy, q_r, q_j, gamma_theta,
     gamma_Omega)`` by (5), (28)-(31), (38), (39)."""
     n, q_b, q_r = recovery_parts(q)  # (28)-(30)
