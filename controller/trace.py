@@ -90,6 +90,11 @@ class TraceColumns:
             self[name]
 
     @property
+    def has_table(self) -> bool:
+        """True when the columns are (already) views of one ``(N, ncol)`` table."""
+        return self._table is not None
+
+    @property
     def table(self) -> FloatArray:
         """Every column as one ``(N, ncol)`` float64 array (column-major when made here)."""
         if self._table is None:

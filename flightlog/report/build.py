@@ -98,6 +98,20 @@ def _workers(ctx: ReportContext, n_figures: int) -> int:
     return max(1, min(int(free + 0.5), cpus, n_figures, 4))
 
 
+def prepare(ctx: ReportContext) -> None:
+    """Compute what several figures (and the processes drawing them) read, once, here.
+
+    The Traces' derived columns, each run's decimated table, data gaps and the
+    attitude quaternions: forked workers inherit them instead of each computing them.
+    """
+    for k, run in enumerate(ctx.runs):
+        run.trace.store.resolve()
+        ctx.decimated(k)
+        ctx.gaps(k)
+        for prefix in ("q", "q_d"):
+            ctx.quaternion(k, prefix)
+
+
 def render_figures(
     ctx: ReportContext,
     directory: Path,
@@ -163,6 +177,7 @@ def write_report(
     not empty and ``force`` is false; nothing is written then.
     """
     ctx = ReportContext(tuple(runs))
+    prepare(ctx)
     target = Path(out)
     with atomic_dir(target, force) as tmp:
         interactive = InteractiveJob(ctx, tmp, title or default_title(runs))  # interactive.html

@@ -169,7 +169,11 @@ class ReportContext:
         """
         if run not in self._decimated:
             tr = self.runs[run].trace
-            self._decimated[run] = envelope(tr.time, tr.data)
+            if tr.store.has_table:  # rows of one table (a simulation, a Trace file)
+                self._decimated[run] = envelope(tr.time, tr.data)
+            else:  # separate columns (an open-loop run): one contiguous column at a time
+                parts = [envelope(tr.time, tr[name])[1] for name in tr.columns]
+                self._decimated[run] = (envelope(tr.time, tr.time)[0], np.column_stack(parts))
         return self._decimated[run]
 
     def gaps(self, run: int) -> list[tuple[float, float]]:
@@ -186,7 +190,9 @@ class ReportContext:
         if key not in self._quaternions:
             tr = self.runs[run].trace
             i = tr.columns.index(f"{prefix}_w")
-            if tr.columns[i : i + 4] == tuple(f"{prefix}_{c}" for c in "wxyz"):
+            if tr.store.has_table and tr.columns[i : i + 4] == tuple(
+                f"{prefix}_{c}" for c in "wxyz"
+            ):
                 q = np.ascontiguousarray(tr.data[:, i : i + 4])  # one pass over the rows
             else:
                 q = tr.quaternion(prefix)

@@ -177,17 +177,36 @@ def _angle_ticks(ax: Axes, wrapped: bool, pitch: bool) -> None:
         ax.yaxis.set_major_locator(MultipleLocator(90.0 if hi - lo > 180.0 else 45.0))
 
 
-def _euler_series(ctx: ReportContext, unwrap: bool) -> list[tuple[int, bool, FloatArray]]:
-    """``(run, desired, (N, 3) angles [deg])`` for q of each run drawn and q_d of every run."""
+def _euler_series(
+    ctx: ReportContext, unwrap: bool, wrapped: dict[tuple[int, str], FloatArray]
+) -> list[tuple[int, bool, FloatArray]]:
+    """``(run, desired, (N, 3) angles [deg])`` for q of each run drawn and q_d of every run.
+
+    ``wrapped`` keeps the wrapped angles of each ``(run, prefix)`` between the two
+    calls (the unwrapped ones are those with roll and yaw unwrapped, as in
+    :func:`~controller.quaternion.euler_zyx_array`), so each series is converted once.
+    """
+
+    def angles(k: int, prefix: str) -> FloatArray:
+        if (k, prefix) not in wrapped:
+            wrapped[(k, prefix)] = np.degrees(euler_zyx_array(ctx.quaternion(k, prefix)))
+        ang = wrapped[(k, prefix)]
+        if not unwrap or len(ang) < 2:
+            return ang
+        ang = ang.copy()
+        for col in (0, 2):
+            ang[:, col] = np.unwrap(ang[:, col], period=360.0)
+        return ang
+
     q_runs = range(1) if ctx.same_signal([f"q_{c}" for c in "wxyz"]) else ctx.indices
     series: list[tuple[int, bool, FloatArray]] = []
     own: dict[int, FloatArray] = {}
     for k in ctx.indices:
-        own[k] = np.degrees(euler_zyx_array(ctx.quaternion(k, "q"), unwrap))
+        own[k] = angles(k, "q")
         if k in q_runs:
             series.append((k, False, own[k]))
     for k in ctx.indices:
-        ang = np.degrees(euler_zyx_array(ctx.quaternion(k, "q_d"), unwrap))
+        ang = angles(k, "q_d")
         if unwrap:  # roll and yaw of q_d within half a turn of q's: no false 360 deg
             for col in (0, 2):
                 ang[:, col] = near_angle(ang[:, col], own[k][:, col])
@@ -199,8 +218,9 @@ def euler(ctx: ReportContext) -> Figure:
     """Figs. 14 and 21-23: roll, pitch, yaw of q (and q_d), wrapped and unwrapped [deg]."""
     fig = Figure(figsize=(12.0, 7.6), layout="constrained")
     grid = fig.subplots(3, 2, sharex=True)
+    wrapped: dict[tuple[int, str], FloatArray] = {}
     for col, unwrap in enumerate((False, True)):
-        series = _euler_series(ctx, unwrap)
+        series = _euler_series(ctx, unwrap, wrapped)
         for row, (name, c) in enumerate(_EULER):
             ax = grid[row, col]
             for k, desired, ang in series:

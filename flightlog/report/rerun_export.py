@@ -6,8 +6,9 @@ so a 10-minute 1 kHz Trace takes a couple of seconds, not the minutes of one
 ``log`` call per tick.  Entities (:data:`SERIES` for the scalar groups):
 
 * ``world``: ENU, z up (static ``ViewCoordinates``); ``world/vehicle``: a
-  ``Transform3D`` per tick, the attitude ``q`` (rerun wants ``xyzw``) and the
-  position (the plant's truth in closed loop, else the origin);
+  ``Transform3D`` per tick, the attitude ``q`` (rerun wants ``xyzw``) and, in
+  closed loop, the position (the plant's truth; open loop: the origin, rerun's
+  default, so no translation is recorded);
   ``world/vehicle/body``: a static ``Boxes3D`` the airframe's size with its
   body axes as static ``Arrows3D``; ``world/path``: the decimated path, when
   known.
@@ -132,11 +133,11 @@ def _series_styles(rec: Any, rr: Any, groups: Sequence[str]) -> None:
 
 
 def _columns(trace: Trace, names: Sequence[str]) -> FloatArray:
-    """``(N, len(names))`` C-contiguous copy of Trace columns: one pass over the rows."""
-    idx = [trace.columns.index(n) for n in names]
-    if idx == list(range(idx[0], idx[0] + len(idx))):  # adjacent columns: a slice
-        return np.ascontiguousarray(trace.data[:, idx[0] : idx[0] + len(idx)])
-    return np.ascontiguousarray(trace.data[:, idx])
+    """``(N, len(names))`` C-contiguous copy of Trace columns (what rerun's arrays take)."""
+    out = np.empty((len(trace), len(names)))
+    for j, name in enumerate(names):
+        out[:, j] = trace[name]
+    return out
 
 
 def _events(rec: Any, rr: Any, trace: Trace) -> None:
@@ -172,7 +173,11 @@ def export_rerun(
     t = trace.time
     chosen = [g for g in (groups or SERIES) if g != "altitude" or np.isfinite(trace["z"]).any()]
     q = _columns(trace, ("q_x", "q_y", "q_z", "q_w"))  # rerun's order: xyzw
-    position = trajectory.at(t) if trajectory is not None else np.zeros((len(t), 3))
+    # without a trajectory the vehicle stays at the origin, rerun's default translation:
+    # no column of zeros to record (and encode) per tick
+    pose: dict[str, FloatArray] = {"quaternion": q}
+    if trajectory is not None:
+        pose["translation"] = trajectory.at(t)
     rec_id = str(trace.metadata.get("source_sha256") or "flightlog")
     with atomic_path(out) as tmp:
         rec = rr.RecordingStream("flightlog", recording_id=rec_id, send_properties=False)
@@ -186,7 +191,7 @@ def export_rerun(
             rec.send_columns(
                 "world/vehicle",
                 indexes=[time_col],
-                columns=rr.Transform3D.columns(translation=position, quaternion=q),
+                columns=rr.Transform3D.columns(**pose),
             )
             for group in chosen:
                 values = _columns(trace, SERIES[group][0])

@@ -129,6 +129,7 @@ def write_views(
         if rerun is not None:
             written["rerun"] = _record_here(run, rerun)
         return written
+    run.trace.store.resolve()  # once, before the recording's process forks
     recording = _Recording(run, rerun) if rerun is not None else None
     try:
         written["report"] = write_report([run], report, force=force).index
