@@ -181,7 +181,7 @@ def report(args: argparse.Namespace) -> None:
         rows[name] = B.compare([(name, case, kw)], base, repeat=args.repeat,
                                warmup=args.warmup, unit="samples")[name]  # fmt: skip
         H.print_comparison(rows[name], baseline="previous", title=f"\n{name}")
-    for key, label in (("runFalse", "run, fresh Trace"), ("reused", "run, reused buffer")):
+    for key, label in (("runFalse", "run, fresh Trace"), ("reused", "run, reused Trace buffer")):
         cpu = CPU.get(key, [])[args.warmup :]
         if cpu:
             n = rows[label][-1].count or 0.0

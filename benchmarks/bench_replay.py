@@ -3,37 +3,41 @@
 Not a test: prints what it measured.  Usage::
 
     .venv/bin/python benchmarks/bench_replay.py [--minutes 10] [--rate 1000] [--keep DIR]
+        [--repeat 3] [--warmup 1] [--baseline REV]
 
 The log is :func:`flightlog.synthetic.synthetic_session` (throws back to back
 with sensor noise, IMU and attitude streams) written as MCAP with the
 project's writer (:func:`flightlog.writers.write_log`); when that writer is
 missing or fails the benchmark falls back to the canonical CSV and says so.
 
-Two measurements:
+Previous and now (issue 16): every row is measured on this tree and, in its own
+process, on a baseline revision (:mod:`_baseline`; ``--baseline REV``, default the
+merge-base with main), their repeats interleaved, printed one above the other:
 
-* in-process, stage by stage, the same calls the command makes: import
-  (``open_log``), align (onto the controller clock), controller (the compiled
-  run), hash (SHA-256 of the input, recorded in the Trace), figures
-  (``write_report``: PNG + SVG + ``index.html``), rerun (``export_rerun``),
-  then figures and rerun together as the command writes them
-  (:func:`flightlog.report.views.write_views`, the recording on a second thread);
-* the command itself in a fresh process,
-  ``flightlog replay LOG --report DIR --rerun FILE.rrd``, wall time including
-  interpreter start, imports and loading the compiled-code cache.
+* in-process stages, the same calls the command makes: ``replay`` (import, align,
+  controller, hash: :func:`flightlog.replay.replay`), ``controller`` (the compiled
+  run alone), ``figures`` (``write_report``: PNG + SVG + ``index.html`` +
+  ``interactive.html``), ``rerun`` (``export_rerun``, in a forked child so that
+  rerun's runtime never starts in the measuring process), ``views`` (figures and
+  rerun together, as the command writes them: :func:`flightlog.report.views.write_views`);
+* the command itself in a fresh process, ``python -m cli.main replay LOG --report
+  DIR --rerun FILE.rrd`` on that tree, wall time including interpreter start,
+  imports and loading the compiled-code cache (warm after the warm-up).
 
-Every stage and the command are timed by :mod:`_harness`: one warm-up, then the
-median of ``--repeat`` runs with min and max (each run writes fresh outputs;
-removing the previous ones is not timed).  The recording is timed in a forked
-child first (``views``), then in this process (``rerun``): once rerun has run
-here, :func:`~flightlog.report.views.write_views` would take its thread path.
+Every figure is :mod:`_harness`'s: ``--warmup`` untimed calls, then the median of
+``--repeat`` timed calls with min and max; each call writes fresh outputs (the
+previous call's are removed first, inside the timing: an unlink, milliseconds).
 
-Targets (issue 5): under 10 s in all, the controller stage under 1 s.
+Target (issue 16): the command in 4 s or less (issue 5's was 10 s).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
+import multiprocessing as mp
+import os
 import shutil
 import subprocess
 import sys
@@ -41,14 +45,14 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-import _harness as H
+import _baseline as B
+import _harness as H  # first: it points numba's cache at a temporary folder
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+ROOT = B.use_code_root()  # this tree, or the baseline's export inside its child process
 
-TARGET_TOTAL = 10.0
-TARGET_CONTROLLER = 1.0
+TARGET_TOTAL = 4.0
 
 
 def make_log(directory: Path, minutes: float, rate: float) -> tuple[Path, str]:
@@ -81,104 +85,97 @@ def make_log(directory: Path, minutes: float, rate: float) -> tuple[Path, str]:
     return path, note + f" ({path.stat().st_size / 1e6:.1f} MB)"
 
 
-def fresh(out: Path, stem: str, suffix: str = "") -> tuple[Callable[[], Path], Callable[[], None]]:
-    """``(next_path, setup)``: a new output path per call; ``setup`` removes the earlier ones."""
+def _outputs(stem: str) -> Callable[[], Path]:
+    """A new output path per call in a temporary folder; the previous call's is removed."""
+    where = Path(tempfile.mkdtemp(prefix=f"flightlog-bench-{stem}-"))
     counter = itertools.count()
     made: list[Path] = []
 
     def next_path() -> Path:
-        made.append(out / f"{stem}-{next(counter)}{suffix}")
-        return made[-1]
-
-    def setup() -> None:
         for p in made:
-            if p.is_dir():
-                shutil.rmtree(p)
-            else:
-                p.unlink(missing_ok=True)
-        made.clear()
+            shutil.rmtree(p, ignore_errors=True)
+            Path(f"{p}.rrd").unlink(missing_ok=True)
+        made[:] = [where / f"{stem}-{next(counter)}"]
+        return made[0]
 
-    return next_path, setup
+    return next_path
 
 
-def stages(
-    path: Path, out: Path, repeat: int, warmup: int
-) -> tuple[dict[str, H.Timing], int, int, float]:
-    """Time each stage in this process; the times, ticks, figures drawn and .rrd size [MB]."""
-    from controller import ControllerInputs, DeploymentController
-    from flightlog.align import controller_inputs
-    from flightlog.importers import ImportOptions, open_log
-    from flightlog.replay import ReplayResult, compare_logged, file_digest
+_RESULTS: dict[str, Any] = {}
+
+
+def _replayed(log: str) -> Any:
+    """The log replayed once per process (``ReplayResult``), for the output stages."""
+    if log not in _RESULTS:
+        from flightlog.replay import replay
+
+        _RESULTS[log] = replay(log)
+    return _RESULTS[log]
+
+
+def _forked(fn: Callable[[], object]) -> Callable[[], object]:
+    """``fn`` run in a forked child, waited for (rerun's runtime stays out of this process)."""
+
+    def once() -> None:
+        proc = mp.get_context("fork").Process(target=fn)
+        proc.start()
+        proc.join()
+        if proc.exitcode != 0:
+            raise RuntimeError(f"forked stage failed with exit code {proc.exitcode}")
+
+    return once
+
+
+def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None]:
+    """One stage of the replay on this process's tree (see the module docstring)."""
+    from controller import DeploymentController
+    from flightlog.replay import replay
     from flightlog.report import write_report
     from flightlog.report.rerun_export import export_rerun
     from flightlog.report.sources import replay_run
     from flightlog.report.views import write_views
 
-    def timed(
-        name: str, fn: Callable[[], object], setup: Callable[[], None] | None = None
-    ) -> H.Timing:
-        return H.measure(fn, name=name, repeat=repeat, warmup=warmup, setup=setup)
+    if stage == "replay":
+        return (lambda: replay(log)), None
+    result = _replayed(log)
+    if stage == "controller":
+        inputs = result.inputs
+        return (lambda: DeploymentController().run(inputs)), float(len(inputs))
+    out = _outputs(stage)
 
-    times: dict[str, H.Timing] = {}
-    times["import"] = timed("import", lambda: open_log(path, ImportOptions(progress=False)))
-    log = open_log(path, ImportOptions(progress=False))
-    times["align"] = timed("align", lambda: controller_inputs(log))
-    inputs, alignment = controller_inputs(log)
-    warm = ControllerInputs.from_arrays(
-        [0.0, 0.001], [[0, 0, 9.81]] * 2, [[0, 0, 0]] * 2, [[1, 0, 0, 0]] * 2
-    )
-    DeploymentController().run(warm)  # compile (or load the cache) before timing
-    times["controller"] = timed("controller", lambda: DeploymentController().run(inputs))
-    trace = DeploymentController().run(inputs)
-    trace.metadata.update({"source": str(path), "format": log.metadata.format, "mode": "open-loop"})
+    def fresh_run() -> Any:  # a new Trace each call: nothing computed by an earlier call
+        again = DeploymentController().run(result.inputs)
+        again = dataclasses.replace(again, events=result.trace.events,
+                                    metadata=result.trace.metadata)  # fmt: skip
+        return replay_run(dataclasses.replace(result, trace=again))
 
-    def digest() -> ReplayResult:
-        trace.metadata["source_sha256"] = file_digest(path)
-        return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
+    if stage == "figures":
+        return (lambda: write_report([fresh_run()], out())), None
+    if stage == "rerun":
+        return _forked(lambda: export_rerun(fresh_run().trace, f"{out()}.rrd")), None
+    if stage == "views":
 
-    times["hash"] = timed("hash", digest)
-    run = replay_run(digest())
-    report_dir, clear_reports = fresh(out, "report")
-    times["figures"] = timed("figures", lambda: write_report([run], report_dir()), clear_reports)
-    clear_reports()
-    report = write_report([run], out / "report")
-    views_dir, clear_views = fresh(out, "views")
-    rrd_path, clear_rrds = fresh(out, "views", ".rrd")
+        def views() -> None:
+            path = out()
+            write_views(fresh_run(), path, Path(f"{path}.rrd"))
 
-    def both_views() -> None:
-        write_views(run, views_dir(), rrd_path())
-
-    def clear_both() -> None:
-        clear_views()
-        clear_rrds()
-
-    # before rerun runs in this process: the command forks for the recording too
-    times["overlapped"] = timed("overlapped", both_views, clear_both)
-    clear_both()
-    rerun_file, clear_rerun = fresh(out, "rerun", ".rrd")
-    times["rerun"] = timed("rerun", lambda: export_rerun(trace, rerun_file()), clear_rerun)
-    clear_rerun()
-    export_rerun(trace, out / "run.rrd")
-    drawn = sum(1 for f in report.figures if f.skipped is None)
-    return times, len(trace), drawn, (out / "run.rrd").stat().st_size / 1e6
+        return _forked(views), None
+    raise ValueError(f"no stage {stage!r}")
 
 
-def command(path: Path, out: Path, repeat: int, warmup: int) -> H.Timing:
-    """``flightlog replay LOG --report DIR --rerun FILE`` in a fresh process, wall time [s]."""
-    exe = Path(sys.executable).with_name("flightlog")
-    base = [str(exe)] if exe.is_file() else [sys.executable, "-m", "cli.main"]
-    report_dir, clear_reports = fresh(out, "cli")
-    rrd_file, clear_rrds = fresh(out, "cli", ".rrd")
+def case_command(log: str) -> tuple[Callable[[], object], None]:
+    """``python -m cli.main replay LOG --report DIR --rerun FILE.rrd`` on this tree."""
+    root = B.code_root()
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    out = _outputs("cli")
 
     def once() -> None:
-        cmd = [*base, "replay", str(path), "--report", str(report_dir()), "--rerun"]
-        subprocess.run([*cmd, str(rrd_file())], check=True, stdout=subprocess.DEVNULL, cwd=REPO)
+        path = out()
+        cmd = [sys.executable, "-m", "cli.main", "replay", log, "--report", str(path),
+               "--rerun", f"{path}.rrd"]  # fmt: skip
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=root, env=env)
 
-    def setup() -> None:
-        clear_reports()
-        clear_rrds()
-
-    return H.measure(once, name="command", repeat=repeat, warmup=warmup, setup=setup)
+    return once, None
 
 
 def main() -> None:
@@ -187,7 +184,10 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=1000.0, help="IMU rate [Hz]")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--warmup", type=int, default=1)
-    ap.add_argument("--keep", type=Path, help="keep the log, report and .rrd in this directory")
+    ap.add_argument("--keep", type=Path, help="keep the log in this directory")
+    ap.add_argument("--stages", default="replay,controller,figures,rerun,views,command",
+                    help="comma-separated rows to measure")  # fmt: skip
+    B.add_argument(ap)
     args = ap.parse_args()
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="flightlog-bench-"))
@@ -200,45 +200,41 @@ def main() -> None:
             shutil.rmtree(work, ignore_errors=True)
 
 
+NOTES = {
+    "replay": "open_log + align + controller + SHA-256 (flightlog.replay.replay)",
+    "controller": "DeploymentController().run, fresh Trace",
+    "figures": "write_report: figures PNG+SVG, index.html, interactive.html",
+    "rerun": "export_rerun (forked child)",
+    "views": "write_views: figures and rerun together, as the command writes them",
+    "command": "fresh 'python -m cli.main replay LOG --report DIR --rerun FILE.rrd'",
+}
+
+
 def report(work: Path, args: argparse.Namespace) -> None:
-    """Make the log, time the stages and the command, print the table."""
+    """Make the log, time the stages and the command on both trees, print the tables."""
     t0 = time.perf_counter()
     path, note = make_log(work, args.minutes, args.rate)
     print(
         f"input: {args.minutes:g} min at {args.rate:g} Hz, {note}; "
         f"made in {time.perf_counter() - t0:.1f} s (not timed below)"
     )
-    times, ticks, drawn, rrd = stages(path, work, args.repeat, args.warmup)
-    wall = command(path, work, args.repeat, args.warmup)
-    overlapped = times.pop("overlapped")
-    total = sum(t.median for t in times.values())
-    print(f"\nmedian of {args.repeat} runs after {args.warmup} warm-up, [min - max] beside it")
-    print(f"{'stage':<12}{'median s':>10}{'min-max s':>15}   notes")
-    print("-" * 78)
-    notes = {
-        "import": f"open_log, {path.suffix[1:]}",
-        "align": "onto the controller clock (ticks on IMU samples)",
-        "controller": f"{ticks} ticks, {ticks / times['controller'].median / 1e6:.1f} M ticks/s "
-        f"(target < {TARGET_CONTROLLER:g} s)",
-        "hash": "SHA-256 of the input, logged-output comparison",
-        "figures": f"{drawn} figures x PNG+SVG, index.html",
-        "rerun": f"columnar send_columns, {rrd:.0f} MB .rrd",
-    }
-
-    def row(name: str, t: H.Timing, note: str) -> None:
-        print(f"{name:<12}{t.median:>10.2f}{f'{t.min:.2f}-{t.max:.2f}':>15}   {note}")
-
-    for name, t in times.items():
-        row(name, t, notes[name])
-    print("-" * 78)
-    print(f"{'stages':<12}{total:>10.2f}{'':>15}   in-process sum of medians")
-    sequential = times["figures"].median + times["rerun"].median
-    row("views", overlapped, f"figures and rerun together, as the command writes them "
-        f"(sequential: {sequential:.2f})")  # fmt: skip
-    row("command", wall, f"fresh 'flightlog replay ... --report --rerun' "
-        f"(target < {TARGET_TOTAL:g} s)")  # fmt: skip
-    ok = wall.median < TARGET_TOTAL and times["controller"].median < TARGET_CONTROLLER
-    print(f"\ntargets {'met' if ok else 'NOT met'} (medians)")
+    base = B.start(args, "bench_replay")
+    print(f"median of {args.repeat} runs after {args.warmup} warm-up, previous and now "
+          "interleaved, [min - max] beside it")  # fmt: skip
+    rows: dict[str, list[H.Timing]] = {}
+    for stage in args.stages.split(","):
+        if stage == "command":
+            case: Any = (stage, case_command, {"log": str(path)})
+        else:
+            case = (stage, case_stage, {"log": str(path), "stage": stage})
+        rows[stage] = B.compare([case], base, repeat=args.repeat, warmup=args.warmup,
+                                unit="ticks")[stage]  # fmt: skip
+        H.print_comparison(rows[stage], baseline="previous", title=f"\n{stage}: {NOTES[stage]}")
+    if "command" in rows:
+        wall = rows["command"][-1]
+        verdict = "met" if wall.median <= TARGET_TOTAL else "NOT met"
+        print(f"\ntarget: the command in <= {TARGET_TOTAL:g} s: {verdict} "
+              f"(median {wall.median:.2f} s)")  # fmt: skip
     if args.keep:
         print(f"kept in {work}")
 
