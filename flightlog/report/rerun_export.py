@@ -175,9 +175,7 @@ def export_rerun(
     q = _columns(trace, ("q_x", "q_y", "q_z", "q_w"))  # rerun's order: xyzw
     # without a trajectory the vehicle stays at the origin, rerun's default translation:
     # no column of zeros to record (and encode) per tick
-    pose: dict[str, FloatArray] = {"quaternion": q}
-    if trajectory is not None:
-        pose["translation"] = trajectory.at(t)
+    position = trajectory.at(t) if trajectory is not None else None
     rec_id = str(trace.metadata.get("source_sha256") or "flightlog")
     with atomic_path(out) as tmp:
         rec = rr.RecordingStream("flightlog", recording_id=rec_id, send_properties=False)
@@ -191,7 +189,7 @@ def export_rerun(
             rec.send_columns(
                 "world/vehicle",
                 indexes=[time_col],
-                columns=rr.Transform3D.columns(**pose),
+                columns=rr.Transform3D.columns(translation=position, quaternion=q),
             )
             for group in chosen:
                 values = _columns(trace, SERIES[group][0])
