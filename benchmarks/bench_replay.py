@@ -113,11 +113,12 @@ def _replayed(log: str) -> Any:
     return _RESULTS[log]
 
 
-def _forked(fn: Callable[[], object]) -> Callable[[], object]:
-    """``fn`` run in a forked child, waited for (rerun's runtime stays out of this process)."""
+def _forked(fn: Callable[[Path], object], out: Callable[[], Path]) -> Callable[[], object]:
+    """``fn(out())`` in a forked child, waited for (rerun's runtime stays out of this
+    process); the output path is chosen here, so each call gets a new one."""
 
     def once() -> None:
-        proc = mp.get_context("fork").Process(target=fn)
+        proc = mp.get_context("fork").Process(target=fn, args=(out(),))
         proc.start()
         proc.join()
         if proc.exitcode != 0:
@@ -152,14 +153,9 @@ def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None
     if stage == "figures":
         return (lambda: write_report([fresh_run()], out())), None
     if stage == "rerun":
-        return _forked(lambda: export_rerun(fresh_run().trace, f"{out()}.rrd")), None
+        return _forked(lambda p: export_rerun(fresh_run().trace, f"{p}.rrd"), out), None
     if stage == "views":
-
-        def views() -> None:
-            path = out()
-            write_views(fresh_run(), path, Path(f"{path}.rrd"))
-
-        return _forked(views), None
+        return _forked(lambda p: write_views(fresh_run(), p, Path(f"{p}.rrd")), out), None
     raise ValueError(f"no stage {stage!r}")
 
 
