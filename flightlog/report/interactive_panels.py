@@ -90,8 +90,12 @@ def signal_table(ctx: ReportContext, run: int, keys: list[str]) -> F32Array:
     tr = ctx.runs[run].trace
     out = np.empty((len(tr), len(keys)), dtype=np.float32)
     trace_keys = [(j, tr.columns.index(k)) for j, k in enumerate(keys) if k in tr.columns]
-    for j0, j1, i0 in _runs(trace_keys):
-        out[:, j0:j1] = tr.data[:, i0 : i0 + j1 - j0]
+    if tr.store.has_table:
+        for j0, j1, i0 in _runs(trace_keys):
+            out[:, j0:j1] = tr.data[:, i0 : i0 + j1 - j0]
+    else:  # a Trace held by column (an open-loop run): no table to make, copy each column
+        for j, i in trace_keys:
+            out[:, j] = tr[tr.columns[i]]
     euler: dict[tuple[str, bool], FloatArray] = {}
     for j, key in enumerate(keys):
         if key.startswith(("gyro_", "err_")):
