@@ -38,6 +38,7 @@ import dataclasses
 import itertools
 import multiprocessing as mp
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -113,6 +114,30 @@ def _replayed(log: str) -> Any:
     return _RESULTS[log]
 
 
+def _cpu_noted(stage: str, fn: Callable[[], object]) -> Callable[[], object]:
+    """``fn``, printing to stderr the CPU time it took: this process's threads plus the
+    children it waited for (forked workers, the command's process tree).
+
+    On a machine shared with other work the wall time measures the load as much as
+    the code; CPU time is the steadier figure.  Printed by both sides (the baseline's
+    child prints to stderr too), one line per call, warm-up calls included.
+    """
+    side = "previous" if os.environ.get(B.TREE_ENV) else "now"
+
+    def once() -> object:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        c0 = time.process_time()
+        out = fn()
+        own = time.process_time() - c0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        kids = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        print(f"  cpu {side:>8} {stage:<10} {own + kids:7.2f} s (this process {own:.2f}, "
+              f"children {kids:.2f})", file=sys.stderr, flush=True)  # fmt: skip
+        return out
+
+    return once
+
+
 def _forked(fn: Callable[[Path], object], out: Callable[[], Path]) -> Callable[[], object]:
     """``fn(out())`` in a forked child, waited for (rerun's runtime stays out of this
     process); the output path is chosen here, so each call gets a new one."""
@@ -137,11 +162,11 @@ def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None
     from flightlog.report.views import write_views
 
     if stage == "replay":
-        return (lambda: replay(log)), None
+        return _cpu_noted(stage, lambda: replay(log)), None
     result = _replayed(log)
     if stage == "controller":
         inputs = result.inputs
-        return (lambda: DeploymentController().run(inputs)), float(len(inputs))
+        return _cpu_noted(stage, lambda: DeploymentController().run(inputs)), float(len(inputs))
     out = _outputs(stage)
 
     def fresh_run() -> Any:  # a new Trace each call: nothing computed by an earlier call
@@ -151,11 +176,13 @@ def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None
         return replay_run(dataclasses.replace(result, trace=again))
 
     if stage == "figures":
-        return (lambda: write_report([fresh_run()], out())), None
+        return _cpu_noted(stage, lambda: write_report([fresh_run()], out())), None
     if stage == "rerun":
-        return _forked(lambda p: export_rerun(fresh_run().trace, f"{p}.rrd"), out), None
+        rerun = _forked(lambda p: export_rerun(fresh_run().trace, f"{p}.rrd"), out)
+        return _cpu_noted(stage, rerun), None
     if stage == "views":
-        return _forked(lambda p: write_views(fresh_run(), p, Path(f"{p}.rrd")), out), None
+        views = _forked(lambda p: write_views(fresh_run(), p, Path(f"{p}.rrd")), out)
+        return _cpu_noted(stage, views), None
     raise ValueError(f"no stage {stage!r}")
 
 
@@ -171,7 +198,7 @@ def case_command(log: str) -> tuple[Callable[[], object], None]:
                "--rerun", f"{path}.rrd"]  # fmt: skip
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=root, env=env)
 
-    return once, None
+    return _cpu_noted("command", once), None
 
 
 def main() -> None:
