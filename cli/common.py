@@ -22,9 +22,13 @@ def add_import_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--time-source",
-        choices=("log", "header"),
-        default="log",
-        help="timestamps from the log's record time (default) or the message header stamps",
+        choices=("auto", "log", "header"),
+        default="auto",
+        help=(
+            "timestamps from the log's record (receive) time, or the message header stamps; "
+            "auto (default): record time, unless it arrives in bursts and the header stamps "
+            "are regular (then the stamps, with a warning saying so)"
+        ),
     )
     p.add_argument("--mapping", type=Path, help="TOML column/unit map (CSV) or topic map (bags)")
 

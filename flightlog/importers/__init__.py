@@ -28,13 +28,14 @@ class ImportOptions:
     Attributes
     ----------
     topics : role -> topic (or column group) overrides, e.g. ``{"imu": "/mavros/imu/data"}``.
-    time_source : ``"log"`` (record time) or ``"header"`` (message stamps).
+    time_source : ``"auto"`` (record time unless it arrives in bursts while the header
+        stamps are regular), ``"log"`` (record time) or ``"header"`` (message stamps).
     mapping : path of a TOML column/unit map (CSV) or topic map (bags).
     progress : show a progress bar on a TTY.
     """
 
     topics: Mapping[str, str] = field(default_factory=dict)
-    time_source: str = "log"
+    time_source: str = "auto"
     mapping: Path | None = None
     progress: bool = True
 

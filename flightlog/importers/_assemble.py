@@ -5,9 +5,19 @@ the ``[topics]`` table of a ``--mapping`` TOML file; the role map a flightlog
 writer embedded in the file; detection by message type (:mod:`._ros`).  When
 several topics could feed a role, dedicated types win (QuaternionStamped, then
 poses, then Odometry for attitude; Odometry, then Range for altitude), then
-the topic with most messages; the IMU's own orientation is the last resort for
-attitude.  A candidate without one usable sample (e.g. all-zero quaternions)
-gives way to the next.
+the topic with most messages.  For attitude the IMU's own orientation comes
+first when its covariance says it is valid (REP-145: ``orientation_covariance[0]
+= -1`` means none): it is the same sensor's estimate, in the same body frame,
+where wheel odometry or a motion-capture pose is another sensor's; the choice
+is recorded in ``metadata.extra["attitude_source"]``.  A candidate without one
+usable sample (e.g. all-zero quaternions) gives way to the next.
+
+Time: ``--time-source auto`` (the default) uses the log (receive) times unless
+they arrive in bursts (:func:`bursts`: a 20 Hz sensor whose messages are
+logged in pairs 0.7 ms apart reads as 1358 Hz with false gaps), then the
+header stamps of every stream, saying so; ``log`` and ``header`` are taken as
+asked (``log`` with bursts warns).  Relative times are computed in integer
+nanoseconds before the conversion to float seconds.
 """
 
 from __future__ import annotations
@@ -22,10 +32,16 @@ import numpy as np
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions
 from flightlog.importers._frames import RoleFrame, role_frame
+from flightlog.importers._inventory import TopicStats, roles_by_topic, topic_row
 from flightlog.importers._ros import ALLOWED_ROLES, NO_STAMP, JoyMapping, auto_roles, kind_of
 from flightlog.importers._ros import normalize_type as norm
 from flightlog.importers._streams import TopicSink
+from flightlog.importers._tf import StaticTransforms, describe_mounting, mount_imu
 from flightlog.types import ROLES, FlightLog, LogMetadata
+
+TIME_SOURCES = ("auto", "log", "header")
+BURST_RATIO = 0.25
+"""Receive times are bursts when their median step is under this fraction of the stamps'."""
 
 KIND_RANK: dict[str, dict[str, int]] = {
     "attitude": {"quat": 0, "pose": 1, "odom": 2, "imu": 3},
@@ -40,7 +56,7 @@ class Plan:
 
     overrides: dict[str, str] = field(default_factory=dict)
     joy: JoyMapping = field(default_factory=JoyMapping)
-    time_source: str = "log"
+    time_source: str = "auto"
     embedded: dict[str, str] = field(default_factory=dict)
 
     def wants(self, topic: str, msgtype: str) -> bool:
@@ -54,9 +70,9 @@ class Plan:
 
 def make_plan(path: Path, options: ImportOptions) -> Plan:
     """Validate ``options`` and read its topic-map TOML (``[topics]``, ``[joy]``)."""
-    if options.time_source not in ("log", "header"):
+    if options.time_source not in TIME_SOURCES:
         raise LogFormatError(
-            path, f"time source must be 'log' or 'header', not {options.time_source!r}"
+            path, f"time source must be 'auto', 'log' or 'header', not {options.time_source!r}"
         )
     topics: dict[str, str] = {}
     joy = JoyMapping()
@@ -110,10 +126,101 @@ def _ranked(role: str, sinks: Mapping[str, TopicSink], plan: Plan) -> list[Topic
     return cands
 
 
-def _time_base(rf: RoleFrame, plan: Plan, warn: list[str]) -> np.ndarray:
-    """Per-row time [ns] from the chosen source, sorted into order (with a warning)."""
+def _candidates(
+    role: str, sinks: Mapping[str, TopicSink], plan: Plan, imu: TopicSink | None
+) -> tuple[list[TopicSink], TopicSink | None]:
+    """``_ranked`` plus, for attitude, the chosen IMU's own orientation: first unless the
+    user or the writer's role map named another topic."""
+    cands = _ranked(role, sinks, plan)
+    if role != "attitude" or role in plan.overrides or imu is None:
+        return cands, None
+    if plan.embedded.get(role) in sinks and cands and cands[0].topic == plan.embedded[role]:
+        return [*cands, imu], imu
+    return [imu, *cands], imu
+
+
+def _choose_frames(
+    sinks: Mapping[str, TopicSink], plan: Plan, meta: LogMetadata, path: Path
+) -> list[RoleFrame]:
+    """One frame per role that has a usable candidate (see the module docstring)."""
+    frames: list[RoleFrame] = []
+    imu_sink: TopicSink | None = None
+    for role in ROLES:
+        cands, own = _candidates(role, sinks, plan, imu_sink)
+        for sink in cands:
+            rf = role_frame(role, sink, plan.joy)
+            if rf is None:
+                if role in plan.overrides:
+                    raise MissingStreamError(
+                        path, role, f"topic {sink.topic!r} has no usable sample"
+                    )
+                continue
+            frames.append(rf)
+            if role == "imu":
+                imu_sink = sink
+            if role == "attitude":
+                meta.extra["attitude_source"] = {
+                    "topic": sink.topic,
+                    "type": norm(sink.msgtype),
+                    "imu_orientation": sink is own,
+                    "same_sensor_as_imu": imu_sink is not None and sink is imu_sink,
+                }
+            others = [c.topic for c in cands if c is not sink and role_frame(role, c, plan.joy)]
+            chosen = role in plan.overrides or plan.embedded.get(role) == sink.topic
+            if others and not chosen:  # the writer's embedded role map is no ambiguity
+                what = f"{sink.topic} orientation (the IMU's own)" if sink is own else sink.topic
+                meta.warnings.append(
+                    f"{role}: using {what}; also found {', '.join(others)} "
+                    f"(choose with --topic {role}=TOPIC)"
+                )
+            break
+    return frames
+
+
+def bursts(rf: RoleFrame) -> tuple[float, float] | None:
+    """(median receive step, median stamp step) [s] when ``rf``'s receive times arrive in
+    bursts while its header stamps are regular; None otherwise."""
+    if len(rf.log_ns) < 20:
+        return None
+    stamps = rf.stamp_ns
+    if not ((stamps != NO_STAMP) & (stamps != 0)).all():
+        return None
+    ds = np.diff(stamps)
+    if np.mean(ds > 0) < 0.95:
+        return None
+    step_log = float(np.median(np.diff(rf.log_ns))) * 1e-9
+    step_stamp = float(np.median(ds)) * 1e-9
+    if step_stamp > 0 and step_log < BURST_RATIO * step_stamp:
+        return step_log, step_stamp
+    return None
+
+
+def _time_source(frames: list[RoleFrame], plan: Plan, meta: LogMetadata) -> str:
+    """``log`` or ``header`` for this import (``auto`` resolved), with the reason recorded."""
+    bursty = [(rf, b) for rf in frames if (b := bursts(rf)) is not None]
+    if not bursty:
+        return "header" if plan.time_source == "header" else "log"
+    rf, (step_log, step_stamp) = bursty[0]
+    what = (
+        f"the receive (log) times of {rf.topic} arrive in bursts (median step "
+        f"{step_log * 1e3:.2g} ms, {1 / max(step_log, 1e-12):.0f} Hz) while its header stamps "
+        f"are {step_stamp * 1e3:.3g} ms apart ({1 / step_stamp:.3g} Hz)"
+    )
+    if plan.time_source == "log":
+        meta.warnings.append(f"time: {what}: rates and gaps are false; use --time-source header")
+        return "log"
+    if plan.time_source == "auto":
+        meta.warnings.append(
+            f"time: {what}: the header stamps of every stream are used "
+            "(--time-source log keeps the receive times)"
+        )
+    return "header"
+
+
+def _time_base(rf: RoleFrame, source: str, warn: list[str]) -> np.ndarray:
+    """Per-row time [ns] from ``source``."""
     t = rf.log_ns
-    if plan.time_source == "header":
+    if source == "header":
         have = rf.stamp_ns != NO_STAMP
         if not have.any():
             warn.append(f"{rf.role}: {rf.topic} has no header stamps; log time used")
@@ -124,53 +231,64 @@ def _time_base(rf: RoleFrame, plan: Plan, warn: list[str]) -> np.ndarray:
     return t
 
 
+def _mount(
+    frames: list[RoleFrame], sinks: Mapping[str, TopicSink], statics: StaticTransforms
+) -> None:
+    """Turn the IMU (and its own orientation) into the body frame by the /tf_static mounting."""
+    imu = next((rf for rf in frames if rf.role == "imu"), None)
+    sensor = getattr(sinks.get(imu.topic), "frame_id", None) if imu is not None else None
+    if imu is None or not sensor:
+        return
+    found = statics.rotation(sensor)
+    if found is None:
+        return
+    q, path = found
+    for rf in frames:
+        own = rf.role == "attitude" and rf.topic == imu.topic
+        if rf.role == "imu" or own:
+            rf.frame = mount_imu(rf.frame, q, orientation=own)
+            rf.conversions.append(describe_mounting(rf.topic, sensor, q, path))
+
+
+def _no_imu(types: Mapping[str, str], inventory: Mapping[str, TopicStats] | None) -> str:
+    def count(t: str) -> str:
+        n = inventory[t].count if inventory and t in inventory else None
+        return "" if n is None else f", {n} msgs"
+
+    have = ", ".join(f"{t} ({norm(m)}{count(t)})" for t, m in sorted(types.items()))
+    return (
+        "no IMU stream: no topic of a type flightlog reads (sensor_msgs/Imu for the IMU); "
+        f"the log has {have or 'no topics'}"
+    )
+
+
 def build_log(
     path: Path,
     fmt: str,
     sinks: Mapping[str, TopicSink],
     types: Mapping[str, str],
     plan: Plan,
+    inventory: Mapping[str, TopicStats] | None = None,
+    statics: StaticTransforms | None = None,
 ) -> FlightLog:
     """Pick a topic per role, convert, put every stream on one time base.
 
-    ``types`` is every topic in the file -> message type (for messages and checks).
+    ``types`` is every topic in the file -> message type (for messages and checks);
+    ``inventory`` what the file's index says about each topic (counts, times);
+    ``statics`` the log's ``/tf_static`` transforms (the IMU's mounting).
     """
     for role, topic in plan.overrides.items():
         _check_override(path, role, topic, types)
-    meta = LogMetadata(source=str(path), format=fmt, time_source=plan.time_source)
-    frames: list[RoleFrame] = []
-    imu_sink: TopicSink | None = None
-    for role in ROLES:
-        cands = _ranked(role, sinks, plan)
-        fallback = imu_sink if role == "attitude" and role not in plan.overrides else None
-        if fallback is not None:
-            cands.append(fallback)
-        for sink in cands:
-            rf = role_frame(role, sink, plan.joy)
-            if rf is not None:
-                frames.append(rf)
-                if role == "imu":
-                    imu_sink = sink
-                others = [
-                    c.topic
-                    for c in cands
-                    if c is not sink and c is not fallback and role_frame(role, c, plan.joy)
-                ]
-                chosen = role in plan.overrides or plan.embedded.get(role) == sink.topic
-                if others and not chosen:  # the writer's embedded role map is no ambiguity
-                    meta.warnings.append(
-                        f"{role}: using {sink.topic}; also found {', '.join(others)} "
-                        f"(choose with --topic {role}=TOPIC)"
-                    )
-                break
-            if role in plan.overrides:
-                raise MissingStreamError(path, role, f"topic {sink.topic!r} has no usable sample")
+    meta = LogMetadata(source=str(path), format=fmt)
+    frames = _choose_frames(sinks, plan, meta, path)
     if not frames:
-        have = ", ".join(f"{t} ({norm(m)})" for t, m in sorted(types.items())) or "no topics"
-        raise MissingStreamError(path, "imu", f"no supported stream found (the log has {have})")
+        raise MissingStreamError(path, "imu", _no_imu(types, inventory))
+    if statics is not None and statics.edges:
+        _mount(frames, sinks, statics)
     for sink in sinks.values():
         sink.release()  # the frames hold copies; peak memory is values + frames, not more
-    times = [_time_base(rf, plan, meta.warnings) for rf in frames]
+    meta.time_source = _time_source(frames, plan, meta)
+    times = [_time_base(rf, meta.time_source, meta.warnings) for rf in frames]
     start = min(int(t.min()) for t in times if len(t))
     log = FlightLog(metadata=meta)
     for rf, t in zip(frames, times, strict=True):
@@ -183,7 +301,7 @@ def build_log(
                 f"{rf.role}: {backwards} sample(s) of {rf.topic} were out "
                 "of time order and were sorted"
             )
-        rel = (t - start).astype(np.float64)
+        rel = (t - start).astype(np.float64)  # integer ns first: no precision lost to the epoch
         rel *= 1e-9
         df.insert(0, "t", rel)
         log.streams[rf.role] = df
@@ -191,12 +309,31 @@ def build_log(
         meta.conversions.extend(c for c in rf.conversions if c not in meta.conversions)
         meta.warnings.extend(rf.warnings)
     meta.start_ns = start
-    source = "header.stamp (message time)" if plan.time_source == "header" else "log (record) time"
+    header = meta.time_source == "header"
+    source = "header.stamp (message time)" if header else "log (record) time"
     meta.conversions.insert(0, f"t = {source}, seconds from the first sample")
     for sink in sinks.values():
         meta.warnings.extend(sink.problems())
-    meta.extra["topics"] = {
-        t: {"type": norm(m), "messages": sinks[t].count if t in sinks else None}
-        for t, m in sorted(types.items())
-    }
+    meta.extra["topics"] = _topic_table(types, sinks, inventory, meta)
     return log
+
+
+def _topic_table(
+    types: Mapping[str, str],
+    sinks: Mapping[str, TopicSink],
+    inventory: Mapping[str, TopicStats] | None,
+    meta: LogMetadata,
+) -> dict[str, dict[str, object]]:
+    """``metadata.extra["topics"]``: every topic of the file (see :mod:`._inventory`)."""
+    roles = roles_by_topic(meta.topic_map, types)
+    out: dict[str, dict[str, object]] = {}
+    for topic, msgtype in sorted(types.items()):
+        s = (inventory or {}).get(topic) or TopicStats(topic, msgtype)
+        sink = sinks.get(topic)
+        if sink is not None and sink.span_ns is not None:
+            s = TopicStats(topic, msgtype, s.count, *sink.span_ns)
+        decoded = sink.count if sink is not None else None
+        if s.count is None and sink is not None:
+            s.count = sink.count + sink.failed + sink.mismatched
+        out[topic] = topic_row(s, meta.start_ns, decoded, roles[topic], norm(msgtype))
+    return out

@@ -56,6 +56,18 @@ def _unit(q: F64) -> tuple[F64, npt.NDArray[np.bool_], int]:
     return out, valid, off
 
 
+FROZEN_RATE = 0.5
+"""|gyro| [rad/s] above which an orientation that never changes cannot be a measurement."""
+
+
+def _frozen(q: F64, col: dict[str, F64]) -> bool:
+    """Whether every orientation is the same while the same messages' gyro turns."""
+    if len(q) < 2 or not (q == q[0]).all():
+        return False
+    w = np.column_stack([col[f"gyro_{a}"] for a in "xyz"])
+    return bool(np.nanmax(np.linalg.norm(w, axis=1)) > FROZEN_RATE)
+
+
 def _z_dot_world(q: F64, v: F64) -> F64:
     """World z of body vectors ``v`` (n, 3) under unit quaternions ``q`` (n, 4): 3rd row of R(q)."""
     w, x, y, z = q.T
@@ -87,6 +99,13 @@ class _Cols:
                 return
         q, valid, off = _unit(np.column_stack([self.col[c] for c in Q]))
         self.keep &= valid
+        if self.kind == "imu" and self.keep.any() and _frozen(q[self.keep], self.col):
+            self.keep[:] = False  # e.g. a "data_raw" driver filling the identity
+            self.warn.append(
+                f"{role}: the orientation of {self.topic} is the same quaternion in every "
+                "message while the gyro turns: not an estimate, not used"
+            )
+            return
         self.conv.append(
             f"{self.topic}: quaternion reordered from ROS (x, y, z, w) to (w, x, y, z)"
         )

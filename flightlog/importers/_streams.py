@@ -114,6 +114,10 @@ class TopicSink:
         self.first_error = ""
         self.mismatched = 0
         self._released = 0
+        self.frame_id: str | None = None
+        """``header.frame_id`` of the first message (the sensor frame of an IMU)."""
+        self.span_ns: tuple[int, int] | None = None
+        """First and last log time [ns] of the decoded rows (kept by :meth:`release`)."""
 
     @property
     def count(self) -> int:
@@ -124,6 +128,9 @@ class TopicSink:
         """Drop the decoded values once the role frames hold copies (keeps :attr:`count`)."""
         if self.acc is not None:
             self._released = self.acc.n
+            if self.acc.n:
+                t = self.acc.log_ns[: self.acc.n]
+                self.span_ns = (int(t.min()), int(t.max()))
             self.acc = None
             self.batcher = None  # it holds the accumulator too
 
@@ -138,6 +145,8 @@ class TopicSink:
         except Exception as err:
             self.fail(err)
             return
+        if self.frame_id is None:
+            self.frame_id = frame_of(msg)
         if self.acc is None:  # array kind: columns from the first message
             self.columns = array_labels(msg)
             self.acc = Accumulator(len(self.columns), capacity=self._expected or 1024)
@@ -188,6 +197,12 @@ class TopicSink:
         return out
 
 
+def frame_of(msg: Any) -> str:
+    """``header.frame_id`` of a decoded message ("" without one)."""
+    header = getattr(msg, "header", None)
+    return str(getattr(header, "frame_id", "") or "")
+
+
 def raw_handler(
     sink: TopicSink, decode: Callable[[bytes], Any], fast: FastDecode | None
 ) -> Callable[[int, bytes], None]:
@@ -196,7 +211,19 @@ def raw_handler(
     extraction.
     """
     if fast is not None:
-        return sink.use_fast(fast, decode).add
+        add = sink.use_fast(fast, decode).add
+        if sink.kind != "imu":
+            return add
+
+        def first(log_ns: int, data: bytes) -> None:  # the sensor frame, for its mounting
+            if sink.frame_id is None:
+                try:
+                    sink.frame_id = frame_of(decode(data))
+                except Exception:
+                    sink.frame_id = ""
+            add(log_ns, data)
+
+        return first
 
     def handle(log_ns: int, data: bytes) -> None:
         try:

@@ -35,10 +35,12 @@ from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
+from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._mcap_loss import describe_loss
-from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan
+from flightlog.importers._mcap_scan import MAGIC, ChannelCount, Handler, McapScan
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
 from flightlog.importers._streams import TopicSink, raw_handler
+from flightlog.importers._tf import StaticTransforms, is_tf_static
 from flightlog.progress import progress
 from flightlog.types import FlightLog
 
@@ -121,6 +123,7 @@ class _Reader:
         self.types: dict[str, str] = {}
         self.warnings: list[str] = []
         self.expected: dict[int, int] = {}
+        self.statics = StaticTransforms()
 
     def on_metadata(self, md: Metadata) -> None:
         """flightlog's writer records its role -> topic map; use it as the default choice."""
@@ -135,6 +138,12 @@ class _Reader:
         """Decide how (and whether) to decode a channel."""
         msgtype = schema.name if schema is not None else ch.metadata.get("type", "")
         self.types.setdefault(ch.topic, msgtype)
+        if is_tf_static(ch.topic, msgtype):
+            try:
+                tf = decoder_for(ch.message_encoding, schema)
+            except (McapError, ValueError, KeyError, TypeError, AttributeError):
+                tf = None
+            return None if tf is None else self.statics.handler(tf[0])
         kind = kind_of(msgtype)
         if kind is None or not self.plan.wants(ch.topic, msgtype) or ch.topic in self.sinks:
             return None
@@ -202,7 +211,12 @@ class McapImporter:
             raise LogFormatError(
                 path, f"truncated MCAP: the file ends at byte {size} before any channel or message"
             )
-        log = build_log(path, "mcap", reader.sinks, reader.types, plan)
+        inventory = collect(
+            TopicStats(ch.topic, reader.types.get(ch.topic, ""), c.messages, c.first_ns, c.last_ns)
+            for cid, ch in scan.channels.items()
+            for c in [report.channels.get(cid) or ChannelCount()]
+        )
+        log = build_log(path, "mcap", reader.sinks, reader.types, plan, inventory, reader.statics)
         log.metadata.warnings.extend(reader.warnings)
         loss = describe_loss(report, scan.channels, log.metadata.start_ns)
         if loss is not None:

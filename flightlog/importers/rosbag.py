@@ -11,6 +11,13 @@ shares the extractors of :mod:`._ros` with MCAP.
 A ROS 1 bag whose index is missing (a truncated recording) cannot be opened by
 rosbags; :mod:`._bag1_salvage` then reads its chunks front to back and keeps
 every intact one, with a warning saying what was lost.
+
+A ROS 2 bag is its directory, its ``metadata.yaml`` or one of its ``.db3``
+storage files (with the ``metadata.yaml`` beside it).  Messages left in a
+sqlite3 write-ahead log are read from a checkpointed copy
+(:mod:`._ros2_storage`), and the counts read are compared with the bag's own
+(``metadata.yaml``, the ROS 1 index): fewer is a warning, never a silently
+short log.  ``/tf_static`` is read for the IMU's mounting (:mod:`._tf`).
 """
 
 from __future__ import annotations
@@ -26,8 +33,11 @@ from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
+from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._ros import kind_of
+from flightlog.importers._ros2_storage import readable_bag, sqlite_topics
 from flightlog.importers._streams import TopicSink, raw_handler
+from flightlog.importers._tf import StaticTransforms, is_tf_static
 from flightlog.progress import progress
 from flightlog.types import FlightLog
 
@@ -66,6 +76,7 @@ class Wiring:
         self.plan = plan
         self.sinks: dict[str, TopicSink] = {}
         self.types: dict[str, str] = {}
+        self.statics = StaticTransforms()
 
     def connect(
         self,
@@ -77,6 +88,9 @@ class Wiring:
     ) -> Callable[[int, bytes], None] | None:
         """The handler for a connection's raw messages, None to skip the connection."""
         self.types.setdefault(topic, msgtype)
+        if is_tf_static(topic, msgtype):
+            handle: Callable[[int, bytes], None] = self.statics.handler(decode)
+            return handle
         kind = kind_of(msgtype)
         if kind is None or not self.plan.wants(topic, msgtype):
             return None
@@ -93,7 +107,8 @@ class Wiring:
             sink.finish()
 
 
-def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
+def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> FlightLog:
+    """Read ``path`` with rosbags (``source`` is what the user named, for messages)."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -117,10 +132,53 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
                 handlers[c.id] = h
         wanted = [c for c in reader.connections if c.id in handlers]
         total = sum(c.msgcount for c in wanted)
-        with progress(f"reading {path.name}", total, show, unit="msgs") as bar:
-            _pump(reader.messages(connections=wanted), handlers, bar.advance)
+        if wanted:  # connections=[] would mean "no filter": every message of the bag
+            with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
+                _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
-    return build_log(path, fmt, wiring.sinks, wiring.types, plan)
+        inventory = _inventory(reader, path)
+        short = _short_topics(wanted, wiring.sinks)
+    log = build_log(source, fmt, wiring.sinks, wiring.types, plan, inventory, wiring.statics)
+    log.metadata.warnings.extend(short)
+    return log
+
+
+def _inventory(reader: Any, path: Path) -> dict[str, TopicStats]:
+    """Per-topic counts (rosbags: the ROS 1 index, ``metadata.yaml``) and, where the index
+    has them cheaply, first/last times (ROS 1 index entries, the sqlite3 table)."""
+    stats = []
+    for c in reader.connections:
+        first = last = None
+        for r in reader.readers:
+            entries = (getattr(r, "indexes", None) or {}).get(c.id)  # ROS 1 only
+            if entries:
+                first, last = int(entries[0].time), int(entries[-1].time)
+        stats.append(TopicStats(c.topic, c.msgtype, int(c.msgcount), first, last))
+    table = collect(stats)
+    if path.is_dir():
+        for topic, s in sqlite_topics(path).items():
+            if topic in table:
+                table[topic].first_ns, table[topic].last_ns = s.first_ns, s.last_ns
+    return table
+
+
+def _short_topics(wanted: list[Any], sinks: dict[str, TopicSink]) -> list[str]:
+    """Warnings for topics that yielded fewer messages than the bag's own count."""
+    expected: dict[str, int] = {}
+    for c in wanted:
+        expected[c.topic] = expected.get(c.topic, 0) + int(c.msgcount)
+    out = []
+    for topic, n in sorted(expected.items()):
+        sink = sinks.get(topic)
+        if sink is None:
+            continue
+        got = sink.count + sink.failed + sink.mismatched
+        if got < n:
+            out.append(
+                f"{topic}: {got} of the {n} messages the bag's index or metadata.yaml counts "
+                f"were read ({n - got} missing: the storage may be damaged or incomplete)"
+            )
+    return out
 
 
 def _fast(reader: Any, conn: Any, fmt: str) -> FastDecode | None:
@@ -170,7 +228,9 @@ class RosbagImporter:
             with path.open("rb") as fh:
                 return fh.read(len(BAG1_MAGIC)) == BAG1_MAGIC
         if path.is_file():
-            return path.name == "metadata.yaml"
+            return path.name == "metadata.yaml" or (
+                path.suffix == ".db3" and (path.parent / "metadata.yaml").is_file()
+            )
         return path.is_dir() and (
             (path / "metadata.yaml").is_file()
             or any(p.suffix in STORAGE_SUFFIXES for p in path.iterdir() if p.is_file())
@@ -188,7 +248,13 @@ class RosbagImporter:
                 "metadata.yaml (regenerate it with 'ros2 bag reindex')",
             )
         try:
-            return _read_any(bag, self.name, plan, options.progress)
+            if self.version == 1:
+                return _read_any(bag, self.name, plan, options.progress, bag)
+            with readable_bag(bag) as (readable, note):
+                log = _read_any(readable, self.name, plan, options.progress, bag)
+            if note:
+                log.metadata.warnings.insert(0, note)
+            return log
         except _errors() as err:
             reason = _reason(err)
             if self.version == 1 and _index_missing(reason):

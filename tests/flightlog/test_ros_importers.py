@@ -574,7 +574,7 @@ def test_json_messages_and_unsupported_encodings(tmp_path: Path) -> None:
             ns = T0 + i * 10**7
             m = {
                 "header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": "b"},
-                "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
+                "orientation": {"x": math.sin(0.01 * i), "y": 0, "z": 0, "w": math.cos(0.01 * i)},
                 "orientation_covariance": [0.0] * 9,
                 "angular_velocity": {"x": 0.1 * i, "y": 0, "z": 0},
                 "angular_velocity_covariance": [0.0] * 9,
