@@ -247,7 +247,7 @@ def _mount(
         own = rf.role == "attitude" and rf.topic == imu.topic
         if rf.role == "imu" or own:
             rf.frame = mount_imu(rf.frame, q, orientation=own)
-            rf.conversions.append(describe_mounting(rf.topic, sensor, q, path))
+            rf.conversions.append(describe_mounting(rf.topic, sensor, q, path, own))
 
 
 def _no_imu(types: Mapping[str, str], inventory: Mapping[str, TopicStats] | None) -> str:

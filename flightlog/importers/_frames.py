@@ -189,6 +189,7 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
     else:  # controller, truth: labelled arrays
         c.data = dict(c.col)
     if not c.data or not c.keep.any():
+        sink.notes.extend(w for w in c.warn if w not in sink.notes)  # why it is unusable
         return None
     if c.keep.all():  # the common case: the frame takes the columns as they are, no copy
         frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in c.data.items()}, copy=False)

@@ -116,6 +116,8 @@ class TopicSink:
         self._released = 0
         self.frame_id: str | None = None
         """``header.frame_id`` of the first message (the sensor frame of an IMU)."""
+        self.notes: list[str] = []
+        """Why the topic could not feed a role it was a candidate for."""
         self.span_ns: tuple[int, int] | None = None
         """First and last log time [ns] of the decoded rows (kept by :meth:`release`)."""
 
@@ -182,8 +184,8 @@ class TopicSink:
             self.batcher.flush()
 
     def problems(self) -> list[str]:
-        """Warnings about messages that were skipped."""
-        out = []
+        """Warnings about messages that were skipped (and why the topic was unusable)."""
+        out = list(self.notes)
         if self.failed:
             out.append(
                 f"{self.topic}: {self.failed} message(s) could not be decoded and were skipped "

@@ -125,12 +125,13 @@ def mount_imu(frame: pd.DataFrame, q_body_imu: Quat, orientation: bool) -> pd.Da
     return out
 
 
-def describe_mounting(topic: str, sensor: str, q: Quat, path: list[str]) -> str:
-    """One conversion line for the applied mounting."""
+def describe_mounting(topic: str, sensor: str, q: Quat, path: list[str], orientation: bool) -> str:
+    """One conversion line for the applied mounting (of the IMU, or of its orientation)."""
     angle = float(np.degrees(2.0 * np.arccos(min(1.0, abs(q[0])))))
     chain = " -> ".join(path)
     return (
-        f"{topic}: IMU frame {sensor!r} rotated into the body {BODY_FRAME!r} by the /tf_static "
+        f"{topic}: {'orientation of the' if orientation else 'specific force and rate in the'} "
+        f"IMU frame {sensor!r} turned into the body {BODY_FRAME!r} by the /tf_static "
         f"mounting ({chain}; q_body_imu = ({q[0]:.6g}, {q[1]:.6g}, {q[2]:.6g}, {q[3]:.6g}), "
         f"{angle:.1f} deg; lever arm not compensated)"
     )

@@ -14,11 +14,13 @@ accelerometer reads gravity alone, so in canonical units and frames:
   disagreement of more than 25 deg suggests a wrong quaternion order, Euler
   sequence or frame).
 
-The gyro is checked against the attitude's own rotation rate where the log
-has both (a ratio near 57.3 means deg/s read as rad/s), and against the range
-of real MEMS gyros (over 40 "rad/s" is more than +-2000 deg/s: probably deg/s).
-Each finding is a warning naming the fix; the figures go to
-``metadata.extra["gravity_self_test"]``.
+The gyro's unit is judged by :mod:`._gyro_unit` from independent evidence
+(the same sensor's attitude, the accelerometer's turn between still segments,
+saturation plateaus, the range), and warned about only when no piece of it
+contradicts deg/s; another sensor's attitude (wheel odometry, motion capture;
+``metadata.extra["attitude_source"]["same_sensor_as_imu"]`` False) is never
+compared with the gyro.  Each finding is a warning naming the fix and saying
+how sure it is; the figures go to ``metadata.extra["gravity_self_test"]``.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from controller.params import G
+from flightlog.importers._gyro_unit import judge, saturation, still_pairs
 from flightlog.importers.frames import quat_multiply, rotate_vectors
 from flightlog.types import FlightLog
 
@@ -43,12 +46,10 @@ ACC_STEADY = 0.03
 """Largest per-component accelerometer standard deviation in a still window, relative to |a|."""
 GYRO_STILL = 0.15
 """Largest |gyro| in a still window (in the gyro's own units, rad/s when right)."""
-GYRO_RANGE = 40.0
-"""|gyro| above this [rad/s] is beyond a +-2000 deg/s MEMS gyro: probably deg/s."""
 DISAGREE_DEG = 25.0
+"""Attitude-vs-accelerometer tilt disagreement on still segments that is reported [deg]."""
 MAX_SAMPLES = 200_000
 """Still samples and attitude intervals used at most (evenly thinned beyond; keeps imports fast)."""
-"""Attitude-vs-accelerometer tilt disagreement on still segments that is reported [deg]."""
 
 
 @dataclass
@@ -62,6 +63,7 @@ class GravityCheck:
     tilt_disagreement_deg: float | None = None
     gyro_max: float = math.nan
     gyro_to_attitude_rate: float | None = None
+    gyro_unit: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
@@ -69,7 +71,9 @@ class GravityCheck:
         return asdict(self)
 
 
-def still_mask(imu: pd.DataFrame, window: float = WINDOW) -> npt.NDArray[np.bool_]:
+def still_mask(
+    imu: pd.DataFrame, window: float = WINDOW, gyro_still: float = GYRO_STILL
+) -> npt.NDArray[np.bool_]:
     """Per IMU sample: does it lie in a still window (see the module docstring)?"""
     t = imu["t"].to_numpy(dtype=np.float64)
     if len(t) == 0:
@@ -84,7 +88,7 @@ def still_mask(imu: pd.DataFrame, window: float = WINDOW) -> npt.NDArray[np.bool
     count = grouped.size()
     norm = np.sqrt(sum(stats[(c, "mean")] ** 2 for c in "xyz"))
     spread = pd.concat([stats[(c, "std")] for c in "xyz"], axis=1).max(axis=1)
-    ok = (count >= 5) & (spread < ACC_STEADY * norm) & (grouped["g"].max() < GYRO_STILL)
+    ok = (count >= 5) & (spread < ACC_STEADY * norm) & (grouped["g"].max() < gyro_still)
     return ok.reindex(frame["bin"]).fillna(False).to_numpy(dtype=bool)
 
 
@@ -97,20 +101,27 @@ def _held_attitude(log: FlightLog, t: FloatArray) -> tuple[FloatArray, npt.NDArr
     return q, ok & np.isfinite(q).all(axis=1)
 
 
-def _check_norm(res: GravityCheck, n: float) -> None:
+def _check_norm(res: GravityCheck, norms: FloatArray) -> None:
+    """|a| at rest against g, 1 (g units), 1000 (milli-g); sure when many still segments of
+    several attitudes agree."""
+    n = float(np.median(norms))
+    spread = float(np.std(norms) / n) if n > 0 else math.inf
+    sure = "high" if res.still_seconds >= 2.0 and spread < 0.05 else "medium"
+    how = f"confidence {sure}: {res.still_seconds:g} s still, spread {spread:.1%}"
     if abs(n - 1.0) < 0.15:
         res.warnings.append(
-            f"|a| ≈ {n:.2f} on still segments: the accelerometer looks like it is in g; "
+            f"|a| ≈ {n:.2f} on still segments: the accelerometer looks like it is in g ({how}); "
             'set acc unit = "g" in the map (m/s^2 expected)'
         )
     elif abs(n - 1000.0) < 150.0:
         res.warnings.append(
-            f"|a| ≈ {n:.0f} on still segments: the accelerometer looks like it is in milli-g; "
-            'set acc unit = "mg" in the map (m/s^2 expected)'
+            f"|a| ≈ {n:.0f} on still segments: the accelerometer looks like it is in milli-g "
+            f'({how}); set acc unit = "mg" in the map (m/s^2 expected)'
         )
-    elif abs(n - G) > 1.0:
+    elif abs(n - G) > 1.0 and sure == "high":
         res.warnings.append(
-            f"|a| ≈ {n:.3g} on still segments, expected about {G}: check the accelerometer unit"
+            f"|a| ≈ {n:.3g} on still segments, expected about {G} ({how}): "
+            "check the accelerometer unit"
         )
 
 
@@ -138,7 +149,10 @@ def _check_vertical(log: FlightLog, res: GravityCheck, t: FloatArray, acc: Float
             return
     level = np.abs(acc[:, 2]) > 0.9 * n
     if level.all() and np.all(acc[:, 2] < 0):
-        res.warnings.append(f"acc_z ≈ {np.median(acc[:, 2]):.1f} on still segments: {fix}")
+        res.warnings.append(
+            f"acc_z ≈ {np.median(acc[:, 2]):.1f} on still segments: {fix} (confidence low: "
+            "a vehicle lying upside down the whole time reads the same)"
+        )
 
 
 def _attitude_rate_ratio(log: FlightLog) -> float | None:
@@ -167,29 +181,30 @@ def _attitude_rate_ratio(log: FlightLog) -> float | None:
     return float(np.median(gyro_rate[use] / rate[use]))
 
 
+def _same_sensor(log: FlightLog) -> bool:
+    """Whether the log's attitude is the IMU's own (orientation or autopilot estimate)."""
+    src = log.metadata.extra.get("attitude_source", {})
+    return "attitude" in log and bool(src.get("same_sensor_as_imu", True))
+
+
 def _check_gyro(log: FlightLog, res: GravityCheck) -> None:
-    w = log["imu"][["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
+    imu = log["imu"]
+    t = imu["t"].to_numpy(dtype=np.float64)
+    w = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
     res.gyro_max = float(np.nanmax(np.linalg.norm(w, axis=1))) if len(w) else math.nan
-    hint = 'set gyro unit = "deg/s" in the map'
-    if "attitude" in log:
-        ratio = _attitude_rate_ratio(log)
-        res.gyro_to_attitude_rate = ratio
-        if ratio is not None:
-            if abs(ratio / math.degrees(1.0) - 1.0) < 0.2:
-                res.warnings.append(
-                    f"the gyro reads {ratio:.1f} x the attitude's rotation rate: "
-                    f"it looks like deg/s; {hint}"
-                )
-            elif not 0.5 < ratio < 2.0:
-                res.warnings.append(
-                    f"the gyro reads {ratio:.2g} x the attitude's rotation rate: "
-                    "check the gyro unit (rad/s expected)"
-                )
-            return
-    if res.gyro_max > GYRO_RANGE:
+    if _same_sensor(log):
+        res.gyro_to_attitude_rate = _attitude_rate_ratio(log)
+    pairs = (0, 0)
+    if len(t) >= 10:
+        still = still_mask(imu, gyro_still=GYRO_STILL * math.degrees(1.0))  # either unit
+        acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
+        pairs = still_pairs(t, acc, np.ascontiguousarray(w), still)
+    unit = judge(res.gyro_to_attitude_rate, pairs, saturation(w), res.gyro_max)
+    res.gyro_unit = unit.to_dict()
+    if unit.verdict == "deg/s":
         res.warnings.append(
-            f"|gyro| reaches {res.gyro_max:.0f}, beyond a +-2000 deg/s gyro if that were rad/s: "
-            f"it looks like deg/s; {hint}"
+            f"the gyro looks like deg/s (confidence {unit.confidence}: "
+            f'{"; ".join(unit.evidence)}); set gyro unit = "deg/s" in the map'
         )
 
 
@@ -209,11 +224,11 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
         keep = slice(None, None, len(t) // MAX_SAMPLES + 1)
         t, acc = t[keep], acc[keep]
     if len(acc):
-        n = float(np.median(np.linalg.norm(acc, axis=1)))
-        res.acc_norm = n
+        norms = np.linalg.norm(acc, axis=1)
+        res.acc_norm = float(np.median(norms))
         m = acc.mean(axis=0)
         res.body_mean = (float(m[0]), float(m[1]), float(m[2]))
-        _check_norm(res, n)
+        _check_norm(res, norms)
         _check_vertical(log, res, t, acc)
     _check_gyro(log, res)
     return res

@@ -103,7 +103,9 @@ def test_deg_per_s_gyro_against_the_attitude() -> None:
     assert _warnings(_log(acc, gyro, q)) == ""
     res = gravity_self_test(_log(acc, np.degrees(gyro), q))
     assert res.gyro_to_attitude_rate == pytest.approx(57.3, rel=0.02)
-    assert 'it looks like deg/s; set gyro unit = "deg/s"' in "\n".join(res.warnings)
+    text = "\n".join(res.warnings)
+    assert "the gyro looks like deg/s (confidence medium: the gyro turns 57.3 x" in text
+    assert 'set gyro unit = "deg/s" in the map' in text
 
 
 def test_deg_per_s_gyro_without_attitude() -> None:
@@ -152,3 +154,89 @@ def test_real_ardrone_bag_passes(real_logs: Path) -> None:
     assert res["warnings"] == []
     assert res["still_seconds"] > 20.0  # it lies still for long stretches, upright and inverted
     assert res["gyro_to_attitude_rate"] == pytest.approx(1.0, abs=0.1)
+
+
+# ---- real logs: no false alarm, and the mistakes made from them are still caught --------------
+
+
+def _real(real_logs: Path, name: str) -> FlightLog:
+    if name.startswith("ansfl"):
+        csv = real_logs / name / "IMU_1.csv"
+        mapping = Path(__file__).resolve().parents[2] / "sample_logs" / "maps" / "ansfl.toml"
+        return open_log(csv, ImportOptions(progress=False, mapping=mapping))
+    return open_log(real_logs / name, ImportOptions(progress=False))
+
+
+REAL = [
+    "ardrone_imu.bag",
+    "test.ulg",
+    "sample.ulg",
+    "ansfl_vertical_path_1",
+    "ansfl_vertical_path_7",
+]
+
+
+@pytest.mark.parametrize("name", REAL)
+def test_real_logs_give_no_unit_warning(real_logs: Path, name: str) -> None:
+    log = _real(real_logs, name)
+    check = log.metadata.extra["gravity_self_test"]
+    assert check["warnings"] == [], check["warnings"]
+    assert check["gyro_unit"]["verdict"] in ("rad/s", "unknown")
+    if "attitude" in log:  # every one of them has its own sensor's attitude
+        assert check["gyro_unit"]["votes"]["attitude"] == "rad/s"
+
+
+def _scaled(
+    log: FlightLog, gyro: float = 1.0, acc: float = 1.0, attitude: bool = True
+) -> FlightLog:
+    imu = log["imu"].copy()
+    imu[["gyro_x", "gyro_y", "gyro_z"]] *= gyro
+    imu[["acc_x", "acc_y", "acc_z"]] *= acc
+    streams = {"imu": imu}
+    if attitude and "attitude" in log:
+        streams["attitude"] = log["attitude"]
+    return FlightLog(streams=streams, metadata=log.metadata)
+
+
+@pytest.mark.parametrize("name", ["ardrone_imu.bag", "test.ulg", "sample.ulg"])
+def test_a_deg_per_s_gyro_made_from_a_real_log_is_caught(real_logs: Path, name: str) -> None:
+    log = _real(real_logs, name)
+    res = gravity_self_test(_scaled(log, gyro=np.degrees(1.0)))
+    assert res.gyro_unit["verdict"] == "deg/s"
+    assert res.gyro_unit["votes"]["attitude"] == "deg/s"
+    assert res.gyro_unit["confidence"] in ("medium", "high")
+    assert any("the gyro looks like deg/s (confidence" in w for w in res.warnings)
+    # without an attitude the still segments (or, at least, the range) still say so
+    bare = gravity_self_test(_scaled(log, gyro=np.degrees(1.0), attitude=False))
+    assert bare.gyro_unit["verdict"] == "deg/s"
+    assert any('set gyro unit = "deg/s"' in w for w in bare.warnings)
+
+
+def test_the_ardrone_still_segments_alone_tell_the_gyro_unit(real_logs: Path) -> None:
+    log = _real(real_logs, "ardrone_imu.bag")
+    good = gravity_self_test(_scaled(log, attitude=False)).gyro_unit
+    bad = gravity_self_test(_scaled(log, gyro=np.degrees(1.0), attitude=False)).gyro_unit
+    assert good["votes"] == {"still segments": "rad/s"} and good["verdict"] == "rad/s"
+    assert bad["votes"] == {"still segments": "deg/s"} and bad["confidence"] == "medium"
+
+
+@pytest.mark.parametrize("name", ["ardrone_imu.bag", "test.ulg", "sample.ulg"])
+def test_a_g_unit_accelerometer_made_from_a_real_log_is_caught(real_logs: Path, name: str) -> None:
+    res = gravity_self_test(_scaled(_real(real_logs, name), acc=1.0 / 9.80665))
+    text = "\n".join(res.warnings)
+    assert "the accelerometer looks like it is in g (confidence high" in text
+    assert "gyro" not in text
+
+
+def test_a_vibrating_rad_per_s_gyro_is_not_called_deg_per_s(real_logs: Path) -> None:
+    """imu_tools' sparkfun_razor.bag: a rad/s gyro whose vibration peaks reach 41."""
+    log = _real(real_logs, "ardrone_imu.bag")
+    shaken = _scaled(log, attitude=False)
+    imu = shaken["imu"]
+    t = imu["t"].to_numpy()
+    buzz = (t > 60.0) & (t < 60.3)
+    rng = np.random.default_rng(4)
+    imu.loc[buzz, ["gyro_x", "gyro_y"]] += rng.normal(0, 18.0, (int(buzz.sum()), 2))
+    assert np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]], axis=1).max() > 40
+    res = gravity_self_test(shaken)
+    assert not any("gyro" in w for w in res.warnings), res.warnings
