@@ -391,10 +391,11 @@ def test_the_imu_mounting_on_tf_static_is_applied(
         for i in range(len(t))
     ]
     # a chain: base_link -> mount_plate (rotation) -> imu_link (identity, 2 cm up)
+    t_0 = int(t[0])
     tf = [
-        (int(t[0]), _tf_static(ts, int(t[0]), "base_link", "mount_plate", (mw, mx, my, mz), (0.1, 0, 0))),
-        (int(t[0]), _tf_static(ts, int(t[0]), "mount_plate", "imu_link", (1, 0, 0, 0), (0, 0, 0.02))),
-    ]  # fmt: skip
+        (t_0, _tf_static(ts, t_0, "base_link", "mount_plate", (mw, mx, my, mz), (0.1, 0, 0))),
+        (t_0, _tf_static(ts, t_0, "mount_plate", "imu_link", (1, 0, 0, 0), (0, 0, 0.02))),
+    ]
     topics = {"/imu": ("sensor_msgs/msg/Imu", msgs), "/tf_static": ("tf2_msgs/msg/TFMessage", tf)}
     if fmt == "bag":
         path = write_bag1(tmp_path / "mounted.bag", topics)
