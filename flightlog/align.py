@@ -133,6 +133,24 @@ def align(
     return Alignment(frame=frame, gaps=gaps, staleness=limits)
 
 
+def _attitude_from_start(log: FlightLog) -> FlightLog:
+    """``log`` with its attitude stream extended back over the IMU samples before it starts."""
+    from flightlog.attitude import estimate_attitude_before
+
+    imu, att = log["imu"], log["attitude"].sort_values("t")
+    pre = estimate_attitude_before(imu, att.iloc[0])
+    if pre.empty:
+        return log
+    log.warn(
+        f"attitude: the first {float(att['t'].iloc[0] - pre['t'].iloc[0]):.3f} s "
+        f"({len(pre)} IMU ticks before the first logged attitude sample) come from the "
+        "complementary filter, run backward from that sample"
+    )
+    cols = ["t", "q_w", "q_x", "q_y", "q_z"]
+    filled = pd.concat([pre[cols], att[cols]], ignore_index=True)
+    return FlightLog(streams={**log.streams, "attitude": filled}, metadata=log.metadata)
+
+
 def controller_inputs(
     log: FlightLog,
     rate: float | None = None,
@@ -143,7 +161,9 @@ def controller_inputs(
     The controller ticks on the IMU samples, or at ``rate`` [Hz] from the first
     IMU sample when given (then the IMU is aligned causally too).  Attitude comes
     from the ``attitude`` stream, or from the complementary filter
-    (:func:`flightlog.attitude.estimate_attitude`) when the log has none.
+    (:func:`flightlog.attitude.estimate_attitude`) when the log has none; IMU ticks
+    before the logged attitude starts get the filter run backward from its first
+    sample (:func:`flightlog.attitude.estimate_attitude_before`), not dropped.
     """
     if "imu" not in log:
         raise MissingStreamError(log.metadata.source, "imu", "the log has no IMU stream")
@@ -162,7 +182,7 @@ def controller_inputs(
             raise MissingStreamError(log.metadata.source, "rate", f"rate must be > 0, got {rate}")
         clock = np.arange(t_imu[0], t_imu[-1] + 0.5 / rate, 1.0 / rate)
     roles = tuple(r for r in ("imu", "attitude", "altitude", "pilot") if r in log)
-    al = align(log, clock, roles=roles)
+    al = align(_attitude_from_start(log), clock, roles=roles)
     fr = al.frame
     # drop leading ticks before the first attitude sample (nothing to act on yet)
     have_q = fr["q_w"].notna().to_numpy()

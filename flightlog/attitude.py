@@ -183,3 +183,40 @@ def estimate_attitude(
     start = q0 if q0 is not None else initial_attitude(t, acc, trust, k.init_time)
     q = _run(t, acc, gyro, trust, np.asarray(start, dtype=np.float64), k.tau, k.tau_bias)
     return pd.DataFrame({"t": t, "q_w": q[:, 0], "q_x": q[:, 1], "q_y": q[:, 2], "q_z": q[:, 3]})
+
+
+def estimate_attitude_before(
+    imu: pd.DataFrame,
+    first: pd.Series,
+    gains: FilterGains | None = None,
+) -> pd.DataFrame:
+    """Attitude at the IMU samples before a logged attitude starts, joining it without a jump.
+
+    The filter runs *backward in time* from the first logged sample ``first``
+    (``t, q_w, q_x, q_y, q_z``): time reversed and the gyro negated, since
+    ``q(t) = q(t + dt) (x) exp(-Omega dt / 2)``; the accelerometer's tilt correction is
+    the same either way.  So the estimate equals the logged attitude where it starts,
+    and its yaw is the logged yaw carried back by the gyro.
+
+    Returns
+    -------
+    DataFrame ``(t, q_w, q_x, q_y, q_z)`` of the IMU samples strictly before ``first.t``,
+    in time order (empty when there are none).
+    """
+    t_first = float(first["t"])
+    before = imu[imu["t"] < t_first]
+    if before.empty:
+        return pd.DataFrame({c: np.empty(0) for c in ("t", "q_w", "q_x", "q_y", "q_z")})
+    rev = before.iloc[::-1].reset_index(drop=True)
+    head = pd.DataFrame({c: [rev[c].iloc[0]] for c in rev.columns})  # the join, at t_first
+    head["t"] = t_first
+    rev = pd.concat([head, rev], ignore_index=True)
+    back = rev.copy()
+    back["t"] = t_first - rev["t"]
+    for c in ("gyro_x", "gyro_y", "gyro_z"):
+        back[c] = -rev[c]
+    q0 = tuple(float(first[c]) for c in ("q_w", "q_x", "q_y", "q_z"))
+    est = estimate_attitude(back, gains, q0=(q0[0], q0[1], q0[2], q0[3]))
+    out = est.iloc[1:].iloc[::-1].reset_index(drop=True)
+    out["t"] = before["t"].to_numpy()
+    return out

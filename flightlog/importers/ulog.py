@@ -27,11 +27,20 @@ Streams and the PX4 topics they come from (instance 0 unless overridden):
 
 ``--topic ROLE=TOPIC[:INSTANCE][.FIELD]`` picks another topic (with the same
 fields) for a role.  Timestamps are microseconds since boot: ``timestamp``
-with ``--time-source log``, ``timestamp_sample`` (where a topic has it) with
-``--time-source header``.  The absolute start comes from GPS UTC time
-(``sensor_gps``/``vehicle_gps_position``, fix >= 2) when the log has it.
-Logging dropouts and a file cut inside a record are warnings; anything pyulog
-cannot parse is a :class:`~flightlog.errors.LogFormatError`.
+with ``--time-source log`` (and ``auto``), ``timestamp_sample`` (where a topic
+has it) with ``--time-source header``; they are subtracted as integers (a
+SITL log's boot clock is the Unix epoch, where float seconds lose 0.2 us).
+A sample stamped 0 (a topic copied before it was ever published, seen in a
+public PX4 log) or more than an hour before the file's own start is not a
+time: it is dropped, with a warning, instead of stretching the log to 1.7e9 s.
+The absolute start comes from GPS UTC time (``sensor_gps``/
+``vehicle_gps_position``, fix >= 2) when the log has it.
+
+The logged text messages (``ulog_messages``, with their log level as the code)
+become :attr:`~flightlog.types.FlightLog.events`; every topic of the file is
+listed in ``metadata.extra["topics"]`` with pyulog's count.  Logging dropouts
+and a file cut inside a record are warnings; anything pyulog cannot parse is a
+:class:`~flightlog.errors.LogFormatError`.
 """
 
 from __future__ import annotations
@@ -47,9 +56,15 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from controller.jit import jit
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions
+from flightlog.importers._ulog_file import (
+    dataset,
+    events,
+    topic_table,
+    truncated_bytes,
+    utc_offset_us,
+)
 from flightlog.importers.frames import (
     euler_to_quat,
     frd_to_flu,
@@ -66,36 +81,11 @@ DEFAULT_TOPICS = {
     "altitude": "vehicle_local_position.z",
     "pilot": "manual_control_setpoint",
 }
-GPS_TOPICS = ("sensor_gps", "vehicle_gps_position")
 DEFAULT_TILT_MAX_DEG = 35.0
-_RECORD_TYPES = np.zeros(256, dtype=np.bool_)
-_RECORD_TYPES[[ord(c) for c in "BFIMPQARDLCSO"]] = True
+NOT_A_TIME_US = 3600 * 10**6
+"""A sample stamped this long before the file's start [us] (or 0) is an outlier."""
 
 Data = dict[str, npt.NDArray[Any]]
-
-
-@jit
-def _walk_records(buf: npt.NDArray[np.uint8], valid: npt.NDArray[np.bool_]) -> int:
-    """Bytes left over after the last whole record; -1 when the chain of records breaks."""
-    n: int = buf.shape[0]
-    pos = 16  # magic (7), version (1), timestamp (8)
-    while pos + 3 <= n:
-        size = int(buf[pos]) | (int(buf[pos + 1]) << 8)
-        if not valid[buf[pos + 2]] or size == 0:
-            return -1  # corruption or an unknown record: pyulog resyncs, we cannot tell
-        if pos + 3 + size > n:
-            return n - pos
-        pos += 3 + size
-    return n - pos
-
-
-def truncated_bytes(path: Path) -> int:
-    """Size of a partial record at the end of ``path`` (0: ends cleanly, -1: unknown)."""
-    buf = np.memmap(path, dtype=np.uint8, mode="r")
-    try:
-        return int(_walk_records(np.asarray(buf), _RECORD_TYPES))
-    finally:
-        del buf
 
 
 def _parse(path: Path, names: list[str] | None) -> tuple[Any, list[str]]:
@@ -120,25 +110,39 @@ def _split_topic(spec: str) -> tuple[str, int, str]:
     return name, int(inst) if inst.isdigit() else 0, fld
 
 
-def _dataset(ulog: Any, topic: str, instance: int) -> Data | None:
-    for d in ulog.data_list:
-        if d.name == topic and d.multi_id == instance:
-            data: Data = d.data
-            return data
-    return None
-
-
-def _times(path: Path, data: Data, time_source: str) -> npt.NDArray[np.float64]:
-    key = (
+def _time_key(data: Data, time_source: str) -> str:
+    return (
         "timestamp_sample"
         if time_source == "header" and "timestamp_sample" in data
         else "timestamp"
     )
-    t = data[key].astype(np.float64) * 1e-6
-    if np.any(np.diff(t) < 0):
-        i = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
+
+
+def _times(path: Path, data: Data, time_source: str, t0_us: int) -> npt.NDArray[np.float64]:
+    """Seconds from ``t0_us`` (boot clock), subtracted in integer microseconds."""
+    key = _time_key(data, time_source)
+    us = data[key].astype(np.int64)
+    if np.any(np.diff(us) < 0):
+        i = int(np.flatnonzero(np.diff(us) < 0)[0]) + 1
         raise LogFormatError(path, f"{key} decreases at sample {i}")
+    t: npt.NDArray[np.float64] = (us - t0_us).astype(np.float64) * 1e-6
     return t
+
+
+def _drop_outliers(data: Data, topic: str, start_us: int, log: FlightLog) -> Data:
+    """``data`` without samples whose timestamp is 0 or an hour before the file's start."""
+    ts = data["timestamp"].astype(np.int64)
+    bad = (ts == 0) | (ts < start_us - NOT_A_TIME_US)
+    if not bad.any():
+        return data
+    zero = int(np.count_nonzero(ts[bad] == 0))
+    what = (
+        f"{zero} stamped 0"
+        if zero == int(bad.sum())
+        else f"{int(bad.sum())} stamped 0 or long before the start"
+    )
+    log.warn(f"{topic}: {what} (not a time: the topic was not yet published) ignored")
+    return {k: v[~bad] for k, v in data.items()}
 
 
 def _vector(path: Path, data: Data, field: str, topic: str, n: int = 3) -> npt.NDArray[np.float64]:
@@ -149,7 +153,7 @@ def _vector(path: Path, data: Data, field: str, topic: str, n: int = 3) -> npt.N
     return np.column_stack([data[k].astype(np.float64) for k in keys])
 
 
-def _imu(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.DataFrame:
+def _imu(path: Path, data: Data, topic: str, log: FlightLog, ts: str, t0: int) -> pd.DataFrame:
     gyro = frd_to_flu(_vector(path, data, "gyro_rad", topic))
     acc = frd_to_flu(_vector(path, data, "accelerometer_m_s2", topic))
     clip = data.get("accelerometer_clipping")
@@ -159,7 +163,7 @@ def _imu(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.Data
         f"imu: {topic} gyro_rad, accelerometer_m_s2 body FRD -> FLU (y, z negated)"
     )
     return make_stream(
-        _times(path, data, ts),
+        _times(path, data, ts, t0),
         acc_x=acc[:, 0],
         acc_y=acc[:, 1],
         acc_z=acc[:, 2],
@@ -169,7 +173,7 @@ def _imu(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.Data
     )
 
 
-def _attitude(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd.DataFrame:
+def _attitude(path: Path, data: Data, topic: str, log: FlightLog, ts: str, t0: int) -> pd.DataFrame:
     q, off = normalize_quats(_vector(path, data, "q", topic, 4))
     if off:
         log.warn(f"{topic}: {off} quaternion(s) with |q| off 1 by more than 1e-3 (normalised)")
@@ -177,11 +181,12 @@ def _attitude(path: Path, data: Data, topic: str, log: FlightLog, ts: str) -> pd
     log.metadata.conversions.append(
         f"attitude: {topic} q (wxyz, NED <- FRD) -> ENU <- FLU as Q_ENU_NED (x) q (x) Q_FRD_FLU"
     )
-    return make_stream(_times(path, data, ts), q_w=q[:, 0], q_x=q[:, 1], q_y=q[:, 2], q_z=q[:, 3])
+    t = _times(path, data, ts, t0)
+    return make_stream(t, q_w=q[:, 0], q_x=q[:, 1], q_y=q[:, 2], q_z=q[:, 3])
 
 
 def _altitude(
-    path: Path, data: Data, topic: str, fld: str, log: FlightLog, ts: str
+    path: Path, data: Data, topic: str, fld: str, log: FlightLog, ts: str, t0: int
 ) -> pd.DataFrame:
     fld = fld or "z"
     if fld not in ("z", "dist_bottom") or fld not in data:
@@ -194,7 +199,7 @@ def _altitude(
         log.warn(
             f"altitude: {np.count_nonzero(~ok)} {topic} sample(s) with {valid_key} = 0 dropped"
         )
-    t = _times(path, data, ts)[ok]
+    t = _times(path, data, ts, t0)[ok]
     raw = data[fld].astype(np.float64)[ok]
     cols = {"z": -raw if fld == "z" else raw}  # z is a NED coordinate, dist_bottom a height
     if fld == "dist_bottom" and "dist_bottom_rate" in data:
@@ -226,13 +231,14 @@ def _pilot(
     log: FlightLog,
     ts: str,
     attitude: Data | None,
+    t0: int,
 ) -> pd.DataFrame:
     new = "roll" in data
     keys = ("roll", "pitch", "yaw", "throttle") if new else ("y", "x", "r", "z")
     if any(k not in data for k in keys):
         raise MissingStreamError(path, "pilot", f"{topic} has no stick fields {', '.join(keys)}")
     roll_s, pitch_s, yaw_s, thr = (data[k].astype(np.float64) for k in keys)
-    t = _times(path, data, ts)
+    t = _times(path, data, ts, t0)
     tilt_deg, source = _tilt_max(ulog)
     tilt = math.radians(tilt_deg)
     yaw = np.zeros_like(t)
@@ -240,7 +246,7 @@ def _pilot(
         qa = _vector(path, attitude, "q", "vehicle_attitude", 4)
         w, x, y, z = qa.T
         yaw_a = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # NED yaw
-        idx = np.searchsorted(_times(path, attitude, ts), t, side="right") - 1
+        idx = np.searchsorted(_times(path, attitude, ts, t0), t, side="right") - 1
         yaw = np.where(idx >= 0, yaw_a[np.clip(idx, 0, None)], yaw_a[0])
     q_ned = euler_to_quat(np.column_stack([yaw, -pitch_s * tilt, roll_s * tilt]), "ZYX")
     q = ned_frd_to_enu_flu(q_ned)
@@ -259,23 +265,6 @@ def _pilot(
         stick_yaw=yaw_s,
         throttle=thr,
     )
-
-
-def _utc_offset_us(ulog: Any) -> float | None:
-    """Median UTC minus boot time [us] from GPS fixes, None without a fix."""
-    for name in GPS_TOPICS:
-        d = _dataset(ulog, name, 0)
-        if d is None or "time_utc_usec" not in d:
-            continue
-        ok = d["time_utc_usec"] > 0
-        if "fix_type" in d:
-            ok &= d["fix_type"] >= 2
-        if ok.any():
-            boot = d["timestamp"].astype(np.float64)
-            if "timestamp_time_relative" in d:
-                boot = boot + d["timestamp_time_relative"].astype(np.float64)
-            return float(np.median(d["time_utc_usec"][ok].astype(np.float64) - boot[ok]))
-    return None
 
 
 def _choose_topics(path: Path, topics: dict[str, str]) -> dict[str, str]:
@@ -302,31 +291,33 @@ class UlogImporter:
     def read(self, path: Path, options: ImportOptions) -> FlightLog:
         """Read ``path`` into canonical streams."""
         chosen = _choose_topics(path, dict(options.topics))
-        names = sorted({_split_topic(s)[0] for s in chosen.values()} | set(GPS_TOPICS))
         with progress(f"reading {path.name}", total=1, enabled=options.progress) as bar:
-            ulog, printed = _parse(path, names)
+            ulog, printed = _parse(path, None)  # every topic: info lists the whole file
             bar.advance()
-        ts = options.time_source
+        ts = "header" if options.time_source == "header" else "log"
         log = FlightLog(metadata=LogMetadata(source=str(path), format="ulog", time_source=ts))
         for line in printed:
             log.warn(f"pyulog: {line}")
         found: dict[str, Data] = {}
         for role, spec in chosen.items():
             topic, inst, _ = _split_topic(spec)
-            d = _dataset(ulog, topic, inst)
+            d = dataset(ulog, topic, inst)
             if d is None and role in options.topics:
-                everything, _ = _parse(path, None)
-                have = sorted({f"{x.name}:{x.multi_id}" for x in everything.data_list})
+                have = sorted({f"{x.name}:{x.multi_id}" for x in ulog.data_list})
                 raise MissingStreamError(
                     path, role, f"topic {spec!r} is not in the log (it has {', '.join(have)})"
                 )
             if d is not None:
+                d = _drop_outliers(d, f"{topic}:{inst}", int(ulog.start_timestamp), log)
+            if d is not None and len(d["timestamp"]):
                 found[role] = d
                 log.metadata.topic_map[role] = f"{topic}:{inst}" + (
                     f".{_split_topic(spec)[2]}" if role == "altitude" else ""
                 )
-        self._build(path, ulog, found, chosen, log, ts)
-        self._report(path, ulog, log)
+        firsts = [int(d[_time_key(d, ts)][0]) for d in found.values()]
+        t0 = min(firsts) if firsts else int(ulog.start_timestamp)
+        self._build(path, ulog, found, chosen, log, ts, t0)
+        self._report(path, ulog, log, t0)
         return log
 
     def _build(
@@ -337,45 +328,48 @@ class UlogImporter:
         chosen: dict[str, str],
         log: FlightLog,
         ts: str,
+        t0: int,
     ) -> None:
         if "imu" in found:
-            log.streams["imu"] = _imu(path, found["imu"], chosen["imu"], log, ts)
+            log.streams["imu"] = _imu(path, found["imu"], chosen["imu"], log, ts, t0)
         else:
             log.warn(f"no {chosen['imu']} topic: the log has no IMU stream")
         if "attitude" in found:
             log.streams["attitude"] = _attitude(
-                path, found["attitude"], chosen["attitude"], log, ts
+                path, found["attitude"], chosen["attitude"], log, ts, t0
             )
+            log.metadata.extra["attitude_source"] = {
+                "topic": log.metadata.topic_map["attitude"],
+                "type": "PX4 estimator attitude",
+                "imu_orientation": False,
+                "same_sensor_as_imu": True,  # the estimator runs on the logged IMU
+            }
         if "altitude" in found:
             topic, _, fld = _split_topic(chosen["altitude"])
-            alt = _altitude(path, found["altitude"], topic, fld, log, ts)
+            alt = _altitude(path, found["altitude"], topic, fld, log, ts, t0)
             if len(alt):
                 log.streams["altitude"] = alt
         if "pilot" in found:
             log.streams["pilot"] = _pilot(
-                path, found["pilot"], chosen["pilot"], ulog, log, ts, found.get("attitude")
+                path, found["pilot"], chosen["pilot"], ulog, log, ts, found.get("attitude"), t0
             )
         log.metadata.conversions.append(
-            "time: PX4 microseconds since boot -> s from the first sample"
+            "time: PX4 microseconds since boot -> s from the first sample (integer subtraction)"
         )
-        starts = [float(df["t"].iloc[0]) for df in log.streams.values() if len(df)]
-        t0 = min(starts) if starts else 0.0
-        log.rebase_time()
-        offset = _utc_offset_us(ulog)
-        log.metadata.start_ns = 0 if offset is None else round(t0 * 1e9 + offset * 1e3)
-        log.metadata.extra["boot_time_at_t0_s"] = t0
+        log.rebase_time()  # a no-op unless a stream was dropped after t0 was taken
+        offset = utc_offset_us(ulog)
+        log.metadata.start_ns = 0 if offset is None else t0 * 1000 + round(offset * 1e3)
+        log.metadata.extra["boot_time_at_t0_s"] = t0 * 1e-6
+        log.metadata.extra["boot_time_at_t0_us"] = t0
         log.metadata.extra["start_time_source"] = "GPS UTC" if offset is not None else "unknown"
 
-    def _report(self, path: Path, ulog: Any, log: FlightLog) -> None:
+    def _report(self, path: Path, ulog: Any, log: FlightLog, t0: int) -> None:
         info = ulog.msg_info_dict
         log.metadata.extra.update(
             {k: str(info[k]) for k in ("ver_hw", "ver_sw", "sys_name") if k in info}
         )
-        t0 = float(log.metadata.extra["boot_time_at_t0_s"])
-        log.metadata.extra["messages"] = [
-            f"{m.timestamp * 1e-6 - t0:.3f} s {m.log_level_str()}: {m.message}"
-            for m in ulog.logged_messages[:200]
-        ]
+        log.events = events(ulog, t0)
+        log.metadata.extra["topics"] = topic_table(ulog, log, t0)
         drops = [float(d.duration) for d in ulog.dropouts]
         if drops:
             log.warn(

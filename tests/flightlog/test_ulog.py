@@ -122,7 +122,17 @@ def test_test_ulg_details(real_logs: Path) -> None:
     assert np.allclose(
         np.linalg.norm(pilot[["q_usr_w", "q_usr_x", "q_usr_y", "q_usr_z"]], axis=1), 1
     )
-    assert any("Takeoff detected" in m for m in md.extra["messages"])
+    # the logged messages are the log's events, on its clock (SOURCES.md: takeoff at 4.97 s
+    # and 8.22 s boot time); pyulog's own count
+    from pyulog import ULog
+
+    assert len(log.events) == len(ULog(str(real_logs / "test.ulg")).logged_messages) == 14
+    boot = md.extra["boot_time_at_t0_s"]
+    takeoff = [e.t + boot for e in log.events if e.text == "[commander] Takeoff detected"]
+    assert takeoff == pytest.approx([4.97, 8.22], abs=0.01)
+    assert {e.kind for e in log.events} == {"message"}
+    battery = next(e for e in log.events if "Dangerous battery" in e.text)
+    assert battery.code == 3  # error (syslog severity; PX4 writes the digit '3')
 
 
 def test_sample_ulg_dropouts_and_dist_bottom(real_logs: Path) -> None:
