@@ -8,7 +8,7 @@ Imports nothing from ``flightlog`` or ``cli``.  Public API::
 
 from controller.core import ControllerInputs, DeploymentController, StepOutput, run
 from controller.errors import FlightlogError, FlightlogWarning, InputError, ParameterError
-from controller.layout import TRACE_COLUMNS
+from controller.layout import COLUMN_UNITS, TRACE_COLUMNS
 from controller.params import (
     VARIANTS,
     ActuatorScaling,
@@ -22,6 +22,7 @@ from controller.params import (
 from controller.trace import Events, Trace
 
 __all__ = [
+    "COLUMN_UNITS",
     "TRACE_COLUMNS",
     "VARIANTS",
     "ActuatorScaling",

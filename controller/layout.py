@@ -109,6 +109,35 @@ TRACE_COLUMNS: tuple[str, ...] = (
     "gyro_y",
     "gyro_z",
 )
+
+COLUMN_UNITS: dict[str, str] = {
+    "t": "s",
+    "acc_norm": "m/s^2",
+    **{f"gamma_{k}": "1" for k in ("a", "mu", "theta", "Omega", "R")},
+    **{f"{q}_{c}": "1" for q in ("q", "q_r", "q_j", "q_d", "q_usr") for c in "wxyz"},
+    **{f"err_{c}": "rad" for c in "xyz"},
+    **{f"tau_{c}": "N m" for c in "xyz"},
+    "F": "N",
+    **{f"f_{i}": "N" for i in range(1, 5)},
+    **{f"omega_{i}": "rad/s" for i in range(1, 5)},
+    "z": "m",
+    "z_d": "m",
+    "z_usr": "m",
+    "cos_xy": "1",
+    "z_dot": "m/s",
+    **{f"acc_{c}": "m/s^2" for c in "xyz"},
+    **{f"gyro_{c}": "rad/s" for c in "xyz"},
+    "stick_roll": "1",
+    "stick_pitch": "1",
+    "stick_yaw": "1",
+    "throttle": "1",
+}
+"""SI unit of every Trace column and canonical stream column (``1``: dimensionless; the
+quaternions are unit quaternions, the switches and sticks fractions).  The one table:
+Trace files carry it, the report and ``flightlog info`` name their units from it.  The
+torques and thrusts are physical (the law's output after the actuator scaling).  Angles
+are rad here and everywhere but on plots, which show degrees."""
+
 _IDX = {name: i for i, name in enumerate(TRACE_COLUMNS)}
 C_T = _IDX["t"]
 C_ACC_NORM = _IDX["acc_norm"]

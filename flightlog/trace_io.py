@@ -4,22 +4,37 @@ CSV: a header with SPEC's column names, one row per tick, written with full
 float64 precision (``%.17g``).  Parquet: the same columns; the Trace's events
 and metadata go in the file's key-value metadata as JSON.  A CSV Trace keeps
 its metadata in a ``<name>.json`` sidecar.
+
+Every column carries its unit (:data:`controller.layout.COLUMN_UNITS`, the one
+table): in the ``units`` entry of that JSON, and in Parquet also as each
+field's own ``unit`` metadata.  Reading checks them: a column in degrees (or
+deg/s) where the table says rad (rad/s) is converted, with a warning; any other
+mismatch is an error naming the column.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from controller import TRACE_COLUMNS, Trace
-from flightlog.errors import LogFormatError
+from controller import COLUMN_UNITS, TRACE_COLUMNS, Trace
+from flightlog.errors import FlightlogWarning, LogFormatError
 from flightlog.fileio import atomic_path
 
 SUFFIXES = (".csv", ".parquet")
+CONVERTIBLE = {("deg", "rad"): math.pi / 180.0, ("deg/s", "rad/s"): math.pi / 180.0}
+"""(unit in a file, unit of the table) -> factor applied on reading."""
+
+
+def trace_units(columns: list[str]) -> dict[str, str]:
+    """The unit of each column (``""`` for a column the table does not know)."""
+    return {c: COLUMN_UNITS.get(c, "") for c in columns}
 
 
 def _sidecar(path: Path) -> Path:
@@ -30,13 +45,16 @@ def write_trace(trace: Trace, path: str | Path) -> Path:
     """Write ``trace`` to ``path`` (``.csv`` or ``.parquet``), atomically."""
     p = Path(path)
     df = trace.to_frame()
-    meta = {"events": trace.events.to_dict(), "metadata": trace.metadata}
+    units = trace_units(list(df.columns))
+    meta = {"events": trace.events.to_dict(), "metadata": trace.metadata, "units": units}
     suffix = p.suffix.lower()
     if suffix == ".parquet":
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         table = pa.Table.from_pandas(df, preserve_index=False)
+        fields = [f.with_metadata({b"unit": units[f.name].encode()}) for f in table.schema]
+        table = table.cast(pa.schema(fields, metadata=table.schema.metadata))
         table = table.replace_schema_metadata(
             {**(table.schema.metadata or {}), b"flightlog": json.dumps(meta, default=str).encode()}
         )
@@ -60,6 +78,7 @@ def read_trace(path: str | Path) -> Trace:
     if not p.is_file():
         raise LogFormatError(p, "no such Trace file")
     meta: dict[str, Any] = {}
+    table: Any = None
     try:
         if p.suffix.lower() == ".parquet":
             import pyarrow.parquet as pq
@@ -74,6 +93,7 @@ def read_trace(path: str | Path) -> Trace:
                 meta = json.loads(_sidecar(p).read_text())
     except Exception as err:  # third-party parsers raise many types
         raise LogFormatError(p, f"not a readable Trace: {err}") from err
+    df = _check_units(p, df, _declared_units(meta, table))
     missing = [c for c in TRACE_COLUMNS if c not in df.columns]
     if missing:
         shown = ", ".join(missing[:5]) + (
@@ -87,3 +107,33 @@ def read_trace(path: str | Path) -> Trace:
     if len(data) == 0:
         raise LogFormatError(p, "not a Trace: no rows")
     return Trace.from_array(np.ascontiguousarray(data), meta.get("metadata", {}))
+
+
+def _declared_units(meta: dict[str, Any], table: Any) -> dict[str, str]:
+    """Units a file declares: the JSON's ``units``, then Parquet fields' own ``unit``."""
+    out = {str(k): str(v) for k, v in (meta.get("units") or {}).items()}
+    if table is not None:
+        for f in table.schema:
+            unit = (f.metadata or {}).get(b"unit")
+            if unit is not None:
+                out[f.name] = unit.decode()
+    return out
+
+
+def _check_units(path: Path, df: pd.DataFrame, declared: dict[str, str]) -> pd.DataFrame:
+    """Columns in the table's units: known conversions applied (warned), others refused."""
+    converted = []
+    for col, unit in declared.items():
+        want = COLUMN_UNITS.get(col)
+        if want is None or col not in df.columns or unit in ("", want):
+            continue
+        factor = CONVERTIBLE.get((unit, want))
+        if factor is None:
+            raise LogFormatError(
+                path, f"column {col!r} is in {unit!r}, but a Trace has it in {want!r}"
+            )
+        df[col] = pd.to_numeric(df[col], errors="coerce") * factor
+        converted.append(f"{col} {unit} -> {want}")
+    if converted:
+        warnings.warn(f"{path}: converted {', '.join(converted)}", FlightlogWarning, stacklevel=3)
+    return df

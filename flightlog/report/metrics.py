@@ -3,7 +3,9 @@
 :func:`run_metrics` returns an ordered list of :class:`Metric` (name, value,
 unit, meaning) that the HTML shows as a table (side by side for a comparison)
 and that ``metrics.json`` holds for scripts.  A value is None when the run has
-no such event (e.g. no recovery) or signal (e.g. no altitude).
+no such event (e.g. no recovery) or signal (e.g. no altitude).  Values are in the
+units of :data:`controller.layout.COLUMN_UNITS`, like the Trace and the console
+(angles in rad); the table shows angles in degrees beside them.
 """
 
 from __future__ import annotations
@@ -14,11 +16,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from controller import Trace
+from controller import COLUMN_UNITS, Trace
 from flightlog.report.fig_actuation import limits
 
 FloatArray = npt.NDArray[np.float64]
 
+U = COLUMN_UNITS
 SATURATION_TOL = 1e-6
 """A rotor within this fraction of 0 or ``f_max`` counts as saturated."""
 
@@ -32,6 +35,8 @@ class Metric:
     value: float | int | None
     unit: str = ""
     digits: int = 3
+    degrees: bool = False
+    """An angle (rad) or angular rate (rad/s): the table also shows it in degrees."""
 
     def text(self) -> str:
         """The value formatted for the table ('—' when undefined)."""
@@ -39,7 +44,10 @@ class Metric:
             return "—"
         if isinstance(self.value, int):
             return str(self.value)
-        return f"{self.value:.{self.digits}f}"
+        text = f"{self.value:.{self.digits}f}"
+        if self.degrees:
+            text += f" ({np.degrees(self.value):.1f}{'°/s' if self.unit == 'rad/s' else '°'})"
+        return text
 
 
 def _max(x: FloatArray) -> float | None:
@@ -87,7 +95,7 @@ def _rms_error_after(tr: Trace, t: float | None) -> float | None:
     sel = tr.time >= t
     if not sel.any():
         return None
-    e = np.degrees(_norm(tr, "err"))[sel]
+    e = _norm(tr, "err")[sel]
     return float(np.sqrt(np.nanmean(e**2)))
 
 
@@ -143,31 +151,33 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "s",
         ),
         Metric("gamma_R_end", "γ_R at the end", float(tr["gamma_R"][-1]), ""),
-        Metric("max_acc", "max ‖a‖", _max(tr["acc_norm"]), "m/s²", 2),
-        Metric("max_rate", "max body rate ‖Ω‖", _max(np.degrees(_norm(tr, "gyro"))), "°/s", 1),
+        Metric("max_acc", "max ‖a‖", _max(tr["acc_norm"]), U["acc_norm"], 2),
+        Metric("max_rate", "max body rate ‖Ω‖", _max(_norm(tr, "gyro")), U["gyro_x"], 2, True),
         Metric(
             "max_error",
             "max attitude error ‖2 ln(q_d* q)‖",
-            _max(np.degrees(_norm(tr, "err"))),
-            "°",
-            1,
+            _max(_norm(tr, "err")),
+            U["err_x"],
+            3,
+            True,
         ),
         Metric(
             "rms_error_recovered",
             "RMS attitude error after recovery",
             _rms_error_after(tr, t_rec),
-            "°",
-            2,
+            U["err_x"],
+            4,
+            True,
         ),
         *[
-            Metric(f"max_tau_{c}", f"max |τ_{c}|", _max(np.abs(tr[f"tau_{c}"])), "N m", 4)
+            Metric(f"max_tau_{c}", f"max |τ_{c}|", _max(np.abs(tr[f"tau_{c}"])), U["tau_x"], 4)
             for c in "xyz"
         ],
         Metric(
             "max_omega",
             "max motor speed",
             _max(np.stack([tr[f"omega_{i}"] for i in range(1, 5)])),
-            "rad/s",
+            U["omega_1"],
             1,
         ),
         Metric(
@@ -177,8 +187,8 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "fraction",
         ),
         Metric("thrust_saturation", "thrust at F_max (motors on)", thrust_sat, "fraction"),
-        Metric("z_min", "min altitude", _min(z), "m", 2),
-        Metric("z_max", "max altitude", _max(z), "m", 2),
+        Metric("z_min", "min altitude", _min(z), U["z"], 2),
+        Metric("z_max", "max altitude", _max(z), U["z"], 2),
     ]
 
 
