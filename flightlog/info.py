@@ -1,9 +1,14 @@
 """What is in a log: the facts behind ``flightlog info``.
 
 :func:`describe` turns a :class:`~flightlog.types.FlightLog` into a JSON-ready
-dict (streams with their source, sample counts, rates, time steps and gaps;
-conversions, warnings, time source and start time); :func:`format_text` and
-:func:`render_rich` print it for people, plain or as rich tables.
+dict: the streams flightlog made (source, columns with their units, sample
+counts, rates, time steps and gaps), every topic of the file like ``ros2 bag
+info`` / ``mcap info`` (type, message count as the format's own library counts
+it, rate, time span, the role it feeds, if any), the log's events (mode changes,
+logged messages), conversions, warnings, time source and start time;
+:func:`format_text` and :func:`render_rich` print it for people, plain or as
+rich tables (the text views list the first :data:`SHOWN_EVENTS` events, the JSON
+all of them).
 """
 
 from __future__ import annotations
@@ -14,11 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from controller import COLUMN_UNITS
 from flightlog.align import stream_gaps
 from flightlog.types import FlightLog
 
 SHOWN_GAPS = 10
 """Largest gaps listed in the text views (JSON lists them all)."""
+SHOWN_EVENTS = 30
+"""Events listed in the text views (JSON lists them all)."""
 
 
 def _clean(value: Any) -> Any:
@@ -42,6 +50,7 @@ def stream_info(log: FlightLog, role: str) -> dict[str, Any]:
         "role": role,
         "source": log.metadata.topic_map.get(role, ""),
         "columns": [c for c in df.columns if c != "t"],
+        "units": {c: COLUMN_UNITS.get(c, "") for c in df.columns},
         "count": len(t),
         "t_first": float(t[0]) if len(t) else None,
         "t_last": float(t[-1]) if len(t) else None,
@@ -74,6 +83,12 @@ def start_time_text(start_ns: int) -> str | None:
     return stamp.isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
+def topic_list(log: FlightLog) -> list[dict[str, Any]]:
+    """Every topic of the file (``metadata.extra["topics"]``, filled by the importer)."""
+    table = log.metadata.extra.get("topics") or {}
+    return [{"topic": name, **row} for name, row in table.items()]
+
+
 def describe(log: FlightLog) -> dict[str, Any]:
     """JSON-ready summary of ``log`` (see the module docstring)."""
     md = log.metadata
@@ -85,10 +100,12 @@ def describe(log: FlightLog) -> dict[str, Any]:
         "start_utc": start_time_text(md.start_ns),
         "duration_s": log.duration,
         "streams": [stream_info(log, r) for r in log.streams if r in log],
+        "topics": topic_list(log),
+        "events": [e.to_dict() for e in log.events],
         "topic_map": dict(md.topic_map),
         "conversions": list(md.conversions),
         "warnings": list(md.warnings),
-        "extra": dict(md.extra),
+        "extra": {k: v for k, v in md.extra.items() if k != "topics"},
     }
     cleaned: dict[str, Any] = _clean(info)
     return cleaned
@@ -106,6 +123,46 @@ def _row(s: dict[str, Any]) -> list[str]:
 
 
 HEADER = ["stream", "source", "samples", "rate Hz", "dt ms med/min/max", "span s", "gaps"]
+TOPIC_HEADER = ["topic", "type", "messages", "rate Hz", "from s", "to s", "used as"]
+
+
+def _num(x: float | None, fmt: str) -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def _topic_row(r: dict[str, Any]) -> list[str]:
+    count = "-" if r["messages"] is None else str(r["messages"])
+    if r["decoded"] is not None and r["decoded"] != r["messages"]:
+        count += f" ({r['decoded']} read)"
+    return [
+        r["topic"],
+        r["type"],
+        count,
+        _num(r["rate_hz"], ".1f"),
+        _num(r["t_first"], ".3f"),
+        _num(r["t_last"], ".3f"),
+        ", ".join(r["roles"]) or "-",
+    ]
+
+
+def _event_lines(info: dict[str, Any]) -> list[str]:
+    evs = info["events"]
+    lines = [
+        f"{e['t']:9.3f} s  {e['kind']:<7}  {e['text']}"
+        + ("" if e["code"] is None else f"  [{e['code']}]")
+        for e in evs[:SHOWN_EVENTS]
+    ]
+    if len(evs) > SHOWN_EVENTS:
+        lines.append(f"... {len(evs) - SHOWN_EVENTS} more (--json lists all)")
+    return lines
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    rows = [header, *rows]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    return [
+        "  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows
+    ]
 
 
 def _largest_gaps(info: dict[str, Any]) -> list[str]:
@@ -133,13 +190,13 @@ def format_text(info: dict[str, Any]) -> str:
     """Plain-text view of :func:`describe`'s output."""
     lines = [info["source"]]
     lines += [f"  {k:<12}{v}" for k, v in _heading(info)]
-    rows = [HEADER] + [_row(s) for s in info["streams"]]
-    widths = [max(len(r[i]) for r in rows) for i in range(len(HEADER))]
     lines.append("streams")
-    lines += [
-        "  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows
-    ]
+    lines += _table(HEADER, [_row(s) for s in info["streams"]])
+    if info["topics"]:
+        lines.append(f"topics in the file ({len(info['topics'])})")
+        lines += _table(TOPIC_HEADER, [_topic_row(r) for r in info["topics"]])
     for title, items in (
+        ("events", _event_lines(info)),
         ("largest gaps", _largest_gaps(info)),
         ("conversions", info["conversions"]),
         ("warnings", info["warnings"]),
@@ -167,7 +224,15 @@ def render_rich(info: dict[str, Any], console: Any) -> None:
     for s in info["streams"]:
         table.add_row(*_row(s))
     console.print(table)
+    if info["topics"]:
+        topics = Table(title=f"topics in the file ({len(info['topics'])})", title_justify="left")
+        for i, name in enumerate(TOPIC_HEADER):
+            topics.add_column(name, justify="right" if 2 <= i <= 5 else "left", overflow="fold")
+        for r in info["topics"]:
+            topics.add_row(*_topic_row(r))
+        console.print(topics)
     for title, items, style in (
+        ("events", _event_lines(info), ""),
         ("largest gaps", _largest_gaps(info), ""),
         ("conversions", info["conversions"], ""),
         ("warnings", info["warnings"], "yellow"),
