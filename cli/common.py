@@ -9,6 +9,12 @@ from controller import ControllerParams, airframe_preset
 from controller.errors import ParameterError
 from controller.params import DEFAULT_VARIANT, VARIANTS
 from flightlog.importers import ImportOptions
+from flightlog.window import TimeWindow
+
+WINDOW_HELP = (
+    "seconds from the log's start (its first sample), or an absolute time: ISO 8601 "
+    "(2012-11-14T15:33:45Z) or Unix seconds"
+)
 
 
 def add_import_options(p: argparse.ArgumentParser) -> None:
@@ -33,6 +39,17 @@ def add_import_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mapping", type=Path, help="TOML column/unit map (CSV) or topic map (bags)")
 
 
+def add_window_options(p: argparse.ArgumentParser) -> None:
+    """``--start``, ``--end``: keep only a time window of the log (or Trace)."""
+    p.add_argument("--start", metavar="TIME", help=f"keep samples from TIME on: {WINDOW_HELP}")
+    p.add_argument("--end", metavar="TIME", help=f"keep samples up to TIME: {WINDOW_HELP}")
+
+
+def window(args: argparse.Namespace) -> TimeWindow | None:
+    """The ``--start``/``--end`` window, None when neither was given."""
+    return TimeWindow.parse(getattr(args, "start", None), getattr(args, "end", None))
+
+
 def import_options(args: argparse.Namespace, progress: bool = True) -> ImportOptions:
     """Build :class:`ImportOptions` from parsed arguments."""
     topics: dict[str, str] = {}
@@ -42,7 +59,11 @@ def import_options(args: argparse.Namespace, progress: bool = True) -> ImportOpt
             raise ParameterError("--topic", f"expected ROLE=NAME, got {item!r}")
         topics[role.strip()] = name.strip()
     return ImportOptions(
-        topics=topics, time_source=args.time_source, mapping=args.mapping, progress=progress
+        topics=topics,
+        time_source=args.time_source,
+        mapping=args.mapping,
+        progress=progress,
+        window=window(args),
     )
 
 

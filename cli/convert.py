@@ -8,18 +8,23 @@ import importlib
 import sys
 from pathlib import Path
 
-from cli.common import add_import_options, import_options
+from cli.common import add_import_options, add_window_options, import_options
 from flightlog.errors import OutputError
 from flightlog.fileio import ensure_not_input
 from flightlog.importers import open_log
 from flightlog.types import FlightLog
-from flightlog.writers import REGISTRY, Writer, format_for
+from flightlog.writers import REGISTRY, Writer, format_for, written_roles
+from flightlog.writers._carry import other_topics
 
 EPILOG = """\
 OUT's format comes from --format or its name: .mcap, .bag, .csv; a name without
 an extension is a ROS 2 bag directory (sqlite3; --format ros2bag-mcap for mcap
-storage).  Exit status: 0 converted; 1 converted, but the input was damaged and
-messages were lost (the warning on stderr says how many and when); 2 error,
+storage).  The canonical streams become flightlog's topics (/imu, /attitude,
+...); every other topic of an MCAP or bag input is carried as it was (into MCAP
+byte for byte; into a bag re-encoded between ROS 1 and ROS 2 where needed).
+Whatever the output cannot hold is named in one warning.  --start/--end keep a
+time window.  Exit status: 0 converted; 1 converted, but the input was damaged
+and messages were lost (the warning on stderr says how many and when); 2 error,
 nothing written.
 """
 
@@ -42,6 +47,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--format", choices=tuple(REGISTRY), help="output format (default: from OUT)")
     p.add_argument("--force", action="store_true", help="replace OUT if it exists")
     add_import_options(p)
+    add_window_options(p)
     p.set_defaults(func=run)
 
 
@@ -65,12 +71,19 @@ def check_output(inp: Path, out: Path, fmt: str, force: bool) -> None:
 
 
 def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
-    """What was written: one line, then one per stream."""
+    """What was written: one line, then one per stream, then the carried topics."""
     lines = [f"wrote {out} ({fmt}) from {log.metadata.source} ({log.metadata.format})"]
-    for role, df in log.streams.items():
+    for role in written_roles(log, fmt):
+        df = log.streams[role]
         span = f"{float(df['t'].iloc[0]):.3f}-{float(df['t'].iloc[-1]):.3f} s" if len(df) else "-"
         source = log.metadata.topic_map.get(role, "")
         lines.append(f"  {role:<10} {len(df):>9} samples  {span:<20} {source}")
+    others = other_topics(log)
+    if others and fmt != "csv" and log.metadata.format in ("mcap", "ros1bag", "ros2bag"):
+        lines.append(
+            f"  + the source's {len(others)} other topic(s), as they were "
+            "(any that could not be carried are named in the warning)"
+        )
     return lines
 
 

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from cli.common import add_import_options, import_options
+from cli.common import add_import_options, add_window_options, import_options
 from flightlog.importers import open_log
 from flightlog.info import describe, format_text, render_rich
 
@@ -27,6 +27,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("log", type=Path, help="the log file or ROS 2 bag directory")
     p.add_argument("--json", action="store_true", help="print the full summary as JSON")
     add_import_options(p)
+    add_window_options(p)
     p.set_defaults(func=run)
 
 

@@ -14,7 +14,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from cli.common import add_import_options, add_param_options, controller_params, import_options
+from cli.common import (
+    add_import_options,
+    add_param_options,
+    add_window_options,
+    controller_params,
+    import_options,
+)
 from controller import ControllerParams
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, ensure_not_input
@@ -64,6 +70,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="write a rerun recording")
     add_import_options(p)
+    add_window_options(p)
     add_param_options(p)
     p.set_defaults(func=run)
 
@@ -174,6 +181,8 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
             )
     if args.closed_loop:
         raise OutputError(str(args.log), "--closed-loop replays one log at a time")
+    if args.start is not None or args.end is not None:
+        raise OutputError(str(args.log), "--start/--end crop one log; give a single log")
     logs = find_logs(args.log)
     if not logs:
         raise OutputError(str(args.log), "no readable logs found")

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
+from cli.common import add_window_options, window
 from flightlog.fileio import ensure_not_input
 from flightlog.report import write_report
 from flightlog.report.sources import check_output_dir, trace_file_run
@@ -32,6 +34,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing non-empty --out")
     p.add_argument("--title", help="page title (default: from the input file's name)")
     p.add_argument("--label", help="name of the run in the legends (default: file and variant)")
+    add_window_options(p)
     p.set_defaults(func=run)
 
 
@@ -40,9 +43,13 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out if args.out is not None else Path(f"{args.trace.stem}-report")
     ensure_not_input(out, [args.trace])
     check_output_dir(out, args.force)
-    result = write_report(
-        [trace_file_run(args.trace, args.label)], out, force=args.force, title=args.title
-    )
+    run = trace_file_run(args.trace, args.label)
+    win = window(args)
+    if win is not None:
+        from flightlog.window import crop_trace
+
+        run = dataclasses.replace(run, trace=crop_trace(run.trace, win, args.trace))
+    result = write_report([run], out, force=args.force, title=args.title)
     drawn = sum(1 for f in result.figures if f.skipped is None)
     print(f"report written to {result.index} ({drawn} figures)")
     for f in result.figures:

@@ -93,8 +93,11 @@ def replay_log(
             "conversions": list(log.metadata.conversions),
             "warnings": list(log.metadata.warnings),
             "topic_map": dict(log.metadata.topic_map),
+            "start_ns": log.metadata.start_ns,
         }
     )
+    if "window" in log.metadata.extra:
+        trace.metadata["window"] = dict(log.metadata.extra["window"])
     return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
 
 

@@ -13,10 +13,13 @@ import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from flightlog.errors import LogFormatError
 from flightlog.types import FlightLog
+
+if TYPE_CHECKING:
+    from flightlog.window import TimeWindow
 
 __all__ = ["REGISTRY", "ImportOptions", "Importer", "detect_format", "get_importer", "open_log"]
 
@@ -32,12 +35,15 @@ class ImportOptions:
         stamps are regular), ``"log"`` (record time) or ``"header"`` (message stamps).
     mapping : path of a TOML column/unit map (CSV) or topic map (bags).
     progress : show a progress bar on a TTY.
+    window : keep only this time window (``--start``/``--end``,
+        :class:`flightlog.window.TimeWindow`).
     """
 
     topics: Mapping[str, str] = field(default_factory=dict)
     time_source: str = "auto"
     mapping: Path | None = None
     progress: bool = True
+    window: TimeWindow | None = None
 
 
 class Importer(Protocol):
@@ -98,7 +104,12 @@ def open_log(
     name = fmt or detect_format(p)
     if name not in REGISTRY:
         raise LogFormatError(p, f"unknown format {name!r} (known: {', '.join(REGISTRY)})")
-    log = get_importer(name).read(p, options or ImportOptions())
+    opts = options or ImportOptions()
+    log = get_importer(name).read(p, opts)
+    if opts.window is not None:
+        from flightlog.window import crop_log
+
+        crop_log(log, opts.window)
     from flightlog.importers.sanity import check_log
 
     check_log(log)  # gravity self-test: frame/unit warnings into the metadata

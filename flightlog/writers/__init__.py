@@ -16,7 +16,10 @@ from typing import Protocol
 from flightlog.errors import OutputError
 from flightlog.types import FlightLog
 
-__all__ = ["REGISTRY", "Writer", "format_for", "write_log"]
+__all__ = ["REGISTRY", "Writer", "format_for", "write_log", "written_roles"]
+
+CSV_ROLES = ("imu", "attitude", "altitude", "pilot", "controller")
+"""The streams a canonical CSV holds (the others are listed in its warning)."""
 
 
 class Writer(Protocol):
@@ -46,6 +49,12 @@ def format_for(path: Path) -> str:
     return {".mcap": "mcap", ".bag": "bag", ".csv": "csv"}.get(
         suffix, "ros2bag" if not suffix else ""
     )
+
+
+def written_roles(log: FlightLog, fmt: str) -> list[str]:
+    """The streams of ``log`` a writer of format ``fmt`` writes (ROS targets: all of them)."""
+    roles = [r for r in log.streams if r in log]
+    return [r for r in roles if r in CSV_ROLES] if fmt == "csv" else roles
 
 
 def write_log(log: FlightLog, path: str | Path, fmt: str | None = None) -> Path:

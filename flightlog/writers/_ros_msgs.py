@@ -28,7 +28,6 @@ stamps equal the log (record) time ``start_ns + round(t * 1e9)``.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from flightlog.errors import FlightlogWarning, OutputError
+from flightlog.errors import OutputError
 from flightlog.fileio import ensure_not_input
 from flightlog.types import FlightLog
 
@@ -76,10 +75,7 @@ def topics_of(log: FlightLog) -> tuple[list[Topic], list[str]]:
         if known is not None:
             extra = [c for c in df.columns if c != "t" and c not in known]
             if extra:
-                warn.append(
-                    f"{role}: column(s) {', '.join(extra)} have no place in the ROS messages "
-                    "and were not written"
-                )
+                warn.append(f"{role} column(s) {', '.join(extra)} (no field in the ROS message)")
         typ = {
             "imu": "sensor_msgs/msg/Imu",
             "attitude": "geometry_msgs/msg/QuaternionStamped",
@@ -230,8 +226,9 @@ def role_map(topics: list[Topic]) -> dict[str, str]:
     return {tp.role: tp.name for tp in topics}
 
 
-def prepare(log: FlightLog, path: Path) -> list[Topic]:
-    """Topics of ``log`` for writing to ``path``: refuses the input path and pre-epoch times."""
+def prepare(log: FlightLog, path: Path) -> tuple[list[Topic], list[str]]:
+    """Topics of ``log`` for writing to ``path`` and notes on what has no place in them;
+    refuses the input path and pre-epoch times."""
     if log.metadata.source:
         ensure_not_input(path, [Path(log.metadata.source)])
     topics, notes = topics_of(log)
@@ -242,6 +239,12 @@ def prepare(log: FlightLog, path: Path) -> list[Topic]:
         raise OutputError(
             path, f"sample times before the Unix epoch ({first} ns) cannot be stamped"
         )
-    for note in notes:
-        warnings.warn(note, FlightlogWarning, stacklevel=3)
-    return topics
+    return topics, notes
+
+
+def own_messages(topics: list[Topic], ser: Serializer) -> Iterator[tuple[int, int, bytes]]:
+    """``(log_ns, topic index, payload)`` of every row of ``topics``, in time order."""
+    which, t_ns = merged_order(topics)
+    gens = [ser.payloads(tp) for tp in topics]
+    for k, tn in zip(which.tolist(), t_ns.tolist(), strict=True):
+        yield tn, k, next(gens[k])

@@ -5,23 +5,24 @@ or before that row's time (causal, ``merge_asof`` backward), NaN before their
 first sample.  Columns: ``t, acc_*, gyro_*`` then whichever of ``q_*``, ``z``,
 ``z_dot``, ``q_usr_*``, ``z_usr`` the log has, then the ``controller`` stream's
 columns (those whose names would collide with the canonical ones are left out,
-with a warning).  The table has no place for the absolute start time or for a
-``truth`` stream; both are left out with a warning.  Floats are written in
-their shortest round-trip form, so IMU values read back bit for bit.
+with a warning).  The table has no place for the absolute start time, for a
+``truth`` stream, for other columns of a stream or for the source's other topics:
+all are listed in one warning.  Floats are written in their shortest round-trip
+form, so IMU values read back bit for bit.
 """
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from flightlog.errors import FlightlogWarning, OutputError
+from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, ensure_not_input
 from flightlog.types import FlightLog
+from flightlog.writers._carry import describe_topics, not_carried, other_topics
 
 IMU = ["t", "acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
 GROUPS = {
@@ -39,10 +40,16 @@ def wide_table(log: FlightLog) -> tuple[pd.DataFrame, list[str]]:
     table = (
         log["imu"][IMU].sort_values("t", kind="stable").reset_index(drop=True).astype(np.float64)
     )
+    extra = [c for c in log["imu"].columns if c not in IMU]
+    if extra:
+        notes.append(f"imu column(s) {', '.join(extra)} (no canonical column)")
     for role, cols in GROUPS.items():
         if role not in log:
             continue
         have = [c for c in cols if c in log[role].columns]
+        extra = [c for c in log[role].columns if c != "t" and c not in cols]
+        if extra:
+            notes.append(f"{role} column(s) {', '.join(extra)} (no canonical column)")
         src = log[role][["t", *have]].sort_values("t", kind="stable").astype(np.float64)
         table = pd.merge_asof(table, src, on="t", direction="backward")
     if "controller" in log:
@@ -51,18 +58,19 @@ def wide_table(log: FlightLog) -> tuple[pd.DataFrame, list[str]]:
         keep = [c for c in ctl.columns if c != "t" and c not in table.columns]
         if clash:
             notes.append(
-                f"controller column(s) {', '.join(clash)} clash with canonical columns "
-                "and were not written"
+                f"controller column(s) {', '.join(clash)} (they clash with canonical ones)"
             )
         src = ctl[["t", *keep]].sort_values("t", kind="stable").astype(np.float64)
         table = pd.merge_asof(table, src, on="t", direction="backward")
     if "truth" in log:
-        notes.append("the truth stream has no place in a canonical CSV and was not written")
+        notes.append("the truth stream (no place in a canonical CSV)")
     if log.metadata.start_ns:
         notes.append(
-            "a canonical CSV holds relative time only; the absolute start "
-            f"({log.metadata.start_ns} ns) is not written"
+            f"the absolute start ({log.metadata.start_ns} ns; a canonical CSV holds relative time)"
         )
+    others = other_topics(log)
+    if others:
+        notes.append(describe_topics(others, "a canonical CSV holds the canonical streams only"))
     return table, notes
 
 
@@ -77,10 +85,9 @@ class CsvWriter:
         if log.metadata.source:
             ensure_not_input(path, [Path(log.metadata.source)])
         table, notes = wide_table(log)
-        for note in notes:
-            warnings.warn(note, FlightlogWarning, stacklevel=2)
         with atomic_path(path) as tmp:
             table.to_csv(tmp, index=False)
+        not_carried(path, notes)
         return path
 
 

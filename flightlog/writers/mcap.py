@@ -8,18 +8,24 @@ messages), so a truncated copy loses little; a ``flightlog`` Metadata record at
 the *start* of the file holds the role -> topic map, the total message count
 and the last log time, so the importer can say exactly what a truncated copy
 lost even though the summary at the end is gone.
+
+Every other topic of the source is carried unchanged (:mod:`._carry`: raw
+bytes, encoding and schema); what cannot be is listed in one warning.
 """
 
 from __future__ import annotations
 
 import json
+from contextlib import ExitStack
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from flightlog.fileio import atomic_path
+from flightlog.importers._ros import normalize_type
 from flightlog.types import FlightLog
-from flightlog.writers._ros_msgs import Serializer, merged_order, prepare, role_map
+from flightlog.writers._carry import carry, merged, not_carried
+from flightlog.writers._ros_msgs import Serializer, merged_order, own_messages, prepare, role_map
 
 
 def _library() -> str:
@@ -47,22 +53,26 @@ class McapWriter:
         """Write ``log`` to ``path`` atomically; return ``path``."""
         from mcap.writer import CompressionType, Writer
 
-        topics = prepare(log, path)
+        topics, notes = prepare(log, path)
         ser = Serializer(ros1=False)
-        which, t_ns = merged_order(topics)
+        _, t_ns = merged_order(topics)
         comp = {
             "zstd": CompressionType.ZSTD,
             "lz4": CompressionType.LZ4,
             "none": CompressionType.NONE,
         }
-        with atomic_path(path) as tmp, tmp.open("wb") as fh:
+        with ExitStack() as stack:
+            extra = carry(log, "mcap", {tp.name for tp in topics}, stack)
+            notes += extra.notes
+            tmp = stack.enter_context(atomic_path(path))
+            fh = stack.enter_context(tmp.open("wb"))
             w = Writer(fh, chunk_size=self.chunk_size, compression=comp[self.compression])
             w.start(profile="ros2", library=_library())
             w.add_metadata(
                 "flightlog",
                 {
                     "roles": json.dumps(role_map(topics)),
-                    "messages": str(len(t_ns)),
+                    "messages": str(len(t_ns) + extra.count),
                     "start_ns": str(int(t_ns[0])),
                     "end_ns": str(int(t_ns[-1])),
                     "source": log.metadata.source,
@@ -76,19 +86,25 @@ class McapWriter:
                 channels.append(
                     w.register_channel(topic=tp.name, message_encoding="cdr", schema_id=sid)
                 )
-            gens = [ser.payloads(tp) for tp in topics]
-            seq = [0] * len(topics)
+            for rt in extra.topics:  # the source's other topics, as they were
+                name = normalize_type(rt.msgtype) if rt.encoding == "ros1" else rt.msgtype
+                sid = w.register_schema(name=name, encoding=rt.schema_encoding, data=rt.schema)
+                channels.append(
+                    w.register_channel(topic=rt.topic, message_encoding=rt.encoding, schema_id=sid)
+                )
+            seq = [0] * len(channels)
             add = w.add_message
-            for k, tn in zip(which.tolist(), t_ns.tolist(), strict=True):
+            for tn, k, data in merged(own_messages(topics, ser), extra, len(topics)):
                 seq[k] += 1
                 add(
                     channel_id=channels[k],
                     log_time=tn,
-                    data=next(gens[k]),
+                    data=data,
                     publish_time=tn,
                     sequence=seq[k],
                 )
             w.finish()  # type: ignore[no-untyped-call]
+        not_carried(path, notes)
         return path
 
 

@@ -10,6 +10,10 @@ rosbags refuses to write over an existing path, which suits the atomic scheme:
 the bag is written under a temporary name beside the destination and renamed
 into place.  A ROS 2 bag directory is staged as ``.NAME.XXXX.tmp/NAME`` so the
 storage file inside is already named after the final directory.
+
+Every other topic of the source is carried (:mod:`._carry`): unchanged when its
+encoding is the bag's, re-encoded between ROS 1 and CDR by rosbags otherwise;
+what cannot be is listed in one warning.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,17 +31,8 @@ from typing import Any
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path
 from flightlog.types import FlightLog
-from flightlog.writers._ros_msgs import Serializer, Topic, merged_order, prepare, role_map
-
-
-def _write_messages(
-    topics: list[Topic], ser: Serializer, conns: Sequence[object], write: Callable[..., None]
-) -> None:
-    """All rows of ``topics`` in time order through ``write(conn, t_ns, payload)``."""
-    which, t_ns = merged_order(topics)
-    gens = [ser.payloads(tp) for tp in topics]
-    for k, tn in zip(which.tolist(), t_ns.tolist(), strict=True):
-        write(conns[k], tn, next(gens[k]))
+from flightlog.writers._carry import Carried, carry, merged, not_carried
+from flightlog.writers._ros_msgs import Serializer, Topic, own_messages, prepare, role_map
 
 
 def _fill(
@@ -44,18 +40,23 @@ def _fill(
     path: Path,
     topics: list[Topic],
     ser: Serializer,
-    connect: Callable[[Topic, str, str], object],
+    connect: Callable[[str, str, str, str], object],
     error: type[Exception],
+    extra: Carried,
 ) -> None:
-    """Open rosbags writer ``w``, add ``connect(topic, msgdef, digest)`` per topic, write
-    every message, close; on any failure abort (the caller removes the staging file)."""
+    """Open rosbags writer ``w``, add ``connect(topic, type, msgdef, digest)`` per topic
+    (flightlog's, then the carried ones), write every message in time order, close; on any
+    failure abort (the caller removes the staging file)."""
     try:
         w.open()
         conns = []
         for tp in topics:
             text, digest = ser.msgdef(tp.msgtype)
-            conns.append(connect(tp, text, digest))
-        _write_messages(topics, ser, conns, w.write)
+            conns.append(connect(tp.name, tp.msgtype, text, digest))
+        for rt in extra.topics:
+            conns.append(connect(rt.topic, rt.msgtype, rt.schema.decode(), rt.digest))
+        for tn, k, data in merged(own_messages(topics, ser), extra, len(topics)):
+            w.write(conns[k], tn, data)
         w.close()
     except error as err:
         w.abort()
@@ -77,19 +78,22 @@ class Ros1BagWriter:
         """Write ``log`` to ``path`` atomically; return ``path``."""
         from rosbags.rosbag1 import Writer, WriterError
 
-        topics = prepare(log, path)
+        topics, notes = prepare(log, path)
         ser = Serializer(ros1=True)
-        with atomic_path(path) as tmp:
+        with ExitStack() as stack:
+            extra = carry(log, "ros1", {tp.name for tp in topics}, stack)
+            tmp = stack.enter_context(atomic_path(path))
             tmp.unlink()  # rosbags creates the file itself
             w = Writer(tmp)
             if self.compression != "none":
                 w.set_compression(Writer.CompressionFormat[self.compression.upper()])
             w.chunk_threshold = self.chunk_size
 
-            def connect(tp: Topic, text: str, md5: str) -> object:
-                return w.add_connection(tp.name, tp.msgtype, msgdef=text, md5sum=md5)
+            def connect(name: str, msgtype: str, text: str, md5: str) -> object:
+                return w.add_connection(name, msgtype, msgdef=text, md5sum=md5)
 
-            _fill(w, path, topics, ser, connect, WriterError)
+            _fill(w, path, topics, ser, connect, WriterError, extra)
+        not_carried(path, notes + extra.notes)
         return path
 
 
@@ -118,10 +122,12 @@ class Ros2BagWriter:
 
         if path.exists() and (not path.is_dir() or any(path.iterdir())) and not self.force:
             raise OutputError(path, "exists and is not empty (use --force to replace it)")
-        topics = prepare(log, path)
+        topics, notes = prepare(log, path)
         ser = Serializer(ros1=False)
         plugin = StoragePlugin.MCAP if self.storage == "mcap" else StoragePlugin.SQLITE3
         path.parent.mkdir(parents=True, exist_ok=True)
+        stack = ExitStack()
+        extra = carry(log, "ros2", {tp.name for tp in topics}, stack)
         stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
         try:
             bag = stage / path.name
@@ -130,16 +136,18 @@ class Ros2BagWriter:
             if self.compression == "zstd":
                 w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
 
-            def connect(tp: Topic, text: str, digest: str) -> object:
-                return w.add_connection(tp.name, tp.msgtype, msgdef=text, rihs01=digest)
+            def connect(name: str, msgtype: str, text: str, digest: str) -> object:
+                return w.add_connection(name, msgtype, msgdef=text, rihs01=digest)
 
-            _fill(w, path, topics, ser, connect, WriterError)
+            _fill(w, path, topics, ser, connect, WriterError, extra)
             if path.exists():
                 old = stage / ".replaced"
                 path.rename(old)
             os.replace(bag, path)
         finally:
+            stack.close()
             shutil.rmtree(stage, ignore_errors=True)
+        not_carried(path, notes + extra.notes)
         return path
 
 
