@@ -4,7 +4,9 @@ Required: ``t, acc_x, acc_y, acc_z, gyro_x, gyro_y, gyro_z``; optional:
 ``q_w, q_x, q_y, q_z, z, z_dot, q_usr_w, q_usr_x, q_usr_y, q_usr_z, z_usr``
 and any Trace column (kept as the ``controller`` stream).  Units are SI; rows
 whose required values are NaN are dropped with a warning; duplicate or
-decreasing timestamps are an error naming the row.
+decreasing timestamps are an error naming the row.  A PlotJuggler-style wide CSV
+(``__time`` or ``time``, then ``/topic/field`` columns) is recognised by its
+header and read by :mod:`.plotjuggler` without a map.
 """
 
 from __future__ import annotations
@@ -110,6 +112,12 @@ class CsvImporter:
             from flightlog.importers.csv_mapping import read_mapped_csv
 
             return read_mapped_csv(path, options)
+        from flightlog.importers.plotjuggler import is_plotjuggler, read_plotjuggler
+
+        with path.open("r", encoding="utf-8", errors="replace") as fh:
+            header = fh.readline().rstrip("\r\n").split(",")
+        if is_plotjuggler(header):
+            return read_plotjuggler(path, options)
         try:
             df = pd.read_csv(path)
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
