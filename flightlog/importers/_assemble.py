@@ -35,6 +35,7 @@ from flightlog.importers._frames import RoleFrame, role_frame
 from flightlog.importers._inventory import TopicStats, roles_by_topic, topic_row
 from flightlog.importers._ros import ALLOWED_ROLES, NO_STAMP, JoyMapping, auto_roles, kind_of
 from flightlog.importers._ros import normalize_type as norm
+from flightlog.importers._rosout import RosoutEvents
 from flightlog.importers._streams import TopicSink
 from flightlog.importers._tf import StaticTransforms, describe_mounting, mount_imu
 from flightlog.types import ROLES, FlightLog, LogMetadata
@@ -270,12 +271,14 @@ def build_log(
     plan: Plan,
     inventory: Mapping[str, TopicStats] | None = None,
     statics: StaticTransforms | None = None,
+    rosout: RosoutEvents | None = None,
 ) -> FlightLog:
     """Pick a topic per role, convert, put every stream on one time base.
 
     ``types`` is every topic in the file -> message type (for messages and checks);
     ``inventory`` what the file's index says about each topic (counts, times);
-    ``statics`` the log's ``/tf_static`` transforms (the IMU's mounting).
+    ``statics`` the log's ``/tf_static`` transforms (the IMU's mounting);
+    ``rosout`` the messages of its ROS log topics (the log's events).
     """
     for role, topic in plan.overrides.items():
         _check_override(path, role, topic, types)
@@ -314,7 +317,16 @@ def build_log(
     meta.conversions.insert(0, f"t = {source}, seconds from the first sample")
     for sink in sinks.values():
         meta.warnings.extend(sink.problems())
+    if rosout is not None:
+        log.events = rosout.events(start)
+        if rosout.failed:
+            meta.warnings.append(f"{rosout.failed} log message(s) could not be decoded")
     meta.extra["topics"] = _topic_table(types, sinks, inventory, meta)
+    if rosout is not None:
+        for topic in rosout.topics & set(meta.extra["topics"]):
+            roles = meta.extra["topics"][topic]["roles"]
+            if "events" not in roles:
+                roles.append("events")
     return log
 
 

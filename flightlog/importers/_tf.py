@@ -20,6 +20,7 @@ near its centre); the conversion line says so.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -76,7 +77,7 @@ class StaticTransforms:
         except (AttributeError, TypeError, ValueError):
             self.failed += 1
 
-    def handler(self, decode: Any) -> Any:
+    def handler(self, decode: Callable[[bytes], Any]) -> Callable[[int, bytes], None]:
         """``handler(log_ns, raw)`` decoding raw TFMessages into this collection."""
 
         def handle(_log_ns: int, raw: bytes) -> None:

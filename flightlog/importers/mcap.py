@@ -39,6 +39,7 @@ from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._mcap_loss import describe_loss
 from flightlog.importers._mcap_scan import MAGIC, ChannelCount, Handler, McapScan
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
+from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.importers._tf import StaticTransforms, is_tf_static
 from flightlog.progress import progress
@@ -124,6 +125,7 @@ class _Reader:
         self.warnings: list[str] = []
         self.expected: dict[int, int] = {}
         self.statics = StaticTransforms()
+        self.rosout = RosoutEvents()
 
     def on_metadata(self, md: Metadata) -> None:
         """flightlog's writer records its role -> topic map; use it as the default choice."""
@@ -138,12 +140,16 @@ class _Reader:
         """Decide how (and whether) to decode a channel."""
         msgtype = schema.name if schema is not None else ch.metadata.get("type", "")
         self.types.setdefault(ch.topic, msgtype)
-        if is_tf_static(ch.topic, msgtype):
+        if is_tf_static(ch.topic, msgtype) or is_log(msgtype):
             try:
-                tf = decoder_for(ch.message_encoding, schema)
+                dec = decoder_for(ch.message_encoding, schema)
             except (McapError, ValueError, KeyError, TypeError, AttributeError):
-                tf = None
-            return None if tf is None else self.statics.handler(tf[0])
+                dec = None
+            if dec is None:
+                return None
+            if is_log(msgtype):
+                return self.rosout.handler(ch.topic, dec[0])
+            return self.statics.handler(dec[0])
         kind = kind_of(msgtype)
         if kind is None or not self.plan.wants(ch.topic, msgtype) or ch.topic in self.sinks:
             return None
@@ -216,7 +222,9 @@ class McapImporter:
             for cid, ch in scan.channels.items()
             for c in [report.channels.get(cid) or ChannelCount()]
         )
-        log = build_log(path, "mcap", reader.sinks, reader.types, plan, inventory, reader.statics)
+        log = build_log(
+            path, "mcap", reader.sinks, reader.types, plan, inventory, reader.statics, reader.rosout
+        )
         log.metadata.warnings.extend(reader.warnings)
         loss = describe_loss(report, scan.channels, log.metadata.start_ns)
         if loss is not None:

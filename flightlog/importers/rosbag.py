@@ -36,6 +36,7 @@ from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._ros import kind_of
 from flightlog.importers._ros2_storage import readable_bag, sqlite_topics
+from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.importers._tf import StaticTransforms, is_tf_static
 from flightlog.progress import progress
@@ -77,6 +78,7 @@ class Wiring:
         self.sinks: dict[str, TopicSink] = {}
         self.types: dict[str, str] = {}
         self.statics = StaticTransforms()
+        self.rosout = RosoutEvents()
 
     def connect(
         self,
@@ -91,6 +93,8 @@ class Wiring:
         if is_tf_static(topic, msgtype):
             handle: Callable[[int, bytes], None] = self.statics.handler(decode)
             return handle
+        if is_log(msgtype):
+            return self.rosout.handler(topic, decode)
         kind = kind_of(msgtype)
         if kind is None or not self.plan.wants(topic, msgtype):
             return None
@@ -138,7 +142,9 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
         wiring.finish()
         inventory = _inventory(reader, path)
         short = _short_topics(wanted, wiring.sinks)
-    log = build_log(source, fmt, wiring.sinks, wiring.types, plan, inventory, wiring.statics)
+    log = build_log(
+        source, fmt, wiring.sinks, wiring.types, plan, inventory, wiring.statics, wiring.rosout
+    )
     log.metadata.warnings.extend(short)
     return log
 

@@ -298,12 +298,18 @@ def _from_mcap(
 
 
 def merged(
-    own: Iterator[tuple[int, int, bytes]], carried: Carried, offset: int
+    own: Iterator[tuple[int, int, bytes]],
+    events: list[tuple[int, bytes]],
+    carried: Carried,
+    offset: int,
 ) -> Iterator[tuple[int, int, bytes]]:
-    """flightlog's messages and the carried ones in one time order; carried topic ``k``
-    becomes ``offset + k``."""
-    theirs = ((t, offset + k, d) for t, k, d in carried.messages())
-    return heapq.merge(own, theirs, key=lambda m: m[0])
+    """flightlog's messages (topics ``0..offset-1``), its events (topic ``offset``, when
+    any) and the carried ones in one time order; carried topic ``k`` becomes
+    ``offset + (1 if events else 0) + k``."""
+    ev = ((t, offset, d) for t, d in events)
+    base = offset + (1 if events else 0)
+    theirs = ((t, base + k, d) for t, k, d in carried.messages())
+    return heapq.merge(own, ev, theirs, key=lambda m: m[0])
 
 
 def not_carried(path: Path, notes: list[str]) -> None:

@@ -19,6 +19,9 @@ topic         type                                   content
 /controller,  std_msgs/msg/Float64MultiArray         one message per row; the column
 /truth                                               names joined by commas in
                                                      ``layout.dim[0].label``
+/rosout       rcl_interfaces/msg/Log (ROS 2),        the log's events (mode changes,
+              rosgraph_msgs/msg/Log (ROS 1)          messages; :mod:`flightlog.
+                                                     importers._rosout`)
 ============  =====================================  ==================================
 
 Odometry rather than sensor_msgs/Range for altitude: Range is float32 and has
@@ -248,3 +251,48 @@ def own_messages(topics: list[Topic], ser: Serializer) -> Iterator[tuple[int, in
     gens = [ser.payloads(tp) for tp in topics]
     for k, tn in zip(which.tolist(), t_ns.tolist(), strict=True):
         yield tn, k, next(gens[k])
+
+
+ROSOUT = "/rosout"
+"""Where the log's events go (and come back from): ROS's own log topic."""
+
+
+def event_messages(
+    log: FlightLog, ser: Serializer
+) -> tuple[str, list[tuple[int, bytes]], list[str]]:
+    """The log's events as ROS log messages: (type, [(log_ns, payload)], notes).
+
+    Encoding in :mod:`flightlog.importers._rosout` (node ``flightlog``; ``function`` the
+    event's kind; ``line`` its code plus one, 0 for none).
+    """
+    from flightlog.importers._rosout import WRITER_NODE, syslog_to_ros
+
+    msgtype = "rosgraph_msgs/msg/Log" if ser.ros1 else "rcl_interfaces/msg/Log"
+    out: list[tuple[int, bytes]] = []
+    early = 0
+    serialize = ser.store.serialize_ros1 if ser.ros1 else ser.store.serialize_cdr
+    for i, e in enumerate(log.events):
+        t_ns = log.metadata.start_ns + round(e.t * 1e9)
+        if t_ns < 0:
+            early += 1
+            continue
+        fields: dict[str, Any] = {
+            "level": syslog_to_ros(e.code if e.kind == "message" else None, ser.ros1),
+            "name": WRITER_NODE,
+            "msg": e.text,
+            "file": "",
+            "function": e.kind,
+            "line": 0 if e.code is None else int(e.code) + 1,
+        }
+        if ser.ros1:
+            msg = ser.T[msgtype](header=ser._header(t_ns, "", i), topics=[], **fields)
+        else:
+            sec, nsec = divmod(t_ns, 1_000_000_000)
+            stamp = ser.T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
+            msg = ser.T[msgtype](stamp=stamp, **fields)
+        out.append((t_ns, bytes(serialize(msg, msgtype))))
+    out.sort(key=lambda m: m[0])
+    notes = (
+        [f"{early} event(s) before the Unix epoch (the log's start is unknown)"] if early else []
+    )
+    return msgtype, out, notes

@@ -25,7 +25,15 @@ from flightlog.fileio import atomic_path
 from flightlog.importers._ros import normalize_type
 from flightlog.types import FlightLog
 from flightlog.writers._carry import carry, merged, not_carried
-from flightlog.writers._ros_msgs import Serializer, merged_order, own_messages, prepare, role_map
+from flightlog.writers._ros_msgs import (
+    ROSOUT,
+    Serializer,
+    event_messages,
+    merged_order,
+    own_messages,
+    prepare,
+    role_map,
+)
 
 
 def _library() -> str:
@@ -61,8 +69,11 @@ class McapWriter:
             "lz4": CompressionType.LZ4,
             "none": CompressionType.NONE,
         }
+        ev_type, events, ev_notes = event_messages(log, ser)
+        notes += ev_notes
+        taken = {tp.name for tp in topics} | ({ROSOUT} if events else set())
         with ExitStack() as stack:
-            extra = carry(log, "mcap", {tp.name for tp in topics}, stack)
+            extra = carry(log, "mcap", taken, stack)
             notes += extra.notes
             tmp = stack.enter_context(atomic_path(path))
             fh = stack.enter_context(tmp.open("wb"))
@@ -72,7 +83,7 @@ class McapWriter:
                 "flightlog",
                 {
                     "roles": json.dumps(role_map(topics)),
-                    "messages": str(len(t_ns) + extra.count),
+                    "messages": str(len(t_ns) + len(events) + extra.count),
                     "start_ns": str(int(t_ns[0])),
                     "end_ns": str(int(t_ns[-1])),
                     "source": log.metadata.source,
@@ -86,6 +97,10 @@ class McapWriter:
                 channels.append(
                     w.register_channel(topic=tp.name, message_encoding="cdr", schema_id=sid)
                 )
+            if events:
+                text, _ = ser.msgdef(ev_type)
+                sid = w.register_schema(name=ev_type, encoding="ros2msg", data=text.encode())
+                channels.append(w.register_channel(ROSOUT, message_encoding="cdr", schema_id=sid))
             for rt in extra.topics:  # the source's other topics, as they were
                 name = normalize_type(rt.msgtype) if rt.encoding == "ros1" else rt.msgtype
                 sid = w.register_schema(name=name, encoding=rt.schema_encoding, data=rt.schema)
@@ -94,7 +109,7 @@ class McapWriter:
                 )
             seq = [0] * len(channels)
             add = w.add_message
-            for tn, k, data in merged(own_messages(topics, ser), extra, len(topics)):
+            for tn, k, data in merged(own_messages(topics, ser), events, extra, len(topics)):
                 seq[k] += 1
                 add(
                     channel_id=channels[k],

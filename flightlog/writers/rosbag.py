@@ -32,7 +32,15 @@ from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path
 from flightlog.types import FlightLog
 from flightlog.writers._carry import Carried, carry, merged, not_carried
-from flightlog.writers._ros_msgs import Serializer, Topic, own_messages, prepare, role_map
+from flightlog.writers._ros_msgs import (
+    ROSOUT,
+    Serializer,
+    Topic,
+    event_messages,
+    own_messages,
+    prepare,
+    role_map,
+)
 
 
 def _fill(
@@ -43,19 +51,23 @@ def _fill(
     connect: Callable[[str, str, str, str], object],
     error: type[Exception],
     extra: Carried,
+    events: tuple[str, list[tuple[int, bytes]]],
 ) -> None:
     """Open rosbags writer ``w``, add ``connect(topic, type, msgdef, digest)`` per topic
-    (flightlog's, then the carried ones), write every message in time order, close; on any
-    failure abort (the caller removes the staging file)."""
+    (flightlog's, its events on /rosout, the carried ones), write every message in time
+    order, close; on any failure abort (the caller removes the staging file)."""
     try:
         w.open()
         conns = []
         for tp in topics:
             text, digest = ser.msgdef(tp.msgtype)
             conns.append(connect(tp.name, tp.msgtype, text, digest))
+        if events[1]:
+            text, digest = ser.msgdef(events[0])
+            conns.append(connect(ROSOUT, events[0], text, digest))
         for rt in extra.topics:
             conns.append(connect(rt.topic, rt.msgtype, rt.schema.decode(), rt.digest))
-        for tn, k, data in merged(own_messages(topics, ser), extra, len(topics)):
+        for tn, k, data in merged(own_messages(topics, ser), events[1], extra, len(topics)):
             w.write(conns[k], tn, data)
         w.close()
     except error as err:
@@ -80,8 +92,10 @@ class Ros1BagWriter:
 
         topics, notes = prepare(log, path)
         ser = Serializer(ros1=True)
+        ev_type, events, ev_notes = event_messages(log, ser)
+        taken = {tp.name for tp in topics} | ({ROSOUT} if events else set())
         with ExitStack() as stack:
-            extra = carry(log, "ros1", {tp.name for tp in topics}, stack)
+            extra = carry(log, "ros1", taken, stack)
             tmp = stack.enter_context(atomic_path(path))
             tmp.unlink()  # rosbags creates the file itself
             w = Writer(tmp)
@@ -92,8 +106,8 @@ class Ros1BagWriter:
             def connect(name: str, msgtype: str, text: str, md5: str) -> object:
                 return w.add_connection(name, msgtype, msgdef=text, md5sum=md5)
 
-            _fill(w, path, topics, ser, connect, WriterError, extra)
-        not_carried(path, notes + extra.notes)
+            _fill(w, path, topics, ser, connect, WriterError, extra, (ev_type, events))
+        not_carried(path, notes + ev_notes + extra.notes)
         return path
 
 
@@ -124,10 +138,13 @@ class Ros2BagWriter:
             raise OutputError(path, "exists and is not empty (use --force to replace it)")
         topics, notes = prepare(log, path)
         ser = Serializer(ros1=False)
+        ev_type, events, ev_notes = event_messages(log, ser)
+        notes += ev_notes
         plugin = StoragePlugin.MCAP if self.storage == "mcap" else StoragePlugin.SQLITE3
         path.parent.mkdir(parents=True, exist_ok=True)
         stack = ExitStack()
-        extra = carry(log, "ros2", {tp.name for tp in topics}, stack)
+        taken = {tp.name for tp in topics} | ({ROSOUT} if events else set())
+        extra = carry(log, "ros2", taken, stack)
         stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
         try:
             bag = stage / path.name
@@ -139,7 +156,7 @@ class Ros2BagWriter:
             def connect(name: str, msgtype: str, text: str, digest: str) -> object:
                 return w.add_connection(name, msgtype, msgdef=text, rihs01=digest)
 
-            _fill(w, path, topics, ser, connect, WriterError, extra)
+            _fill(w, path, topics, ser, connect, WriterError, extra, (ev_type, events))
             if path.exists():
                 old = stage / ".replaced"
                 path.rename(old)

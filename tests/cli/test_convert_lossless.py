@@ -159,3 +159,65 @@ def test_a_window_crops_streams_and_carried_topics(
     )
     again = open_log(tmp_path / "iso.bag", OPTS)
     assert abs(len(again["imu"]) - inside) <= 1  # float seconds of the --end bound
+
+
+# ---- the log's events go along (/rosout) -----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["u.mcap", "u.bag", "u2"])
+def test_ulog_messages_survive_convert_as_rosout(
+    real_logs: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    src = open_log(real_logs / "test.ulg", OPTS)
+    _convert(capsys, real_logs / "test.ulg", tmp_path / name)
+    back = open_log(tmp_path / name, OPTS)
+    assert [(e.kind, e.text, e.code) for e in back.events] == [
+        (e.kind, e.text, e.code) for e in src.events
+    ]
+    for a, b in zip(back.events, src.events, strict=True):
+        assert a.t == pytest.approx(b.t, abs=1e-9)
+    assert back.metadata.extra["topics"]["/rosout"]["roles"] == ["events"]
+    # and on through another conversion, not doubled
+    _convert(capsys, tmp_path / name, tmp_path / f"again-{name}")
+    assert len(open_log(tmp_path / f"again-{name}", OPTS).events) == len(src.events)
+
+
+def test_mode_changes_and_real_rosout_become_events(tmp_path: Path) -> None:
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from flightlog.types import LogEvent
+    from flightlog.writers.rosbag import Ros1BagWriter
+
+    log = open_log(REPO / "sample_logs" / "paper-test-1.mcap", OPTS)
+    log.metadata.source = ""
+    log.events = [LogEvent(1.5, "mode", "THROW", 18), LogEvent(2.0, "message", "armed", 5)]
+    back = open_log(Ros1BagWriter().write(log, tmp_path / "m.bag"), OPTS)
+    assert [(e.t, e.kind, e.text, e.code) for e in back.events] == [
+        (1.5, "mode", "THROW", 18), (2.0, "message", "armed", 5),
+    ]  # fmt: skip
+    # a ROS node's own /rosout lines (PlotJuggler's out.bag is one): text prefixed by the node
+    store = get_typestore(Stores.ROS1_NOETIC)
+    T = store.types
+    t0 = log.metadata.start_ns
+    bag = tmp_path / "rosout.bag"
+    with Writer(bag) as w:
+        imu = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=store)
+        out = w.add_connection("/rosout", "rosgraph_msgs/msg/Log", typestore=store)
+        with AnyReader([tmp_path / "m.bag"]) as r:
+            conns = [c for c in r.connections if c.topic == "/imu"]
+            for _, t, raw in r.messages(conns):
+                w.write(imu, t, raw)
+        hdr = T["std_msgs/msg/Header"](
+            seq=1, stamp=T["builtin_interfaces/msg/Time"](sec=t0 // 10**9, nanosec=0), frame_id=""
+        )
+        msg = T["rosgraph_msgs/msg/Log"](
+            header=hdr, level=8, name="/mavros", msg="FCU: EKF failed", file="", function="",
+            line=0, topics=[],
+        )  # fmt: skip
+        w.write(out, t0 + 3_000_000_000, store.serialize_ros1(msg, "rosgraph_msgs/msg/Log"))
+    events = open_log(bag, OPTS).events
+    assert [(e.kind, e.text, e.code) for e in events] == [
+        ("message", "[mavros] FCU: EKF failed", 3)
+    ]
+    assert events[0].t == pytest.approx(3.0, abs=1e-9)

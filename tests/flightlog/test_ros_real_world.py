@@ -226,7 +226,7 @@ def test_messages_in_a_write_ahead_log_are_read_not_lost(ros2_bag: Path, tmp_pat
     _move_messages_into_wal(ros2_bag, wal)
     assert (wal / "ardrone2.db3-wal").stat().st_size > 0
     with AnyReader([wal]) as r:  # what rosbags alone makes of it
-        assert sum(c.msgcount for c in r.connections) == 2 * 4308  # metadata.yaml's count
+        assert sum(c.msgcount for c in r.connections) == 3 * 4308  # /imu, /attitude, /ardrone/mag
         assert sum(1 for _ in r.messages()) == 0  # but not one message comes back
     before = snapshot(wal)
     log = open_log(wal, OPTS)
