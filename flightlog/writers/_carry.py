@@ -152,11 +152,12 @@ def carry(log: FlightLog, target: str, taken: set[str], stack: ExitStack) -> Car
     if not others:
         return out
     fmt, source = log.metadata.format, Path(log.metadata.source)
+    job = _Job(log, others, target, taken, stack)
     try:
         if fmt in ("ros1bag", "ros2bag"):
-            return _from_bag(source, fmt, others, target, taken, stack, log)
+            return _from_bag(job, source, fmt)
         if fmt == "mcap":
-            return _from_mcap(source, others, target, taken, stack, log)
+            return _from_mcap(job, source)
     except Exception as err:  # the source no longer opens (salvaged, changed): carry nothing
         out.notes.append(describe_topics(others, f"the source could not be read again ({err})"))
         return out
@@ -189,15 +190,18 @@ def _split(
     return kept, index, notes
 
 
-def _from_bag(
-    source: Path,
-    fmt: str,
-    others: dict[str, dict[str, Any]],
-    target: str,
-    taken: set[str],
-    stack: ExitStack,
-    log: FlightLog,
-) -> Carried:
+@dataclass
+class _Job:
+    """One carry: the log, its other topics, the target and the names already taken."""
+
+    log: FlightLog
+    others: dict[str, dict[str, Any]]
+    target: str
+    taken: set[str]
+    stack: ExitStack
+
+
+def _from_bag(job: _Job, source: Path, fmt: str) -> Carried:
     from rosbags.highlevel import AnyReader
     from rosbags.interfaces import MessageDefinitionFormat
     from rosbags.typesys import Stores, get_typestore
@@ -207,10 +211,10 @@ def _from_bag(
     path = source
     if fmt == "ros2bag":
         path = source.parent if source.is_file() else source
-        path, _ = stack.enter_context(readable_bag(path))
+        path, _ = job.stack.enter_context(readable_bag(path))
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
-    reader = stack.enter_context(AnyReader([path], default_typestore=default))
-    conns = [c for c in reader.connections if c.topic in others]
+    reader = job.stack.enter_context(AnyReader([path], default_typestore=default))
+    conns = [c for c in reader.connections if c.topic in job.others]
     raw: list[RawTopic] = []
     by_id: dict[int, int] = {}
     for c in conns:
@@ -221,9 +225,9 @@ def _from_bag(
         by_id[c.id] = len(raw)
         raw.append(RawTopic(c.topic, c.msgtype, enc, schema_enc, text.encode(), c.digest))
     out = Carried()
-    out.topics, index, out.notes = _split(raw, target, _Store(), taken)
+    out.topics, index, out.notes = _split(raw, job.target, _Store(), job.taken)
     slot = {src: k for k, src in enumerate(index)}
-    lo, hi = _window_ns(log)
+    lo, hi = _window_ns(job.log)
 
     def messages() -> Iterator[tuple[int, int, bytes]]:
         for c, t, data in reader.messages(connections=conns, start=lo, stop=None):
@@ -241,17 +245,10 @@ def _from_bag(
     return out
 
 
-def _from_mcap(
-    source: Path,
-    others: dict[str, dict[str, Any]],
-    target: str,
-    taken: set[str],
-    stack: ExitStack,
-    log: FlightLog,
-) -> Carried:
+def _from_mcap(job: _Job, source: Path) -> Carried:
     from mcap.reader import make_reader
 
-    fh = stack.enter_context(source.open("rb"))
+    fh = job.stack.enter_context(source.open("rb"))
     reader = make_reader(fh)
     summary = reader.get_summary()
     if summary is None:
@@ -259,7 +256,7 @@ def _from_mcap(
     raw: list[RawTopic] = []
     by_id: dict[int, int] = {}
     for cid, ch in summary.channels.items():
-        if ch.topic not in others:
+        if ch.topic not in job.others:
             continue
         sc = summary.schemas.get(ch.schema_id)
         name = _typename(sc.name) if sc is not None else ch.topic
@@ -274,10 +271,10 @@ def _from_mcap(
             )
         )
     out = Carried()
-    out.topics, index, out.notes = _split(raw, target, _Store(), taken)
+    out.topics, index, out.notes = _split(raw, job.target, _Store(), job.taken)
     slot = {src: k for k, src in enumerate(index)}
     keep = [ch.topic for cid, ch in summary.channels.items() if by_id.get(cid) in slot]
-    lo, hi = _window_ns(log)
+    lo, hi = _window_ns(job.log)
 
     def messages() -> Iterator[tuple[int, int, bytes]]:
         for _, ch, msg in reader.iter_messages(
