@@ -212,6 +212,8 @@ class Batcher:
         self._batch = batch
         self._t: list[int] = []
         self._d: list[bytes] = []
+        self.on_first: Callable[[bytes], None] | None = None
+        """Called once with the first payload (e.g. to read its frame_id), then dropped."""
 
     def add(self, log_ns: int, payload: bytes) -> None:
         """Queue one message (decoded at the next full batch or :meth:`flush`)."""
@@ -224,6 +226,9 @@ class Batcher:
         """Decode everything queued."""
         if not self._t:
             return
+        if self.on_first is not None:
+            self.on_first(bytes(self._d[0]))
+            self.on_first = None
         t = np.asarray(self._t, dtype=np.int64)
         stamps, rows, ok = decode_batch(self._d, self.fast)
         if not ok.all():

@@ -213,19 +213,17 @@ def raw_handler(
     extraction.
     """
     if fast is not None:
-        add = sink.use_fast(fast, decode).add
-        if sink.kind != "imu":
-            return add
+        batcher = sink.use_fast(fast, decode)
+        if sink.kind == "imu":  # the sensor frame, for its mounting: once, not per message
 
-        def first(log_ns: int, data: bytes) -> None:  # the sensor frame, for its mounting
-            if sink.frame_id is None:
+            def first(data: bytes) -> None:
                 try:
                     sink.frame_id = frame_of(decode(data))
                 except Exception:
                     sink.frame_id = ""
-            add(log_ns, data)
 
-        return first
+            batcher.on_first = first
+        return batcher.add
 
     def handle(log_ns: int, data: bytes) -> None:
         try:

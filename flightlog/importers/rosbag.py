@@ -140,7 +140,7 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
             with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
                 _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
-        inventory = _inventory(reader, path)
+        inventory = _inventory(reader, path, set(handlers))
         short = _short_topics(wanted, wiring.sinks)
     log = build_log(
         source, fmt, wiring.sinks, wiring.types, plan, inventory, wiring.statics, wiring.rosout
@@ -149,9 +149,10 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
     return log
 
 
-def _inventory(reader: Any, path: Path) -> dict[str, TopicStats]:
+def _inventory(reader: Any, path: Path, read: set[int]) -> dict[str, TopicStats]:
     """Per-topic counts (rosbags: the ROS 1 index, ``metadata.yaml``) and, where the index
-    has them cheaply, first/last times (ROS 1 index entries, the sqlite3 table)."""
+    has them cheaply, first/last times (ROS 1 index entries; the sqlite3 table, queried
+    only when some connection was not read: the others' times come from their rows)."""
     stats = []
     for c in reader.connections:
         first = last = None
@@ -161,7 +162,7 @@ def _inventory(reader: Any, path: Path) -> dict[str, TopicStats]:
                 first, last = int(entries[0].time), int(entries[-1].time)
         stats.append(TopicStats(c.topic, c.msgtype, int(c.msgcount), first, last))
     table = collect(stats)
-    if path.is_dir():
+    if path.is_dir() and any(c.id not in read for c in reader.connections):
         for topic, s in sqlite_topics(path).items():
             if topic in table:
                 table[topic].first_ns, table[topic].last_ns = s.first_ns, s.last_ns

@@ -71,25 +71,46 @@ class GravityCheck:
         return asdict(self)
 
 
-def still_mask(
-    imu: pd.DataFrame, window: float = WINDOW, gyro_still: float = GYRO_STILL
-) -> npt.NDArray[np.bool_]:
-    """Per IMU sample: does it lie in a still window (see the module docstring)?"""
+@dataclass(frozen=True)
+class Windows:
+    """The IMU cut into windows: each sample's window, which windows have a steady
+    accelerometer, and each window's largest |gyro|."""
+
+    bins: npt.NDArray[np.int64]
+    steady: pd.Series
+    gyro_max: pd.Series
+
+    def mask(self, gyro_still: float = GYRO_STILL) -> npt.NDArray[np.bool_]:
+        """Per sample: in a steady window whose |gyro| stays under ``gyro_still``."""
+        ok = self.steady & (self.gyro_max < gyro_still)
+        return ok.reindex(self.bins).fillna(False).to_numpy(dtype=bool)
+
+
+def windows(imu: pd.DataFrame, window: float = WINDOW) -> Windows:
+    """Cut ``imu`` into ``window``-second windows (see the module docstring)."""
     t = imu["t"].to_numpy(dtype=np.float64)
-    if len(t) == 0:
-        return np.zeros(0, dtype=bool)
     acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
     gyro = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
     frame = pd.DataFrame(acc, columns=["x", "y", "z"])
     frame["g"] = gyro
-    frame["bin"] = np.floor((t - t[0]) / window).astype(np.int64)
+    bins = np.floor((t - t[0]) / window).astype(np.int64) if len(t) else np.zeros(0, np.int64)
+    frame["bin"] = bins
     grouped = frame.groupby("bin")
     stats = grouped[["x", "y", "z"]].agg(["mean", "std"])
     count = grouped.size()
     norm = np.sqrt(sum(stats[(c, "mean")] ** 2 for c in "xyz"))
     spread = pd.concat([stats[(c, "std")] for c in "xyz"], axis=1).max(axis=1)
-    ok = (count >= 5) & (spread < ACC_STEADY * norm) & (grouped["g"].max() < gyro_still)
-    return ok.reindex(frame["bin"]).fillna(False).to_numpy(dtype=bool)
+    steady = (count >= 5) & (spread < ACC_STEADY * norm)
+    return Windows(bins, steady, grouped["g"].max())
+
+
+def still_mask(
+    imu: pd.DataFrame, window: float = WINDOW, gyro_still: float = GYRO_STILL
+) -> npt.NDArray[np.bool_]:
+    """Per IMU sample: does it lie in a still window (see the module docstring)?"""
+    if len(imu) == 0:
+        return np.zeros(0, dtype=bool)
+    return windows(imu, window).mask(gyro_still)
 
 
 def _held_attitude(log: FlightLog, t: FloatArray) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
@@ -187,7 +208,7 @@ def _same_sensor(log: FlightLog) -> bool:
     return "attitude" in log and bool(src.get("same_sensor_as_imu", True))
 
 
-def _check_gyro(log: FlightLog, res: GravityCheck) -> None:
+def _check_gyro(log: FlightLog, res: GravityCheck, win: Windows | None) -> None:
     imu = log["imu"]
     t = imu["t"].to_numpy(dtype=np.float64)
     w = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
@@ -195,8 +216,8 @@ def _check_gyro(log: FlightLog, res: GravityCheck) -> None:
     if _same_sensor(log):
         res.gyro_to_attitude_rate = _attitude_rate_ratio(log)
     pairs = (0, 0)
-    if len(t) >= 10:
-        still = still_mask(imu, gyro_still=GYRO_STILL * math.degrees(1.0))  # either unit
+    if len(t) >= 10 and win is not None:
+        still = win.mask(GYRO_STILL * math.degrees(1.0))  # still in either unit
         acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
         pairs = still_pairs(t, acc, np.ascontiguousarray(w), still)
     unit = judge(res.gyro_to_attitude_rate, pairs, saturation(w), res.gyro_max)
@@ -214,7 +235,8 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
     if "imu" not in log:
         return res
     imu = log["imu"]
-    still = still_mask(imu)
+    win = windows(imu) if len(imu) else None
+    still = win.mask() if win is not None else np.zeros(0, dtype=bool)
     t = imu["t"].to_numpy(dtype=np.float64)[still]
     acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)[still]
     res.still_seconds = (
@@ -230,7 +252,7 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
         res.body_mean = (float(m[0]), float(m[1]), float(m[2]))
         _check_norm(res, norms)
         _check_vertical(log, res, t, acc)
-    _check_gyro(log, res)
+    _check_gyro(log, res, win)
     return res
 
 
