@@ -16,12 +16,16 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``info`` parser."""
     p = sub.add_parser(
         "info",
-        help="what is in a log: streams, rates, gaps, conversions, warnings",
+        help="what is in a log: streams, every topic, events, rates, gaps, conversions, warnings",
         description=(
-            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) and print its "
-            "streams with their source topic, sample counts, rates (median and min/max "
-            "time step), duration and gaps, the frame and unit conversions applied, the "
-            "warnings (including the gravity self-test), the time source and start time."
+            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) and print the "
+            "streams flightlog takes from it (source topic, sample counts, rates with the "
+            "median and min/max time step, duration, gaps, column units), every topic of "
+            "the file like 'ros2 bag info' or 'mcap info' (type, message count as the "
+            "format's own library counts it, rate, time span, the role it feeds), the log's "
+            "events (mode changes, logged messages), the frame and unit conversions applied, "
+            "the warnings (including the gravity self-test and how sure it is), the time "
+            "source and start time. --json prints all of it, every event and gap included."
         ),
     )
     p.add_argument("log", type=Path, help="the log file or ROS 2 bag directory")

@@ -4,7 +4,9 @@ Conventions applied here (SPEC section 1):
 
 * ROS quaternions ``(x, y, z, w)`` become ``(w, x, y, z)``, normalised to unit
   length; all-zero quaternions mean "no orientation" and are dropped, as are IMU
-  orientations flagged ``orientation_covariance[0] == -1`` (REP-145).
+  orientations flagged ``orientation_covariance[0] == -1`` (REP-145) and IMU
+  orientations that are the same quaternion in every message while the gyro
+  turns (a driver filling the identity, e.g. a ``data_raw`` topic).
 * ``sensor_msgs/Imu`` acceleration and rate are already FLU specific force
   [m/s^2] and body rate [rad/s] (REP-145): taken unchanged.
 * ``sensor_msgs/Range``: the range along body z is used as the height ``z``;
