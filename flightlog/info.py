@@ -5,10 +5,10 @@ dict: the streams flightlog made (source, columns with their units, sample
 counts, rates, time steps and gaps), every topic of the file like ``ros2 bag
 info`` / ``mcap info`` (type, message count as the format's own library counts
 it, rate, time span, the role it feeds, if any), the log's events (mode changes,
-logged messages), conversions, warnings, time source and start time;
-:func:`format_text` and :func:`render_rich` print it for people, plain or as
-rich tables (the text views list the first :data:`SHOWN_EVENTS` events, the JSON
-all of them).
+logged messages), anomalies with their time (:func:`anomalies`), conversions,
+warnings, time source and start time; :func:`format_text` and
+:func:`render_rich` print it for people, plain or as rich tables (the text views
+list the first :data:`SHOWN_EVENTS` events, the JSON all of them).
 """
 
 from __future__ import annotations
@@ -89,7 +89,29 @@ def topic_list(log: FlightLog) -> list[dict[str, Any]]:
     return [{"topic": name, **row} for name, row in table.items()]
 
 
-def describe(log: FlightLog) -> dict[str, Any]:
+def anomalies(log: FlightLog) -> dict[str, Any]:
+    """The log's anomalies, with their time: what the log shows (attitude jumps against the
+    gyro) and what the default controller's replay of it detects (a launch without a throw,
+    a handover before any launch, a drop after the handover); see :mod:`controller.events`
+    and :mod:`flightlog.anomalies`."""
+    from controller import ControllerParams
+    from flightlog.errors import FlightlogError
+    from flightlog.replay import replay_log
+
+    params = ControllerParams()
+    out: dict[str, Any] = {"variant": params.variant, "items": [], "note": None}
+    try:
+        found = replay_log(log, params).trace.events.anomalies
+    except FlightlogError as err:  # no IMU stream, say: the log's own checks only
+        from flightlog.anomalies import log_anomalies
+
+        found = log_anomalies(log)
+        out["note"] = f"the controller could not replay this log ({err})"
+    out["items"] = [a.to_dict() for a in found]
+    return out
+
+
+def describe(log: FlightLog, with_anomalies: bool = True) -> dict[str, Any]:
     """JSON-ready summary of ``log`` (see the module docstring)."""
     md = log.metadata
     info = {
@@ -107,6 +129,8 @@ def describe(log: FlightLog) -> dict[str, Any]:
         "warnings": list(md.warnings),
         "extra": {k: v for k, v in md.extra.items() if k != "topics"},
     }
+    if with_anomalies:
+        info["anomalies"] = anomalies(log)
     cleaned: dict[str, Any] = _clean(info)
     return cleaned
 
@@ -186,6 +210,16 @@ def _heading(info: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
+def _anomaly_lines(info: dict[str, Any]) -> tuple[str, list[str]]:
+    """Title and lines of the anomalies section."""
+    a = info.get("anomalies") or {}
+    title = f"anomalies (log checks, and a replay with the default controller, {a.get('variant')})"
+    lines = [f"{x['t']:.3f} s  {x['kind']}: {x['text']}" for x in a.get("items", [])]
+    if a.get("note"):
+        lines.append(str(a["note"]))
+    return title, lines
+
+
 def format_text(info: dict[str, Any]) -> str:
     """Plain-text view of :func:`describe`'s output."""
     lines = [info["source"]]
@@ -195,12 +229,15 @@ def format_text(info: dict[str, Any]) -> str:
     if info["topics"]:
         lines.append(f"topics in the file ({len(info['topics'])})")
         lines += _table(TOPIC_HEADER, [_topic_row(r) for r in info["topics"]])
-    for title, items in (
+    sections = [
         ("events", _event_lines(info)),
         ("largest gaps", _largest_gaps(info)),
         ("conversions", info["conversions"]),
         ("warnings", info["warnings"]),
-    ):
+    ]
+    if "anomalies" in info:
+        sections.append(_anomaly_lines(info))
+    for title, items in sections:
         lines.append(f"{title}" + ("" if items else ": none"))
         lines += [f"  - {x}" for x in items]
     return "\n".join(lines)
@@ -231,12 +268,15 @@ def render_rich(info: dict[str, Any], console: Any) -> None:
         for r in info["topics"]:
             topics.add_row(*_topic_row(r))
         console.print(topics)
-    for title, items, style in (
+    sections = [
         ("events", _event_lines(info), ""),
         ("largest gaps", _largest_gaps(info), ""),
         ("conversions", info["conversions"], ""),
         ("warnings", info["warnings"], "yellow"),
-    ):
+    ]
+    if "anomalies" in info:
+        sections.append((*_anomaly_lines(info), "yellow"))
+    for title, items, style in sections:
         console.print(f"[bold]{title}[/]" + ("" if items else ": none"))
         for x in items:
             console.print(f"  - {x}", style=style or None, markup=False, highlight=False)
