@@ -62,11 +62,13 @@ def test_no_recovery_before_launch_and_no_zero_length_free_falls(
 def test_the_issues_numbers_test_ulg_and_ansfl(real_logs: Path) -> None:
     logs = _logs(real_logs)
     ulg = replay(logs["test.ulg"][0]).trace.events
-    assert ulg.free_falls == () and ulg.brief_dips == 10  # the issue: 10 zero-length intervals
-    assert ulg.recoveries == ()  # the issue: "recovered" 4.18 s before the launch at 6.59 s
-    early = [a for a in ulg.anomalies if a.kind == "handover before launch"]
-    assert len(early) == 1 and early[0].t == pytest.approx(4.18, abs=0.01)
-    assert ulg.t_launch == pytest.approx(6.59, abs=0.01)
+    # issue 10 counted 10 zero-length intervals and a "recovery" 4.18 s before a launch at
+    # 6.59 s on a replay that skipped the 3.4 s before test.ulg's first attitude sample;
+    # replayed whole (issue 13), the knock at 1.96 s is the launch, and it is no throw
+    assert ulg.free_falls == () and ulg.brief_dips == 19
+    assert ulg.t_launch == pytest.approx(1.96, abs=0.01)
+    assert ulg.anomalies[0].kind == "launch without a throw"
+    assert all(t >= ulg.t_launch for t in ulg.recoveries)
     path, options = logs["ansfl1"]
     ans = replay(path, options=options).trace.events
     assert len(ans.free_falls) + ans.brief_dips == 378  # the issue: 378 intervals
@@ -127,16 +129,17 @@ def test_info_lists_the_anomalies_with_their_time(real_logs: Path) -> None:
 @pytest.mark.parametrize("variant", list(VARIANTS))  # the default is one of them
 def test_the_readmes_sentence_about_gamma_R_on_the_ground(real_logs: Path, variant: str) -> None:
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    assert "0.5 at 4.18 s, launch at\n  6.59 s" in readme
-    trace = replay(real_logs / "test.ulg", ControllerParams(variant=variant)).trace
+    assert "`ansfl_vertical_path_1`: 0.5 at 0.60 s,\n  launch at 1.13 s" in readme
+    path, options = _logs(real_logs)["ansfl1"]
+    trace = replay(path, ControllerParams(variant=variant), options).trace
     launch = trace.events.t_launch
-    assert launch == pytest.approx(6.59, abs=0.01)
+    assert launch == pytest.approx(1.13, abs=0.01)
     before = trace.time < launch  # type: ignore[operator]
     rises = trace.time[before & (trace["gamma_R"] >= 0.5)]
     _, gated = VARIANTS[variant]
     if gated:
         assert len(rises) == 0
     else:
-        assert rises[0] == pytest.approx(4.18, abs=0.01)
+        assert rises[0] == pytest.approx(0.60, abs=0.01)
         assert next(a.kind for a in trace.events.anomalies) == "handover before launch"
     assert all(t >= launch for t in trace.events.recoveries)  # never counted as a recovery
