@@ -18,7 +18,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "info",
         help="what is in a log: streams, every topic, events, rates, gaps, conversions, warnings",
         description=(
-            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) and print the "
+            "Import a log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog, ArduPilot DataFlash, "
+            "MAVLink tlog) and print the "
             "streams flightlog takes from it (source topic, sample counts, rates with the "
             "median and min/max time step, duration, gaps, column units), every topic of "
             "the file like 'ros2 bag info' or 'mcap info' (type, message count as the "

@@ -25,8 +25,8 @@ from flightlog.types import FlightLog
 
 SHOWN_GAPS = 10
 """Largest gaps listed in the text views (JSON lists them all)."""
-SHOWN_EVENTS = 30
-"""Events listed in the text views (JSON lists them all)."""
+SHOWN_EVENTS = 40
+"""Log events (mode changes, messages) listed in the text views (JSON lists them all)."""
 
 
 def _clean(value: Any) -> Any:
@@ -84,8 +84,20 @@ def start_time_text(start_ns: int) -> str | None:
 
 
 def topic_list(log: FlightLog) -> list[dict[str, Any]]:
-    """Every topic of the file (``metadata.extra["topics"]``, filled by the importer)."""
-    table = log.metadata.extra.get("topics") or {}
+    """Every topic of the file (``metadata.extra["topics"]``, filled by the importer); for a
+    DataFlash or tlog, every message type with its count (``extra["messages_by_type"]``)."""
+    md = log.metadata
+    table = md.extra.get("topics") or {}
+    if not table and md.extra.get("messages_by_type"):
+        kind = {"tlog": "MAVLink message"}.get(md.format, "DataFlash record")
+        roles: dict[str, list[str]] = {}
+        for role, source in md.topic_map.items():
+            roles.setdefault(source.split(".")[0].split("[")[0], []).append(role)
+        return [
+            {"topic": name, "type": kind, "messages": int(n), "decoded": None, "t_first": None,
+             "t_last": None, "rate_hz": None, "roles": roles.get(name, [])}
+            for name, n in sorted(md.extra["messages_by_type"].items())
+        ]  # fmt: skip
     return [{"topic": name, **row} for name, row in table.items()]
 
 
@@ -169,18 +181,6 @@ def _topic_row(r: dict[str, Any]) -> list[str]:
     ]
 
 
-def _event_lines(info: dict[str, Any]) -> list[str]:
-    evs = info["events"]
-    lines = [
-        f"{e['t']:9.3f} s  {e['kind']:<7}  {e['text']}"
-        + ("" if e["code"] is None else f"  [{e['code']}]")
-        for e in evs[:SHOWN_EVENTS]
-    ]
-    if len(evs) > SHOWN_EVENTS:
-        lines.append(f"... {len(evs) - SHOWN_EVENTS} more (--json lists all)")
-    return lines
-
-
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     rows = [header, *rows]
     widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
@@ -210,6 +210,19 @@ def _heading(info: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
+def _event_lines(info: dict[str, Any]) -> list[str]:
+    """One line per log event (mode change or message), the first :data:`SHOWN_EVENTS`."""
+    events = info.get("events", [])
+    lines = []
+    for e in events[:SHOWN_EVENTS]:
+        what = f"mode {e['text']}" if e["kind"] == "mode" else f"message: {e['text']}"
+        code = f" ({e['code']})" if e["kind"] == "mode" and e["code"] is not None else ""
+        lines.append(f"{e['t']:.3f} s {what}{code}")
+    if len(events) > SHOWN_EVENTS:
+        lines.append(f"... {len(events) - SHOWN_EVENTS} more (--json lists them all)")
+    return lines
+
+
 def _anomaly_lines(info: dict[str, Any]) -> tuple[str, list[str]]:
     """Title and lines of the anomalies section."""
     a = info.get("anomalies") or {}
@@ -230,8 +243,8 @@ def format_text(info: dict[str, Any]) -> str:
         lines.append(f"topics in the file ({len(info['topics'])})")
         lines += _table(TOPIC_HEADER, [_topic_row(r) for r in info["topics"]])
     sections = [
-        ("events", _event_lines(info)),
         ("largest gaps", _largest_gaps(info)),
+        ("events", _event_lines(info)),
         ("conversions", info["conversions"]),
         ("warnings", info["warnings"]),
     ]
@@ -269,8 +282,8 @@ def render_rich(info: dict[str, Any], console: Any) -> None:
             topics.add_row(*_topic_row(r))
         console.print(topics)
     sections = [
-        ("events", _event_lines(info), ""),
         ("largest gaps", _largest_gaps(info), ""),
+        ("events", _event_lines(info), ""),
         ("conversions", info["conversions"], ""),
         ("warnings", info["warnings"], "yellow"),
     ]
