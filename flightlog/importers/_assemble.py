@@ -35,7 +35,7 @@ from flightlog.importers._frames import RoleFrame, role_frame
 from flightlog.importers._inventory import TopicStats, roles_by_topic, topic_row
 from flightlog.importers._ros import ALLOWED_ROLES, NO_STAMP, JoyMapping, auto_roles, kind_of
 from flightlog.importers._ros import normalize_type as norm
-from flightlog.importers._rosout import RosoutEvents
+from flightlog.importers._rosout import RosoutEvents, from_first_sample
 from flightlog.importers._streams import TopicSink
 from flightlog.importers._tf import StaticTransforms, describe_mounting, mount_imu
 from flightlog.types import ROLES, FlightLog, LogMetadata
@@ -318,7 +318,9 @@ def build_log(
     for sink in sinks.values():
         meta.warnings.extend(sink.problems())
     if rosout is not None:
-        log.events = rosout.events(start)
+        log.events, early = from_first_sample(rosout.events(start))
+        if early:
+            meta.warnings.append(early)
         if rosout.failed:
             meta.warnings.append(f"{rosout.failed} log message(s) could not be decoded")
     meta.extra["topics"] = _topic_table(types, sinks, inventory, meta)

@@ -69,6 +69,20 @@ class RosoutEvents:
         return out
 
 
+def from_first_sample(events: list[LogEvent]) -> tuple[list[LogEvent], str | None]:
+    """Events logged before the log's first sample placed at ``t = 0`` (times are seconds from
+    the first sample), in order, and a warning saying how many and how early, if any."""
+    early = [e.t for e in events if e.t < 0]
+    if not early:
+        return events, None
+    moved = [LogEvent(max(e.t, 0.0), e.kind, e.text, e.code) for e in events]
+    note = (
+        f"{len(early)} logged message(s) from before the first sample are placed at t = 0 "
+        f"(the earliest {-min(early):.3f} s before it)"
+    )
+    return moved, note
+
+
 def _event(m: Any) -> LogEvent:
     level = int(m.level)
     name, text = str(m.name), str(m.msg)

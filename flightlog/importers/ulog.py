@@ -58,6 +58,7 @@ import pandas as pd
 
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions
+from flightlog.importers._rosout import from_first_sample
 from flightlog.importers._ulog_file import (
     dataset,
     events,
@@ -368,7 +369,9 @@ class UlogImporter:
         log.metadata.extra.update(
             {k: str(info[k]) for k in ("ver_hw", "ver_sw", "sys_name") if k in info}
         )
-        log.events = events(ulog, t0)
+        log.events, early = from_first_sample(events(ulog, t0))
+        if early:
+            log.warn(early)
         log.metadata.extra["topics"] = topic_table(ulog, log, t0)
         drops = [float(d.duration) for d in ulog.dropouts]
         if drops:

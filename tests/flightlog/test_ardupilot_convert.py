@@ -64,6 +64,7 @@ def test_replay_runs_on_each(source: Path) -> None:
     log = open_log(source, OPTS)
     result = replay_log(log)
     t_imu = log["imu"]["t"].to_numpy()
-    ticks = int(np.sum(t_imu >= log["attitude"]["t"].iloc[0]))  # ticks before any attitude: skipped
-    assert len(result.trace) == ticks
+    # every IMU tick, those before the first attitude sample included (issue 13 item 3: the
+    # complementary filter, run back from that sample, gives their attitude)
+    assert len(result.trace) == len(t_imu)
     assert np.isfinite(result.trace["gamma_a"]).all()
