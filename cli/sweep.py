@@ -7,6 +7,14 @@ import sys
 import time
 from pathlib import Path
 
+from flightlog.fileio import (
+    MARKER,
+    MARKER_TEXT,
+    Output,
+    check_input,
+    check_outputs,
+    ensure_not_input,
+)
 from flightlog.sweep.chunk import run_chunk
 from flightlog.sweep.report import summary_table, write_report
 from flightlog.sweep.runner import run_sweep
@@ -34,7 +42,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in OUT")
-    p.add_argument("--force", action="store_true", help="replace OUT if it holds something else")
+    p.add_argument(
+        "--force", action="store_true", help="replace OUT if it holds another sweep flightlog wrote"
+    )
     p.add_argument("--no-report", action="store_true", help="write the table only")
     p.add_argument(
         "--replay",
@@ -49,6 +59,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``sweep``."""
+    inputs = [check_input(args.sweep, "sweep file")]
+    if not args.resume:
+        check_outputs([Output(args.out, "--out", folder=True, force=args.force)], inputs)
+    else:
+        ensure_not_input(args.out, inputs)
     spec = load_spec(args.sweep)
     if args.replay is not None:
         return _replay(spec, args)
@@ -94,6 +109,7 @@ def _replay(spec: SweepSpec, args: argparse.Namespace) -> int:
         for t, _, name in res.stage_changes():
             print(f"    {t:7.3f} s  {name}")
     args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / MARKER).write_text(MARKER_TEXT)  # a folder of flightlog's reports
     for (label, _), run in zip(flown, contender_runs(flown), strict=True):
         slug = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label).strip("-")
         title = f"{args.sweep.name}, throw {args.replay}: {label}"

@@ -58,7 +58,10 @@ class ReplayResult:
 def compare_logged(trace: Trace, log: FlightLog) -> dict[str, float]:
     """Largest |computed - logged| per signal the log has its own record of.
 
-    The logged controller stream is sampled onto the Trace's ticks causally.
+    The logged controller stream is sampled onto the Trace's ticks causally.  Only a
+    column named as a Trace signal is compared (same name, same quantity and unit):
+    logged motor commands ``u_i`` (:data:`~flightlog.types.MOTOR_COMMANDS`, normalised)
+    are not the Trace's ``f_i`` [N] or ``omega_i`` [rad/s] and are left out.
     """
     if "controller" not in log:
         return {}
@@ -79,11 +82,18 @@ def compare_logged(trace: Trace, log: FlightLog) -> dict[str, float]:
 
 
 def replay_log(
-    log: FlightLog,
+    log: FlightLog | str | Path,
     params: ControllerParams | None = None,
     rate: float | None = None,
 ) -> ReplayResult:
-    """Replay an already opened log."""
+    """Replay a log: an opened :class:`FlightLog`, or the path of one (see :func:`replay`)."""
+    if isinstance(log, str | Path):
+        return replay(log, params, rate=rate)
+    if not isinstance(log, FlightLog):
+        raise TypeError(
+            f"replay_log takes a FlightLog or the path of a log (str or Path), "
+            f"not {type(log).__name__}"
+        )
     inputs, alignment = controller_inputs(log, rate=rate)
     ctl = DeploymentController(params)
     trace = ctl.run(inputs)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 from flightlog.errors import LogFormatError
+from flightlog.fileio import check_input
 from flightlog.types import FlightLog
 
 if TYPE_CHECKING:
@@ -83,6 +84,7 @@ def detect_format(path: Path) -> str:
     """Name of the importer that recognises ``path`` by content."""
     if not path.exists():
         raise LogFormatError(path, "no such file or directory")
+    check_input(path, "log", directory=True)  # a FIFO or a device is never read
     if path.is_file() and path.stat().st_size == 0:
         raise LogFormatError(path, "the file is empty (0 bytes)")
     for name in REGISTRY:

@@ -30,12 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from flightlog.errors import LogFormatError, MissingStreamError
+from flightlog.fileio import read_text
 from flightlog.importers import ImportOptions
 from flightlog.importers._frames import RoleFrame, role_frame
 from flightlog.importers._inventory import TopicStats, roles_by_topic, topic_row
 from flightlog.importers._ros import ALLOWED_ROLES, NO_STAMP, JoyMapping, auto_roles, kind_of
 from flightlog.importers._ros import normalize_type as norm
-from flightlog.importers._rosout import RosoutEvents, from_first_sample
+from flightlog.importers._rosout import RosoutEvents
 from flightlog.importers._streams import TopicSink
 from flightlog.importers._tf import StaticTransforms, describe_mounting, mount_imu
 from flightlog.types import ROLES, FlightLog, LogMetadata
@@ -80,8 +81,8 @@ def make_plan(path: Path, options: ImportOptions) -> Plan:
     if options.mapping is not None:
         m = options.mapping
         try:
-            table = tomllib.loads(m.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+            table = tomllib.loads(read_text(m, "--mapping file"))
+        except tomllib.TOMLDecodeError as err:
             raise LogFormatError(m, f"cannot read the topic map: {err}") from err
         unknown = sorted(set(table) - {"topics", "joy"})
         if unknown:
@@ -318,9 +319,7 @@ def build_log(
     for sink in sinks.values():
         meta.warnings.extend(sink.problems())
     if rosout is not None:
-        log.events, early = from_first_sample(rosout.events(start))
-        if early:
-            meta.warnings.append(early)
+        log.events = rosout.events(start)  # those before the first sample keep t < 0
         if rosout.failed:
             meta.warnings.append(f"{rosout.failed} log message(s) could not be decoded")
     meta.extra["topics"] = _topic_table(types, sinks, inventory, meta)

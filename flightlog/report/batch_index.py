@@ -37,6 +37,7 @@ from sim.outcome import (
 )
 
 if TYPE_CHECKING:
+    from flightlog.importers import ImportOptions
     from flightlog.replay import ReplayResult
 
 UNREADABLE = "unreadable"
@@ -325,18 +326,18 @@ def replay_with_index(
     scheduler: str | None,
     workers: int | None,
     show_progress: bool,
+    options: ImportOptions | None = None,
 ) -> pd.DataFrame:
     """Replay ``logs`` with a report each and the index, all into ``out`` (atomically).
 
     Nothing is left in ``out`` unless everything was written; ``force``
-    replaces an existing non-empty directory.
+    replaces an existing folder that flightlog wrote (:func:`flightlog.fileio.atomic_dir`).
+    ``options`` (topics, time source, mapping) apply to every log.
     """
     from flightlog.batch import replay_many
     from flightlog.fileio import atomic_dir
-    from flightlog.report.sources import check_output_dir
 
-    check_output_dir(out, force)
     with atomic_dir(out, force) as tmp:
-        table = replay_many(logs, params, scheduler, workers, show_progress, report=tmp)
+        table = replay_many(logs, params, scheduler, workers, show_progress, options, report=tmp)
         write_batch_index(table, tmp, f"flightlog batch: {target}")
     return table

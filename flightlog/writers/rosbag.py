@@ -19,9 +19,6 @@ what cannot be is listed in one warning.
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -29,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from flightlog.errors import OutputError
-from flightlog.fileio import atomic_path
+from flightlog.fileio import atomic_path, replace_folder, staging_dir
 from flightlog.types import FlightLog
 from flightlog.writers._carry import Carried, carry, merged, not_carried
 from flightlog.writers._ros_msgs import (
@@ -141,12 +138,9 @@ class Ros2BagWriter:
         ev_type, events, ev_notes = event_messages(log, ser)
         notes += ev_notes
         plugin = StoragePlugin.MCAP if self.storage == "mcap" else StoragePlugin.SQLITE3
-        path.parent.mkdir(parents=True, exist_ok=True)
-        stack = ExitStack()
         taken = {tp.name for tp in topics} | ({ROSOUT} if events else set())
-        extra = carry(log, "ros2", taken, stack)
-        stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-        try:
+        with ExitStack() as stack, staging_dir(path) as stage:
+            extra = carry(log, "ros2", taken, stack)
             bag = stage / path.name
             w = Writer(bag, version=Writer.VERSION_LATEST, storage_plugin=plugin)
             w.set_custom_data("flightlog.roles", json.dumps(role_map(topics)))
@@ -157,13 +151,7 @@ class Ros2BagWriter:
                 return w.add_connection(name, msgtype, msgdef=text, rihs01=digest)
 
             _fill(w, path, topics, ser, connect, WriterError, extra, (ev_type, events))
-            if path.exists():
-                old = stage / ".replaced"
-                path.rename(old)
-            os.replace(bag, path)
-        finally:
-            stack.close()
-            shutil.rmtree(stage, ignore_errors=True)
+            replace_folder(bag, path)
         not_carried(path, notes + extra.notes)
         return path
 
