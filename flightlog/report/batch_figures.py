@@ -36,6 +36,12 @@ def _rows(table: pd.DataFrame) -> list[dict[str, Any]]:
     return cast(list[dict[str, Any]], table.to_dict("records"))
 
 
+def _labels(paths: list[Path]) -> list[str]:
+    """File names, with their folder where two logs share a name (``GT.csv`` of two flights)."""
+    names = [p.name for p in paths]
+    return [f"{p.parent.name}/{p.name}" if names.count(p.name) > 1 else p.name for p in paths]
+
+
 def timeline(table: pd.DataFrame) -> Figure:
     """Every log's duration, launch, first free fall and recovery on one time axis."""
     rows = _rows(table)[:MAX_ROWS]
@@ -55,7 +61,7 @@ def timeline(table: pd.DataFrame) -> Figure:
             ax.plot([t], [y], marker="^", color=SIGNAL["gamma_mu"], ms=7, ls="none")
         if (t := _val(r.get("recovery_s"))) is not None:
             ax.plot([t], [y], marker="o", color=SIGNAL["gamma_R"], ms=6, ls="none")
-    ax.set_yticks(range(len(rows)), [Path(str(r["log"])).name for r in reversed(rows)])
+    ax.set_yticks(range(len(rows)), _labels([Path(str(r["log"])) for r in reversed(rows)]))
     ax.set_ylim(-0.7, len(rows) - 0.3)
     ax.set_xlim(left=0.0)
     ax.set_xlabel("time from the log's first sample [s]")

@@ -235,3 +235,20 @@ def test_comparison_draws_both_runs(run: Run):
     page = render_interactive(ReportContext((run, other)), "cmp")
     assert "free fall (35) [robust]" in page  # run B's lines, named (JSON escapes the γ)
     assert page.count("data-fl-interactive") == 1
+
+
+def test_batch_timeline_tells_logs_of_the_same_name_apart():
+    from matplotlib.figure import Figure
+
+    from flightlog.report.batch_figures import timeline
+
+    table = pd.DataFrame(
+        {
+            "log": ["a/path_1/GT.csv", "a/path_7/GT.csv", "b/test.ulg"],
+            "duration_s": [10.0, 12.0, 5.0],
+        }
+    )
+    fig = timeline(table)
+    assert isinstance(fig, Figure)
+    labels = [t.get_text() for t in fig.axes[0].get_yticklabels()]
+    assert labels == ["test.ulg", "path_7/GT.csv", "path_1/GT.csv"]
