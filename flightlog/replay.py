@@ -106,10 +106,13 @@ def replay_log(
             "conversions": list(log.metadata.conversions),
             "warnings": list(log.metadata.warnings),
             "topic_map": dict(log.metadata.topic_map),
+            "start_ns": log.metadata.start_ns,
         }
     )
     trace = trace.with_ground(ground_from_truth(log, trace.events.t_recovered))
     trace = trace.with_log_anomalies(log_anomalies(log))
+    if "window" in log.metadata.extra:
+        trace.metadata["window"] = dict(log.metadata.extra["window"])
     return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))
 
 

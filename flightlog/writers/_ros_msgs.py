@@ -19,6 +19,9 @@ topic         type                                   content
 /controller,  std_msgs/msg/Float64MultiArray         one message per row; the column
 /truth                                               names joined by commas in
                                                      ``layout.dim[0].label``
+/rosout       rcl_interfaces/msg/Log (ROS 2),        the log's events (mode changes,
+              rosgraph_msgs/msg/Log (ROS 1)          messages; :mod:`flightlog.
+                                                     importers._rosout`)
 ============  =====================================  ==================================
 
 Odometry rather than sensor_msgs/Range for altitude: Range is float32 and has
@@ -28,7 +31,6 @@ stamps equal the log (record) time ``start_ns + round(t * 1e9)``.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from flightlog.errors import FlightlogWarning, OutputError
+from flightlog.errors import OutputError
 from flightlog.fileio import ensure_not_input
 from flightlog.types import FlightLog
 
@@ -76,10 +78,7 @@ def topics_of(log: FlightLog) -> tuple[list[Topic], list[str]]:
         if known is not None:
             extra = [c for c in df.columns if c != "t" and c not in known]
             if extra:
-                warn.append(
-                    f"{role}: column(s) {', '.join(extra)} have no place in the ROS messages "
-                    "and were not written"
-                )
+                warn.append(f"{role} column(s) {', '.join(extra)} (no field in the ROS message)")
         typ = {
             "imu": "sensor_msgs/msg/Imu",
             "attitude": "geometry_msgs/msg/QuaternionStamped",
@@ -230,8 +229,9 @@ def role_map(topics: list[Topic]) -> dict[str, str]:
     return {tp.role: tp.name for tp in topics}
 
 
-def prepare(log: FlightLog, path: Path) -> list[Topic]:
-    """Topics of ``log`` for writing to ``path``: refuses the input path and pre-epoch times."""
+def prepare(log: FlightLog, path: Path) -> tuple[list[Topic], list[str]]:
+    """Topics of ``log`` for writing to ``path`` and notes on what has no place in them;
+    refuses the input path and pre-epoch times."""
     if log.metadata.source:
         ensure_not_input(path, [Path(log.metadata.source)])
     topics, notes = topics_of(log)
@@ -242,6 +242,57 @@ def prepare(log: FlightLog, path: Path) -> list[Topic]:
         raise OutputError(
             path, f"sample times before the Unix epoch ({first} ns) cannot be stamped"
         )
-    for note in notes:
-        warnings.warn(note, FlightlogWarning, stacklevel=3)
-    return topics
+    return topics, notes
+
+
+def own_messages(topics: list[Topic], ser: Serializer) -> Iterator[tuple[int, int, bytes]]:
+    """``(log_ns, topic index, payload)`` of every row of ``topics``, in time order."""
+    which, t_ns = merged_order(topics)
+    gens = [ser.payloads(tp) for tp in topics]
+    for k, tn in zip(which.tolist(), t_ns.tolist(), strict=True):
+        yield tn, k, next(gens[k])
+
+
+ROSOUT = "/rosout"
+"""Where the log's events go (and come back from): ROS's own log topic."""
+
+
+def event_messages(
+    log: FlightLog, ser: Serializer
+) -> tuple[str, list[tuple[int, bytes]], list[str]]:
+    """The log's events as ROS log messages: (type, [(log_ns, payload)], notes).
+
+    Encoding in :mod:`flightlog.importers._rosout` (node ``flightlog``; ``function`` the
+    event's kind; ``line`` its code plus one, 0 for none).
+    """
+    from flightlog.importers._rosout import WRITER_NODE, syslog_to_ros
+
+    msgtype = "rosgraph_msgs/msg/Log" if ser.ros1 else "rcl_interfaces/msg/Log"
+    out: list[tuple[int, bytes]] = []
+    early = 0
+    serialize = ser.store.serialize_ros1 if ser.ros1 else ser.store.serialize_cdr
+    for i, e in enumerate(log.events):
+        t_ns = log.metadata.start_ns + round(e.t * 1e9)
+        if t_ns < 0:
+            early += 1
+            continue
+        fields: dict[str, Any] = {
+            "level": syslog_to_ros(e.code if e.kind == "message" else None, ser.ros1),
+            "name": WRITER_NODE,
+            "msg": e.text,
+            "file": "",
+            "function": e.kind,
+            "line": 0 if e.code is None else int(e.code) + 1,
+        }
+        if ser.ros1:
+            msg = ser.T[msgtype](header=ser._header(t_ns, "", i), topics=[], **fields)
+        else:
+            sec, nsec = divmod(t_ns, 1_000_000_000)
+            stamp = ser.T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
+            msg = ser.T[msgtype](stamp=stamp, **fields)
+        out.append((t_ns, bytes(serialize(msg, msgtype))))
+    out.sort(key=lambda m: m[0])
+    notes = (
+        [f"{early} event(s) before the Unix epoch (the log's start is unknown)"] if early else []
+    )
+    return msgtype, out, notes
