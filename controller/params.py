@@ -4,7 +4,7 @@ All are frozen dataclasses, loadable from and savable to TOML
 (:meth:`ControllerParams.from_toml`, :meth:`ControllerParams.to_toml`).  A TOML
 file may give any subset; what it omits keeps the default::
 
-    variant = "paper"          # or "short-blend", "gated-handover", "robust"
+    variant = "paper-errata-gated"  # the default; or "paper-errata", "gated-handover", "paper"
     scaling = "fl-air"         # or "si", or a table {name, torque = [..], thrust}
     airframe = "ardrone2"      # or a table with the Airframe fields
     [gains]
@@ -16,6 +16,8 @@ file may give any subset; what it omits keeps the default::
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import warnings
 from collections.abc import Mapping
@@ -161,8 +163,8 @@ class Airframe:
     k_f: float = 8.048e-6
     c_tau: float = 2.423e-7 / 8.048e-6
     f_max: float = 2.0
-    tau_motor: float = 0.03
-    esc_startup: float = 0.5
+    tau_motor: float = 0.015
+    esc_startup: float = 1.0
     drag: Vec3T = (0.1, 0.1, 0.15)
     imu_rate: float = 200.0
     gyro_range: float = math.radians(2000.0)
@@ -293,31 +295,57 @@ SCALINGS = ("fl-air", "si")
 
 VARIANTS: dict[str, tuple[bool, bool]] = {
     # name: (short_blend, gated_handover)
-    "paper": (False, False),
-    "short-blend": (True, False),
+    "paper-errata-gated": (True, True),
+    "paper-errata": (True, False),
     "gated-handover": (False, True),
-    "robust": (True, True),
+    "paper": (False, False),
+    "robust": (True, True),  # old name of paper-errata-gated
+    "short-blend": (True, False),  # old name of paper-errata
 }
-"""Documented departures from the paper (SPEC, "Variants").
+"""The controller's variants (SPEC section 2, "Variants"), the default first.
 
-* ``paper``: every equation as printed, with SPEC's readings.  Known failure
-  (tests/sim/test_paper_timeline.py): after a tumble that leaves ``q`` with a
-  negative scalar part while ``q_usr`` is exactly the identity, (31) gives
-  ``q_j = -1``, whose ``ln`` is 0 by (3), so (32) yields ``q_d = -q_r`` instead of
-  Remark 2's ``q_r``: the error becomes a 2 pi rotation about an axis set by
-  rounding and the vehicle is flipped (paper-test-1 crashes 0.8 s after release).
-* ``short-blend``: (32)-(34) and (37) take the short way: ``q_r``, ``q_j`` and
-  the error quaternion are put in the hemisphere of non-negative scalar part
-  before the fractional powers and the log, so a tumble that leaves ``q`` with a
-  negative scalar part does not make the reference circle the long way round.
-* ``gated-handover``: the integral of (40) only runs once a free fall has been
-  seen after the launch (gamma_mu >= 0.5 and gamma_a < 0.5), so gamma_R cannot
-  leak in while the hand is still pushing.
-* ``robust``: both.
+* ``paper-errata-gated`` (**the default**; old name ``robust``): the paper as its
+  authors meant it, plus the handover gate.  Every equation with SPEC's readings,
+  the shortest-arc treatment of (31)-(34) that section VII.A asks for ("the
+  definition of q_j ensures the shortest rotation is tracked"): ``q_r``, ``q_j``
+  and the error quaternion are put in the hemisphere of non-negative scalar part
+  before the fractional powers and the log; and the integral of (40) only runs
+  once a free fall has been seen after the launch (gamma_mu >= 0.5 and gamma_a <
+  0.5), so gamma_R cannot leak in while the hand pushes, while the vehicle is
+  handled, or on the ground after a landing.  Why the gate is in the default
+  (``sample_logs/sweeps/variant_decision.py`` prints these): over the 2000 random
+  throws of ``sample_logs/sweeps/variants.toml`` 74.6 % are recovered without a
+  crash, against 73.8 % without the gate (36 throws saved by the gate, 21 lost);
+  of 400 variations of paper-test-1 knocked once while held (a handling spike
+  that latches gamma_mu), 92 % reach gamma_R >= 0.5 in the hand without the
+  gate (the recovery reference and the altitude ramp are skipped: the throw meets
+  the pilot's reference and ``z_usr``), none with it; on the real recordings
+  gamma_R reaches 0.5 before the first launch without the gate (test.ulg 4.18 s
+  vs 6.59 s, ansfl path 1 0.60 s vs 1.13 s, path 7 0.25 s vs 1.23 s) and is 1
+  when the AR.Drone bag's real drop at 21.4 s comes, while with the gate it
+  waits for a free fall; and after paper-test-1's landing a knock on touchdown
+  hands over a second time on the ground without the gate.
+* ``paper-errata`` (old name ``short-blend``): the shortest-arc treatment only.
+* ``gated-handover``: the gate only, (31)-(34) as printed.
+* ``paper``: every formula literally as printed, kept as an ablation.  Its
+  failure: with ``q_usr`` exactly the identity and a tumble that leaves ``q``
+  with a negative scalar part, (31) gives ``q_j = -1``, whose ``ln`` is 0 by (3),
+  so (32) yields ``q_d = -q_r`` instead of Remark 2's ``q_r``: the error
+  ``2 ln(q_d* (x) q)`` becomes a 2 pi rotation about an axis set by rounding and
+  the level vehicle is flipped over (it crashes paper-test-2 0.9 s after
+  thrust; ``tests/sim/test_paper_timeline.py`` documents it on a yaw spin).
 """
 
-DEFAULT_VARIANT = "paper"
+VARIANT_ALIASES: dict[str, str] = {"robust": "paper-errata-gated", "short-blend": "paper-errata"}
+"""Older names that keep working; :class:`ControllerParams` stores the new one."""
+
+DEFAULT_VARIANT = "paper-errata-gated"
 """The variant every entry point uses unless told otherwise."""
+
+
+def canonical_variant(name: str) -> str:
+    """The current name of a variant (an old alias maps to its new name)."""
+    return VARIANT_ALIASES.get(name, name)
 
 
 def _scaling_from(value: Any, airframe: Airframe) -> ActuatorScaling:
@@ -350,6 +378,7 @@ class ControllerParams:
         object.__setattr__(self, "scaling", _scaling_from(self.scaling, self.airframe))
         if self.variant not in VARIANTS:
             raise ParameterError("variant", f"unknown {self.variant!r} (known: {list(VARIANTS)})")
+        object.__setattr__(self, "variant", canonical_variant(self.variant))
         f_min = self.F_min
         if f_min < self.airframe.mass * self.gains.alpha_a:
             warnings.warn(
@@ -456,3 +485,12 @@ class ControllerParams:
     def to_toml(self, path: str | Path) -> None:
         """Save every value (a complete, self-describing parameter file)."""
         write_toml(path, self.to_mapping())
+
+    def digest(self) -> str:
+        """A short hash of every value (:meth:`to_mapping`), naming this exact controller.
+
+        Two parameter sets share a digest exactly when they would fly the same:
+        the variant, the gains, the recovery settings, the airframe and the scaling.
+        """
+        blob = json.dumps(self.to_mapping(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]

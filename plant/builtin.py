@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -12,42 +13,54 @@ from controller.errors import ParameterError
 from plant.scenario import Hand, Pilot, Scenario
 
 
-def paper_test_1() -> Scenario:
-    """Section VII.A: launched horizontally, smoothly spinning about yaw.
+def _tilted(angle_deg: float) -> tuple[float, float, float, float]:
+    """A hold attitude tilted ``angle_deg`` about the body's (1, 1, 0) diagonal (w, x, y, z)."""
+    half = math.radians(angle_deg) / 2.0
+    s = math.sin(half) / math.sqrt(2.0)
+    return (math.cos(half), s, s, 0.0)
 
-    On the ground from t = 0 (all initial conditions zero), grabbed at 4 s,
-    lifted in 2 s, launched at 7 s: a 0.3 s push, mostly horizontal, spinning up
-    to 9 rad/s about body z (two turns before recovery, Figs. 10 and 13), release
-    at 7.3 s and 1.6 m.  The pilot holds ``z_usr = 0.5`` m and level, identity
-    ``q_usr``; lands from 16.5 s (z_usr down at 0.3 m/s, on the ground near 18 s).
-    """
+
+def paper_test_1() -> Scenario:
+    """Section VII.A: launched level-ish, smoothly rotating about yaw (Figs. 5-15)."""
     return Scenario(
         name="paper-test-1",
-        description="VII.A: horizontal launch, smooth spin about yaw",
+        description="VII.A: launched smoothly rotating about yaw, two turns, z_usr = 0.5 m",
         duration=20.0,
-        hand=Hand(),
-        pilot=Pilot(),
+        hand=Hand(
+            t_grab=4.0,
+            t_lift=1.5,
+            hold_attitude=_tilted(15.0),
+            t_push=6.9,
+            push_duration=0.4,
+            push_acc=28.0,
+            push_direction=(0.3, 0.0, 1.0),
+            spin=(0.0, 0.0, 7.0),
+            spin_time=1.6,
+            release_height=1.9,
+        ),
+        pilot=Pilot(z_usr=0.5, t_land=14.8),
     )
 
 
 def paper_test_2() -> Scenario:
-    """Section VII.B: multiple rotations about all three axes, passing upside down.
-
-    The same timeline as test 1, thrown upward and forward at 1.7 m while the
-    body spins at (7, -6, 8) rad/s: it passes vertical and inverted poses, rolls
-    past 150 deg and yaws several turns before it is recovered (Figs. 16-23).
-    """
+    """Section VII.B: multiple rotations about all three axes, passing upside down (Figs. 16-23)."""
     return Scenario(
         name="paper-test-2",
-        description="VII.B: multiple rotations about all three axes, upside down",
+        description="VII.B: rotating about all three axes, through vertical and inverted poses",
         duration=20.0,
         hand=Hand(
-            push_acc=20.0,
-            push_direction=(0.4, 0.0, 1.0),
-            spin=(7.0, -6.0, 8.0),
-            release_height=1.7,
+            t_grab=4.0,
+            t_lift=1.5,
+            hold_attitude=_tilted(20.0),
+            t_push=6.9,
+            push_duration=0.4,
+            push_acc=36.0,
+            push_direction=(0.3, 0.0, 1.0),
+            spin=(13.0, -6.0, 12.0),
+            spin_time=0.8,
+            release_height=2.0,
         ),
-        pilot=Pilot(),
+        pilot=Pilot(z_usr=0.5, t_land=14.8),
     )
 
 

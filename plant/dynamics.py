@@ -149,11 +149,16 @@ def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Work)
 def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Motors:
     """Rotor speed commands after the ESCs: clamped to ``[0, w_max]``, zero while starting.
 
-    A sensorless ESC gives no thrust for ``esc_startup`` seconds after it is first
-    commanded above ``PP_ESC_ARM``.  ``esc`` is the per-vehicle ESC memory
-    ``(5,)``: the time each motor was enabled (NaN: not yet) and how long all four
-    have been commanded off; after ``esc_startup`` of all-off the ESCs disarm and
-    the next start pays the dead time again (a new deployment after a landing).
+    Sensorless ESCs give no thrust for ``esc_startup`` seconds after the motors
+    are enabled, which happens to all four together the first time any of them
+    is commanded above ``PP_ESC_ARM`` (the controller's gamma_mu (47) activates
+    the motors as one; a motor the mixer happens to hold at zero in that instant,
+    e.g. one of the pair a yaw-rate damping switches off, starts with the others
+    instead of paying the dead time again later).  ``esc`` is the per-vehicle ESC
+    memory ``(5,)``: the time each motor was enabled (NaN: not yet) and how long
+    all four have been commanded off; after ``esc_startup`` of all-off the ESCs
+    disarm and the next start pays the dead time again (a new deployment after a
+    landing).
     """
     arm = pp[X.PP_ESC_ARM]
     wmax = pp[X.PP_WMAX]
@@ -162,11 +167,12 @@ def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Moto
     if esc[4] >= pp[X.PP_ESC] and esc[4] > 0.0:
         for i in range(4):
             esc[i] = np.nan
+    if not off and math.isnan(esc[0]):
+        for i in range(4):
+            esc[i] = t
     out = [0.0, 0.0, 0.0, 0.0]
     for i in range(4):
         c = cmd[i]
-        if math.isnan(esc[i]) and c > arm:
-            esc[i] = t
         if not math.isnan(esc[i]) and t >= esc[i] + pp[X.PP_ESC]:
             out[i] = min(max(c, 0.0), wmax)
     return (out[0], out[1], out[2], out[3])

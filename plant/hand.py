@@ -8,12 +8,18 @@ attitude and body rate, and the IMU reads that motion's specific force
 * the grab: a minimum-jerk lift ``s(u) = 10u^3 - 15u^4 + 6u^5`` to the hold
   point in ``t_lift`` seconds, turning about a fixed axis to the hold attitude;
 * held still until ``t_push``;
+* optionally a knock while held (``jolt_*``): a horizontal (world x) there-and-back
+  of ``jolt_duration`` seconds, ``x = h sin^2(pi u)`` with peak acceleration
+  ``jolt_acc = 2 pi^2 h / T^2``; the accelerometer reads more than g and never
+  less (``|a + g e3| >= g``), like the handling spikes of a real log;
 * the push, ``push_duration`` seconds: acceleration ``push_acc * shape(u)``
   along ``push_direction`` (world), ``shape`` one of ``sin2`` (``sin^2(pi u)``,
   smooth at both ends), ``ramp`` (``u``, the flick: peak at release) or
   ``constant``; the body rate spins up about the fixed body axis of ``spin``
   as the velocity does, ``Omega = spin * S1(u) / S1(1)``, reaching ``spin`` at
-  release;
+  release; with ``spin_time`` longer than the push the spin-up instead starts
+  ``spin_time`` before the release (the thrower turns the vehicle in the hand
+  first), with the same shape over that longer window;
 * release at ``t_push + push_duration`` with the motors wherever the
   controller has got them (the rigid body flies from the hand's state).
 
@@ -96,6 +102,21 @@ def _put(out: Array, i: int, v: Vec3) -> None:
 
 
 @jit
+def _jolt(sc: Array, t: float, out: Array) -> None:
+    """Add the knock (world x) to the hand's motion, if ``t`` is inside it."""
+    a = sc[X.SC_JOLT_ACC]
+    T = sc[X.SC_JOLT_DUR]
+    u = (t - sc[X.SC_JOLT_T]) / T if T > 0.0 else -1.0
+    if a == 0.0 or u < 0.0 or u >= 1.0:
+        return
+    h = a * T * T / (2.0 * math.pi * math.pi)  # x = h sin^2(pi u), peak acceleration a
+    w = 2.0 * math.pi * u
+    out[H_P] += h * 0.5 * (1.0 - math.cos(w))
+    out[H_V] += h * math.pi * math.sin(w) / T
+    out[H_A] += a * math.cos(w)
+
+
+@jit
 def hand_state(sc: Array, t: float, out: Array) -> int:
     """Fill ``out (N_H,)`` with the hand's p, v, a, q, Omega at ``t``; return the phase."""
     for i in range(N_H):
@@ -127,16 +148,24 @@ def hand_state(sc: Array, t: float, out: Array) -> int:
         return X.PHASE_HAND
     D = sc[X.SC_PUSH_DUR]
     u = min(max((t - t_push) / D, 0.0), 1.0)
-    s, s1, s2 = profile(sc[X.SC_PUSH_PROFILE], u)
-    s1_end = profile(sc[X.SC_PUSH_PROFILE], 1.0)[1]
+    code = sc[X.SC_PUSH_PROFILE]
+    s, s1, s2 = profile(code, u)
+    s1_end = profile(code, 1.0)[1]
     A = sc[X.SC_PUSH_ACC]
     d = _vec(sc, X.SC_PUSH_DIR)
     spin = _vec(sc, X.SC_SPIN)
     if t >= t_push + D:
         s = 0.0
-    ang = D * s2 / s1_end
+    T_s = sc[X.SC_SPIN_TIME]
+    if T_s <= D:  # the spin-up is the push's
+        ang = D * s2 / s1_end
+        r = s1 / s1_end
+    else:  # it starts T_s before the release, same shape
+        us = min(max((t - (t_push + D - T_s)) / T_s, 0.0), 1.0)
+        _, r1, r2 = profile(code, us)
+        ang = T_s * r2 / s1_end
+        r = r1 / s1_end
     q = qmul(hold_q, from_axis_angle((spin[0] * ang, spin[1] * ang, spin[2] * ang)))
-    r = s1 / s1_end
     for k in range(3):
         out[H_P + k] = hold_p[k] + A * D * D * s2 * d[k]
         out[H_V + k] = A * D * s1 * d[k]
@@ -144,6 +173,7 @@ def hand_state(sc: Array, t: float, out: Array) -> int:
         out[H_W + k] = spin[k] * r
     for k in range(4):
         out[H_Q + k] = q[k]
+    _jolt(sc, t, out)
     return X.PHASE_HAND
 
 

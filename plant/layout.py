@@ -82,7 +82,11 @@ SC_SETTLE = SC_ACC_NOISE + 8  # window of the settled attitude error [s]
 SC_FROM_LOG = SC_ACC_NOISE + 9  # 1: the hand phase is a recording (release state below)
 SC_T_RELEASE = SC_ACC_NOISE + 10
 SC_REL_X = SC_ACC_NOISE + 11  # N_X values: state at release (from a log)
-N_SC = SC_REL_X + 17
+SC_SPIN_TIME = SC_REL_X + 17  # the spin-up lasts this long, ending at the release [s]
+SC_JOLT_T = SC_SPIN_TIME + 1  # a knock while held: start [s]
+SC_JOLT_DUR = SC_SPIN_TIME + 2  # its duration [s]
+SC_JOLT_ACC = SC_SPIN_TIME + 3  # its peak horizontal acceleration [m/s^2] (0: none)
+N_SC = SC_SPIN_TIME + 4
 
 PROFILE_SIN2 = 0.0
 PROFILE_RAMP = 1.0

@@ -11,6 +11,7 @@ default (the defaults are ``paper-test-1``)::
     push_acc = 20.0           # peak hand acceleration [m/s^2]
     push_direction = [1.0, 0.0, 0.3]
     spin = [0.0, 0.0, 9.0]    # body rate at release [rad/s]
+    spin_time = 1.5           # the spin-up starts 1.5 s before the release
     [pilot]
     z_usr = 0.5
     t_land = 16.5
@@ -81,7 +82,13 @@ class Hand:
     push_direction : direction of the push, world ENU (normalised here).
     push_profile : ``sin2``, ``ramp`` or ``constant`` (see :mod:`plant.hand`).
     spin : body rate reached at release [rad/s], body FLU.
+    spin_time : the spin-up lasts this long, ending at the release [s]; up to
+        ``push_duration`` it is the push's own (the default, 0), longer starts it
+        in the hand before the push.
     release_height : height at release [m] (the hold point is placed so).
+    jolt_time, jolt_duration, jolt_acc : a knock while the vehicle is held (start
+        [s], duration [s], peak horizontal acceleration [m/s^2]; 0: none), e.g. a
+        handling spike that latches gamma_mu before the real throw.
     """
 
     t_grab: float = 4.0
@@ -94,16 +101,33 @@ class Hand:
     push_direction: Vec3T = (1.0, 0.0, 0.25)
     push_profile: str = "sin2"
     spin: Vec3T = (0.0, 0.0, 9.0)
+    spin_time: float = 0.0
     release_height: float = 1.6
+    jolt_time: float = 0.0
+    jolt_duration: float = 0.1
+    jolt_acc: float = 0.0
 
     def __post_init__(self) -> None:
-        _positive(self, "hand", ("t_lift", "push_duration", "release_height"))
-        _positive(self, "hand", ("t_grab", "push_acc"), strict=False)
+        _positive(self, "hand", ("t_lift", "push_duration", "release_height", "jolt_duration"))
+        _positive(self, "hand", ("t_grab", "push_acc", "spin_time", "jolt_acc"), strict=False)
         _unit("hand.hold_attitude", self.hold_attitude)
         if self.t_push < self.t_grab + self.t_lift:
             raise ParameterError(
                 "hand.t_push", f"the push ({self.t_push} s) starts before the lift ends "
                 f"(t_grab + t_lift = {self.t_grab + self.t_lift} s)"
+            )  # fmt: skip
+        held = self.t_grab + self.t_lift
+        if self.t_release - self.spin_time < held - 1e-9:
+            raise ParameterError(
+                "hand.spin_time", f"the spin-up ({self.spin_time} s before the release at "
+                f"{self.t_release} s) would start before the lift ends ({held} s)"
+            )  # fmt: skip
+        if self.jolt_acc > 0.0 and not (
+            held <= self.jolt_time and self.jolt_time + self.jolt_duration <= self.t_push
+        ):
+            raise ParameterError(
+                "hand.jolt_time", f"the knock must fall while the vehicle is held still "
+                f"({held} to {self.t_push} s)"
             )  # fmt: skip
         if math.hypot(*self.push_direction) == 0.0:
             raise ParameterError("hand.push_direction", "must not be the zero vector")
@@ -344,4 +368,10 @@ class Scenario:
         sc[X.SC_COS_CRASH_TILT] = math.cos(self.ground.crash_tilt)
         sc[X.SC_SETTLE] = self.sim.settle_window
         sc[X.SC_T_RELEASE] = h.t_release
+        sc[X.SC_SPIN_TIME] = h.spin_time
+        sc[X.SC_JOLT_T], sc[X.SC_JOLT_DUR], sc[X.SC_JOLT_ACC] = (
+            h.jolt_time,
+            h.jolt_duration,
+            h.jolt_acc,
+        )
         return sc

@@ -77,6 +77,7 @@ def _scenario(base: Any, row: pd.Series, duration: float) -> Any:
         push_acc=row["push_acceleration"],
         push_direction=(math.cos(elev), 0.0, math.sin(elev)),
         spin=(row["spin_x"], row["spin_y"], row["spin_z"]),
+        spin_time=0.0,  # the drawn spin is reached at release, spun up during the push
         release_height=row["release_height"],
     )
     sensors = dataclasses.replace(

@@ -156,7 +156,18 @@ def test_esc_dead_time_then_commands_pass_clamped() -> None:
     out = [gate_motors(pp, esc, k * dt, dt, (100.0, 100.0, big, 0.0)) for k in range(700)]
     assert all(o == (0.0, 0.0, 0.0, 0.0) for o in out[:500])
     assert out[500][:3] == (100.0, 100.0, pp[X.PP_WMAX])
-    assert out[500][3] == 0.0  # never enabled
+    assert out[500][3] == 0.0  # commanded off
+
+
+def test_escs_start_together_even_if_one_motor_is_first_commanded_later() -> None:
+    """The motors are enabled as a set: one first commanded later pays no second dead time."""
+    pp = _airframe(esc_startup=0.5)
+    esc = np.full(5, np.nan)
+    esc[4] = 0.0
+    dt = 0.001
+    for k in range(600):  # motor 1 held at zero by the mixer for 0.6 s
+        gate_motors(pp, esc, k * dt, dt, (0.0, 100.0, 100.0, 100.0))
+    assert gate_motors(pp, esc, 0.6, dt, (100.0,) * 4) == (100.0,) * 4
 
 
 def test_esc_disarm_after_all_off_restarts_the_dead_time() -> None:
