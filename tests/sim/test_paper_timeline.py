@@ -1,127 +1,262 @@
-"""The paper's timeline (section VII.A, Fig. 6) on ``paper-test-1``: Table I, ardrone2, fl-air.
+"""The paper's two experiments (section VII), reproduced by the default controller.
 
-Paper: grabbed at ~4 s, launched at ~7 s, motors activated by gamma_mu at the
-launch, free fall 7.3-8.1 s, recovered (gamma_R) at ~8.5 s, handed to the pilot,
-altitude ramping down to z_usr = 0.5 m, landed at ~17 s and reset.
+Every expected value below is the paper's (section VII and the captions of
+Figs. 5-23), with the tolerances of issue 10; the measurements are made here,
+independently of the toolkit's own event detection and report code: Euler
+angles by scipy, switch crossings and quaternion comparisons with numpy on the
+Trace, ground contact on the plant's true height.  Run ``pytest -s`` to print
+the measured numbers.
 
-Result with this plant (seed 0; ``python -m pytest -s`` prints the numbers):
-
-* ``short-blend`` and ``robust`` meet every point: launch detected 7.12 s, first
-  thrust 7.60 s, free fall 7.305-7.63 s, recovered 8.395 s (1.10 s after the
-  release), z_d ramps from z_min = 1 m to 0.5 m, no ground contact until the
-  pilot lands, one reset.  The free fall lasts 0.33 s, not the paper's 0.8 s:
-  the ESCs start at the push (gamma_mu rises with |a| > 2 g) and give thrust
-  0.5 s later (``esc_startup``), i.e. 0.3 s after the release.  The paper's
-  0.8 s would need the thrust about 1.0 s after the launch detection.
-* ``paper`` and ``gated-handover`` crash.  The yaw spin takes the attitude past
-  pi, so q has a negative scalar part; (31) then gives ``q_j = -q_usr = -1`` for
-  the identity ``q_usr``, whose ``ln`` is 0 by (3), so (32) gives
-  ``q_d = q_r (x) (-1) = -q_r``: the error ``2 ln(q_d* (x) q)`` is a 2 pi rotation
-  about an axis set by rounding, and when gamma_a rises (thrust) the attitude
-  term drives the level vehicle over.  Any ``q_usr`` with a non-zero vector part
-  (e.g. 0.1 rad of yaw) avoids it: the paper law then recovers this throw in
-  1.09 s.  Yaw spins up to 4 rad/s (attitude angle < pi at thrust) work too.
+A separate test documents the literal ``paper`` ablation's failure (q_d = -q_r
+after a yaw spin past pi); no test requires any variant to crash the paper's
+throws.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Any
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from controller import ControllerParams
-from plant.builtin import paper_test_1
-from sim import SimResult, simulate
+from plant.builtin import paper_test_1, paper_test_2
+from plant.scenario import Scenario
+from sim import SimResult, simulate, simulate_batch
+from sim.runner import outcomes
 
-WORKING = ("short-blend", "robust")
-FAILING = ("paper", "gated-handover")
 _cache: dict[str, SimResult] = {}
 
 
-def run(variant: str) -> SimResult:
-    if variant not in _cache:
-        _cache[variant] = simulate(paper_test_1(), ControllerParams(variant=variant), seed=0)
-    return _cache[variant]
+def run(name: str) -> SimResult:
+    if name not in _cache:
+        scenario = {"paper-test-1": paper_test_1, "paper-test-2": paper_test_2}[name]()
+        _cache[name] = simulate(scenario, ControllerParams(), seed=0)  # the default variant
+    return _cache[name]
 
 
-def timeline(r: SimResult) -> dict[str, Any]:
-    """The numbers of Fig. 6's story for one run."""
-    o = r.outcome
+def first(t: np.ndarray, mask: np.ndarray) -> float | None:
+    idx = np.flatnonzero(mask)
+    return float(t[idx[0]]) if len(idx) else None
+
+
+def euler_deg(q: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) [deg], ZYX, of scalar-first quaternions, by scipy."""
+    ypr = Rotation.from_quat(q, scalar_first=True).as_euler("ZYX", degrees=True)
+    return ypr[:, ::-1]
+
+
+def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle between two quaternion series [deg], by scipy."""
+    ra = Rotation.from_quat(a, scalar_first=True)
+    rb = Rotation.from_quat(b, scalar_first=True)
+    return np.degrees((ra.inv() * rb).magnitude())
+
+
+def story(r: SimResult) -> dict[str, Any]:
+    """The quantities section VII talks about, measured on one run."""
     tr = r.trace
     t = tr.time
-    hand = r.scenario.hand
-    ramp = (t > (o.t_handover or np.inf)) & (t < r.scenario.pilot.t_land)
+    g_mu, g_a, g_r = tr["gamma_mu"], tr["gamma_a"], tr["gamma_R"]
+    n: dict[str, Any] = {"t_launch": first(t, g_mu >= 0.5)}
+    after = t >= n["t_launch"]
+    k = int(np.flatnonzero(after & (g_a < 0.5))[0])
+    n["ff"] = (float(t[k]), first(t[k:], g_a[k:] >= 0.5))
+    n["t_recovered"] = first(t, after & (g_r >= 0.5))
+    n["t_blend_done"] = first(t, after & (g_r >= 0.95))
+    n["t_reset"] = first(t, (t > n["t_recovered"]) & (g_mu == 0.0))
+    z = r["z"]
+    n["t_contact"] = first(t, (t > n["ff"][0]) & (z < 0.02))
+    q = tr.quaternion("q")
+    n["q"], n["t"] = q, t
+    flight = after & (t <= n["t_recovered"])
+    n["flight"] = flight
+    e = euler_deg(q)
+    n["euler"] = e
+    n["yaw_turns"] = float(np.ptp(np.unwrap(np.radians(e[flight, 2]))) / (2 * math.pi))
+    roll_high = np.abs(e[flight, 0]) > 140.0
+    n["roll140_episodes"] = int(np.sum(roll_high[1:] & ~roll_high[:-1]) + roll_high[0])
+    n["max_pitch"] = float(np.abs(e[flight, 1]).max())
+    body_z = Rotation.from_quat(q, scalar_first=True).apply([0.0, 0.0, 1.0])
+    n["min_body_z_up"] = float(body_z[flight, 2].min())
+    return n
+
+
+def printable(n: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in n.items() if not isinstance(v, np.ndarray)}
+
+
+# -- VII.A: first launching test, single axis rotation -----------------------------------------
+
+
+def test_paper_test_1_timeline_of_fig_6() -> None:
+    """Launch ~7 s, free fall 7.3-8.1 s, gamma_R >= 0.5 at ~8.5 s (VII.A text, Fig. 6)."""
+    n = story(run("paper-test-1"))
+    print("\npaper-test-1:", printable(n))
+    assert n["t_launch"] == pytest.approx(7.0, abs=0.15)  # "launch it at t ~ 7s"
+    ff0, ff1 = n["ff"]
+    assert ff0 == pytest.approx(7.3, abs=0.15)  # "7.3s < t < 8.1s free-fall ... gamma_a"
+    assert ff1 == pytest.approx(8.1, abs=0.15)
+    assert n["t_recovered"] == pytest.approx(8.5, abs=0.3)  # "At t ~ 8.5s ... detected by gamma_R"
+    # one free fall: gamma_a stays up from its end until the landing (no dips in hover)
+    tr = run("paper-test-1").trace
+    t = tr.time
+    hover = (t > ff1) & (t < 16.0)
+    assert tr["gamma_a"][hover].min() >= 0.5
+
+
+def test_paper_test_1_references_q_r_then_q_j() -> None:
+    """q_d is q_r before the handover, then q_j, switching smoothly, done before ~9 s (Fig. 9);
+    q_j changes sign around 8 s (text on Fig. 8)."""
+    r = run("paper-test-1")
+    n = story(r)
+    tr = r.trace
+    t = tr.time
+    q_r, q_j, q_d = (tr.quaternion(k) for k in ("q_r", "q_j", "q_d"))
+    g_r = tr["gamma_R"]
+    before = (t >= n["t_launch"]) & (g_r < 0.01)
+    on_j = (g_r > 0.99) & (t < 14.0)
+    assert angle_deg(q_d[before], q_r[before]).max() < 2.0
+    assert angle_deg(q_d[on_j], q_j[on_j]).max() < 2.0
+    assert n["t_blend_done"] <= 9.0 + 0.3
+    blend = (g_r > 0.01) & (g_r < 0.99)
+    assert blend.any()
+    steps = angle_deg(q_d[:-1], q_d[1:])[blend[1:]]  # per 5 ms tick during the switch
+    assert steps.max() < 3.0
+    flips = t[1:][np.diff(np.sign(q_j[:, 0])) != 0]
+    assert np.min(np.abs(flips - 8.0)) <= 0.3
+
+
+def test_paper_test_1_two_yaw_turns_and_x_y_excursions() -> None:
+    """Two complete rotations (Figs. 10, 13: q_0 changes sign twice; Fig. 14: two yaw
+    discontinuities); launched far from the reference in x and y (Figs. 11-13)."""
+    n = story(run("paper-test-1"))
+    q, t = n["q"], n["t"]
+    upto = t <= n["t_blend_done"]
+    assert int(np.sum(np.diff(np.sign(q[upto, 0])) != 0)) == 2
+    yaw = n["euler"][:, 2]
+    assert int(np.sum(np.abs(np.diff(yaw[upto])) > 180.0)) == 2
+    settled = np.unwrap(np.radians(yaw))[(t > 12.0) & (t < 14.0)]
+    assert np.degrees(settled).mean() == pytest.approx(720.0, abs=10.0)  # two turns, then q_usr
+    flight = n["flight"]
+    assert np.abs(q[flight, 1]).max() >= 0.1 and np.abs(q[flight, 2]).max() >= 0.1
+
+
+def test_paper_test_1_altitude_ramp_landing_and_reset() -> None:
+    """z_d ramps down to z_usr = 0.5 m after the recovery; landed and reset at ~17 s with no
+    ground contact before (text on Figs. 6 and 15)."""
+    r = run("paper-test-1")
+    n = story(r)
+    tr = r.trace
+    t = tr.time
+    ramp = (t >= n["t_recovered"]) & (t < r.scenario.pilot.t_land)
+    z_d = tr["z_d"][ramp]
+    assert np.all(np.diff(z_d) <= 1e-12)  # a ramp down, never up
+    assert z_d[0] >= 0.5 + 0.4 and z_d[-1] == pytest.approx(0.5)  # from above, to z_usr
     hover = (t > r.scenario.pilot.t_land - 2.0) & (t < r.scenario.pilot.t_land)
-    return {
-        "t_push": hand.t_push,
-        "t_release": o.t_release,
-        "t_launch": o.t_launch,
-        "gamma_mu_before_push": float(tr["gamma_mu"][t < hand.t_push].max()),
-        "t_thrust": o.t_thrust,
-        "free_fall": o.free_fall,
-        "free_fall_duration": o.free_fall_duration,
-        "t_recovered": tr.events.t_recovered,
-        "time_to_recovery": o.time_to_recovery,
-        "t_handover": o.t_handover,
-        "z_d_max_after_handover": float(tr["z_d"][ramp].max()) if ramp.any() else None,
-        "z_d_end": float(tr["z_d"][hover].max()) if hover.any() else None,
-        "z_true_hover": (float(r["z"][hover].min()), float(r["z"][hover].max()))
-        if hover.any()
-        else None,
-        "t_contact": o.t_contact,
-        "t_land": r.scenario.pilot.t_land,
-        "crashed": o.crashed,
-        "resets": o.resets,
-    }
-
-
-@pytest.mark.parametrize("variant", WORKING)
-def test_paper_timeline(variant: str) -> None:
-    r = run(variant)
-    n = timeline(r)
-    print(f"\n{variant}: {n}")
+    assert np.abs(r["z"][hover] - 0.5).max() < 0.1  # the vehicle itself holds 0.5 m
+    assert n["t_contact"] == pytest.approx(17.0, abs=0.5)  # the landing is the first contact
+    assert n["t_reset"] == pytest.approx(17.0, abs=0.5)
     o = r.outcome
-    # motors start at the push, not before
-    assert n["gamma_mu_before_push"] < 1e-6
-    assert n["t_push"] < n["t_launch"] < n["t_release"]
-    esc = r.airframe.esc_startup
-    assert n["t_launch"] - 0.05 + esc <= n["t_thrust"] <= n["t_launch"] + esc
-    # free fall detected right after release, ending once thrust builds
-    ff0, ff1 = n["free_fall"]
-    assert 0.0 <= ff0 - n["t_release"] <= 0.02
-    assert n["t_thrust"] <= ff1 <= n["t_thrust"] + 0.1
-    # attitude recovered within 1.5 s of release; the handover comes after the release
-    assert o.recovered and n["time_to_recovery"] <= 1.5
-    assert n["t_handover"] > n["t_release"]
-    # altitude: the ramp starts at max(z, z_min, z_usr) = z_min and descends to z_usr = 0.5 m
-    z_min = r.params.recovery.z_min
-    assert n["z_d_max_after_handover"] == pytest.approx(z_min, abs=0.02)
-    assert n["z_d_end"] == pytest.approx(0.5)
-    lo, hi = n["z_true_hover"]
-    assert lo > 0.4 and hi < 0.6
-    # no ground contact before the pilot lands; then landed and reset (section VI)
-    assert n["t_contact"] is not None and n["t_contact"] > n["t_land"]
-    assert not n["crashed"] and o.landed and n["resets"] >= 1
+    assert not o.crashed and o.landed and o.resets == 1
 
 
-@pytest.mark.parametrize("variant", FAILING)
-def test_paper_law_as_written_tips_over_with_identity_q_usr(variant: str) -> None:
-    """The documented failure: q_d = -q_r once q's scalar part is negative (module docstring)."""
-    r = run(variant)
-    print(f"\n{variant}: {timeline(r)}")
-    tr = r.trace
-    t = tr.time
-    o = r.outcome
-    ff_end = o.free_fall[1]
-    assert ff_end is not None
-    k = int(np.searchsorted(t, ff_end))  # gamma_a has just risen
-    q = tr.quaternion("q")[k]
-    q_r = tr.quaternion("q_r")[k]
-    q_d = tr.quaternion("q_d")[k]
-    assert q[0] < 0.0  # the yaw spin took the attitude past pi
-    assert np.dot(q_d, q_r) == pytest.approx(-1.0, abs=1e-9)  # q_d = -q_r
+# -- VII.B: second launching test, multiple axis rotation --------------------------------------
+
+
+def test_paper_test_2_tumble_of_figs_16_to_23() -> None:
+    """Roll near 150 deg several times (Fig. 21), pitch near 90 deg (Fig. 22), three yaw
+    spins (Figs. 20, 23), propellers pointing down at times (VII.B text)."""
+    n = story(run("paper-test-2"))
+    print("\npaper-test-2:", printable(n))
+    assert n["roll140_episodes"] >= 2
+    assert n["max_pitch"] > 80.0
+    assert n["yaw_turns"] >= 3.0
+    assert n["min_body_z_up"] < 0.0  # the thrust axis below the horizon: propellers down
+
+
+def test_paper_test_2_recovered_without_ground_contact() -> None:
+    """Tossing, free fall and recovery detected in order (Fig. 16 a-c); recovered before
+    touching the ground ("at the end, the proposed algorithm successfully recovers")."""
+    r = run("paper-test-2")
+    n = story(r)
+    ff0, ff1 = n["ff"]
+    assert n["t_launch"] < ff0 < ff1 < n["t_recovered"]
+    assert n["t_contact"] > r.scenario.pilot.t_land  # the first contact is the landing
+    assert not r.outcome.crashed and r.outcome.recovered
+
+
+# -- not a knife edge -----------------------------------------------------------------------------
+
+
+def _perturbed(base: Scenario) -> list[tuple[str, Scenario, ControllerParams]]:
+    p = ControllerParams()
+    h = base.hand
+    out = [("as built", base, p)]
+    for f in (0.95, 1.05):
+        spin = tuple(c * f for c in h.spin)
+        out.append((f"spin x{f}", base.replace(hand=dataclasses.replace(h, spin=spin)), p))
+    for dz in (-0.1, 0.1):
+        hand = dataclasses.replace(h, release_height=h.release_height + dz)
+        out.append((f"height {dz:+}", base.replace(hand=hand), p))
+    for de in (-0.05, 0.05):
+        air = dataclasses.replace(p.airframe, esc_startup=p.airframe.esc_startup + de)
+        out.append((f"ESC {de:+}", base, p.replace(airframe=air)))
+    return out
+
+
+@pytest.mark.parametrize("name", ["paper-test-1", "paper-test-2"])
+def test_reproduction_survives_small_perturbations(name: str) -> None:
+    """Spin +-5 %, release height +-0.1 m, ESC start-up +-0.05 s: test 1 keeps Fig. 6's
+    timeline, test 2 is still recovered without a crash (closed-loop throws are sensitive,
+    SPEC section 2: this checks the calibration is not on a knife edge)."""
+    base = paper_test_1() if name == "paper-test-1" else paper_test_2()
+    cases = _perturbed(base)
+    res = outcomes(simulate_batch([s for _, s, _ in cases], [p for _, _, p in cases], seed=0))
+    spread = {label: (o.free_fall, o.t_handover, o.crashed) for (label, _, _), o in zip(cases, res)}
+    print(f"\n{name}:", spread)
+    for o in res:
+        assert o.recovered and not o.crashed
+        if name == "paper-test-1":
+            assert o.free_fall[0] == pytest.approx(7.3, abs=0.15)
+            assert o.free_fall[1] == pytest.approx(8.1, abs=0.15)
+            assert o.t_handover == pytest.approx(8.5, abs=0.3)
+
+
+# -- the literal paper, an ablation -----------------------------------------------------------------
+
+
+def test_literal_paper_ablation_flips_a_level_vehicle_after_a_yaw_spin_past_pi() -> None:
+    """The documented failure of variant ``paper`` (controller.params.VARIANTS).
+
+    A level throw spinning about yaw (no spin-up in the hand) has turned more than half a
+    turn when the motors give thrust, so q has a negative scalar part; with the identity
+    q_usr, (31) gives q_j = -1, ln(-1) = 0 by (3), and (32) returns q_d = -q_r: a full turn
+    of "error" about an axis set by rounding flips the level vehicle.  The default, with
+    the shortest-arc treatment, recovers the same throw.
+    """
+    base = paper_test_1()
+    level = (1.0, 0.0, 0.0, 0.0)
+    hand = dataclasses.replace(base.hand, hold_attitude=level, spin_time=0.0, spin=(0, 0, 5.0))
+    scenario = base.replace(hand=hand)
+    lit = simulate(scenario, ControllerParams(variant="paper"), seed=0)
+    default = simulate(scenario, ControllerParams(), seed=0)
+    tr = lit.trace
+    g_a = tr["gamma_a"]
+    ff = int(np.flatnonzero((tr.time > 7.0) & (g_a < 0.5))[0])
+    k = ff + int(np.flatnonzero(g_a[ff:] >= 0.5)[0])  # the free fall ends: thrust
+    q, q_r, q_d = (tr.quaternion(c)[k] for c in ("q", "q_r", "q_d"))
+    assert q[0] < 0.0  # the spin took the attitude past pi
+    # q_d = -q_r, up to the little gamma_R leaked in during the push (no gate here)
+    print(f"\ngamma_R {tr['gamma_R'][k]:.3f}, q_d . q_r {np.dot(q_d, q_r):.3f}")
+    assert np.dot(q_d, q_r) < -0.9
     err = np.linalg.norm([tr["err_x"][k], tr["err_y"][k], tr["err_z"][k]])
-    assert err == pytest.approx(2 * np.pi, abs=0.2)  # a full turn of "error"
-    assert tr["cos_xy"][k] > 0.999  # while the vehicle itself is level (a pure yaw spin)
-    assert o.crashed and not o.recovered
+    assert err > 1.6 * math.pi  # nearly a full turn of "error"
+    assert tr["cos_xy"][k] > 0.99  # while the vehicle itself is level
+    assert lit.outcome.crashed and not lit.outcome.recovered
+    d = default.trace
+    assert np.linalg.norm([d["err_x"][k], d["err_y"][k], d["err_z"][k]]) < 0.3
+    assert default.outcome.recovered and not default.outcome.crashed
