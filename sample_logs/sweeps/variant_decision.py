@@ -41,7 +41,6 @@ from flightlog.replay import replay  # noqa: E402
 from flightlog.sweep.chunk import run_chunk  # noqa: E402
 from flightlog.sweep.spec import load_spec  # noqa: E402
 from plant.builtin import paper_test_1  # noqa: E402
-from plant.scenario import Scenario  # noqa: E402
 from sim.runner import outcomes, simulate_batch  # noqa: E402
 
 NAMES = [v for v in VARIANTS if v in ("paper", "short-blend", "gated-handover", "robust")]

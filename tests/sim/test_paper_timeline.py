@@ -216,7 +216,10 @@ def test_reproduction_survives_small_perturbations(name: str) -> None:
     base = paper_test_1() if name == "paper-test-1" else paper_test_2()
     cases = _perturbed(base)
     res = outcomes(simulate_batch([s for _, s, _ in cases], [p for _, _, p in cases], seed=0))
-    spread = {label: (o.free_fall, o.t_handover, o.crashed) for (label, _, _), o in zip(cases, res)}
+    spread = {
+        label: (o.free_fall, o.t_handover, o.crashed)
+        for (label, _, _), o in zip(cases, res, strict=True)
+    }
     print(f"\n{name}:", spread)
     for o in res:
         assert o.recovered and not o.crashed
@@ -226,7 +229,7 @@ def test_reproduction_survives_small_perturbations(name: str) -> None:
             assert o.t_handover == pytest.approx(8.5, abs=0.3)
 
 
-# -- the literal paper, an ablation -----------------------------------------------------------------
+# -- the literal paper, an ablation ---------------------------------------------------------
 
 
 def test_literal_paper_ablation_flips_a_level_vehicle_after_a_yaw_spin_past_pi() -> None:
