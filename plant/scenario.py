@@ -7,14 +7,14 @@ default (the defaults are ``paper-test-1``)::
     duration = 20.0
     [hand]
     t_grab = 4.0              # on the ground until here [s]
-    release_height = 1.6      # [m]
-    push_acc = 20.0           # peak hand acceleration [m/s^2]
-    push_direction = [1.0, 0.0, 0.3]
-    spin = [0.0, 0.0, 9.0]    # body rate at release [rad/s]
-    spin_time = 1.5           # the spin-up starts 1.5 s before the release
+    release_height = 1.9      # [m]
+    push_acc = 28.0           # peak hand acceleration [m/s^2]
+    push_direction = [0.3, 0.0, 1.0]
+    spin = [0.0, 0.0, 7.0]    # body rate at release [rad/s]
+    spin_time = 1.6           # the spin-up starts 1.6 s before the release
     [pilot]
     z_usr = 0.5
-    t_land = 16.5
+    t_land = 14.8
     [[pilot.joystick]]        # keyframes, linearly interpolated
     t = 12.0
     yaw = 0.5
@@ -66,6 +66,13 @@ def _positive(obj: Any, prefix: str, names: tuple[str, ...], strict: bool = True
             )
 
 
+def tilted(angle_deg: float) -> QuatT:
+    """An attitude tilted ``angle_deg`` about the body's (1, 1, 0) diagonal, (w, x, y, z)."""
+    half = math.radians(angle_deg) / 2.0
+    s = math.sin(half) / math.sqrt(2.0)
+    return (math.cos(half), s, s, 0.0)
+
+
 @dataclass(frozen=True, slots=True)
 class Hand:
     """The thrower: time on the ground, the grab, the push, the spin-up, the release.
@@ -83,8 +90,9 @@ class Hand:
     push_profile : ``sin2``, ``ramp`` or ``constant`` (see :mod:`plant.hand`).
     spin : body rate reached at release [rad/s], body FLU.
     spin_time : the spin-up lasts this long, ending at the release [s]; up to
-        ``push_duration`` it is the push's own (the default, 0), longer starts it
-        in the hand before the push.
+        ``push_duration`` it is the push's own, longer starts it in the hand
+        before the push (but never before the lift ends: a shortened timeline
+        shortens the spin-up, see :attr:`spin_up`).
     release_height : height at release [m] (the hold point is placed so).
     jolt_time, jolt_duration, jolt_acc : a knock while the vehicle is held (start
         [s], duration [s], peak horizontal acceleration [m/s^2]; 0: none), e.g. a
@@ -92,17 +100,17 @@ class Hand:
     """
 
     t_grab: float = 4.0
-    t_lift: float = 2.0
+    t_lift: float = 1.5
     ground_yaw: float = 0.0
-    hold_attitude: QuatT = (1.0, 0.0, 0.0, 0.0)
-    t_push: float = 7.0
-    push_duration: float = 0.3
-    push_acc: float = 22.0
-    push_direction: Vec3T = (1.0, 0.0, 0.25)
+    hold_attitude: QuatT = field(default_factory=lambda: tilted(15.0))
+    t_push: float = 6.9
+    push_duration: float = 0.4
+    push_acc: float = 28.0
+    push_direction: Vec3T = (0.3, 0.0, 1.0)
     push_profile: str = "sin2"
-    spin: Vec3T = (0.0, 0.0, 9.0)
-    spin_time: float = 0.0
-    release_height: float = 1.6
+    spin: Vec3T = (0.0, 0.0, 7.0)
+    spin_time: float = 1.6
+    release_height: float = 1.9
     jolt_time: float = 0.0
     jolt_duration: float = 0.1
     jolt_acc: float = 0.0
@@ -117,11 +125,6 @@ class Hand:
                 f"(t_grab + t_lift = {self.t_grab + self.t_lift} s)"
             )  # fmt: skip
         held = self.t_grab + self.t_lift
-        if self.t_release - self.spin_time < held - 1e-9:
-            raise ParameterError(
-                "hand.spin_time", f"the spin-up ({self.spin_time} s before the release at "
-                f"{self.t_release} s) would start before the lift ends ({held} s)"
-            )  # fmt: skip
         if self.jolt_acc > 0.0 and not (
             held <= self.jolt_time and self.jolt_time + self.jolt_duration <= self.t_push
         ):
@@ -144,6 +147,11 @@ class Hand:
     def t_release(self) -> float:
         """Release time [s]."""
         return self.t_push + self.push_duration
+
+    @property
+    def spin_up(self) -> float:
+        """How long the spin-up lasts [s]: ``spin_time``, cut to start once the lift has ended."""
+        return min(self.spin_time, self.t_release - (self.t_grab + self.t_lift))
 
     @property
     def direction(self) -> Vec3T:
@@ -190,7 +198,7 @@ class Pilot:
 
     z_usr: float = 0.5
     q_usr: QuatT = (1.0, 0.0, 0.0, 0.0)
-    t_land: float = 16.5
+    t_land: float = 14.8
     v_land: float = 0.3
     joystick: tuple[JoystickKey, ...] = ()
 
@@ -368,7 +376,7 @@ class Scenario:
         sc[X.SC_COS_CRASH_TILT] = math.cos(self.ground.crash_tilt)
         sc[X.SC_SETTLE] = self.sim.settle_window
         sc[X.SC_T_RELEASE] = h.t_release
-        sc[X.SC_SPIN_TIME] = h.spin_time
+        sc[X.SC_SPIN_TIME] = h.spin_up
         sc[X.SC_JOLT_T], sc[X.SC_JOLT_DUR], sc[X.SC_JOLT_ACC] = (
             h.jolt_time,
             h.jolt_duration,

@@ -113,11 +113,11 @@ def test_compare_settings_on_one_log(
     tmp_path: Path, log: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rep = tmp_path / "cmp"
-    assert main(["compare", str(log), "--variant-b", "robust", "--report", str(rep)]) == 0
+    assert main(["compare", str(log), "--variant-b", "paper", "--report", str(rep)]) == 0
     out = capsys.readouterr().out
-    assert "paper" in out and "robust" in out
+    assert "paper-errata-gated" in out and "paper" in out  # the default, the ablation
     data = json.loads((rep / "metrics.json").read_text())
-    assert [r["label"] for r in data["runs"]] == ["paper", "robust"]
+    assert [r["label"] for r in data["runs"]] == ["paper-errata-gated", "paper"]
 
 
 def test_compare_rejects_settings_for_a_trace_file(

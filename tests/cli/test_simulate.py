@@ -68,8 +68,12 @@ def test_every_writer_format_replays_like_the_recording(
     assert sorted(result.log.streams) == [
         "altitude", "attitude", "controller", "imu", "pilot", "truth",
     ]  # fmt: skip
-    # the log's own controller stream against what its replay computes
-    assert max(result.comparison.values()) < 1e-9
+    # the log's own controller stream against what its replay computes; rotor speeds are
+    # sqrt(f / k_f), so a motor the mixer saturates at zero turns a 1e-16 N rounding
+    # difference in f into 4e-6 rad/s: they get a tolerance of their own
+    exact = [v for k, v in result.comparison.items() if not k.startswith("omega_")]
+    assert max(exact) < 1e-9
+    assert max(v for k, v in result.comparison.items() if k.startswith("omega_")) < 1e-4
     assert result.log["truth"]["z"].min() >= 0.0
 
 

@@ -200,6 +200,8 @@ def test_reset_after_landing() -> None:
         tick((0, 0, 9.81), 0.0, 0.5)  # on the ground
     for _ in range(40):
         tick((0, 0, 30.0), 0.5, 0.5)  # the toss
+    for _ in range(40):
+        tick((0, 0, 0.2), 1.5, 0.5)  # the free fall (the default gates gamma_R on one)
     for _ in range(400):
         tick((0, 0, 9.81), 1.0, 0.5)  # hovering, recovered
     out = ctl.step(t, (0, 0, 9.81), (0, 0, 0), q, z=1.0, z_dot=0.0, z_usr=0.5)

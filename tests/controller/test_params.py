@@ -46,7 +46,7 @@ def test_partial_toml_keeps_defaults(tmp_path: Path) -> None:
     path = tmp_path / "p.toml"
     path.write_text('variant = "short-blend"\n[gains]\nbeta_R = 5\n')
     params = ControllerParams.from_toml(path)
-    assert params.variant == "short-blend" and params.gains.beta_R == 5.0
+    assert params.variant == "paper-errata" and params.gains.beta_R == 5.0  # its new name
     assert params.gains.K_p == (3.5, 3.5, 2.0) and params.actuator_scaling.name == "fl-air"
 
 
