@@ -1,4 +1,10 @@
-"""Open-loop replay: a recorded log drives the controller; the Trace says what it would do."""
+"""Open-loop replay: a recorded log drives the controller; the Trace says what it would do.
+
+A simulated log knows the controller that flew it (:mod:`flightlog.provenance`):
+the Trace's metadata keeps it as ``flown_by``, and replaying with other settings
+adds one warning to the log ("flown by paper-errata-gated (parameters ...),
+replayed with paper (parameters ...)").
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from controller import ControllerInputs, ControllerParams, DeploymentController, Trace
+from flightlog import provenance
 from flightlog.align import Alignment, controller_inputs
 from flightlog.importers import ImportOptions, open_log
 from flightlog.types import FlightLog
@@ -83,7 +90,13 @@ def replay_log(
     """Replay an already opened log."""
     inputs, alignment = controller_inputs(log, rate=rate)
     ctl = DeploymentController(params)
+    flown = log.metadata.extra.get(provenance.KEY)
+    note = provenance.mismatch(flown, ctl.params)
+    if note is not None:
+        log.warn(note)
     trace = ctl.run(inputs)
+    if flown:
+        trace.metadata["flown_by"] = {k: v for k, v in flown.items() if k != "params"}
     trace.metadata.update(
         {
             "source": log.metadata.source,

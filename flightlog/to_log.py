@@ -14,6 +14,10 @@ Streams, all stamped at the controller ticks (200 Hz by default):
 * ``truth``: the plant's true state (``x, y, z, vx, vy, vz, q_*, w_*``), rotor
   speeds, the phase, the raw sonar range and the true specific force.
 
+The metadata records the controller that flew it (``extra["provenance"]``:
+variant, parameter digest and values, scenario, seed; :mod:`flightlog.provenance`),
+which every writer keeps and every importer reads back.
+
 Open-loop replay of the written file therefore feeds the controller exactly
 what it saw in closed loop and reproduces its Trace (to the precision the
 format keeps: bit for bit in CSV, nanosecond-rounded time in the ROS formats).
@@ -22,6 +26,7 @@ format keeps: bit for bit in CSV, nanosecond-rounded time in the ROS formats).
 from __future__ import annotations
 
 from controller.layout import TRACE_COLUMNS
+from flightlog import provenance
 from flightlog.types import FlightLog, LogMetadata, make_stream
 from sim.runner import SimResult
 
@@ -83,6 +88,9 @@ def result_to_log(
             "params": result.params.to_mapping(),
             "plant_airframe": result.airframe.name,
             "outcome": result.outcome.to_dict(),
+            provenance.KEY: provenance.record(
+                result.params, result.scenario.name, result.seed, result.airframe.name
+            ),
         },
     )
     return FlightLog(streams=streams, metadata=meta)

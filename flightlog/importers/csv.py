@@ -4,7 +4,9 @@ Required: ``t, acc_x, acc_y, acc_z, gyro_x, gyro_y, gyro_z``; optional:
 ``q_w, q_x, q_y, q_z, z, z_dot, q_usr_w, q_usr_x, q_usr_y, q_usr_z, z_usr``
 and any Trace column (kept as the ``controller`` stream).  Units are SI; rows
 whose required values are NaN are dropped with a warning; duplicate or
-decreasing timestamps are an error naming the row.
+decreasing timestamps are an error naming the row.  A sidecar ``NAME.csv.json``
+written by flightlog's CSV writer gives a simulated log's provenance
+(:mod:`flightlog.provenance`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from controller.layout import TRACE_COLUMNS
+from flightlog import provenance
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.types import STREAM_COLUMNS, FlightLog, LogMetadata
@@ -118,7 +121,13 @@ class CsvImporter:
             df = df.apply(pd.to_numeric)
         except (ValueError, TypeError) as err:
             raise LogFormatError(path, f"non-numeric value: {err}") from err
-        return frame_to_log(path, df)
+        log = frame_to_log(path, df)
+        prov, problem = provenance.read_sidecar(path)
+        if prov is not None:
+            log.metadata.extra[provenance.KEY] = prov
+        if problem is not None:
+            log.warn(problem)
+        return log
 
 
 def _is_number(s: str) -> bool:

@@ -31,6 +31,7 @@ from typing import Any
 from mcap.exceptions import McapError
 from mcap.records import Channel, Metadata, Schema
 
+from flightlog import provenance
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
@@ -121,9 +122,13 @@ class _Reader:
         self.types: dict[str, str] = {}
         self.warnings: list[str] = []
         self.expected: dict[int, int] = {}
+        self.provenance: dict[str, Any] | None = None
 
     def on_metadata(self, md: Metadata) -> None:
-        """flightlog's writer records its role -> topic map; use it as the default choice."""
+        """flightlog's writer records its role -> topic map (the default choice of topics)
+        and, for a simulated log, its provenance."""
+        if md.name == "flightlog" and provenance.KEY in md.metadata:
+            self.provenance = provenance.decode(md.metadata[provenance.KEY])
         if md.name == "flightlog" and "roles" in md.metadata:
             try:
                 roles = json.loads(md.metadata["roles"])
@@ -209,6 +214,8 @@ class McapImporter:
             text, numbers = loss
             log.metadata.warnings.insert(0, text)
             log.metadata.extra["lost"] = numbers
+        if reader.provenance is not None:
+            log.metadata.extra[provenance.KEY] = reader.provenance
         log.metadata.extra["mcap"] = {
             "chunks": report.chunks,
             "messages": report.messages,

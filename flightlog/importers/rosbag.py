@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+from flightlog import provenance
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
@@ -33,6 +34,8 @@ from flightlog.types import FlightLog
 
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
 STORAGE_SUFFIXES = (".db3", ".mcap")
+PROVENANCE_KEY = "flightlog.provenance"
+"""A ROS 2 bag's ``custom_data`` key of a simulated log's provenance."""
 
 
 def _errors() -> tuple[type[BaseException], ...]:
@@ -99,11 +102,13 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
 
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
     wiring = Wiring(plan)
+    custom = _custom_data(path) if fmt == "ros2bag" else {}
+    if "flightlog.roles" in custom:
+        plan.embedded.update(json.loads(custom["flightlog.roles"]))
+    prov = provenance.decode(custom[PROVENANCE_KEY]) if PROVENANCE_KEY in custom else None
     with AnyReader([path], default_typestore=default) as reader:
-        for r in reader.readers:
-            custom = getattr(getattr(r, "metadata", None), "custom", None) or {}
-            if "flightlog.roles" in custom:
-                plan.embedded.update(json.loads(custom["flightlog.roles"]))
+        if fmt == "ros1bag":
+            prov = _ros1_provenance(reader)
         handlers: dict[int, Callable[[int, bytes], None]] = {}
         for c in reader.connections:
             h = wiring.connect(
@@ -120,7 +125,33 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
         with progress(f"reading {path.name}", total, show, unit="msgs") as bar:
             _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
-    return build_log(path, fmt, wiring.sinks, wiring.types, plan)
+    log = build_log(path, fmt, wiring.sinks, wiring.types, plan)
+    if prov is not None:
+        log.metadata.extra[provenance.KEY] = prov
+    return log
+
+
+def _custom_data(bag: Path) -> dict[str, str]:
+    """A ROS 2 bag's ``metadata.yaml`` ``custom_data`` (rosbags' reader does not expose it)."""
+    from ruamel.yaml import YAML
+    from ruamel.yaml.error import YAMLError
+
+    try:
+        info = YAML(typ="safe").load((bag / "metadata.yaml").read_text(errors="replace"))
+        custom = info["rosbag2_bagfile_information"].get("custom_data") or {}
+    except (OSError, YAMLError, KeyError, TypeError, AttributeError):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
+
+
+def _ros1_provenance(reader: Any) -> dict[str, Any] | None:
+    """The provenance message a flightlog ROS 1 bag carries (:data:`provenance.ROS_TOPIC`)."""
+    conns = [c for c in reader.connections if c.topic == provenance.ROS_TOPIC]
+    if not conns:  # (an empty list would mean every connection to rosbags)
+        return None
+    for conn, _, raw in reader.messages(connections=conns):
+        return provenance.decode(reader.deserialize(raw, conn.msgtype).data)
+    return None
 
 
 def _fast(reader: Any, conn: Any, fmt: str) -> FastDecode | None:
@@ -223,6 +254,9 @@ def _recover_mcap_storage(bag: Path, storage: Path, options: ImportOptions, why:
     zstd = "compression_mode: message" in text.lower() and "zstd" in text.lower()
     log = MCAP.read(storage, options, zstd_messages=zstd)
     log.metadata.source, log.metadata.format = str(bag), "ros2bag"
+    prov = _custom_data(bag).get(PROVENANCE_KEY)
+    if prov is not None and provenance.decode(prov) is not None:
+        log.metadata.extra[provenance.KEY] = provenance.decode(prov)
     log.metadata.warnings.insert(
         0, f"rosbags could not open the bag ({why}); {storage.name} was read directly instead"
     )

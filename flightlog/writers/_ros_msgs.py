@@ -207,6 +207,12 @@ class Serializer:
         layout = T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0)
         return T[topic.msgtype](layout=layout, data=np.array([row[c] for c in cols], np.float64))
 
+    def text(self, data: str) -> bytes:
+        """A ``std_msgs/msg/String`` payload (the ROS 1 bag's provenance message)."""
+        msg = self.T["std_msgs/msg/String"](data=data)
+        ser = self.store.serialize_ros1 if self.ros1 else self.store.serialize_cdr
+        return bytes(ser(msg, "std_msgs/msg/String"))
+
     def payloads(self, topic: Topic) -> Iterator[bytes]:
         """Serialized messages of ``topic``, one per row, in row order."""
         df = topic.frame

@@ -7,7 +7,8 @@ first sample.  Columns: ``t, acc_*, gyro_*`` then whichever of ``q_*``, ``z``,
 columns (those whose names would collide with the canonical ones are left out,
 with a warning).  The table has no place for the absolute start time or for a
 ``truth`` stream; both are left out with a warning.  Floats are written in
-their shortest round-trip form, so IMU values read back bit for bit.
+their shortest round-trip form, so IMU values read back bit for bit.  A simulated
+log's provenance goes into a sidecar ``NAME.csv.json`` (:mod:`flightlog.provenance`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from flightlog import provenance
 from flightlog.errors import FlightlogWarning, OutputError
 from flightlog.fileio import atomic_path, ensure_not_input
 from flightlog.types import FlightLog
@@ -79,8 +81,15 @@ class CsvWriter:
         table, notes = wide_table(log)
         for note in notes:
             warnings.warn(note, FlightlogWarning, stacklevel=2)
+        prov = log.metadata.extra.get(provenance.KEY)
+        side = provenance.sidecar(path)
         with atomic_path(path) as tmp:
             table.to_csv(tmp, index=False)
+        if prov:
+            with atomic_path(side) as tmp:
+                tmp.write_text(provenance.sidecar_text(prov), encoding="utf-8")
+        elif side.is_file() and provenance.read_sidecar(path)[0] is not None:
+            side.unlink()  # an older log's provenance must not stick to this one
         return path
 
 

@@ -7,7 +7,8 @@ encoder.  Chunks are small (64 KiB uncompressed by default, about 200 IMU
 messages), so a truncated copy loses little; a ``flightlog`` Metadata record at
 the *start* of the file holds the role -> topic map, the total message count
 and the last log time, so the importer can say exactly what a truncated copy
-lost even though the summary at the end is gone.
+lost even though the summary at the end is gone; for a simulated log the same
+record holds its provenance (:mod:`flightlog.provenance`).
 """
 
 from __future__ import annotations
@@ -17,9 +18,16 @@ from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from flightlog import provenance
 from flightlog.fileio import atomic_path
 from flightlog.types import FlightLog
 from flightlog.writers._ros_msgs import Serializer, merged_order, prepare, role_map
+
+
+def _provenance(log: FlightLog) -> dict[str, str]:
+    """The simulated log's provenance (:mod:`flightlog.provenance`), if it has one."""
+    prov = log.metadata.extra.get(provenance.KEY)
+    return {provenance.KEY: provenance.encode(prov)} if prov else {}
 
 
 def _library() -> str:
@@ -67,6 +75,7 @@ class McapWriter:
                     "end_ns": str(int(t_ns[-1])),
                     "source": log.metadata.source,
                     "source_format": log.metadata.format,
+                    **_provenance(log),
                 },
             )
             channels = []

@@ -4,7 +4,10 @@ Topics and types are those of :mod:`._ros_msgs`.  The ROS 1 bag is lz4-chunked
 (``bz2`` and ``none`` available) in 64 KiB chunks so a truncated copy still
 salvages; message definitions come from the Noetic typestore.  ROS 2 bags use
 the Humble definitions, embed them (rosbag2 format 9) and record the role ->
-topic map in ``metadata.yaml``'s ``custom_data`` (``flightlog.roles``).
+topic map in ``metadata.yaml``'s ``custom_data`` (``flightlog.roles``).  A
+simulated log's provenance (:mod:`flightlog.provenance`) goes into
+``custom_data`` (``flightlog.provenance``) in a ROS 2 bag, and into one latched
+``std_msgs/String`` on ``/flightlog/provenance`` in a ROS 1 bag.
 
 rosbags refuses to write over an existing path, which suits the atomic scheme:
 the bag is written under a temporary name beside the destination and renamed
@@ -23,10 +26,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from flightlog import provenance
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path
 from flightlog.types import FlightLog
 from flightlog.writers._ros_msgs import Serializer, Topic, merged_order, prepare, role_map
+
+PROVENANCE_KEY = "flightlog.provenance"
+"""The ROS 2 bag's ``custom_data`` key of the provenance."""
 
 
 def _write_messages(
@@ -46,15 +53,19 @@ def _fill(
     ser: Serializer,
     connect: Callable[[Topic, str, str], object],
     error: type[Exception],
+    first: Callable[[], None] | None = None,
 ) -> None:
-    """Open rosbags writer ``w``, add ``connect(topic, msgdef, digest)`` per topic, write
-    every message, close; on any failure abort (the caller removes the staging file)."""
+    """Open rosbags writer ``w``, add ``connect(topic, msgdef, digest)`` per topic, call
+    ``first()`` (messages that come before all others), write every message, close; on any
+    failure abort (the caller removes the staging file)."""
     try:
         w.open()
         conns = []
         for tp in topics:
             text, digest = ser.msgdef(tp.msgtype)
             conns.append(connect(tp, text, digest))
+        if first is not None:
+            first()
         _write_messages(topics, ser, conns, w.write)
         w.close()
     except error as err:
@@ -89,7 +100,19 @@ class Ros1BagWriter:
             def connect(tp: Topic, text: str, md5: str) -> object:
                 return w.add_connection(tp.name, tp.msgtype, msgdef=text, md5sum=md5)
 
-            _fill(w, path, topics, ser, connect, WriterError)
+            def first() -> None:  # the provenance: a latched String at the first stamp
+                prov = log.metadata.extra.get(provenance.KEY)
+                if not prov:
+                    return
+                kind = "std_msgs/msg/String"
+                text, md5 = ser.msgdef(kind)
+                conn = w.add_connection(
+                    provenance.ROS_TOPIC, kind, msgdef=text, md5sum=md5, latching=1
+                )
+                t0 = min(int(tp.t_ns[0]) for tp in topics)
+                w.write(conn, t0, ser.text(provenance.encode(prov)))
+
+            _fill(w, path, topics, ser, connect, WriterError, first)
         return path
 
 
@@ -127,6 +150,9 @@ class Ros2BagWriter:
             bag = stage / path.name
             w = Writer(bag, version=Writer.VERSION_LATEST, storage_plugin=plugin)
             w.set_custom_data("flightlog.roles", json.dumps(role_map(topics)))
+            prov = log.metadata.extra.get(provenance.KEY)
+            if prov:
+                w.set_custom_data(PROVENANCE_KEY, provenance.encode(prov))
             if self.compression == "zstd":
                 w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
 
