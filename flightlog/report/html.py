@@ -3,8 +3,9 @@
 Everything is inside the file: the figures as base64 PNG, the style sheet
 inline, no scripts, no links to other files or the network, so the page can
 be mailed or archived alone.  Sections: the input(s) and their SHA-256, the
-events, the metrics table (side by side for a comparison), warnings and notes,
-the figures with captions, the parameters (differences first in a
+events, for the paper's two throws the paper-vs-run table
+(:mod:`flightlog.report.paper_check`), the metrics table (side by side for a
+comparison), warnings and notes, the figures with captions, the parameters (differences first in a
 comparison), the conversions made on import.
 """
 
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from flightlog.report import paper_check
 from flightlog.report.context import ReportContext
 from flightlog.report.metrics import Metric
 
@@ -126,6 +128,28 @@ def _metrics(ctx: ReportContext, metrics: Sequence[Sequence[Metric]]) -> str:
     return f"<table>{head}{''.join(rows)}</table>"
 
 
+def _paper(ctx: ReportContext) -> str:
+    """The paper-vs-run table of each run that flew one of the paper's two throws."""
+    parts = []
+    for run in ctx.runs:
+        rows = paper_check.check(run.trace, run.trajectory)
+        if rows is None:
+            continue
+        title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
+        body = "".join(
+            f"<tr><td>{_e(r.claim.quantity)}</td><td>{_e(r.claim.paper)}</td>"
+            f"<td>{_e(r.claim.source)}</td><td>{_e(r.claim.tolerance)}</td>"
+            f"<td>{_e(r.run)}</td><td>{_e(r.verdict)}</td></tr>"
+            for r in rows
+        )
+        head = (
+            "<tr><th>quantity</th><th>paper</th><th>source</th><th>held to</th>"
+            "<th>this run</th><th>within</th></tr>"
+        )
+        parts.append(f"{title}<table>{head}{body}</table>")
+    return "".join(parts)
+
+
 def _notes(ctx: ReportContext, figures: Sequence[FigureEntry]) -> str:
     items = []
     for k, run in enumerate(ctx.runs):
@@ -225,7 +249,8 @@ def render_html(
         f"<h1>{_e(title)}</h1>"
         f"<h2>Input</h2>{_inputs(ctx)}"
         f"<h2>Events</h2>{_events(ctx)}"
-        f"<h2>Metrics</h2>{_metrics(ctx, metrics)}"
+        + (f"<h2>Paper vs this run</h2>{paper}" if (paper := _paper(ctx)) else "")
+        + f"<h2>Metrics</h2>{_metrics(ctx, metrics)}"
         f"<h2>Warnings and notes</h2>{_notes(ctx, figures)}"
         f"<h2>Figures</h2><p class='mono'>{toc}</p>{_figures(figures)}"
         f"<h2>Parameters</h2>{_parameters(ctx)}"

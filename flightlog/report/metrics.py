@@ -91,6 +91,54 @@ def _rms_error_after(tr: Trace, t: float | None) -> float | None:
     return float(np.sqrt(np.nanmean(e**2)))
 
 
+SETTLE_RATE = 10.0
+"""[deg/s] settled: the body rate stays below this ..."""
+SETTLE_ERROR = 5.0
+"""[deg] ... and the attitude error below this."""
+NEAR_GROUND = 0.15
+"""[m] below this measured height the vehicle is landing: the handover's window ends."""
+
+
+def handover_window(tr: Trace, t_rec: float | None) -> FloatArray | None:
+    """Ticks from the handover (gamma_R >= 0.5) until the motors stop or the vehicle lands.
+
+    The window ends at the first tick where gamma_mu drops below 0.5 (the landing
+    reset) or the measured height goes below :data:`NEAR_GROUND`, whichever is first.
+    """
+    if t_rec is None:
+        return None
+    t = tr.time
+    after = t >= t_rec
+    stop = after & ((tr["gamma_mu"] < 0.5) | (tr["z"] < NEAR_GROUND))
+    end = t[np.flatnonzero(stop)[0]] if stop.any() else np.inf
+    sel = after & (t < end)
+    return sel if sel.sum() > 1 else None
+
+
+def settling(tr: Trace, t_rec: float | None) -> tuple[float | None, float | None]:
+    """(settling time [s], residual body-rate RMS [deg/s]) after the handover.
+
+    Settling time: from the handover until ‖Ω‖ <= :data:`SETTLE_RATE` and the
+    attitude error <= :data:`SETTLE_ERROR` for the rest of the window
+    (:func:`handover_window`); None if it never settles.  The RMS is of ‖Ω‖
+    over the whole window: a lightly damped ringing shows in both.
+    """
+    sel = handover_window(tr, t_rec)
+    if sel is None or t_rec is None:
+        return None, None
+    t = tr.time[sel]
+    rate = np.degrees(_norm(tr, "gyro"))[sel]
+    err = np.degrees(_norm(tr, "err"))[sel]
+    outside = (rate > SETTLE_RATE) | (err > SETTLE_ERROR)
+    rms = float(np.sqrt(np.mean(rate**2)))
+    if not outside.any():
+        return 0.0, rms
+    last = int(np.flatnonzero(outside)[-1])
+    if last == len(t) - 1:
+        return None, rms
+    return float(t[last + 1] - t_rec), rms
+
+
 def run_metrics(trace: Trace) -> list[Metric]:
     """Events, durations, peaks and saturation of ``trace`` (see the module docstring)."""
     tr, ev = trace, trace.events
@@ -101,6 +149,7 @@ def run_metrics(trace: Trace) -> list[Metric]:
     t_rec = ev.t_recovered
     rotor_sat, thrust_sat = _saturation(tr)
     z = tr["z"]
+    t_settle, rate_rms = settling(tr, t_rec)
 
     def since(a: float | None) -> float | None:
         """Time [s] from ``a`` to the first recovery at or after it."""
@@ -159,6 +208,14 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "°",
             2,
         ),
+        Metric(
+            "settling_time",
+            f"settling after recovery (‖Ω‖ ≤ {SETTLE_RATE:g} °/s, error ≤ {SETTLE_ERROR:g}°)",
+            t_settle,
+            "s",
+            2,
+        ),
+        Metric("rate_rms_recovered", "RMS body rate ‖Ω‖ after recovery", rate_rms, "°/s", 2),
         *[
             Metric(f"max_tau_{c}", f"max |τ_{c}|", _max(np.abs(tr[f"tau_{c}"])), "N m", 4)
             for c in "xyz"
