@@ -3,8 +3,12 @@
 A and B are each a Trace file or a log.  A log is replayed, with the shared
 ``--params/--airframe/--variant`` overridden per side by ``--params-a``,
 ``--variant-a`` (and ``-b``).  To compare two controller settings on one log,
-give the log once: ``flightlog compare LOG --variant-b robust --report DIR``
-replays it twice (B defaults to A).
+give the log once: ``flightlog compare LOG --variant-b paper --report DIR``
+replays it twice (B defaults to A).  With ``--closed-loop`` each side is flown
+instead: the log's hand phase, then the simulated plant from the logged release
+under that side's controller (:func:`flightlog.seeded.simulate_log`), so two
+controllers are compared on what the throw came to (recovered, crashed, impact,
+altitude lost), not only on their open-loop signals.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from cli.common import add_import_options, add_param_options, controller_params,
 from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
 from flightlog.fileio import ensure_not_input
+from flightlog.importers import ImportOptions
 from flightlog.report import Run, unique_labels, write_report
 from flightlog.report.metrics import run_metrics
 from flightlog.report.sources import check_output_dir, is_trace_file, load_run
@@ -32,7 +37,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "parameters side by side. A and B are Trace files or logs; logs are replayed. "
             "Per-side settings (--params-a, --variant-b, ...) apply to logs only. Give one log "
             "and a per-side setting to compare two controller settings on the same recording, "
-            "e.g. 'flightlog compare throw.mcap --variant-b robust --report cmp/'."
+            "e.g. 'flightlog compare throw.mcap --variant-b paper --report cmp/'. With "
+            "--closed-loop both sides fly the throw from its logged release in the simulated "
+            "plant and the outcomes are compared."
         ),
     )
     p.add_argument("a", type=Path, help="run A: a Trace file or a log")
@@ -42,6 +49,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--labels", nargs=2, metavar=("LABEL_A", "LABEL_B"), help="names in legends")
     p.add_argument("--rate", type=float, help="controller rate [Hz] for replayed logs")
     p.add_argument("--title", help="page title")
+    p.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="fly each side from the log's release in the simulated plant; compare outcomes",
+    )
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed for --closed-loop")
     for side in "ab":
         p.add_argument(f"--params-{side}", type=Path, help=f"parameter TOML for {side.upper()}")
         p.add_argument(
@@ -92,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(args.report, args.force)
     options = import_options(args, sys.stderr.isatty())
     sides = (("a", a, b), ("b", b, a))
+    if args.closed_loop:
+        return _closed_loop(args, sides, options)
     loaded = [load_run(p, _side_params(args, s, p), options, rate=args.rate) for s, p, _ in sides]
     if args.labels:
         labels = unique_labels(list(args.labels))
@@ -114,5 +129,60 @@ def run(args: argparse.Namespace) -> int:
             "rotor_saturation",
         ):
             print(f"{ma.label:{width}}  {ma.text():>14}  {mb.text():>14}  {ma.unit}")
+    print(f"comparison written to {result.index}")
+    return 0
+
+
+OUTCOME_ROWS = (
+    ("recovered", "recovered", ""),
+    ("time_to_recovery", "recovery after release", "s"),
+    ("crashed", "crashed", ""),
+    ("impact_speed", "impact speed (first contact)", "m/s"),
+    ("t_contact", "first ground contact", "s"),
+    ("altitude_lost", "altitude lost", "m"),
+    ("min_height", "min height", "m"),
+    ("free_fall_duration", "free fall", "s"),
+    ("settled_attitude_error", "settled attitude error", "rad"),
+    ("max_rate", "max body rate", "rad/s"),
+)
+
+
+def _cell(v: object) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+
+def _closed_loop(
+    args: argparse.Namespace, sides: tuple[tuple[str, Path, Path], ...], options: ImportOptions
+) -> int:
+    """``--closed-loop``: both sides flown from the log's release; outcomes side by side."""
+    from flightlog.importers import open_log
+    from flightlog.replay import file_digest
+    from flightlog.report import Trajectory
+    from flightlog.seeded import simulate_log
+
+    runs, outcomes = [], []
+    for side, path, other in sides:
+        if is_trace_file(path):
+            raise ParameterError("--closed-loop", f"{path} is a Trace file; it needs a log")
+        params = _side_params(args, side, path)
+        sim = simulate_log(open_log(path, options), params, seed=args.seed)
+        sim.trace.metadata["source_sha256"] = file_digest(path)
+        run = Run("", sim.trace, Trajectory.from_truth(sim.plant_frame()))
+        runs.append((_label(args, side, path, other, run), run))
+        outcomes.append(sim.outcome.to_dict())
+    labels = list(args.labels) if args.labels else [lab for lab, _ in runs]
+    labels = unique_labels([f"{lab} (closed loop)" for lab in labels])
+    named = [Run(lab, r.trace, r.trajectory) for lab, (_, r) in zip(labels, runs, strict=True)]
+    result = write_report(named, args.report, force=args.force, title=args.title)
+    width = max(len(label) for _, label, _ in OUTCOME_ROWS)
+    col = max(14, *(len(lab) for lab in labels))
+    print(f"{'':{width}}  {labels[0]:>{col}}  {labels[1]:>{col}}")
+    for key, label, unit in OUTCOME_ROWS:
+        a, b = (_cell(o.get(key)) for o in outcomes)
+        print(f"{label:{width}}  {a:>{col}}  {b:>{col}}  {unit}")
     print(f"comparison written to {result.index}")
     return 0

@@ -1,4 +1,10 @@
-"""``flightlog simulate SCENARIO --out LOG``: a closed-loop throw written as a flight log."""
+"""``flightlog simulate SCENARIO [--out LOG] [--report DIR]``: a closed-loop throw.
+
+Prints the outcome and, for the paper's two throws, the comparison with the
+paper (:mod:`flightlog.report.paper_check`); writes the throw as a flight log
+(``--out``), its figure report (``--report``) and its Trace (``--trace``) when
+asked.  The log records the controller that flew it (:mod:`flightlog.provenance`).
+"""
 
 from __future__ import annotations
 
@@ -9,11 +15,13 @@ from pathlib import Path
 
 from cli.common import add_param_options, controller_params
 from controller.errors import FlightlogWarning
+from flightlog.report import Run, Trajectory, paper_check
+from flightlog.report.views import write_views
 from flightlog.to_log import result_to_log
 from flightlog.trace_io import write_trace
 from flightlog.writers import REGISTRY, write_log
 from plant.builtin import BUILTIN, load_scenario
-from sim import simulate
+from sim import SimResult, simulate
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -25,11 +33,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "Fly a throw scenario (built-in: " + ", ".join(BUILTIN) + "; or a TOML file) "
             "with the plant and the deployment controller, and write the IMU, attitude, "
             "altitude, pilot references, the controller's outputs and the plant's truth "
-            "as a log (MCAP, ROS 1 bag, ROS 2 bag or CSV) that replays like a recording."
+            "as a log (MCAP, ROS 1 bag, ROS 2 bag or CSV) that replays like a recording "
+            "and records the controller that flew it. Prints the outcome, and for "
+            "paper-test-1 and paper-test-2 a table of the paper's numbers against this run."
         ),
     )
     p.add_argument("scenario", help="built-in scenario name or scenario TOML file")
-    p.add_argument("--out", type=Path, required=True, help="output log (.mcap, .bag, .csv, dir/)")
+    p.add_argument("--out", type=Path, help="output log (.mcap, .bag, .csv, dir/); default: none")
+    p.add_argument("--report", type=Path, metavar="DIR", help="write the figure report into DIR")
     p.add_argument("--format", choices=sorted(REGISTRY), help="output format (default: from --out)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--trace", type=Path, help="also write the closed-loop Trace (.csv/.parquet)")
@@ -37,7 +48,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--no-controller-stream", action="store_true",
                    help="leave the controller's outputs out of the log")  # fmt: skip
     p.add_argument("--truth-rate", type=float, help="decimate the truth stream to this rate [Hz]")
-    p.add_argument("--force", action="store_true", help="replace an existing ROS 2 bag directory")
+    p.add_argument(
+        "--force", action="store_true", help="replace an existing ROS 2 bag or report directory"
+    )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     add_param_options(p)
     p.set_defaults(func=run)
@@ -52,32 +65,29 @@ def run(args: argparse.Namespace) -> int:
         from flightlog.importers import open_log
         from flightlog.seeded import simulate_log
 
-        ensure_not_input(args.out, [args.from_log])
+        if args.out is not None:
+            ensure_not_input(args.out, [args.from_log])
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)
     else:
         result = simulate(scenario, params, seed=args.seed)
-    log = result_to_log(
-        result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
-    )
-    fmt = args.format
-    if args.force and args.out.is_dir():  # a ROS 2 bag directory from an earlier run
-        import shutil
-
-        shutil.rmtree(args.out)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FlightlogWarning)
-        written = write_log(log, args.out, fmt)
-    notes = [str(w.message) for w in caught]
+    written = _write_log(args, result) if args.out is not None else None
+    notes = written[1] if written else []
     if args.trace is not None:
         write_trace(result.trace, args.trace)
+    run = Run(scenario.name, result.trace, Trajectory.from_truth(result.plant_frame()))
+    rows = paper_check.check(run.trace, run.trajectory)
+    report = write_views(run, args.report, force=args.force)["report"] if args.report else None
     summary = {
         "scenario": scenario.name,
         "variant": params.variant,
+        "params_digest": params.digest(),
         "seed": args.seed,
-        "out": str(written),
+        "out": str(written[0]) if written else None,
         "ticks": len(result.trace),
         "outcome": result.outcome.to_dict(),
         "events": result.trace.events.to_dict(),
+        "paper_check": [paper_check.row_dict(r) for r in rows or []],
+        "report": str(report) if report else None,
         "writer_notes": notes,
     }
     if args.json:
@@ -85,7 +95,30 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{scenario.name}: {len(result.trace)} ticks, variant {params.variant}, seed {args.seed}")
     print(result.outcome.summary())
+    if rows:
+        missed = sum(r.ok is False for r in rows)
+        verdict = "all within" if not missed else f"{missed} of {len(rows)} outside"
+        print(f"\nthe paper against this run ({verdict} tolerance):")
+        print(paper_check.text_table(rows))
     for note in notes:
         print(f"note: {note}")
-    print(f"log written to {written}")
+    if written:
+        print(f"log written to {written[0]}")
+    if report:
+        print(f"report written to {report}")
     return 0
+
+
+def _write_log(args: argparse.Namespace, result: SimResult) -> tuple[Path, list[str]]:
+    """The throw as a flight log in ``--out``; (path written, the writer's notes)."""
+    log = result_to_log(
+        result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
+    )
+    if args.force and args.out.is_dir():  # a ROS 2 bag directory from an earlier run
+        import shutil
+
+        shutil.rmtree(args.out)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FlightlogWarning)
+        written = write_log(log, args.out, args.format)
+    return written, [str(w.message) for w in caught]

@@ -143,7 +143,7 @@ class Airframe:
     c_tau : yaw reaction torque per newton of thrust [m] (drag coeff. / k_f).
     f_max : maximum thrust of one rotor [N].
     tau_motor : first-order rotor speed time constant [s].
-    esc_startup : time sensorless ESCs give no thrust after first enabled [s].
+    esc_startup : time sensorless ESCs give no thrust after the motors are enabled [s].
     drag : linear drag coefficients per body axis [N/(m/s)].
     imu_rate : IMU sample rate [Hz].  gyro_range : [rad/s].  acc_range : [m/s^2].
     altimeter_rate : [Hz].  altimeter_range : (min, max) [m].
@@ -226,16 +226,34 @@ class Airframe:
 def ardrone2() -> Airframe:
     """Parrot AR.Drone 2.0 with its indoor hull.
 
-    Sources (SPEC section 3): mass 0.429 kg identified, inertia, per-axis arm
-    0.1785 m, thrust coefficient 8.048e-6 N/(rad/s)^2, yaw drag coefficient
-    2.423e-7 N m/(rad/s)^2 and motor time constant 0.03 s from Li, TU Delft MSc
-    thesis 2014 (paparazzi ``AR_Drone2.xml`` quotes 0.420/0.380 kg hulls); maximum
-    thrust about 2.0 N per motor (about 500 rad/s) from Benders 2021 (TU Delft);
-    IMU 200 Hz, gyro +-2000 deg/s, accelerometer +-4 g from the paparazzi ardrone2
-    driver; ultrasonic altimeter about 25 Hz, 0.2-6 m from the ardrone_autonomy
-    docs.  The ESC start-up of 0.5 s is our estimate (SPEC: it makes Fig. 6's free
-    fall last about 0.8 s); the linear drag and the 30 deg sonar cone are our
-    estimates too.
+    Published values (SPEC section 3): mass 0.429 kg identified, inertia,
+    per-axis arm 0.1785 m, thrust coefficient 8.048e-6 N/(rad/s)^2 and yaw drag
+    coefficient 2.423e-7 N m/(rad/s)^2 from Li, TU Delft MSc thesis 2014
+    (paparazzi ``AR_Drone2.xml`` quotes 0.420/0.380 kg hulls); maximum thrust
+    about 2.0 N per motor (about 500 rad/s) from Benders 2021 (TU Delft); IMU 200
+    Hz, gyro +-2000 deg/s, accelerometer +-4 g from the paparazzi ardrone2 driver;
+    ultrasonic altimeter about 25 Hz, 0.2-6 m from the ardrone_autonomy docs.
+
+    Calibrated to the paper (section VII.A, Fig. 6), because no published value
+    fits it:
+
+    * ``esc_startup = 1.0`` s: the motors are enabled at the launch detection
+      (7.0 s) and the free fall ends when their thrust passes m alpha_a, at 8.1 s
+      in Fig. 6; 1.0 s (plus the rotor lag) puts it at 8.02 s in paper-test-1.
+      SPEC asks for this calibration; the earlier 0.5 s ended it at 7.63 s.
+    * ``tau_motor = 0.015`` s, not Li's 0.03 s.  With Table I the attitude loop's
+      damping is set by the rotor lag alone: stable only while tau <
+      (K_d1 + 2 K_d2 / pi) / (2 K_p / pi) = 38 ms, whatever the torque unit or the
+      inertia.  At 30 ms it rings at 6.5 Hz with a damping ratio of 0.008 (the
+      linearised loop and the closed loop agree, ``tests/sim/test_attitude_damping.py``),
+      which keeps |Omega| above gamma_Omega's 45 deg/s for seconds: it delays the
+      handover of paper-test-1 to 10.9 s and crashes paper-test-2.  The paper's
+      vehicle handed over 0.4 s after its free fall and tracked smoothly after
+      (Figs. 6, 12), so its loop was well damped; 15 ms gives a damping ratio of
+      0.21.  ``dataclasses.replace(ardrone2(), tau_motor=0.03)`` reproduces the
+      ringing.
+
+    Our estimates: the linear drag and the 30 deg sonar cone.
     """
     return Airframe()
 

@@ -7,17 +7,16 @@ Run from the repository root::
 
 For each throw NAME (``paper-test-1``, ``paper-test-2``, ``failed-low-release``):
 
-* ``NAME.toml``: the scenario flown (the built-in of that name with its quiet
-  phases shortened, see :func:`sample_scenario`), so
-  ``flightlog simulate sample_logs/NAME.toml --variant short-blend --out X``
-  reproduces the log exactly;
+* ``NAME.toml``: the scenario flown (the built-in of that name, ended soon
+  after the landing, see :func:`sample_scenario`), so
+  ``flightlog simulate sample_logs/NAME.toml --out X`` reproduces the log exactly;
 * ``NAME.mcap``, ``NAME.bag``, ``NAME.csv``, ``NAME.ros2/`` (sqlite3 storage) and
   ``NAME.ros2-mcap/`` (mcap storage): the same throw in each format;
 * ``NAME.golden.parquet``: the Trace of an open-loop replay of ``NAME.mcap``
-  through the default controller (variant ``paper``, Table I, ardrone2,
-  fl-air), which is what ``flightlog golden check`` replays with.  The throws
-  were *flown* with variant ``short-blend``; replaying with
-  ``--variant short-blend`` reproduces the closed-loop controller exactly.
+  through the default controller (variant ``paper-errata-gated``, Table I,
+  ardrone2, fl-air), which is what ``flightlog golden check`` replays with.  The
+  throws were *flown* by that same controller (every log records it: its
+  provenance), so the golden is also the closed loop's own controller output.
 
 ``synthetic-throw.csv`` (kinematic, used by the README's command) is not
 touched.
@@ -26,7 +25,6 @@ touched.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import shutil
 import sys
 import warnings
@@ -37,7 +35,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from controller import ControllerParams  # noqa: E402
+from controller import TRACE_COLUMNS, ControllerParams  # noqa: E402
 from controller.errors import FlightlogWarning  # noqa: E402
 from flightlog.replay import replay  # noqa: E402
 from flightlog.to_log import result_to_log  # noqa: E402
@@ -47,10 +45,6 @@ from plant.builtin import BUILTIN  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402
 from sim import simulate  # noqa: E402
 
-VARIANT = "short-blend"
-"""The paper variant as written tips over a vehicle whose attitude has a negative
-scalar part while q_usr is the identity (see tests/sim/test_paper_timeline.py);
-short-blend is the smallest documented departure that recovers these throws."""
 SEED = 0
 TRUTH_RATE = 25.0
 FORMATS = {  # suffix -> writer
@@ -64,18 +58,13 @@ LIMIT = 2_000_000
 
 
 def sample_scenario(name: str) -> Scenario:
-    """The built-in ``name`` with its quiet phases shortened (grab at 0.5 s, lift 1.5 s).
+    """The built-in ``name`` on its own timeline, ended 0.9 s after the pilot's landing reset.
 
-    The push, spin, release height and everything after the release are the
-    built-in's; the pilot lands 3.5 s (test 1) or 5 s (test 2) after the
-    release.  Shorter logs keep the uncompressed ROS 2 bags small.
+    The paper's throws land and reset at about 17 s; 18 s of log keeps the ROS 2
+    bags under 2 MB.  ``failed-low-release`` is the built-in as it is.
     """
     s = BUILTIN[name]()
-    hand = dataclasses.replace(s.hand, t_grab=0.5, t_lift=1.5, t_push=2.2)
-    t_rel = hand.t_release
-    tail = {"paper-test-1": (3.5, 6.0), "paper-test-2": (5.0, 7.5)}.get(name, (1.0, 1.5))
-    pilot = dataclasses.replace(s.pilot, t_land=t_rel + tail[0])
-    return s.replace(hand=hand, pilot=pilot, duration=t_rel + tail[1])
+    return s.replace(duration=18.0) if name.startswith("paper-test") else s
 
 
 def size(path: Path) -> int:
@@ -110,11 +99,17 @@ def check(name: str) -> bool:
     for suffix in FORMATS:
         path = HERE / f"{name}{suffix}"
         trace = replay(path, ControllerParams()).trace
-        diff = float(np.nanmax(np.abs(trace.data - golden.data)))
+        d = np.nanmax(np.abs(trace.data - golden.data), axis=0)
+        rotor = np.array([c.startswith("omega_") for c in TRACE_COLUMNS])
+        diff, rotors = float(d[~rotor].max()), float(d[rotor].max())
         n = size(path)
         flag = "ok" if n < LIMIT else "OVER 2 MB"
-        print(f"  {path.name:32s} {n / 1e6:6.2f} MB {flag:9s} replay - golden: {diff:.2e}")
-        ok = ok and diff < 1e-6
+        print(
+            f"  {path.name:32s} {n / 1e6:6.2f} MB {flag:9s} replay - golden: {diff:.2e}"
+            f" (rotor speeds {rotors:.1e})"
+        )
+        # a rotor held at zero thrust turns 1e-16 N of rounding into ~1e-6 rad/s (sqrt)
+        ok = ok and n < LIMIT and diff < 1e-6 and rotors < 1e-4
     return ok
 
 
@@ -123,7 +118,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--check", action="store_true", help="only verify sizes and goldens")
     args = ap.parse_args()
-    params = ControllerParams(variant=VARIANT)
+    params = ControllerParams()  # the default every entry point uses
     ok = True
     for name in BUILTIN:
         if not args.check:

@@ -99,7 +99,7 @@ NEAR_GROUND = 0.15
 """[m] below this measured height the vehicle is landing: the handover's window ends."""
 
 
-def handover_window(tr: Trace, t_rec: float | None) -> FloatArray | None:
+def handover_window(tr: Trace, t_rec: float | None) -> npt.NDArray[np.bool_] | None:
     """Ticks from the handover (gamma_R >= 0.5) until the motors stop or the vehicle lands.
 
     The window ends at the first tick where gamma_mu drops below 0.5 (the landing

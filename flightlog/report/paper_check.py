@@ -34,7 +34,7 @@ from flightlog.report.context import Trajectory
 FloatArray = npt.NDArray[np.float64]
 Measured = dict[str, Any]
 
-CONTACT_HEIGHT = 0.02
+CONTACT_HEIGHT = 0.01
 """[m] a true height below this after the release counts as touching the ground."""
 
 
@@ -89,7 +89,7 @@ def _qd_switch(m: Measured) -> tuple[str, bool | None]:
     t95, dr, dj = m["t_blend_done"], m["qd_vs_qr_deg"], m["qd_vs_qj_deg"]
     if t95 is None or dr is None or dj is None:
         return "no handover", False
-    text = f"q_d within {dr:.1f} deg of q_r before, within {dj:.1f} deg of q_j after {t95:.2f} s"
+    text = f"on q_r ({dr:.1f} deg) before, on q_j ({dj:.1f} deg) from {t95:.2f} s"
     return text, t95 <= 9.3 and dr < 2.0 and dj < 2.0
 
 
@@ -195,7 +195,7 @@ def _first(t: FloatArray, mask: npt.NDArray[np.bool_]) -> float | None:
 def _angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:
     """Rotation angle between two quaternion series [deg] (sign-free: q and -q agree)."""
     d = np.clip(np.abs(np.sum(a * b, axis=1)), 0.0, 1.0)
-    return np.degrees(2.0 * np.arccos(d))
+    return np.asarray(np.degrees(2.0 * np.arccos(d)), dtype=np.float64)
 
 
 def _episodes(mask: npt.NDArray[np.bool_]) -> int:
@@ -283,14 +283,31 @@ def check(
     return [CheckRow(c, *c.measure(m)) for c in claims]
 
 
+def row_dict(row: CheckRow) -> dict[str, Any]:
+    """One row, JSON-ready (``flightlog simulate --json``)."""
+    c = row.claim
+    return {"quantity": c.quantity, "paper": c.paper, "source": c.source,
+            "tolerance": c.tolerance, "run": row.run, "ok": row.ok}  # fmt: skip
+
+
 def text_table(rows: list[CheckRow]) -> str:
     """The rows as aligned plain text (``flightlog simulate`` prints it)."""
-    cols = [("quantity", 46), ("paper", 26), ("this run", 40), ("ok", 3)]
-    lines = ["  ".join(f"{h:<{w}}" for h, w in cols)]
-    for r in rows:
-        cells = (r.claim.quantity, r.claim.paper, r.run, r.verdict)
-        lines.append("  ".join(f"{c:<{w}}" for c, (_, w) in zip(cells, cols, strict=True)))
-    return "\n".join(lines)
+    head = ("quantity", "paper", "source", "this run", "ok")
+    cells = [(r.claim.quantity, r.claim.paper, r.claim.source, r.run, r.verdict) for r in rows]
+    widths = [max(len(c[i]) for c in [head, *cells]) for i in range(len(head))]
+    return "\n".join(
+        "  ".join(f"{c:<{w}}" for c, w in zip(line, widths, strict=True)).rstrip()
+        for line in [head, *cells]
+    )
 
 
-__all__ = ["CLAIMS", "CheckRow", "Claim", "check", "measure", "scenario_of", "text_table"]
+__all__ = [
+    "CLAIMS",
+    "CheckRow",
+    "Claim",
+    "check",
+    "measure",
+    "row_dict",
+    "scenario_of",
+    "text_table",
+]

@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from cli.main import main
+from plant.scenario import Scenario
 from flightlog.synthetic import synthetic_throw
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
@@ -70,10 +71,11 @@ def test_closed_loop_replay_flies_the_plant_from_the_logged_release(
 ) -> None:
     log = SAMPLES / "paper-test-1.mcap"
     out = tmp_path / "cl.parquet"
-    args = ["replay", str(log), "--closed-loop", "--variant", "short-blend", "--json"]
+    args = ["replay", str(log), "--closed-loop", "--json"]
     assert main([*args, "--out", str(out)]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["mode"] == "closed-loop"
-    assert summary["release_from_log_s"] == pytest.approx(2.5, abs=0.05)  # the sample's release
+    hand = Scenario.from_toml(SAMPLES / "paper-test-1.toml").hand
+    assert summary["release_from_log_s"] == pytest.approx(hand.t_release, abs=0.05)
     assert summary["outcome"]["recovered"] is True
     assert out.is_file()
