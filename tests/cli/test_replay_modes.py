@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from cli.main import main
-from plant.scenario import Scenario
 from flightlog.synthetic import synthetic_throw
+from plant.scenario import Scenario
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
