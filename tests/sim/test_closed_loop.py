@@ -110,8 +110,11 @@ def test_recovery_outcome_fields_are_consistent() -> None:
 def test_seeded_from_a_recorded_throw() -> None:
     """The hand phase is the log's samples; the plant flies from its release on."""
     log = open_log(REPO / "sample_logs" / "synthetic-throw.csv")
-    # the CSV has no altitude: fly from 3 m, as the ESCs need 1.0 s from the launch
-    r = simulate_log(log, ROBUST, flight_time=3.0, release_height=3.0)
+    # the CSV has no altitude (the plant starts at 1.5 m) and its hand lets go soon after the
+    # launch: the ardrone2's 1.0 s ESC start-up would meet the ground first, so the plant's
+    # ESCs are quicker here (this test is about the seeding, not about the ESCs)
+    quick = dataclasses.replace(ROBUST.airframe, esc_startup=0.5)
+    r = simulate_log(log, ROBUST, flight_time=3.0, plant_airframe=quick)
     t_rel = r.trace.metadata["t_release_from_log"]
     before = r.trace.time < t_rel
     imu = log["imu"]
