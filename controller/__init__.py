@@ -3,7 +3,7 @@
 Imports nothing from ``flightlog`` or ``cli``.  Public API::
 
     from controller import DeploymentController, ControllerInputs, ControllerParams
-    trace = DeploymentController(ControllerParams(variant="paper")).run(inputs)
+    trace = DeploymentController(ControllerParams()).run(inputs)  # the default variant
 """
 
 from controller.core import ControllerInputs, DeploymentController, StepOutput, run

@@ -3,10 +3,10 @@
 >>> from controller import ControllerParams
 >>> from plant import load_scenario
 >>> from sim import simulate
->>> params = ControllerParams(variant="short-blend")   # Table I, ardrone2, fl-air
+>>> params = ControllerParams()   # paper-errata-gated, Table I, ardrone2, fl-air
 >>> result = simulate(load_scenario("paper-test-1"), params)
 >>> result.outcome.recovered, round(result.trace.events.t_recovered, 3)
-(True, 8.395)
+(True, 8.725)
 
 The controller is :func:`controller.kernel.step_kernel`, the tick behind
 :class:`controller.DeploymentController` and open-loop replay; the plant is

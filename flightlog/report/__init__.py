@@ -3,8 +3,8 @@
 ::
 
     from flightlog.report import Run, write_report
-    write_report([Run("paper", trace)], "report/")            # flightlog report
-    write_report([Run("paper", a), Run("robust", b)], "cmp/")  # flightlog compare
+    write_report([Run("throw", trace)], "report/")                  # flightlog report
+    write_report([Run("paper-errata-gated", a), Run("paper", b)], "cmp/")  # flightlog compare
 
 The figure set mirrors the paper's Figs. 5-23 (see :data:`figures.FIGURES`);
 modules by topic: :mod:`.fig_switching` (detection), :mod:`.fig_attitude`

@@ -38,12 +38,12 @@ uniformly; a single number fixes the value)::
     inertia = 0.10
     k_f = 0.05
 
-    [[compare]]               # each throw is flown by every entry (default: paper)
-    label = "paper"
+    [[compare]]               # each throw is flown by every entry (default: the
+    label = "paper"           # default controller, paper-errata-gated)
     variant = "paper"
     [[compare]]
-    label = "robust"
-    variant = "robust"
+    label = "errata-gated"
+    variant = "paper-errata-gated"
     params = "my-gains.toml"  # optional, relative to the sweep file
 
 Draws depend only on (seed, throw index), never on the backend, the number of
@@ -64,6 +64,7 @@ import numpy as np
 import pandas as pd
 
 from controller import ControllerParams
+from controller.params import DEFAULT_VARIANT
 from controller.config import read_toml
 from controller.errors import ParameterError
 
@@ -152,7 +153,7 @@ def _int(key: str, value: Any, minimum: int) -> int:
 
 def _contenders(entries: Any, base: Path) -> tuple[Contender, ...]:
     if entries is None:
-        return (Contender("paper", ControllerParams()),)
+        return (Contender(DEFAULT_VARIANT, ControllerParams()),)
     if not isinstance(entries, list) or not entries:
         raise ParameterError("compare", "expected a list of [[compare]] tables")
     out: list[Contender] = []
