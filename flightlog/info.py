@@ -121,12 +121,19 @@ def _heading(info: dict[str, Any]) -> list[tuple[str, str]]:
     start = info["start_utc"] or "unknown"
     if info["start_utc"] and how:
         start += f" ({how})"
-    return [
+    rows = [
         ("format", info["format"]),
         ("start", start),
         ("duration", f"{info['duration_s']:.3f} s"),
         ("time source", info["time_source"]),
     ]
+    prov = info["extra"].get("provenance")
+    if prov:  # a simulated log: the controller that flew it (flightlog.provenance)
+        rows.append(
+            ("flown by", f"{prov.get('variant')} (parameters {prov.get('params_digest')}), "
+             f"scenario {prov.get('scenario')}, seed {prov.get('seed')}")
+        )  # fmt: skip
+    return rows
 
 
 def format_text(info: dict[str, Any]) -> str:

@@ -21,6 +21,7 @@ Times in the result are seconds from the log's first IMU sample.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -70,6 +71,8 @@ def simulate_log(
     params = params if params is not None else ControllerParams()
     plant = plant_airframe if plant_airframe is not None else params.airframe
     base = scenario if scenario is not None else paper_test_1()
+    # not the built-in throw any more: its pilot, sensors and clock, the log's hand
+    base = base.replace(name=f"{base.name}, seeded from {Path(log.metadata.source).name}")
     inputs, _ = controller_inputs(log, rate=base.sim.controller_rate)
     opened = DeploymentController(params).run(inputs)
     k_rel = find_release(opened)
