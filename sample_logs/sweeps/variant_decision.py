@@ -43,7 +43,9 @@ from flightlog.sweep.spec import load_spec  # noqa: E402
 from plant.builtin import paper_test_1  # noqa: E402
 from sim.runner import outcomes, simulate_batch  # noqa: E402
 
-NAMES = [v for v in VARIANTS if v in ("paper", "short-blend", "gated-handover", "robust")]
+NAMES = ["paper", "paper-errata", "gated-handover", "paper-errata-gated"]
+"""The four variants of :data:`controller.params.VARIANTS` (no aliases), the default last."""
+assert set(NAMES) <= set(VARIANTS)
 
 
 def envelope() -> pd.DataFrame:
@@ -65,10 +67,10 @@ def envelope() -> pd.DataFrame:
             }
         )
     out = pd.DataFrame(rows)
-    base = table[table["contender"] == "short-blend"].set_index("throw")["safe"]
-    gated = table[table["contender"] == "robust"].set_index("throw")["safe"]
-    out.attrs["robust_only"] = int((gated & ~base).sum())
-    out.attrs["short_blend_only"] = int((base & ~gated).sum())
+    base = table[table["contender"] == "paper-errata"].set_index("throw")["safe"]
+    gated = table[table["contender"] == "paper-errata-gated"].set_index("throw")["safe"]
+    out.attrs["gate_only"] = int((gated & ~base).sum())
+    out.attrs["no_gate_only"] = int((base & ~gated).sum())
     return out
 
 
@@ -164,8 +166,8 @@ def main() -> int:
     env = envelope()
     print(env.to_string(**fmt))
     print(
-        f"   throws safe with robust but not short-blend: {env.attrs['robust_only']}; "
-        f"the reverse: {env.attrs['short_blend_only']}"
+        f"   throws safe with the gate (paper-errata-gated) but not without it "
+        f"(paper-errata): {env.attrs['gate_only']}; the reverse: {env.attrs['no_gate_only']}"
     )
     print("\n2. paper-test-1 variations, as thrown and knocked while held")
     print(handled_throws().to_string(**fmt))
