@@ -10,6 +10,8 @@ Mapping of the drawn parameters onto the scenario (documented choices):
 
 * the drawn attitude is the hand's attitude before the push (``hand.hold_attitude``);
 * the push direction has the drawn elevation above the horizon, towards +x;
+* the drawn spin is spun up during the push (``hand.spin_time = 0``), whatever the
+  base scenario does;
 * the timeline is compressed for sweeps: grab at 0.2 s, lift 0.5 s, push at
   0.8 s, and the run lasts ``duration`` seconds in all; the pilot does not land
   within it;

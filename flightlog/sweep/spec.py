@@ -64,9 +64,9 @@ import numpy as np
 import pandas as pd
 
 from controller import ControllerParams
-from controller.params import DEFAULT_VARIANT
 from controller.config import read_toml
 from controller.errors import ParameterError
+from controller.params import DEFAULT_VARIANT
 
 Range = tuple[float, float]
 
