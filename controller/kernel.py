@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import layout as L
+from controller.events import MIN_FREE_FALL
 from controller.jit import jit
 from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
 from controller.quaternion import Quat, axis_angle, qconj, qmul, qpositive, rotation_angle
@@ -38,6 +39,7 @@ def reset_state(s: Array) -> None:
     s[L.S_TZ0] = np.nan
     s[L.S_Z0] = np.nan
     s[L.S_FF_SEEN] = 0.0
+    s[L.S_FF_T] = -1.0
     s[L.S_LAND_T] = 0.0
 
 
@@ -100,8 +102,15 @@ def step_kernel(
     )  # (39)
     gate = 1.0
     if p[L.P_GATED_HANDOVER] != 0.0:
+        # a free fall counts once gamma_a < 0.5 has lasted MIN_FREE_FALL with the motors on
+        # (first to last low tick, as the events define one): a one-sample dip at an
+        # impact or a catch does not open the gate
         if gamma_mu >= 0.5 and gamma_a < 0.5:
-            s[L.S_FF_SEEN] = 1.0
+            s[L.S_FF_T] = 0.0 if s[L.S_FF_T] < 0.0 else s[L.S_FF_T] + dt
+            if s[L.S_FF_T] >= MIN_FREE_FALL - 1e-9:
+                s[L.S_FF_SEEN] = 1.0
+        else:
+            s[L.S_FF_T] = -1.0
         gate = s[L.S_FF_SEEN]
     s[L.S_I_R] += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
     gamma_R = saturating_integral(s[L.S_I_R], p[L.P_BETA_R])  # (40)

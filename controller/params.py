@@ -328,9 +328,11 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
   definition of q_j ensures the shortest rotation is tracked"): ``q_r``, ``q_j``
   and the error quaternion are put in the hemisphere of non-negative scalar part
   before the fractional powers and the log; and the integral of (40) only runs
-  once a free fall has been seen after the launch (gamma_mu >= 0.5 and gamma_a <
-  0.5), so gamma_R cannot leak in while the hand pushes, while the vehicle is
-  handled, or on the ground after a landing.  Why the gate is in the default
+  once a free fall has been seen after the launch (gamma_a < 0.5 for at least
+  ``controller.MIN_FREE_FALL`` = 0.1 s while gamma_mu >= 0.5, the free fall of the
+  events), so gamma_R cannot leak in while the hand pushes, while the vehicle is
+  handled, or on the ground after a landing, and a one-sample dip at an impact
+  does not count.  Why the gate is in the default
   (``sample_logs/sweeps/variant_decision.py`` prints these): over the 2000 random
   throws of ``sample_logs/sweeps/variants.toml`` 74.6 % are recovered without a
   crash, against 73.8 % without the gate (36 throws saved by the gate, 21 lost);
@@ -345,6 +347,8 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
   hands over a second time on the ground without the gate.
 * ``paper-errata`` (old name ``short-blend``): the shortest-arc treatment only.
 * ``gated-handover``: the gate only, (31)-(34) as printed.
+
+Both gated variants share :func:`controller.kernel.step_kernel`'s gate.
 * ``paper``: every formula literally as printed, kept as an ablation.  Its
   failure: with ``q_usr`` exactly the identity and a tumble that leaves ``q``
   with a negative scalar part, (31) gives ``q_j = -1``, whose ``ln`` is 0 by (3),

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from controller import MIN_FREE_FALL, VARIANTS, ControllerParams
+from controller import MIN_FREE_FALL, VARIANTS, ControllerParams, Events
 from flightlog.anomalies import attitude_jumps
 from flightlog.importers import ImportOptions, open_log
 from flightlog.info import describe
@@ -59,25 +59,40 @@ def test_no_recovery_before_launch_and_no_zero_length_free_falls(
     assert run_outcome(trace)["category"] is None and run_outcome(trace)["crashed"] is None
 
 
+UNGATED = ControllerParams(variant="paper-errata")
+"""The issue's numbers were measured with an ungated default; the default now gates gamma_R
+on a free fall (controller.params.VARIANTS), so they are reproduced with this variant."""
+
+
+def _early(events: Events) -> list[float]:
+    return [a.t for a in events.anomalies if a.kind == "handover before launch"]
+
+
 def test_the_issues_numbers_test_ulg_and_ansfl(real_logs: Path) -> None:
     logs = _logs(real_logs)
-    ulg = replay(logs["test.ulg"][0]).trace.events
+    ulg = replay(logs["test.ulg"][0], UNGATED).trace.events
     assert ulg.free_falls == () and ulg.brief_dips == 10  # the issue: 10 zero-length intervals
     assert ulg.recoveries == ()  # the issue: "recovered" 4.18 s before the launch at 6.59 s
-    early = [a for a in ulg.anomalies if a.kind == "handover before launch"]
-    assert len(early) == 1 and early[0].t == pytest.approx(4.18, abs=0.01)
+    assert _early(ulg) == [pytest.approx(4.18, abs=0.01)]
     assert ulg.t_launch == pytest.approx(6.59, abs=0.01)
     path, options = logs["ansfl1"]
-    ans = replay(path, options=options).trace.events
+    ans = replay(path, UNGATED, options=options).trace.events
     assert len(ans.free_falls) + ans.brief_dips == 378  # the issue: 378 intervals
     assert ans.brief_dips >= 370 and ans.recoveries == ()
-    assert [a.t for a in ans.anomalies if a.kind == "handover before launch"] == [
-        pytest.approx(0.60, abs=0.01)
-    ]
+    assert _early(ans) == [pytest.approx(0.60, abs=0.01)]
+    # the default's gate: no handover before a free fall, so none before the launch either
+    default = replay(logs["test.ulg"][0]).trace.events
+    assert default.recoveries == () and _early(default) == []
+    assert _early(replay(path, options=options).trace.events) == []
 
 
 def test_the_ardrone_handling_spike_is_explained(real_logs: Path, tmp_path: Path) -> None:
-    result = replay(real_logs / "ardrone_imu.bag")
+    # the default's gate keeps gamma_R at 0 until the real drop: it meets the recovery
+    default = replay(real_logs / "ardrone_imu.bag").trace
+    k = int(np.searchsorted(default.time, 21.40))
+    assert default["gamma_R"][k] < 0.01
+    assert all(abs(a.t - 21.40) > 0.05 for a in default.events.anomalies)
+    result = replay(real_logs / "ardrone_imu.bag", UNGATED)  # what the issue saw
     ev = result.trace.events
     by_kind: dict[str, list[float]] = {}
     for a in ev.anomalies:
@@ -120,7 +135,10 @@ def test_attitude_jumps_against_the_gyro_match_scipy(real_logs: Path) -> None:
 def test_info_lists_the_anomalies_with_their_time(real_logs: Path) -> None:
     info = describe(open_log(real_logs / "ardrone_imu.bag"))
     items = info["anomalies"]["items"]
-    assert [round(a["t"], 2) for a in items][:3] == [8.56, 8.74, 21.4]
+    # the default is gated: the real drop at 21.4 s is a free fall, not a fall after handover
+    assert [(round(a["t"], 2), a["kind"]) for a in items][:3] == [
+        (8.56, "launch without a throw"), (8.74, "attitude jump"), (57.67, "attitude jump"),
+    ]  # fmt: skip
     assert info["anomalies"]["variant"] == ControllerParams().variant
 
 
