@@ -332,23 +332,23 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
   ``controller.MIN_FREE_FALL`` = 0.1 s while gamma_mu >= 0.5, the free fall of the
   events), so gamma_R cannot leak in while the hand pushes, while the vehicle is
   handled, or on the ground after a landing, and a one-sample dip at an impact
-  does not count.  Why the gate is in the default
-  (``sample_logs/sweeps/variant_decision.py`` prints these): over the 2000 random
-  throws of ``sample_logs/sweeps/variants.toml`` 74.6 % are recovered without a
-  crash, against 73.8 % without the gate (36 throws saved by the gate, 21 lost);
+  does not count.  Why the gate is in the default (numbers printed by
+  ``sample_logs/sweeps/variant_decision.py``): on genuine throws it costs nothing
+  (the 2000 random upward throws of ``sample_logs/sweeps/variants.toml``: 63.8 %
+  recovered without a crash with it, 63.7 % without, one throw apart; median
+  recovery 1.74 s either way), and it prevents every handover that is not one:
   of 400 variations of paper-test-1 knocked once while held (a handling spike
-  that latches gamma_mu), 92 % reach gamma_R >= 0.5 in the hand without the
-  gate (the recovery reference and the altitude ramp are skipped: the throw meets
-  the pilot's reference and ``z_usr``), none with it; on the real recordings
-  gamma_R reaches 0.5 before the first launch without the gate (test.ulg 4.18 s
-  vs 6.59 s, ansfl path 1 0.60 s vs 1.13 s, path 7 0.25 s vs 1.23 s) and is 1
-  when the AR.Drone bag's real drop at 21.4 s comes, while with the gate it
-  waits for a free fall; and after paper-test-1's landing a knock on touchdown
-  hands over a second time on the ground without the gate.
+  that latches gamma_mu, as the AR.Drone bag has at 8.56 s), 92 % reach gamma_R >=
+  0.5 in the hand without the gate (the throw then skips the recovery reference
+  and the altitude ramp), none with it; on the real recordings gamma_R reaches
+  0.5 before the first launch without the gate (test.ulg 4.18 s vs 6.59 s, ansfl
+  path 1 0.60 s vs 1.13 s, path 7 0.25 s vs 1.23 s), never with it, and the
+  AR.Drone's real drop at 21.4 s meets gamma_R = 1 without it, 0 with it; after
+  paper-test-1's landing the touchdown knock hands over a second time on the
+  ground without the gate.  The shortest-arc treatment is what recovers throws:
+  16.2 % of the envelope with (31)-(34) as printed, 63.8 % with it.
 * ``paper-errata`` (old name ``short-blend``): the shortest-arc treatment only.
 * ``gated-handover``: the gate only, (31)-(34) as printed.
-
-Both gated variants share :func:`controller.kernel.step_kernel`'s gate.
 * ``paper``: every formula literally as printed, kept as an ablation.  Its
   failure: with ``q_usr`` exactly the identity and a tumble that leaves ``q``
   with a negative scalar part, (31) gives ``q_j = -1``, whose ``ln`` is 0 by (3),

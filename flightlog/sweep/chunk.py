@@ -14,7 +14,11 @@ Mapping of the drawn parameters onto the scenario (documented choices):
   base scenario does;
 * the timeline is compressed for sweeps: grab at 0.2 s, lift 0.5 s, push at
   0.8 s, and the run lasts ``duration`` seconds in all; the pilot does not land
-  within it;
+  within it.  A hold point higher than 0.5 m is lifted more slowly, so that the
+  lift's peak acceleration (min-jerk: 5.77 h / T^2) stays below :data:`LIFT_ACC`
+  and the controller does not take the lift for a launch (a 2 m lift in 0.5 s
+  reads 5 g and latched gamma_mu in the hand, starting the motors before the
+  throw); the push and the run's end move later by the extra lift time;
 * the airframe's mass, inertia and thrust coefficient are scaled by the drawn
   factors; ``f_max`` scales with ``k_f`` (same rotor speed limit).
 """
@@ -71,6 +75,13 @@ def _maybe_die(k: int) -> None:
         os._exit(17)
 
 
+LIFT_ACC = 0.4 * 9.81
+"""[m/s^2] the sweep's lift to the hold point accelerates at most this much (0.4 g: the
+accelerometer reads 0.6-1.4 g, neither a launch (> 2 g) nor a free fall (< 0.5 g))."""
+MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
+"""Peak of s''(u) for the minimum-jerk lift s(u) = 10u^3 - 15u^4 + 6u^5."""
+
+
 def _scenario(base: Any, row: pd.Series, duration: float) -> Any:
     """The drawn throw as a Scenario."""
     elev = math.radians(row["push_elevation"])
@@ -88,6 +99,11 @@ def _scenario(base: Any, row: pd.Series, duration: float) -> Any:
         spin_time=0.0,  # the drawn spin is reached at release, spun up during the push
         release_height=row["release_height"],
     )
+    rise = math.hypot(*hand.hold_point())
+    t_lift = max(0.5, math.sqrt(MIN_JERK_PEAK * rise / LIFT_ACC))
+    extra = t_lift - 0.5
+    hand = dataclasses.replace(hand, t_lift=t_lift, t_push=0.8 + extra)
+    duration += extra
     sensors = dataclasses.replace(
         base.sensors,
         gyro_noise=row["sensors_gyro_noise"],

@@ -142,15 +142,18 @@ def real_logs() -> pd.DataFrame:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", FlightlogWarning)
                 tr = replay(path, ControllerParams(variant=name), options=opts).trace
-            ev = tr.events
-            t = tr.time
+            t = tr.time  # from the raw switches (the events drop a handover before launch)
+            launch = t[tr["gamma_mu"] >= 0.5]
+            handed = t[tr["gamma_R"] >= 0.5]
+            t_launch = float(launch[0]) if len(launch) else None
+            t_handed = float(handed[0]) if len(handed) else None
             row = {
                 "log": label,
                 "variant": name,
-                "first launch [s]": ev.t_launch,
-                "first gamma_R >= 0.5 [s]": ev.t_recovered,
-                "before the launch": ev.t_recovered is not None
-                and (ev.t_launch is None or ev.t_recovered < ev.t_launch),
+                "first launch [s]": t_launch,
+                "first gamma_R >= 0.5 [s]": t_handed,
+                "before the launch": t_handed is not None
+                and (t_launch is None or t_handed < t_launch),
             }
             if label == "ardrone_imu.bag":
                 k = int(np.searchsorted(t, 21.4))
