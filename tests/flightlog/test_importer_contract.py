@@ -65,6 +65,9 @@ class Case:
     imu_count : IMU samples as the format's own library counts them (``SOURCES.md``).
     attitude_off : why the log's own attitude is known to disagree with its own
         accelerometer when still; then only the sign of world z is checked, the rest holds.
+    at_rest_until : still windows after this time [s] may be smooth flight, not rest (a
+        simulated hover or landing descent is as quiet as the ground): only earlier ones
+        are held to gravity.
     """
 
     path: str
@@ -74,6 +77,7 @@ class Case:
     mapping: str | None = None
     imu_count: int | None = None
     attitude_off: str = ""
+    at_rest_until: float = float("inf")
 
 
 # ---- the cases ------------------------------------------------------------------------------
@@ -90,10 +94,10 @@ SAMPLE_FORMATS = {
     ".ros2-mcap": "ros2bag",
 }
 CASES = [
-    # simulated throws: held level on the ground for the first 0.5 s (the grab is at 0.5 s),
-    # written at the Unix epoch (start_ns = 0)
+    # simulated throws: on the ground until the grab at 4 s, written at the Unix epoch
+    # (start_ns = 0); later still windows are the hover and the landing descent
     *[
-        Case(f"sample:{throw}{suffix}", fmt, still_s=0.5)
+        Case(f"sample:{throw}{suffix}", fmt, still_s=3.5, at_rest_until=4.0)
         for throw in ("paper-test-1", "paper-test-2", "failed-low-release")
         for suffix, fmt in SAMPLE_FORMATS.items()
     ],
@@ -216,6 +220,7 @@ def test_gravity_on_still_segments(case: Case, request: pytest.FixtureRequest) -
     acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy()
     gyro = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy()
     windows = still_windows(t, acc, gyro)
+    windows = [w for w in windows if t[w[-1]] <= case.at_rest_until]
     found = sum(t[w[-1]] - t[w[0]] + np.median(np.diff(t[w])) for w in windows)
     assert found >= case.still_s, f"still for {found:.2f} s, expected >= {case.still_s} s"
     if case.still_s == 0.0:

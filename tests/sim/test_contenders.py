@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from controller import ardrone2
 from plant.builtin import paper_test_1
 from plant.scenario import Scenario
 from sim import simulate, simulate_batch
@@ -164,7 +165,8 @@ def _throw(speed: float, height: float = 2.5, duration: float = 9.0) -> Scenario
     acc = 2 * speed / 0.3  # sin^2 push: v = acc T / 2
     hand = dataclasses.replace(base.hand, t_grab=0.5, t_lift=2.0, t_push=3.0, push_duration=0.3,
                                push_acc=acc, push_direction=(0.3, 0.0, 1.0), spin=(0.0, 0.0, 1.0),
-                               release_height=height)  # fmt: skip
+                               release_height=height, hold_attitude=(1.0, 0.0, 0.0, 0.0),
+                               spin_time=0.0)  # fmt: skip
     return base.replace(
         hand=hand, duration=duration, pilot=dataclasses.replace(base.pilot, t_land=99.0)
     )
@@ -175,7 +177,11 @@ GENTLE = [ArduPilotThrow(), ArduPilotThrow(setting="2026"), Px4Throw()]
 
 @pytest.mark.parametrize("contender", GENTLE, ids=["ardupilot", "ardupilot-2026", "px4"])
 def test_each_contender_recovers_a_gentle_throw(contender: ArduPilotThrow | Px4Throw) -> None:
-    r = simulate(_throw(7.5, height=3.0), contender=contender, gps=True)
+    # quick ESCs: the ardrone2's 1.0 s start-up (calibrated to the paper's Fig. 6) would let
+    # PX4, which starts the motors at the apex, fall 5 m first; this test is about the
+    # contenders' stages, not about the AR.Drone's ESCs
+    quick = dataclasses.replace(ardrone2(), esc_startup=0.3)
+    r = simulate(_throw(7.5, height=3.0), contender=contender, gps=True, plant_airframe=quick)
     o = r.outcome
     assert o.category == "recovered and flew on", o.summary()
     stages = [s for _, s, _ in r.stage_changes()]
