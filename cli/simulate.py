@@ -10,16 +10,25 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import warnings
 from pathlib import Path
 
-from cli.common import add_param_options, controller_params
+from cli.common import (
+    add_param_options,
+    checked_inputs,
+    controller_params,
+    log_output,
+    trace_output,
+)
 from controller.errors import FlightlogWarning
+from flightlog.errors import OutputError
+from flightlog.fileio import Output, check_input, check_outputs
 from flightlog.report import Run, Trajectory, paper_check
 from flightlog.report.views import write_views
 from flightlog.to_log import result_to_log
 from flightlog.trace_io import write_trace
-from flightlog.writers import REGISTRY, write_log
+from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
 from sim import SimResult, simulate
 
@@ -49,7 +58,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="leave the controller's outputs out of the log")  # fmt: skip
     p.add_argument("--truth-rate", type=float, help="decimate the truth stream to this rate [Hz]")
     p.add_argument(
-        "--force", action="store_true", help="replace an existing ROS 2 bag or report directory"
+        "--force",
+        action="store_true",
+        help="replace existing --out/--trace/--report (a folder only if flightlog wrote it)",
     )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     add_param_options(p)
@@ -58,19 +69,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
+    fmt = _check_paths(args)
     params = controller_params(args)
     scenario = load_scenario(args.scenario)
     if args.from_log is not None:
-        from flightlog.fileio import ensure_not_input
         from flightlog.importers import open_log
         from flightlog.seeded import simulate_log
 
-        if args.out is not None:
-            ensure_not_input(args.out, [args.from_log])
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)
     else:
         result = simulate(scenario, params, seed=args.seed)
-    written = _write_log(args, result) if args.out is not None else None
+    written = _write_log(args, result, fmt) if args.out is not None else None
     notes = written[1] if written else []
     if args.trace is not None:
         write_trace(result.trace, args.trace)
@@ -101,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"\nthe paper against this run ({verdict} tolerance):")
         print(paper_check.text_table(rows))
     for note in notes:
-        print(f"note: {note}")
+        print(f"note: {note}", file=sys.stderr)
     if written:
         print(f"log written to {written[0]}")
     if report:
@@ -109,16 +118,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_log(args: argparse.Namespace, result: SimResult) -> tuple[Path, list[str]]:
+def _check_paths(args: argparse.Namespace) -> str:
+    """Check inputs and outputs before any work; the log format ("" without ``--out``)."""
+    fmt = ""
+    if args.out is not None:
+        fmt = args.format or format_for(args.out)
+        if not fmt:
+            known = ", ".join(REGISTRY)
+            raise OutputError(args.out, f"cannot tell the output format (use --format: {known})")
+    inputs = checked_inputs(args, [args.from_log] if args.from_log is not None else [])
+    if args.scenario not in BUILTIN and Path(args.scenario).exists():
+        inputs.append(check_input(Path(args.scenario), "scenario file"))
+    outputs = [log_output(args.out, "--out", fmt, args.force)] if args.out is not None else []
+    if args.report is not None:
+        outputs.append(Output(args.report, "--report", folder=True, force=args.force))
+    check_outputs([*outputs, *trace_output(args.trace, "--trace", args.force)], inputs)
+    return fmt
+
+
+def _write_log(args: argparse.Namespace, result: SimResult, fmt: str) -> tuple[Path, list[str]]:
     """The throw as a flight log in ``--out``; (path written, the writer's notes)."""
     log = result_to_log(
         result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
     )
-    if args.force and args.out.is_dir():  # a ROS 2 bag directory from an earlier run
-        import shutil
-
-        shutil.rmtree(args.out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FlightlogWarning)
-        written = write_log(log, args.out, args.format)
+        written = write_log(log, args.out, fmt, force=args.force)
     return written, [str(w.message) for w in caught]
