@@ -72,6 +72,13 @@ def sample_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+def _sample_duration() -> float:
+    """The length of the sample throw's log [s] (the hover must land inside it)."""
+    from flightlog.importers import open_log
+
+    return open_log(REPO / "sample_logs" / "paper-test-1.mcap").duration
+
+
 @pytest.fixture(scope="module")
 def long_page(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Run]:
     """The interactive page of a 3-minute 1 kHz session: decimated levels and event windows."""
@@ -144,7 +151,7 @@ def test_hover_answers_with_time_value_and_unit(browser: Any, sample_report: Pat
     text = page.evaluate(TOOLTIP)
     assert "‖a‖" in text and "m/s²" in text
     t = float(re.search(r"t\s*:?\s*([-0-9.]+) s", text).group(1))
-    assert 0.0 <= t <= 8.5
+    assert 0.0 <= t <= _sample_duration()
     page.close()
 
 
