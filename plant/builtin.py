@@ -45,8 +45,8 @@ def paper_test_1() -> Scenario:
       vertical reference lands the vehicle").
 
     With the default controller (seed 0): launch 7.01 s, free fall 7.305-8.020 s,
-    gamma_R >= 0.5 at 8.725 s, q_d on q_j by 8.86 s, touchdown 16.96 s, reset
-    17.10 s (``tests/sim/test_paper_timeline.py``; ``flightlog simulate
+    gamma_R >= 0.5 at 8.725 s, q_d on q_j by 8.86 s, reset 17.10 s, ground
+    contact 17.135 s (``tests/sim/test_paper_timeline.py``; ``flightlog simulate
     paper-test-1`` prints the comparison with the paper).
     """
     return Scenario(
@@ -92,7 +92,8 @@ def paper_test_2() -> Scenario:
       the proposed algorithm successfully recovers the quadrotor").
 
     With the default controller (seed 0): launch 7.00 s, free fall 7.305-8.015
-    s, gamma_R >= 0.5 at 10.015 s, no ground contact until the landing.
+    s, gamma_R >= 0.5 at 10.015 s, no ground contact until the landing (reset
+    17.085 s, contact 17.12 s).
     """
     return Scenario(
         name="paper-test-2",
