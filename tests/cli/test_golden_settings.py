@@ -28,17 +28,19 @@ def test_update_with_a_variant_then_check_passes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     d = samples(tmp_path)
-    assert main(["golden", "check", str(d), "--variant", "robust"]) == 1  # robust departs
-    assert main(["golden", "update", str(d), "--variant", "robust", "--force"]) == 0
+    # the literal paper departs from the default ("robust" is now the default's old name)
+    assert main(["golden", "check", str(d), "--variant", "paper"]) == 1
+    assert main(["golden", "update", str(d), "--variant", "paper", "--force"]) == 0
     capsys.readouterr()
     assert main(["golden", "check", str(d)]) == 0  # replayed with the recorded variant
     assert "1 of 1 replays match" in capsys.readouterr().out
     recorded = read_trace(d / "synthetic-throw.golden.parquet").metadata[golden.SETTINGS_KEY]
-    assert recorded["variant"] == "robust" and recorded["params"]["variant"] == "robust"
+    assert recorded["variant"] == "paper" and recorded["params"]["variant"] == "paper"
     # a plain update keeps the recorded settings
     assert main(["golden", "update", str(d), "--force"]) == 0
     assert main(["golden", "check", str(d)]) == 0
-    assert main(["golden", "check", str(d), "--variant", "paper"]) == 1  # explicit: replaces
+    explicit = ["golden", "check", str(d), "--variant", "paper-errata-gated"]
+    assert main(explicit) == 1  # explicit: replaces
 
 
 def test_the_mapping_is_remembered(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
