@@ -1,4 +1,10 @@
-"""``flightlog simulate SCENARIO --out LOG``: a closed-loop throw written as a flight log."""
+"""``flightlog simulate SCENARIO [--out LOG] [--report DIR]``: a closed-loop throw.
+
+Prints the outcome and, for the paper's two throws, the comparison with the
+paper (:mod:`flightlog.report.paper_check`); writes the throw as a flight log
+(``--out``), its figure report (``--report``) and its Trace (``--trace``) when
+asked.  The log records the controller that flew it (:mod:`flightlog.provenance`).
+"""
 
 from __future__ import annotations
 
@@ -17,12 +23,14 @@ from cli.common import (
 )
 from controller.errors import FlightlogWarning
 from flightlog.errors import OutputError
-from flightlog.fileio import check_input, check_outputs
+from flightlog.fileio import Output, check_input, check_outputs
+from flightlog.report import Run, Trajectory, paper_check
+from flightlog.report.views import write_views
 from flightlog.to_log import result_to_log
 from flightlog.trace_io import write_trace
 from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
-from sim import simulate
+from sim import SimResult, simulate
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -34,11 +42,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "Fly a throw scenario (built-in: " + ", ".join(BUILTIN) + "; or a TOML file) "
             "with the plant and the deployment controller, and write the IMU, attitude, "
             "altitude, pilot references, the controller's outputs and the plant's truth "
-            "as a log (MCAP, ROS 1 bag, ROS 2 bag or CSV) that replays like a recording."
+            "as a log (MCAP, ROS 1 bag, ROS 2 bag or CSV) that replays like a recording "
+            "and records the controller that flew it. Prints the outcome, and for "
+            "paper-test-1 and paper-test-2 a table of the paper's numbers against this run."
         ),
     )
     p.add_argument("scenario", help="built-in scenario name or scenario TOML file")
-    p.add_argument("--out", type=Path, required=True, help="output log (.mcap, .bag, .csv, dir/)")
+    p.add_argument("--out", type=Path, help="output log (.mcap, .bag, .csv, dir/); default: none")
+    p.add_argument("--report", type=Path, metavar="DIR", help="write the figure report into DIR")
     p.add_argument("--format", choices=sorted(REGISTRY), help="output format (default: from --out)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--trace", type=Path, help="also write the closed-loop Trace (.csv/.parquet)")
@@ -49,7 +60,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--force",
         action="store_true",
-        help="replace existing --out/--trace (a ROS 2 bag folder only if flightlog wrote it)",
+        help="replace existing --out/--trace/--report (a folder only if flightlog wrote it)",
     )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     add_param_options(p)
@@ -58,15 +69,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
-    fmt = args.format or format_for(args.out)
-    if not fmt:
-        known = ", ".join(REGISTRY)
-        raise OutputError(args.out, f"cannot tell the output format (use --format: {known})")
-    inputs = checked_inputs(args, [args.from_log] if args.from_log is not None else [])
-    if args.scenario not in BUILTIN and Path(args.scenario).exists():
-        inputs.append(check_input(Path(args.scenario), "scenario file"))
-    outputs = [log_output(args.out, "--out", fmt, args.force)]
-    check_outputs([*outputs, *trace_output(args.trace, "--trace", args.force)], inputs)
+    fmt = _check_paths(args)
     params = controller_params(args)
     scenario = load_scenario(args.scenario)
     if args.from_log is not None:
@@ -76,23 +79,24 @@ def run(args: argparse.Namespace) -> int:
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)
     else:
         result = simulate(scenario, params, seed=args.seed)
-    log = result_to_log(
-        result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
-    )
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FlightlogWarning)
-        written = write_log(log, args.out, fmt, force=args.force)
-    notes = [str(w.message) for w in caught]
+    written = _write_log(args, result, fmt) if args.out is not None else None
+    notes = written[1] if written else []
     if args.trace is not None:
         write_trace(result.trace, args.trace)
+    run = Run(scenario.name, result.trace, Trajectory.from_truth(result.plant_frame()))
+    rows = paper_check.check(run.trace, run.trajectory)
+    report = write_views(run, args.report, force=args.force)["report"] if args.report else None
     summary = {
         "scenario": scenario.name,
         "variant": params.variant,
+        "params_digest": params.digest(),
         "seed": args.seed,
-        "out": str(written),
+        "out": str(written[0]) if written else None,
         "ticks": len(result.trace),
         "outcome": result.outcome.to_dict(),
         "events": result.trace.events.to_dict(),
+        "paper_check": [paper_check.row_dict(r) for r in rows or []],
+        "report": str(report) if report else None,
         "writer_notes": notes,
     }
     if args.json:
@@ -100,7 +104,44 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{scenario.name}: {len(result.trace)} ticks, variant {params.variant}, seed {args.seed}")
     print(result.outcome.summary())
+    if rows:
+        missed = sum(r.ok is False for r in rows)
+        verdict = "all within" if not missed else f"{missed} of {len(rows)} outside"
+        print(f"\nthe paper against this run ({verdict} tolerance):")
+        print(paper_check.text_table(rows))
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
-    print(f"log written to {written}")
+    if written:
+        print(f"log written to {written[0]}")
+    if report:
+        print(f"report written to {report}")
     return 0
+
+
+def _check_paths(args: argparse.Namespace) -> str:
+    """Check inputs and outputs before any work; the log format ("" without ``--out``)."""
+    fmt = ""
+    if args.out is not None:
+        fmt = args.format or format_for(args.out)
+        if not fmt:
+            known = ", ".join(REGISTRY)
+            raise OutputError(args.out, f"cannot tell the output format (use --format: {known})")
+    inputs = checked_inputs(args, [args.from_log] if args.from_log is not None else [])
+    if args.scenario not in BUILTIN and Path(args.scenario).exists():
+        inputs.append(check_input(Path(args.scenario), "scenario file"))
+    outputs = [log_output(args.out, "--out", fmt, args.force)] if args.out is not None else []
+    if args.report is not None:
+        outputs.append(Output(args.report, "--report", folder=True, force=args.force))
+    check_outputs([*outputs, *trace_output(args.trace, "--trace", args.force)], inputs)
+    return fmt
+
+
+def _write_log(args: argparse.Namespace, result: SimResult, fmt: str) -> tuple[Path, list[str]]:
+    """The throw as a flight log in ``--out``; (path written, the writer's notes)."""
+    log = result_to_log(
+        result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FlightlogWarning)
+        written = write_log(log, args.out, fmt, force=args.force)
+    return written, [str(w.message) for w in caught]

@@ -10,12 +10,19 @@ Mapping of the drawn parameters onto the scenario (documented choices):
 
 * the drawn attitude is the hand's attitude before the push (``hand.hold_attitude``);
 * the push direction has the drawn elevation above the horizon, towards +x;
+* the drawn spin is spun up during the push (``hand.spin_time = 0``), whatever the
+  base scenario does;
 * the timeline is compressed for sweeps: grab at 0.2 s, lift ``lift`` seconds
   (0.5 by default), push 0.1 s after, and the run lasts ``duration`` seconds in
   all; the pilot does not land within it.  A throw-mode contender watches its
   velocity in the hand: a quick lift to a high hold point is itself a fast
   motion (0.5 s to 3 m peaks near 9 m/s and clips a 4 g accelerometer), so a
-  shoot-out lifts slowly (``lift = 2``);
+  shoot-out lifts slowly (``lift = 2``).  Whatever ``lift`` says, a hold point is
+  lifted slowly enough that the lift's peak acceleration (min-jerk: 5.77 h / T^2)
+  stays below :data:`LIFT_ACC`, so the paper's controller does not take the lift
+  for a launch either (a 2 m lift in 0.5 s reads 5 g and latched gamma_mu in the
+  hand, starting the motors before the throw); the push and the run's end then
+  move later by the extra lift time;
 * the airframe's mass, inertia and thrust coefficient are scaled by the drawn
   factors; ``f_max`` scales with ``k_f`` (same rotor speed limit);
 * a throw-mode contender (:mod:`sim.contenders`) gets GPS fixes on the throws
@@ -83,6 +90,13 @@ def _maybe_die(k: int) -> None:
         os._exit(17)
 
 
+LIFT_ACC = 0.4 * 9.81
+"""[m/s^2] the sweep's lift to the hold point accelerates at most this much (0.4 g: the
+accelerometer reads 0.6-1.4 g, neither a launch (> 2 g) nor a free fall (< 0.5 g))."""
+MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
+"""Peak of s''(u) for the minimum-jerk lift s(u) = 10u^3 - 15u^4 + 6u^5."""
+
+
 def _scenario(base: Any, row: pd.Series, duration: float, lift: float = 0.5) -> Any:
     """The drawn throw as a Scenario."""
     elev = math.radians(row["push_elevation"])
@@ -97,8 +111,13 @@ def _scenario(base: Any, row: pd.Series, duration: float, lift: float = 0.5) -> 
         push_acc=row["push_acceleration"],
         push_direction=(math.cos(elev), 0.0, math.sin(elev)),
         spin=(row["spin_x"], row["spin_y"], row["spin_z"]),
+        spin_time=0.0,  # the drawn spin is reached at release, spun up during the push
         release_height=row["release_height"],
     )
+    rise = math.hypot(*hand.hold_point())
+    t_lift = max(lift, math.sqrt(MIN_JERK_PEAK * rise / LIFT_ACC))
+    hand = dataclasses.replace(hand, t_lift=t_lift, t_push=0.3 + t_lift)
+    duration += t_lift - lift
     sensors = dataclasses.replace(
         base.sensors,
         gyro_noise=row["sensors_gyro_noise"],

@@ -4,7 +4,10 @@ Topics and types are those of :mod:`._ros_msgs`.  The ROS 1 bag is lz4-chunked
 (``bz2`` and ``none`` available) in 64 KiB chunks so a truncated copy still
 salvages; message definitions come from the Noetic typestore.  ROS 2 bags use
 the Humble definitions, embed them (rosbag2 format 9) and record the role ->
-topic map in ``metadata.yaml``'s ``custom_data`` (``flightlog.roles``).
+topic map in ``metadata.yaml``'s ``custom_data`` (``flightlog.roles``).  A
+simulated log's provenance (:mod:`flightlog.provenance`) goes into
+``custom_data`` (``flightlog.provenance``) in a ROS 2 bag, and into one latched
+``std_msgs/String`` on ``/flightlog/provenance`` in a ROS 1 bag.
 
 rosbags refuses to write over an existing path, which suits the atomic scheme:
 the bag is written under a temporary name beside the destination and renamed
@@ -25,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from flightlog import provenance
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, replace_folder, staging_dir
 from flightlog.types import FlightLog
@@ -39,6 +43,9 @@ from flightlog.writers._ros_msgs import (
     role_map,
 )
 
+PROVENANCE_KEY = "flightlog.provenance"
+"""The ROS 2 bag's ``custom_data`` key of the provenance."""
+
 
 def _fill(
     w: Any,
@@ -49,10 +56,12 @@ def _fill(
     error: type[Exception],
     extra: Carried,
     events: tuple[str, list[tuple[int, bytes]]],
+    first: Callable[[], None] | None = None,
 ) -> None:
     """Open rosbags writer ``w``, add ``connect(topic, type, msgdef, digest)`` per topic
-    (flightlog's, its events on /rosout, the carried ones), write every message in time
-    order, close; on any failure abort (the caller removes the staging file)."""
+    (flightlog's, its events on /rosout, the carried ones), call ``first()`` (messages that
+    come before all others), write every message in time order, close; on any failure
+    abort (the caller removes the staging file)."""
     try:
         w.open()
         conns = []
@@ -64,6 +73,8 @@ def _fill(
             conns.append(connect(ROSOUT, events[0], text, digest))
         for rt in extra.topics:
             conns.append(connect(rt.topic, rt.msgtype, rt.schema.decode(), rt.digest))
+        if first is not None:
+            first()
         for tn, k, data in merged(own_messages(topics, ser), events[1], extra, len(topics)):
             w.write(conns[k], tn, data)
         w.close()
@@ -91,6 +102,8 @@ class Ros1BagWriter:
         ser = Serializer(ros1=True)
         ev_type, events, ev_notes = event_messages(log, ser)
         taken = {tp.name for tp in topics} | ({ROSOUT} if events else set())
+        if log.metadata.extra.get(provenance.KEY):
+            taken.add(provenance.ROS_TOPIC)  # written afresh below, never carried twice
         with ExitStack() as stack:
             extra = carry(log, "ros1", taken, stack)
             tmp = stack.enter_context(atomic_path(path))
@@ -103,7 +116,19 @@ class Ros1BagWriter:
             def connect(name: str, msgtype: str, text: str, md5: str) -> object:
                 return w.add_connection(name, msgtype, msgdef=text, md5sum=md5)
 
-            _fill(w, path, topics, ser, connect, WriterError, extra, (ev_type, events))
+            def first() -> None:  # the provenance: a latched String at the first stamp
+                prov = log.metadata.extra.get(provenance.KEY)
+                if not prov:
+                    return
+                kind = "std_msgs/msg/String"
+                text, md5 = ser.msgdef(kind)
+                conn = w.add_connection(
+                    provenance.ROS_TOPIC, kind, msgdef=text, md5sum=md5, latching=1
+                )
+                t0 = min(int(tp.t_ns[0]) for tp in topics)
+                w.write(conn, t0, ser.text(provenance.encode(prov)))
+
+            _fill(w, path, topics, ser, connect, WriterError, extra, (ev_type, events), first)
         not_carried(path, notes + ev_notes + extra.notes)
         return path
 
@@ -144,6 +169,9 @@ class Ros2BagWriter:
             bag = stage / path.name
             w = Writer(bag, version=Writer.VERSION_LATEST, storage_plugin=plugin)
             w.set_custom_data("flightlog.roles", json.dumps(role_map(topics)))
+            prov = log.metadata.extra.get(provenance.KEY)
+            if prov:
+                w.set_custom_data(PROVENANCE_KEY, provenance.encode(prov))
             if self.compression == "zstd":
                 w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
 
