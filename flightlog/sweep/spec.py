@@ -45,12 +45,12 @@ uniformly; a single number fixes the value)::
     velocity_noise = 0.1      # [m/s]
     rate = 5.0                # [Hz]
 
-    [[compare]]               # each throw is flown by every entry (default: paper)
-    label = "paper"
+    [[compare]]               # each throw is flown by every entry (default: the
+    label = "paper"           # default controller, paper-errata-gated)
     variant = "paper"         # "default": controller.params.DEFAULT_VARIANT
     [[compare]]
-    label = "robust"
-    variant = "robust"
+    label = "errata-gated"
+    variant = "paper-errata-gated"
     params = "my-gains.toml"  # optional, relative to the sweep file
     [[compare]]               # a throw-mode contender (sim.contenders) instead
     label = "ardupilot-throw"
@@ -181,7 +181,7 @@ def _int(key: str, value: Any, minimum: int) -> int:
 
 def _contenders(entries: Any, base: Path) -> tuple[Contender, ...]:
     if entries is None:
-        return (Contender("paper", ControllerParams()),)
+        return (Contender(DEFAULT_VARIANT, ControllerParams()),)
     if not isinstance(entries, list) or not entries:
         raise ParameterError("compare", "expected a list of [[compare]] tables")
     out: list[Contender] = []

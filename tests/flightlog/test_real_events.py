@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from controller import MIN_FREE_FALL, VARIANTS, ControllerParams
+from controller import MIN_FREE_FALL, VARIANTS, ControllerParams, Events
 from flightlog.anomalies import attitude_jumps
 from flightlog.importers import ImportOptions, open_log
 from flightlog.info import describe
@@ -59,25 +59,43 @@ def test_no_recovery_before_launch_and_no_zero_length_free_falls(
     assert run_outcome(trace)["category"] is None and run_outcome(trace)["crashed"] is None
 
 
+UNGATED = ControllerParams(variant="paper-errata")
+"""The issue's numbers were measured with an ungated default; the default now gates gamma_R
+on a free fall (controller.params.VARIANTS), so they are reproduced with this variant."""
+
+
+def _early(events: Events) -> list[float]:
+    return [a.t for a in events.anomalies if a.kind == "handover before launch"]
+
+
 def test_the_issues_numbers_test_ulg_and_ansfl(real_logs: Path) -> None:
     logs = _logs(real_logs)
-    ulg = replay(logs["test.ulg"][0]).trace.events
-    assert ulg.free_falls == () and ulg.brief_dips == 10  # the issue: 10 zero-length intervals
-    assert ulg.recoveries == ()  # the issue: "recovered" 4.18 s before the launch at 6.59 s
-    early = [a for a in ulg.anomalies if a.kind == "handover before launch"]
-    assert len(early) == 1 and early[0].t == pytest.approx(4.18, abs=0.01)
-    assert ulg.t_launch == pytest.approx(6.59, abs=0.01)
+    ulg = replay(logs["test.ulg"][0], UNGATED).trace.events
+    # issue 10 counted 10 zero-length intervals and a "recovery" 4.18 s before a launch at
+    # 6.59 s on a replay that skipped the 3.4 s before test.ulg's first attitude sample;
+    # replayed whole (issue 13), the knock at 1.96 s is the launch, and it is no throw
+    assert ulg.free_falls == () and ulg.brief_dips == 19
+    assert ulg.t_launch == pytest.approx(1.96, abs=0.01)
+    assert ulg.anomalies[0].kind == "launch without a throw"
+    assert all(t >= ulg.t_launch for t in ulg.recoveries)
     path, options = logs["ansfl1"]
-    ans = replay(path, options=options).trace.events
+    ans = replay(path, UNGATED, options=options).trace.events
     assert len(ans.free_falls) + ans.brief_dips == 378  # the issue: 378 intervals
     assert ans.brief_dips >= 370 and ans.recoveries == ()
-    assert [a.t for a in ans.anomalies if a.kind == "handover before launch"] == [
-        pytest.approx(0.60, abs=0.01)
-    ]
+    assert _early(ans) == [pytest.approx(0.60, abs=0.01)]
+    # the default's gate: no handover before a free fall, so none before the launch either
+    default = replay(logs["test.ulg"][0]).trace.events
+    assert default.recoveries == () and _early(default) == []
+    assert _early(replay(path, options=options).trace.events) == []
 
 
 def test_the_ardrone_handling_spike_is_explained(real_logs: Path, tmp_path: Path) -> None:
-    result = replay(real_logs / "ardrone_imu.bag")
+    # the default's gate keeps gamma_R at 0 until the real drop: it meets the recovery
+    default = replay(real_logs / "ardrone_imu.bag").trace
+    k = int(np.searchsorted(default.time, 21.40))
+    assert default["gamma_R"][k] < 0.01
+    assert all(abs(a.t - 21.40) > 0.05 for a in default.events.anomalies)
+    result = replay(real_logs / "ardrone_imu.bag", UNGATED)  # what the issue saw
     ev = result.trace.events
     by_kind: dict[str, list[float]] = {}
     for a in ev.anomalies:
@@ -120,23 +138,27 @@ def test_attitude_jumps_against_the_gyro_match_scipy(real_logs: Path) -> None:
 def test_info_lists_the_anomalies_with_their_time(real_logs: Path) -> None:
     info = describe(open_log(real_logs / "ardrone_imu.bag"))
     items = info["anomalies"]["items"]
-    assert [round(a["t"], 2) for a in items][:3] == [8.56, 8.74, 21.4]
+    # the default is gated: the real drop at 21.4 s is a free fall, not a fall after handover
+    assert [(round(a["t"], 2), a["kind"]) for a in items][:3] == [
+        (8.56, "launch without a throw"), (8.74, "attitude jump"), (57.67, "attitude jump"),
+    ]  # fmt: skip
     assert info["anomalies"]["variant"] == ControllerParams().variant
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))  # the default is one of them
 def test_the_readmes_sentence_about_gamma_R_on_the_ground(real_logs: Path, variant: str) -> None:
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    assert "0.5 at 4.18 s, launch at\n  6.59 s" in readme
-    trace = replay(real_logs / "test.ulg", ControllerParams(variant=variant)).trace
+    assert "`ansfl_vertical_path_1`: 0.5 at 0.60 s,\n  launch at 1.13 s" in readme
+    path, options = _logs(real_logs)["ansfl1"]
+    trace = replay(path, ControllerParams(variant=variant), options).trace
     launch = trace.events.t_launch
-    assert launch == pytest.approx(6.59, abs=0.01)
+    assert launch == pytest.approx(1.13, abs=0.01)
     before = trace.time < launch  # type: ignore[operator]
     rises = trace.time[before & (trace["gamma_R"] >= 0.5)]
     _, gated = VARIANTS[variant]
     if gated:
         assert len(rises) == 0
     else:
-        assert rises[0] == pytest.approx(4.18, abs=0.01)
+        assert rises[0] == pytest.approx(0.60, abs=0.01)
         assert next(a.kind for a in trace.events.anomalies) == "handover before launch"
     assert all(t >= launch for t in trace.events.recoveries)  # never counted as a recovery
