@@ -19,7 +19,9 @@ convention (``$XDG_CACHE_HOME/flightlog/numba``, by default
 macOS; ``%LOCALAPPDATA%\\flightlog\\Cache\\numba`` on Windows).  When that
 directory cannot be created or written, the kernels are compiled in memory for
 the run, and :data:`CACHE` says why (the command line prints it as one warning
-line).  Set ``NUMBA_DISABLE_JIT=1`` to run everything as plain Python (slow,
+line).  Inside that directory each version of the kernels' sources has its own
+folder (:func:`sources_digest`), so an upgrade or an edit never runs a stale
+kernel.  Set ``NUMBA_DISABLE_JIT=1`` to run everything as plain Python (slow,
 but debuggable).
 
 First-run notice
@@ -32,6 +34,7 @@ shows one line, with a spinner on a terminal).
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import tempfile
@@ -104,8 +107,33 @@ def _prepare_cache(path: Path) -> CacheStatus:
     return CacheStatus(path)
 
 
-CACHE = _prepare_cache(cache_directory())
-"""The cache this process uses (decided once, before any kernel is decorated)."""
+KERNEL_PACKAGES = ("controller", "plant", "sim")
+"""Packages hashed whole into :func:`sources_digest` (pure numerics: kernels call across files)."""
+
+
+def sources_digest(root: Path | None = None) -> str:
+    """A digest of every source a compiled kernel can depend on, with numba's version.
+
+    numba checks a cached kernel only against the timestamp of the file that defines
+    it, not against the files of the functions it calls and inlines: after an upgrade
+    that changed ``plant/dynamics.py`` alone, ``sim/kernel.py``'s cached closed loop
+    would still run the old plant.  Keying the cache folder by the contents of all of
+    :data:`KERNEL_PACKAGES` and of every ``flightlog`` module that compiles kernels
+    (those that import this module) makes any change of them a fresh cache.  Reading
+    the sources costs a few milliseconds per process.
+    """
+    top = Path(__file__).resolve().parents[1] if root is None else root
+    files = [f for pkg in KERNEL_PACKAGES for f in (top / pkg).rglob("*.py")]
+    files += [f for f in (top / "flightlog").rglob("*.py") if b"controller.jit" in f.read_bytes()]
+    h = hashlib.sha256(f"numba {numba.__version__}".encode())
+    for f in sorted(files):
+        h.update(f.relative_to(top).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+CACHE = _prepare_cache(cache_directory() / sources_digest())
+"""The cache this process uses (decided once, before any kernel is decorated): a folder
+per version of the kernels' sources under :func:`cache_directory`."""
 
 if CACHE.enabled:
     # numba reads this when a cached function is decorated; every kernel is decorated

@@ -75,3 +75,25 @@ def test_the_notice_is_one_plain_line_elsewhere_with_the_cache_problem_first() -
     lines = pipe.getvalue().splitlines()
     assert lines[1] == COMPILE_TEXT and len(lines) == 2
     assert lines[0].startswith("warning: cannot keep compiled kernels in /ro/cache: read-only")
+
+
+def test_the_cache_folder_follows_every_kernel_source(tmp_path: Path) -> None:
+    """numba checks only the defining file's timestamp; the folder key covers the callees."""
+    from controller.jit import CACHE, sources_digest
+
+    assert CACHE.path.name == sources_digest() and CACHE.path.parent == cache_directory()
+    for rel in ("controller/a.py", "plant/dynamics.py", "sim/kernel.py", "flightlog/frames.py"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+    (tmp_path / "controller/a.py").write_text("x = 1\n")
+    (tmp_path / "plant/dynamics.py").write_text("def f(): return 1\n")
+    (tmp_path / "sim/kernel.py").write_text("from plant.dynamics import f\n")
+    (tmp_path / "flightlog/frames.py").write_text("from controller.jit import jit\n")
+    (tmp_path / "flightlog/report.py").write_text("y = 2\n")
+    before = sources_digest(tmp_path)
+    (tmp_path / "flightlog/report.py").write_text("y = 3\n")  # no kernel there: same cache
+    assert sources_digest(tmp_path) == before
+    (tmp_path / "plant/dynamics.py").write_text("def f(): return 2\n")  # a callee changed
+    changed = sources_digest(tmp_path)
+    assert changed != before
+    (tmp_path / "flightlog/frames.py").write_text("from controller.jit import jit  # v2\n")
+    assert sources_digest(tmp_path) not in (before, changed)
