@@ -32,7 +32,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -83,7 +83,7 @@ def _maybe_die(k: int) -> None:
         os._exit(17)
 
 
-def _scenario(base: Any, row: pd.Series, duration: float, lift: float = 0.5) -> Any:
+def _scenario(base: Any, row: dict[str, Any], duration: float, lift: float = 0.5) -> Any:
     """The drawn throw as a Scenario."""
     elev = math.radians(row["push_elevation"])
     q = (row["q_w"], row["q_x"], row["q_y"], row["q_z"])
@@ -109,7 +109,7 @@ def _scenario(base: Any, row: pd.Series, duration: float, lift: float = 0.5) -> 
     return base.replace(duration=duration, hand=hand, sensors=sensors, pilot=pilot)
 
 
-def _airframe(base: Airframe, row: pd.Series) -> Airframe:
+def _airframe(base: Airframe, row: dict[str, Any]) -> Airframe:
     return dataclasses.replace(
         base,
         mass=base.mass * row["scale_mass"],
@@ -176,7 +176,9 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     base = load_scenario(spec.scenario)
     seeds = vehicle_seeds(spec.seed, [int(i) for i in draws["throw"]])
     frames = []
-    rows = [row for _, row in draws.iterrows()]
+    # plain dicts, not ``iterrows`` Series: the same float64 values, and a chunk of 250
+    # spent ~0.3 s of its ~1 s Python set-up in Series indexing (cProfile, issue 16)
+    rows = cast(list[dict[str, Any]], draws.to_dict("records"))
     SC0 = [_scenario(base, row, spec.duration, spec.lift) for row in rows]
     rel = [release_state(s.pack(Airframe())) for s in SC0]
     draws["release_tilt"] = [r[0] for r in rel]
@@ -225,7 +227,7 @@ def fly_throw(spec: SweepSpec, index: int) -> list[tuple[str, Any]]:
         raise ParameterError("--replay", f"throw {index} is not in 0..{spec.throws - 1}")
     from flightlog.sweep.spec import draw_throw
 
-    row = pd.Series(draw_throw(spec, index))
+    row = draw_throw(spec, index)
     scenario = _scenario(load_scenario(spec.scenario), row, spec.duration, spec.lift)
     out = []
     for c in spec.contenders:
