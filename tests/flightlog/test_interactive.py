@@ -196,16 +196,23 @@ def test_batch_cli_writes_reports_and_index(tmp_path: Path, capsys: pytest.Captu
     synthetic_throw(rate=200.0).to_csv(logs / "throw.csv", index=False)
     (logs / "broken.csv").write_text("t,acc_x\n0,zero\n", encoding="utf-8")
     out = tmp_path / "out"
-    assert main(["replay", str(logs), "--report", str(out), "--workers", "1"]) == 0
+    # one log is unreadable: the batch exits 1 unless a partial batch is accepted
+    assert main(["replay", str(logs), "--report", str(out), "--workers", "1"]) == 1
+    assert "1 of 2 logs unreadable" in capsys.readouterr().err
+    out.rename(tmp_path / "first")  # written all the same (a folder flightlog made)
+    assert (tmp_path / "first" / "index.html").is_file()
+    argv = ["replay", str(logs), "--report", str(out), "--workers", "1", "--allow-partial"]
+    assert main(argv) == 0
     assert (out / "index.html").is_file()
     assert (out / "throw.csv" / "interactive.html").is_file()
     assert (out / "throw.csv" / "index.html").is_file()
     assert not (out / "broken.csv").exists()
     page = (out / "index.html").read_text(encoding="utf-8")
     assert "unreadable" in page and "broken.csv" in page
-    # a second run refuses the non-empty directory, and leaves it as it was
-    assert main(["replay", str(logs), "--report", str(out), "--workers", "1"]) != 0
-    assert "exists and is not empty" in capsys.readouterr().err
+    # a second run refuses the existing folder without --force, and leaves it as it was
+    capsys.readouterr()
+    assert main(argv) != 0
+    assert "use --force" in capsys.readouterr().err
     assert (out / "index.html").read_text(encoding="utf-8") == page
 
 
