@@ -27,6 +27,7 @@ least 1.8 times as fast as 1.
 from __future__ import annotations
 
 import argparse
+import atexit
 import functools
 import shutil
 import sys
@@ -64,6 +65,7 @@ k_f = 0.05
 """
 
 _TMP = Path(tempfile.mkdtemp(prefix="flightlog-bench-sweep-"))
+atexit.register(shutil.rmtree, _TMP, ignore_errors=True)  # the baseline child's too
 TABLES: dict[int, Any] = {}
 """The last table of each worker count (this process)."""
 
@@ -147,7 +149,6 @@ def main() -> int:
     args = ap.parse_args()
     with H.session("Monte Carlo sweep on a local Dask cluster (bench_sweep.py)"):
         report(args)
-    shutil.rmtree(_TMP, ignore_errors=True)
     return 0
 
 
