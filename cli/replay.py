@@ -17,6 +17,7 @@ import pandas as pd
 from cli.common import (
     add_import_options,
     add_param_options,
+    add_window_options,
     checked_inputs,
     controller_params,
     import_options,
@@ -102,6 +103,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="batch mode: exit 0 even when some logs were unreadable (default: exit 1)",
     )
     add_import_options(p)
+    add_window_options(p)
     add_param_options(p)
     p.set_defaults(func=run)
 

@@ -186,11 +186,11 @@ class DataFlashImporter:
 
     def read(self, path: Path, options: ImportOptions) -> FlightLog:
         """Read ``path`` into canonical streams, events and metadata."""
-        if options.time_source != "log":
+        if options.time_source not in ("auto", "log"):
             raise LogFormatError(
                 path,
                 "a DataFlash log has one clock (TimeUS since boot); "
-                "use --time-source log (the default)",
+                "use --time-source log (or auto, the default)",
             )
         if options.mapping is not None:
             raise LogFormatError(

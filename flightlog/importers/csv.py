@@ -5,7 +5,11 @@ Required: ``t, acc_x, acc_y, acc_z, gyro_x, gyro_y, gyro_z``; optional:
 and any Trace column or normalised motor command ``u_1..u_12`` (kept as the
 ``controller`` stream, :data:`~flightlog.types.MOTOR_COMMANDS`).  Units are SI; rows
 whose required values are NaN are dropped with a warning; duplicate or
-decreasing timestamps are an error naming the row.
+decreasing timestamps are an error naming the row.  A PlotJuggler-style wide CSV
+(``__time`` or ``time``, then ``/topic/field`` columns) is recognised by its
+header and read by :mod:`.plotjuggler` without a map.  A sidecar ``NAME.csv.json``
+written by flightlog's CSV writer gives a simulated log's provenance
+(:mod:`flightlog.provenance`).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from controller.layout import TRACE_COLUMNS
+from flightlog import provenance
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.types import OPTIONAL_COLUMNS, STREAM_COLUMNS, FlightLog, LogMetadata
@@ -117,6 +122,12 @@ class CsvImporter:
             from flightlog.importers.csv_mapping import read_mapped_csv
 
             return read_mapped_csv(path, options)
+        from flightlog.importers.plotjuggler import is_plotjuggler, read_plotjuggler
+
+        with path.open("r", encoding="utf-8", errors="replace") as fh:
+            header = fh.readline().rstrip("\r\n").split(",")
+        if is_plotjuggler(header):
+            return read_plotjuggler(path, options)
         try:
             df = pd.read_csv(path)
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
@@ -125,7 +136,13 @@ class CsvImporter:
             df = df.apply(pd.to_numeric)
         except (ValueError, TypeError) as err:
             raise LogFormatError(path, f"non-numeric value: {err}") from err
-        return frame_to_log(path, df)
+        log = frame_to_log(path, df)
+        prov, problem = provenance.read_sidecar(path)
+        if prov is not None:
+            log.metadata.extra[provenance.KEY] = prov
+        if problem is not None:
+            log.warn(problem)
+        return log
 
 
 def _is_number(s: str) -> bool:

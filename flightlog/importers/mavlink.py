@@ -192,10 +192,12 @@ class TlogImporter:
 
     def read(self, path: Path, options: ImportOptions) -> FlightLog:
         """Read ``path`` into canonical streams, events and metadata."""
-        if options.time_source not in ("log", "header"):
+        if options.time_source not in ("auto", "log", "header"):
             raise LogFormatError(
-                path, f"time source must be 'log' or 'header', not {options.time_source!r}"
+                path,
+                f"time source must be 'auto', 'log' or 'header', not {options.time_source!r}",
             )
+        ts = "log" if options.time_source == "auto" else options.time_source  # one receive clock
         if options.mapping is not None:
             raise LogFormatError(
                 path, "a --mapping file is for CSVs and bags; name tlog messages with --topic"
@@ -210,7 +212,7 @@ class TlogImporter:
             bar.advance()
         if not found.counts:
             raise LogFormatError(path, "no MAVLink message could be read")
-        md = LogMetadata(source=str(path), format="tlog", time_source=options.time_source)
+        md = LogMetadata(source=str(path), format="tlog", time_source=ts)
         log = FlightLog(metadata=md)
         median_s = self._time_check(log, found.times)
         who, vehicle, autopilot = ms.vehicle_of(found.rows)
@@ -238,7 +240,7 @@ class TlogImporter:
             ctl = _controller(mine["SERVO_OUTPUT_RAW"], params, texts, vehicle)
             if ctl is not None:
                 picked["controller"] = ctl
-        t0, place = self._assemble(log, picked, options.time_source)
+        t0, place = self._assemble(log, picked, ts)
         events = ms.mode_events(mine.get("HEARTBEAT", ms.Rows()))
         events += ms.text_events(mine.get("STATUSTEXT", ms.Rows()))
         events.sort(key=lambda e: e[0])

@@ -3,9 +3,10 @@
 Everything is inside the file: the figures as base64 PNG, the style sheet
 inline, no scripts, no links to other files or the network, so the page can
 be mailed or archived alone.  Sections: the input(s) and their SHA-256, the
-events (a crash first; the log's own mode changes and messages), the metrics
-table (side by side for a comparison), warnings and notes (a crash first, then
-the anomalies, then the log's warnings),
+events (a crash first; the log's own mode changes and messages), for the paper's
+two throws the paper-vs-run table (:mod:`flightlog.report.paper_check`), the
+metrics table (side by side for a comparison), warnings and notes (a crash first,
+then the anomalies, then the log's warnings),
 the figures with captions, the parameters (differences first in a
 comparison), the conversions made on import.
 """
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from flightlog.outcome import UNKNOWN_GROUND
+from flightlog.report import paper_check
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.metrics import Metric
 
@@ -151,6 +153,28 @@ def _metrics(ctx: ReportContext, metrics: Sequence[Sequence[Metric]]) -> str:
     return f"<table>{head}{''.join(rows)}</table>"
 
 
+def _paper(ctx: ReportContext) -> str:
+    """The paper-vs-run table of each run that flew one of the paper's two throws."""
+    parts = []
+    for run in ctx.runs:
+        rows = paper_check.check(run.trace, run.trajectory)
+        if rows is None:
+            continue
+        title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
+        body = "".join(
+            f"<tr><td>{_e(r.claim.quantity)}</td><td>{_e(r.claim.paper)}</td>"
+            f"<td>{_e(r.claim.source)}</td><td>{_e(r.claim.tolerance)}</td>"
+            f"<td>{_e(r.run)}</td><td>{_e(r.verdict)}</td></tr>"
+            for r in rows
+        )
+        head = (
+            "<tr><th>quantity</th><th>paper</th><th>source</th><th>held to</th>"
+            "<th>this run</th><th>within</th></tr>"
+        )
+        parts.append(f"{title}<table>{head}{body}</table>")
+    return "".join(parts)
+
+
 def _notes(ctx: ReportContext, figures: Sequence[FigureEntry]) -> str:
     """Crashes first, then anomalies, the log's warnings, and notes."""
     crashes, items = [], []
@@ -262,7 +286,8 @@ def render_html(
         "<p class='note'><a href='interactive.html'>Interactive view</a>: zoom into any figure.</p>"
         f"<h2>Input</h2>{_inputs(ctx)}"
         f"<h2>Events</h2>{_events(ctx)}"
-        f"<h2>Metrics</h2>{_metrics(ctx, metrics)}"
+        + (f"<h2>Paper vs this run</h2>{paper}" if (paper := _paper(ctx)) else "")
+        + f"<h2>Metrics</h2>{_metrics(ctx, metrics)}"
         f"<h2>Warnings and notes</h2>{_notes(ctx, figures)}"
         f"<h2>Figures</h2><p class='mono'>{toc}</p>{_figures(figures)}"
         f"<h2>Parameters</h2>{_parameters(ctx)}"

@@ -3,7 +3,9 @@
 :func:`run_metrics` returns an ordered list of :class:`Metric` (name, value,
 unit, meaning) that the HTML shows as a table (side by side for a comparison)
 and that ``metrics.json`` holds for scripts.  A value is None when the run has
-no such event (e.g. no recovery) or signal (e.g. no altitude).
+no such event (e.g. no recovery) or signal (e.g. no altitude).  Values are in the
+units of :data:`controller.layout.COLUMN_UNITS`, like the Trace and the console
+(angles in rad); the table shows angles in degrees beside them.
 """
 
 from __future__ import annotations
@@ -14,12 +16,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from controller import MIN_FREE_FALL, Trace
+from controller import COLUMN_UNITS, MIN_FREE_FALL, Trace
 from flightlog.outcome import run_outcome
 from flightlog.report.fig_actuation import limits, until_crash
 
 FloatArray = npt.NDArray[np.float64]
 
+U = COLUMN_UNITS
 SATURATION_TOL = 1e-6
 """A rotor within this fraction of 0 or ``f_max`` counts as saturated."""
 
@@ -33,6 +36,8 @@ class Metric:
     value: float | int | bool | str | None
     unit: str = ""
     digits: int = 3
+    degrees: bool = False
+    """An angle (rad) or angular rate (rad/s): the table also shows it in degrees."""
 
     def text(self) -> str:
         """The value formatted for the table ('—' when undefined)."""
@@ -42,7 +47,10 @@ class Metric:
             return "yes" if self.value else "no"
         if isinstance(self.value, int | str):
             return str(self.value)
-        return f"{self.value:.{self.digits}f}"
+        text = f"{self.value:.{self.digits}f}"
+        if self.degrees:
+            text += f" ({np.degrees(self.value):.1f}{'°/s' if self.unit == 'rad/s' else '°'})"
+        return text
 
 
 def _max(x: FloatArray) -> float | None:
@@ -104,8 +112,56 @@ def _rms_error_after(tr: Trace, t: float | None) -> float | None:
     sel = tr.time >= t
     if not sel.any():
         return None
-    e = np.degrees(_norm(tr, "err"))[sel]
+    e = _norm(tr, "err")[sel]
     return float(np.sqrt(np.nanmean(e**2)))
+
+
+SETTLE_RATE = 10.0
+"""[deg/s] settled: the body rate stays below this ..."""
+SETTLE_ERROR = 5.0
+"""[deg] ... and the attitude error below this."""
+NEAR_GROUND = 0.15
+"""[m] below this measured height the vehicle is landing: the handover's window ends."""
+
+
+def handover_window(tr: Trace, t_rec: float | None) -> npt.NDArray[np.bool_] | None:
+    """Ticks from the handover (gamma_R >= 0.5) until the motors stop or the vehicle lands.
+
+    The window ends at the first tick where gamma_mu drops below 0.5 (the landing
+    reset) or the measured height goes below :data:`NEAR_GROUND`, whichever is first.
+    """
+    if t_rec is None:
+        return None
+    t = tr.time
+    after = t >= t_rec
+    stop = after & ((tr["gamma_mu"] < 0.5) | (tr["z"] < NEAR_GROUND))
+    end = t[np.flatnonzero(stop)[0]] if stop.any() else np.inf
+    sel = after & (t < end)
+    return sel if sel.sum() > 1 else None
+
+
+def settling(tr: Trace, t_rec: float | None) -> tuple[float | None, float | None]:
+    """(settling time [s], residual body-rate RMS [deg/s]) after the handover.
+
+    Settling time: from the handover until ‖Ω‖ <= :data:`SETTLE_RATE` and the
+    attitude error <= :data:`SETTLE_ERROR` for the rest of the window
+    (:func:`handover_window`); None if it never settles.  The RMS is of ‖Ω‖
+    over the whole window: a lightly damped ringing shows in both.
+    """
+    sel = handover_window(tr, t_rec)
+    if sel is None or t_rec is None:
+        return None, None
+    t = tr.time[sel]
+    rate = np.degrees(_norm(tr, "gyro"))[sel]
+    err = np.degrees(_norm(tr, "err"))[sel]
+    outside = (rate > SETTLE_RATE) | (err > SETTLE_ERROR)
+    rms = float(np.sqrt(np.mean(rate**2)))
+    if not outside.any():
+        return 0.0, rms
+    last = int(np.flatnonzero(outside)[-1])
+    if last == len(t) - 1:
+        return None, rms
+    return float(t[last + 1] - t_rec), rms
 
 
 def run_metrics(trace: Trace) -> list[Metric]:
@@ -118,6 +174,7 @@ def run_metrics(trace: Trace) -> list[Metric]:
     t_rec = ev.t_recovered
     rotor_sat, thrust_sat = _saturation(tr)
     z = until_crash(tr, "z")
+    t_settle, rate_rms = settling(tr, t_rec)
 
     def since(a: float | None) -> float | None:
         """Time [s] from ``a`` to the first recovery at or after it."""
@@ -164,31 +221,41 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "s",
         ),
         Metric("gamma_R_end", "γ_R at the end", float(tr["gamma_R"][-1]), ""),
-        Metric("max_acc", "max ‖a‖", _max(tr["acc_norm"]), "m/s²", 2),
-        Metric("max_rate", "max body rate ‖Ω‖", _max(np.degrees(_norm(tr, "gyro"))), "°/s", 1),
+        Metric("max_acc", "max ‖a‖", _max(tr["acc_norm"]), U["acc_norm"], 2),
+        Metric("max_rate", "max body rate ‖Ω‖", _max(_norm(tr, "gyro")), U["gyro_x"], 2, True),
         Metric(
             "max_error",
             "max attitude error ‖2 ln(q_d* q)‖",
-            _max(np.degrees(_norm(tr, "err"))),
-            "°",
-            1,
+            _max(_norm(tr, "err")),
+            U["err_x"],
+            3,
+            True,
         ),
         Metric(
             "rms_error_recovered",
             "RMS attitude error after recovery",
             _rms_error_after(tr, t_rec),
-            "°",
+            U["err_x"],
+            4,
+            True,
+        ),
+        Metric(
+            "settling_time",
+            f"settling after recovery (‖Ω‖ ≤ {SETTLE_RATE:g} °/s, error ≤ {SETTLE_ERROR:g}°)",
+            t_settle,
+            "s",
             2,
         ),
+        Metric("rate_rms_recovered", "RMS body rate ‖Ω‖ after recovery", rate_rms, "°/s", 2),
         *[
-            Metric(f"max_tau_{c}", f"max |τ_{c}|", _max(np.abs(tr[f"tau_{c}"])), "N m", 4)
+            Metric(f"max_tau_{c}", f"max |τ_{c}|", _max(np.abs(tr[f"tau_{c}"])), U["tau_x"], 4)
             for c in "xyz"
         ],
         Metric(
             "max_omega",
             "max motor speed",
             _max(np.stack([tr[f"omega_{i}"] for i in range(1, 5)])),
-            "rad/s",
+            U["omega_1"],
             1,
         ),
         Metric(
@@ -198,8 +265,8 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "fraction",
         ),
         Metric("thrust_saturation", "thrust at F_max (motors on)", thrust_sat, "fraction"),
-        Metric("z_min", "min altitude (estimate, until any crash)", _min(z), "m", 2),
-        Metric("z_max", "max altitude (estimate, until any crash)", _max(z), "m", 2),
+        Metric("z_min", "min altitude (estimate, until any crash)", _min(z), U["z"], 2),
+        Metric("z_max", "max altitude (estimate, until any crash)", _max(z), U["z"], 2),
     ]
 
 
