@@ -8,6 +8,18 @@ re-exports them and adds the I/O errors.  The CLI turns any
 
 from __future__ import annotations
 
+import re
+
+_NUMPY_REPR = re.compile(
+    r"np\.(?:float|int|uint|complex|str_|bytes_)\w*\((.*?)\)|np\.(True|False)_"
+)
+
+
+def plain_text(text: str) -> str:
+    """``text`` without numpy scalar reprs: ``np.float64(0.5)`` -> ``0.5``, ``np.True_`` ->
+    ``True`` (what an f-string's ``!r`` of a numpy value puts in a message)."""
+    return _NUMPY_REPR.sub(lambda m: m.group(1) if m.group(1) is not None else m.group(2), text)
+
 
 class FlightlogError(Exception):
     """Root of every error a user can cause with a bad file, parameter or input."""
@@ -22,8 +34,8 @@ class ParameterError(FlightlogError):
 
     def __init__(self, key: str, reason: str) -> None:
         self.key = key
-        self.reason = reason
-        super().__init__(f"parameter {key!r}: {reason}")
+        self.reason = plain_text(reason)
+        super().__init__(f"parameter {key!r}: {self.reason}")
 
 
 class InputError(FlightlogError):
@@ -32,6 +44,6 @@ class InputError(FlightlogError):
     def __init__(self, field: str, index: int | None, reason: str) -> None:
         self.field = field
         self.index = index
-        self.reason = reason
+        self.reason = plain_text(reason)
         where = f" at sample {index}" if index is not None else ""
-        super().__init__(f"input {field!r}{where}: {reason}")
+        super().__init__(f"input {field!r}{where}: {self.reason}")

@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
-from controller.errors import FlightlogError, FlightlogWarning, InputError, ParameterError
+from controller.errors import (
+    FlightlogError,
+    FlightlogWarning,
+    InputError,
+    ParameterError,
+    plain_text,
+)
 
 __all__ = [
     "FlightlogError",
@@ -14,7 +21,36 @@ __all__ = [
     "MissingStreamError",
     "OutputError",
     "ParameterError",
+    "one_line",
+    "show_path",
 ]
+
+_MARK = re.compile(r'^in "[^"]*", line (\d+), column (\d+):?$')
+
+
+def show_path(path: str | Path) -> str:
+    """A path as it goes into a message: as is, or quoted with escapes when it holds a
+    newline or another character that would not print (so the message stays one line)."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
+
+
+def one_line(text: str) -> str:
+    """A (library's) multi-line message as one line: lines joined with ``; ``, source
+    snippets and their ``^`` caret lines dropped, a YAML ``in "...", line L, column C``
+    mark folded into the line before; numpy scalar reprs as plain values."""
+    lines = [ln.strip() for ln in plain_text(text).splitlines()]
+    out: list[str] = []
+    for i, ln in enumerate(lines):
+        caret_below = i + 1 < len(lines) and lines[i + 1].startswith("^")
+        if not ln or ln.startswith("^") or caret_below:
+            continue
+        mark = _MARK.match(ln)
+        if mark and out:
+            out[-1] += f" (line {mark[1]}, column {mark[2]})"
+        else:
+            out.append(ln)
+    return "; ".join(out)
 
 
 class LogFormatError(FlightlogError):
@@ -22,8 +58,8 @@ class LogFormatError(FlightlogError):
 
     def __init__(self, path: str | Path, reason: str) -> None:
         self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
+        self.reason = one_line(reason)
+        super().__init__(f"{show_path(path)}: {self.reason}")
 
 
 class MissingStreamError(FlightlogError):
@@ -32,8 +68,8 @@ class MissingStreamError(FlightlogError):
     def __init__(self, path: str | Path, role: str, reason: str) -> None:
         self.path = str(path)
         self.role = role
-        self.reason = reason
-        super().__init__(f"{self.path}: {role}: {reason}")
+        self.reason = one_line(reason)
+        super().__init__(f"{show_path(path)}: {role}: {self.reason}")
 
 
 class OutputError(FlightlogError):
@@ -41,5 +77,5 @@ class OutputError(FlightlogError):
 
     def __init__(self, path: str | Path, reason: str) -> None:
         self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
+        self.reason = one_line(reason)
+        super().__init__(f"{show_path(path)}: {self.reason}")

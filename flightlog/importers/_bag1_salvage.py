@@ -1,35 +1,53 @@
-"""Recover the intact part of a ROS 1 bag whose index is gone (a truncated recording).
+"""Recover the intact part of a ROS 1 bag that rosbags cannot read.
 
 A ROS 1 bag (format 2.0) is a sequence of records ``<header_len><header><data_len><data>``;
 messages live in chunk records (``op=0x05``, compression ``none``, ``bz2`` or
 ``lz4``) that also carry each connection's definition the first time it is
-used.  The index (connection and chunk-info records) is written last, so a
-bag cut short cannot be opened by rosbags.  This reader walks the chunks from
-the front, decodes every complete one, salvages the complete messages at the
-start of a cut-off chunk (bz2 and lz4 decompress incrementally), and reports
-what was lost: the bag header written at the start says how many chunks the
-bag had when it was closed, so the number of lost chunks is exact and the
-number of lost messages is estimated from the mean chunk.
+used, each chunk followed by index-data records (the offset of every message
+in it).  The index (connection and chunk-info records, with every chunk's
+position and per-connection message count) is written last, at the position
+the bag header gives.  rosbags stops at the first damage: a bag cut short
+(no index), one corrupt bz2 chunk, a bad record length.
+
+This reader takes the index first when it survived (its connections, so the
+definitions lost with a damaged chunk are still known, and its counts), then
+walks the chunks from the front: every chunk that inflates is dispatched; a
+damaged one is skipped, and the walk resynchronises at the next chunk the
+index lists; a record inside a chunk that cannot be one stops that chunk's
+walk, and the messages its index data lists after it are read at their
+offsets.  What was lost is then exact (per topic, from the index) or, for a
+bag cut short, estimated: the bag header says how many chunks the bag had and
+where its index starts.  Decompression is bounded by
+:class:`._limits.InflateBudget`.
 """
 
 from __future__ import annotations
 
-import bz2
 import struct
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from flightlog.errors import LogFormatError
 from flightlog.importers._assemble import Plan, build_log
 from flightlog.importers._fixedblock import fast_decode
+from flightlog.importers._limits import InflateBudget, InflateError, shortfall
 from flightlog.importers._ros import normalize_type
 from flightlog.importers.rosbag import BAG1_MAGIC, Wiring
 from flightlog.progress import progress
 from flightlog.types import FlightLog
 
 _U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
+OP_MSG, OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = (
+    0x02,
+    0x03,
+    0x04,
+    0x05,
+    0x06,
+    0x07,
+)
 
 
 def _fields(header: bytes) -> dict[str, bytes]:
@@ -58,133 +76,321 @@ def _record_at(buf: bytes, pos: int) -> tuple[dict[str, bytes], bytes, int] | No
     return _fields(buf[pos + 4 : pos + 4 + hl]), buf[pos + 8 + hl : end], end
 
 
-def _decompress(kind: str, data: bytes, complete: bool) -> bytes:
-    if kind == "none":
-        return data
-    if kind == "bz2":
-        return bz2.decompress(data) if complete else bz2.BZ2Decompressor().decompress(data)
-    if kind == "lz4":
-        import lz4.frame  # type: ignore[import-untyped]
+def _op(f: dict[str, bytes]) -> int:
+    op = f.get("op")
+    return op[0] if op else 0
 
-        if complete:
-            return bytes(lz4.frame.decompress(data))
-        return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data))
-    raise ValueError(f"unsupported chunk compression {kind!r}")
+
+_TIME = struct.Struct("<II")
+
+
+def _time(value: bytes) -> int:
+    sec, nsec = _TIME.unpack(value)
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+@dataclass
+class ChunkInfo:
+    """A chunk as the index lists it."""
+
+    pos: int
+    start_ns: int
+    end_ns: int
+    counts: dict[int, int]  # connection id -> messages
 
 
 @dataclass
 class _Conn:
     topic: str
-    msgtype: str
     handler: Callable[[int, bytes], None] | None
 
 
+@dataclass
+class LostChunk:
+    """A chunk whose messages could not (all) be read."""
+
+    pos: int
+    reason: str
+    salvaged: int = 0
+
+
+@dataclass
 class _Salvage:
-    def __init__(self, path: Path, plan: Plan) -> None:
+    path: Path
+    plan: Plan
+    budget: InflateBudget
+    wiring: Wiring = field(init=False)
+    conns: dict[int, _Conn] = field(default_factory=dict)
+    read: dict[int, int] = field(default_factory=dict)  # connection id -> messages
+    chunks: int = 0
+    last_ns: int | None = None
+    first_chunk: int | None = None
+    lost: list[LostChunk] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
         from rosbags.typesys import Stores, get_typestore
 
-        self.path = path
-        self.wiring = Wiring(plan)
+        self.wiring = Wiring(self.plan)
         self.store = get_typestore(Stores.EMPTY)
-        self.conns: dict[int, _Conn] = {}
-        self.chunks = self.messages = 0
-        self.last_ns: int | None = None
-        self.first_chunk: int | None = None
+
+    @property
+    def messages(self) -> int:
+        return sum(self.read.values())
 
     def connection(self, fields: dict[str, bytes], data: bytes) -> None:
+        """Register a connection record (skipped with a warning when its definition is damaged)."""
         from rosbags.typesys import get_types_from_msg
 
-        cid = _U32.unpack(fields["conn"])[0]
+        try:
+            cid = _U32.unpack(fields["conn"])[0]
+        except (KeyError, struct.error):
+            return
         if cid in self.conns:
             return
-        info = _fields(data)
-        topic = fields["topic"].decode()
-        name = normalize_type(info["type"].decode())
-        pkg, _, typ = name.rpartition("/")
-        rtype = f"{pkg}/msg/{typ}"
-        self.store.register(get_types_from_msg(info["message_definition"].decode(), rtype))
-        fast = fast_decode(rtype, info.get("md5sum", b"").decode())
+        topic = fields.get("topic", b"?").decode("utf-8", "replace")
+        try:
+            info = _fields(data)
+            name = normalize_type(info["type"].decode())
+            pkg, _, typ = name.rpartition("/")
+            rtype = f"{pkg}/msg/{typ}"
+            self.store.register(get_types_from_msg(info["message_definition"].decode(), rtype))
+            fast = fast_decode(rtype, info.get("md5sum", b"").decode())
+        except Exception as err:  # whatever a garbled definition makes the parser raise
+            self.warnings.append(
+                f"{topic}: connection {cid} has a damaged message definition "
+                f"({type(err).__name__}); its messages were skipped"
+            )
+            self.conns[cid] = _Conn(topic, None)
+            return
         store = self.store
 
         def decode(raw: bytes) -> Any:
             return store.deserialize_ros1(raw, rtype)
 
-        self.conns[cid] = _Conn(topic, rtype, self.wiring.connect(topic, rtype, decode, fast))
+        self.conns[cid] = _Conn(topic, self.wiring.connect(topic, rtype, decode, fast))
+
+    def record(self, f: dict[str, bytes], d: bytes) -> bool:
+        """Dispatch one record of a chunk's content; False when it cannot be one."""
+        op = _op(f)
+        if op == OP_CONNECTION:
+            self.connection(f, d)
+            return True
+        if op != OP_MSG:
+            return False
+        try:
+            cid = _U32.unpack(f["conn"])[0]
+            t = _time(f["time"])
+        except (KeyError, struct.error):
+            return False
+        conn = self.conns.get(cid)
+        if conn is not None and conn.handler is not None:
+            conn.handler(t, d)
+        self.read[cid] = self.read.get(cid, 0) + 1
+        self.last_ns = t if self.last_ns is None else max(self.last_ns, t)
+        return True
 
     def chunk_content(self, content: bytes) -> tuple[int, int]:
-        """Dispatch the records of a decompressed chunk; (messages, bytes used)."""
-        n = pos = 0
+        """Dispatch the records of a decompressed chunk; (messages, bytes walked)."""
+        before = self.messages
+        pos = 0
         while (rec := _record_at(content, pos)) is not None:
-            f, d, pos = rec
-            op = f.get("op", b"\x00")[0]
-            if op == 0x07:
-                self.connection(f, d)
-            elif op == 0x02:
-                cid = _U32.unpack(f["conn"])[0]
-                sec, nsec = struct.unpack("<II", f["time"])
-                t = sec * 1_000_000_000 + nsec
-                conn = self.conns.get(cid)
-                if conn is not None and conn.handler is not None:
-                    conn.handler(t, d)
-                self.last_ns = t if self.last_ns is None else max(self.last_ns, t)
-                n += 1
-        return n, pos
+            f, d, end = rec
+            if not self.record(f, d):
+                break
+            pos = end
+        return self.messages - before, pos
+
+    def from_offsets(self, content: bytes, stop: int, index_data: bytes) -> int:
+        """Messages an index-data record lists at or after ``stop``, read at their offsets."""
+        before = self.messages
+        for k in range(len(index_data) // 12):
+            off = _U32.unpack_from(index_data, 12 * k + 8)[0]
+            rec = _record_at(content, off) if off >= stop else None
+            if rec is not None and _op(rec[0]) == OP_MSG:
+                self.record(rec[0], rec[1])
+        return self.messages - before
 
 
-def salvage(path: Path, plan: Plan, show: bool) -> FlightLog:
-    """Read what is intact of the index-less ROS 1 bag ``path`` (see the module docstring)."""
-    buf = path.read_bytes()
+def _bag_header(buf: bytes) -> tuple[int | None, int | None]:
+    """(chunk count, index position) from the bag header record, None where unknown."""
+    rec = _record_at(buf, len(BAG1_MAGIC))
+    if rec is None or _op(rec[0]) != OP_BAG_HEADER:
+        return None, None
+    f = rec[0]
+    try:
+        count = _U32.unpack(f["chunk_count"])[0] or None
+        index = _U64.unpack(f["index_pos"])[0] or None
+    except (KeyError, struct.error):
+        return None, None
+    return count, index
+
+
+def _read_index(buf: bytes, pos: int, s: _Salvage) -> list[ChunkInfo] | None:
+    """The index at ``pos``: its connections go to ``s``; its chunk infos, None if damaged."""
+    infos: list[ChunkInfo] = []
+    while (rec := _record_at(buf, pos)) is not None:
+        f, d, pos = rec
+        op = _op(f)
+        if op == OP_CONNECTION:
+            s.connection(f, d)
+        elif op == OP_CHUNK_INFO:
+            try:
+                counts = {
+                    _U32.unpack_from(d, 8 * k)[0]: _U32.unpack_from(d, 8 * k + 4)[0]
+                    for k in range(len(d) // 8)
+                }
+                infos.append(
+                    ChunkInfo(
+                        _U64.unpack(f["chunk_pos"])[0],
+                        _time(f["start_time"]),
+                        _time(f["end_time"]),
+                        counts,
+                    )
+                )
+            except (KeyError, struct.error):
+                return None
+        else:
+            return None
+    if pos != len(buf) or not infos:
+        return None
+    return sorted(infos, key=lambda c: c.pos)
+
+
+def _walk(s: _Salvage, buf: bytes, end: int, resync: list[int], bar: Any) -> int:
+    """Read records from the first after the bag header up to ``end``; returns where the
+    walk stopped (``end`` unless the bag is cut short and no index says where to go on)."""
+    pos = len(BAG1_MAGIC)
+    open_chunk: tuple[bytes, int, LostChunk | None] | None = None  # content, stop, loss
+    while pos < end:
+        rec = _record_at(buf, pos)
+        op = _op(rec[0]) if rec is not None else 0
+        if rec is None or op not in (
+            OP_BAG_HEADER,
+            OP_CHUNK,
+            OP_INDEX_DATA,
+            OP_CHUNK_INFO,
+            OP_CONNECTION,
+        ):
+            nxt = next((p for p in resync if p > pos), None)
+            if nxt is None:
+                return pos
+            s.lost.append(LostChunk(pos, f"unreadable records up to byte {nxt}"))
+            bar.advance(nxt - pos)
+            pos, open_chunk = nxt, None
+            continue
+        f, d, rec_end = rec
+        if op == OP_CHUNK:
+            s.first_chunk = pos if s.first_chunk is None else s.first_chunk
+            open_chunk = _chunk(s, pos, f, d)
+        elif op == OP_INDEX_DATA and open_chunk is not None:
+            content, stop, lost = open_chunk
+            if lost is not None:
+                lost.salvaged += s.from_offsets(content, stop, d)
+        elif op == OP_CONNECTION:
+            s.connection(f, d)
+        bar.advance(rec_end - pos)
+        pos = rec_end
+    return pos
+
+
+def _chunk(
+    s: _Salvage, pos: int, f: dict[str, bytes], d: bytes
+) -> tuple[bytes, int, LostChunk | None] | None:
+    """Inflate and dispatch one chunk; (content, where its walk stopped, its loss or None)."""
+    try:
+        kind = f["compression"].decode("ascii")
+        declared = _U32.unpack(f["size"])[0] if "size" in f else None
+        content = s.budget.inflate(kind, d, declared)
+    except (KeyError, struct.error, UnicodeDecodeError, InflateError) as err:
+        s.lost.append(LostChunk(pos, f"chunk could not be decompressed: {err}"))
+        return None
+    n, stop = s.chunk_content(content)
+    if stop < len(content):
+        lost = LostChunk(pos, f"a damaged record at byte {stop} of its {len(content)} bytes", n)
+        s.lost.append(lost)
+        return content, stop, lost
+    s.chunks += 1
+    return content, stop, None
+
+
+def salvage(path: Path, plan: Plan, show: bool, why: str = "") -> FlightLog:
+    """Read what is intact of the ROS 1 bag ``path`` (see the module docstring); ``why`` is
+    what stopped rosbags."""
+    buf = path.read_bytes()  # the file, as it is: nothing here is sized by a declared length
     if not buf.startswith(BAG1_MAGIC):
         raise LogFormatError(path, "not a ROS 1 bag (bad magic)")
-    s = _Salvage(path, plan)
-    pos = len(BAG1_MAGIC)
-    chunk_count: int | None = None
-    index_pos: int | None = None
-    cut: tuple[int, int] | None = None  # (offset, messages salvaged from the cut chunk)
-    try:
-        with progress(f"salvaging {path.name}", len(buf), show, unit="B") as bar:
-            while (rec := _record_at(buf, pos)) is not None:
-                f, d, end = rec
-                op = f.get("op", b"\x00")[0]
-                if op == 0x03 and "chunk_count" in f:
-                    chunk_count = _U32.unpack(f["chunk_count"])[0] or None
-                    index_pos = struct.unpack("<Q", f["index_pos"])[0] or None
-                elif op == 0x05:
-                    s.first_chunk = pos if s.first_chunk is None else s.first_chunk
-                    n, _ = s.chunk_content(_decompress(f["compression"].decode(), d, complete=True))
-                    s.chunks += 1
-                    s.messages += n
-                elif op == 0x07:
-                    s.connection(f, d)
-                bar.advance(end - pos)
-                pos = end
-            if pos < len(buf):
-                cut = (pos, _salvage_cut(s, buf, pos))
-    except (KeyError, ValueError, OSError, EOFError, struct.error) as err:
-        raise LogFormatError(path, f"damaged ROS 1 bag at byte {pos}: {err}") from err
+    s = _Salvage(path, plan, InflateBudget(len(buf)))
+    chunk_count, index_pos = _bag_header(buf)
+    infos = _read_index(buf, index_pos, s) if index_pos and index_pos < len(buf) else None
+    end = index_pos if infos is not None and index_pos else len(buf)
+    resync = [c.pos for c in infos] if infos else []
+    with progress(f"salvaging {path.name}", len(buf), show, unit="B") as bar:
+        stopped = _walk(s, buf, end, resync, bar)
+        cut = _salvage_cut(s, buf, stopped) if stopped < end else 0
     s.wiring.finish()
     if not s.wiring.sinks:
         raise LogFormatError(
             path,
-            f"truncated ROS 1 bag: no intact chunk with a usable topic "
-            f"before byte {pos} of {len(buf)}",
+            f"damaged ROS 1 bag ({why}): no intact chunk with a usable topic"
+            if why and infos is not None
+            else f"truncated ROS 1 bag: no intact chunk with a usable topic "
+            f"before byte {stopped} of {len(buf)}",
         )
     log = build_log(path, "ros1bag", s.wiring.sinks, s.wiring.types, plan)
-    salvaged = cut[1] if cut else 0
-    text, est = _loss(s, len(buf), pos, (chunk_count, index_pos), salvaged, log.metadata.start_ns)
+    if infos is not None:
+        text, lost = _indexed_loss(s, infos, why, log.metadata.start_ns)
+    else:
+        text, lost = _truncated_loss(s, len(buf), stopped, (chunk_count, index_pos), cut)
+        text += f"; lost log time from t = {_rel(s.last_ns, log.metadata.start_ns)} s to the end"
+        text += " of the recording"
     log.metadata.warnings.insert(0, text)
-    log.metadata.extra["lost"] = {
-        "truncated": True,
-        "end_offset": pos,
-        "size": len(buf),
-        "chunks_recovered": s.chunks,
-        "chunks_in_header": chunk_count,
-        "messages_recovered": s.messages + salvaged,
-        "messages_lost": est,
-        "exact": False,
-        "lost_from_ns": s.last_ns,
-    }
+    log.metadata.warnings[1:1] = s.warnings
+    log.metadata.extra["lost"] = lost
     return log
+
+
+def _rel(ns: int | None, start: int) -> str:
+    return "?" if ns is None else f"{(ns - start) * 1e-9:.3f}"
+
+
+def _indexed_loss(
+    s: _Salvage, infos: list[ChunkInfo], why: str, start: int
+) -> tuple[str, dict[str, Any]]:
+    """The warning and numbers when the index survived: exact, per topic."""
+
+    def by_topic(pairs: list[tuple[int, int]]) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for cid, n in pairs:
+            name = s.conns[cid].topic if cid in s.conns else f"connection {cid}"
+            out[name] = out.get(name, 0) + n
+        return out
+
+    declared = by_topic([kv for ci in infos for kv in ci.counts.items()])
+    read = by_topic(list(s.read.items()))
+    short = shortfall(read, declared, "the bag index")
+    parts = [f"damaged ROS 1 bag, read front to back (rosbags: {why or 'failed'})"]
+    parts += [f"chunk at byte {c.pos}: {c.reason}" for c in s.lost]
+    total = sum(declared.values())
+    lost_pos = {c.pos for c in s.lost}
+    gone = [ci for ci in infos if ci.pos in lost_pos]
+    parts.append(f"recovered {s.messages} of {total} messages ({s.chunks} intact chunks)")
+    if short is not None:
+        parts.append(short.text())
+    if gone:
+        t0, t1 = min(c.start_ns for c in gone), max(c.end_ns for c in gone)
+        parts.append(f"lost log time within t = {_rel(t0, start)} s to {_rel(t1, start)} s")
+    numbers: dict[str, Any] = {
+        "truncated": False,
+        "size": s.budget.file_bytes,
+        "chunks_recovered": s.chunks,
+        "chunks_lost": len(s.lost),
+        "messages_recovered": s.messages,
+        "messages_lost": short.lost if short is not None else 0,
+        "exact": True,
+        "per_topic": short.numbers() if short is not None else None,
+    }
+    return "; ".join(parts), numbers
 
 
 def _salvage_cut(s: _Salvage, buf: bytes, pos: int) -> int:
@@ -195,35 +401,37 @@ def _salvage_cut(s: _Salvage, buf: bytes, pos: int) -> int:
     if pos + 8 + hl > len(buf):
         return 0
     f = _fields(buf[pos + 4 : pos + 4 + hl])
-    if f.get("op", b"\x00")[:1] != b"\x05":
+    if _op(f) != OP_CHUNK:
         return 0
     try:
-        content = _decompress(f["compression"].decode(), buf[pos + 8 + hl :], complete=False)
-    except (ValueError, OSError, EOFError, RuntimeError):
+        kind = f["compression"].decode("ascii")
+        content = s.budget.inflate(kind, buf[pos + 8 + hl :], complete=False)
+    except (KeyError, UnicodeDecodeError, InflateError):
         return 0
     n, _ = s.chunk_content(content)
     return n
 
 
-def _loss(
-    s: _Salvage, size: int, pos: int, header: tuple[int | None, int | None], cut: int, start: int
-) -> tuple[str, int | None]:
-    """The warning line and the estimated number of lost messages (None: unknown)."""
+def _truncated_loss(
+    s: _Salvage, size: int, pos: int, header: tuple[int | None, int | None], cut: int
+) -> tuple[str, dict[str, Any]]:
+    """The warning and numbers of a bag without an index: the loss estimated."""
     chunk_count, index_pos = header
-    lost_from = "?" if s.last_ns is None else f"{(s.last_ns - start) * 1e-9:.3f}"
+    kept = s.messages - cut
     text = (
         f"truncated ROS 1 bag (no index): the file has {size} bytes and its last complete "
-        f"record ends at byte {pos}; {s.messages} messages in {s.chunks} intact chunks recovered"
+        f"record ends at byte {pos}; {kept} messages in {s.chunks} intact chunks recovered"
     )
     if cut:
         text += f", {cut} more salvaged from the cut-off chunk"
+    text += "".join(f"; chunk at byte {c.pos}: {c.reason}" for c in s.lost)
     est: int | None = None
     if chunk_count:
         text += (
             f"; lost {max(chunk_count - s.chunks, 0)} of {chunk_count} chunks (per the bag header)"
         )
-    if index_pos and index_pos > pos and s.messages and s.first_chunk is not None:
-        per_byte = s.messages / max(pos - s.first_chunk, 1)
+    if index_pos and index_pos > pos and kept and s.first_chunk is not None:
+        per_byte = kept / max(pos - s.first_chunk, 1)
         est = max(round((index_pos - pos) * per_byte) - cut, 0)
         text += (
             f", about {est} messages (estimated from the {index_pos - pos} bytes missing before "
@@ -231,4 +439,15 @@ def _loss(
         )
     elif not chunk_count:
         text += "; the bag header does not say how much data there was: the loss is uncounted"
-    return text + f"; lost log time from t = {lost_from} s to the end of the recording", est
+    numbers: dict[str, Any] = {
+        "truncated": True,
+        "end_offset": pos,
+        "size": size,
+        "chunks_recovered": s.chunks,
+        "chunks_in_header": chunk_count,
+        "messages_recovered": s.messages,
+        "messages_lost": est,
+        "exact": False,
+        "lost_from_ns": s.last_ns,
+    }
+    return text, numbers

@@ -1,13 +1,18 @@
 """What a damaged MCAP lost, said as precisely as the surviving records allow.
 
 Exact counts come from a record that states the total: the file's Statistics
-(only when the summary survived, i.e. damage in the middle) or the
+(only when the summary survived, i.e. damage in the middle), the
 ``flightlog`` Metadata record that flightlog's writer puts at the *start* of
 every file (total messages and last log time, so a truncated copy can still
-say what it lost).  Otherwise the count is estimated from the cut-off chunk's
-header (its uncompressed size divided by the mean message-record size of the
-intact chunks) and the time range from that header's start and end times; what
+say what it lost), or the message index records after each damaged chunk.
+Otherwise the count is estimated from the cut-off chunk's header (its
+uncompressed size divided by the mean message-record size of the intact
+chunks) and the time range from that header's start and end times; what
 followed that chunk is unknowable without an index and is said to be so.
+
+Whatever the scan saw, what was read is held against the per-channel counts of
+the Statistics record; any channel short of them is named with its numbers,
+so no loss is silent even when no damaged record was noticed.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from typing import Any
 
 from mcap.records import Channel
 
+from flightlog.importers._limits import Shortfall, shortfall
 from flightlog.importers._mcap_scan import ScanReport
 
 
@@ -39,14 +45,53 @@ def _expected(report: ScanReport) -> tuple[int | None, int | None, str]:
     return None, None, ""
 
 
+def _by_topic(counts: Mapping[int, int], channels: Mapping[int, Channel]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for cid, n in counts.items():
+        name = channels[cid].topic if cid in channels else f"channel {cid}"
+        out[name] = out.get(name, 0) + n
+    return out
+
+
+def _per_topic(report: ScanReport, channels: Mapping[int, Channel]) -> Shortfall | None:
+    """Channels short of the statistics record's per-channel counts."""
+    if report.statistics is None:
+        return None
+    read = _by_topic({c: k.messages for c, k in report.channels.items()}, channels)
+    declared = _by_topic(dict(report.statistics.channel_message_counts), channels)
+    return shortfall(read, declared, "the file's statistics record")
+
+
+def _count(report: ScanReport, recovered: int, estimate: int) -> tuple[int | None, bool, str]:
+    """(messages lost, exact?, the words for it)."""
+    expected, _, source = _expected(report)
+    if expected is not None:
+        lost = max(0, expected - recovered)
+        return lost, True, f"lost {lost} of {expected} messages (exact, from {source})"
+    if report.lost and not report.truncated and all(c.indexed is not None for c in report.lost):
+        lost = sum(max(0, (c.indexed or 0) - c.salvaged_messages) for c in report.lost)
+        return lost, True, f"lost {lost} messages (exact, from the chunks' message indexes)"
+    if estimate:
+        return (
+            estimate,
+            False,
+            f"lost about {estimate} messages in the damaged chunk(s) (estimated from the chunk "
+            "header; anything after it went with the rest of the file and cannot be counted)",
+        )
+    return None, False, "the number of lost messages is unknown (no index or statistics survived)"
+
+
 def describe_loss(
     report: ScanReport, channels: Mapping[int, Channel], start_ns: int
 ) -> tuple[str, dict[str, Any]] | None:
     """One warning line and its numbers, or None when nothing was lost."""
-    if not report.truncated and not report.lost:
-        return None
     recovered = report.messages
+    per_topic = _per_topic(report, channels)
     expected, expected_end, source = _expected(report)
+    short = expected is not None and expected > recovered
+    damaged = report.truncated or report.lost or report.bad_time or report.bad_records
+    if not (damaged or short or per_topic):
+        return None
     per_msg = report.chunk_record_bytes / report.chunk_messages if report.chunk_messages else None
     last_ok = max(
         (c.last_ns for c in report.channels.values() if c.last_ns is not None), default=None
@@ -74,36 +119,38 @@ def describe_loss(
     for ch in report.lost:
         salv = f", {ch.salvaged_messages} messages salvaged from it" if ch.salvaged_messages else ""
         parts.append(f"chunk at byte {ch.offset}: {ch.reason}{salv}")
-    lost_n: int | None
-    if expected is not None:
-        lost_n = max(0, expected - recovered)
-        count = f"lost {lost_n} of {expected} messages (exact, from {source})"
-    elif estimate:
-        lost_n = estimate
-        count = (
-            f"lost about {estimate} messages in the damaged chunk(s) (estimated from the chunk "
-            "header; anything after it went with the rest of the file and cannot be counted)"
+    parts.extend(report.bad_records)
+    if report.bad_time:
+        n = sum(report.bad_time.values())
+        where = ", ".join(
+            f"{t} {k}" for t, k in sorted(_by_topic(report.bad_time, channels).items())
         )
-    else:
-        lost_n = None
-        count = "the number of lost messages is unknown (no index or statistics survived)"
+        parts.append(
+            f"{n} message(s) with a log time past the int64 nanosecond range (year 2262) "
+            f"dropped ({where})"
+        )
+    lost_n, exact, count = _count(report, recovered, estimate)
 
     def rel(ns: int | None) -> str:
         return "?" if ns is None else f"{(ns - start_ns) * 1e-9:.3f}"
 
-    if lost_n == 0:
-        parts.append(f"all {recovered} messages recovered (per {source}); only the index is lost")
+    if lost_n == 0 and not per_topic:
+        only = "; only the index is lost" if report.truncated else ""
+        parts.append(f"all {recovered} messages recovered (per {source or 'the indexes'}){only}")
     else:
         salvaged = sum(ch.salvaged_messages for ch in report.lost)
         extra = f" and {salvaged} salvaged from damaged ones" if salvaged else ""
         parts.append(f"recovered {recovered} messages ({report.chunks} intact chunks{extra})")
         parts.append(count)
-        if t_to is not None:
-            parts.append(f"lost log time t = {rel(t_from)} s to {rel(t_to)} s")
-        else:
-            parts.append(
-                f"lost log time from t = {rel(t_from)} s to the unknown end of the recording"
-            )
+        if per_topic is not None:
+            parts.append(per_topic.text())
+        if report.lost or report.truncated:
+            if t_to is not None:
+                parts.append(f"lost log time t = {rel(t_from)} s to {rel(t_to)} s")
+            else:
+                parts.append(
+                    f"lost log time from t = {rel(t_from)} s to the unknown end of the recording"
+                )
     topics = sorted({channels[c].topic for c in report.channels if c in channels})
     numbers: dict[str, Any] = {
         "truncated": report.truncated,
@@ -111,11 +158,13 @@ def describe_loss(
         "size": report.size,
         "messages_recovered": recovered,
         "messages_lost": lost_n,
-        "exact": expected is not None,
+        "exact": exact,
         "lost_from_ns": t_from,
         "lost_to_ns": t_to,
         "chunks_recovered": report.chunks,
         "chunks_lost": len(report.lost),
         "topics_recovered": topics,
+        "bad_time": sum(report.bad_time.values()),
+        "per_topic": per_topic.numbers() if per_topic is not None else None,
     }
     return "; ".join(parts), numbers

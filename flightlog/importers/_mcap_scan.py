@@ -4,11 +4,18 @@ The stock readers either need the summary at the end of the file (the seeking
 reader) or stop with an exception at the first damaged record.  This scan reads
 records front to back, decodes messages inside each chunk with a tight
 ``struct`` loop (the per-message hot path), and when the file stops making
-sense -- truncated mid-record, a chunk failing its CRC or decompression -- it
-keeps everything intact before (and, for damaged chunks, after) and records
-what was lost in a :class:`ScanReport`: the byte offset, the lost chunk's log
-time range and size from its header, and messages salvaged from an
-uncompressed partial chunk.
+sense -- truncated mid-record, a chunk failing its CRC or decompression, a
+record inside a chunk whose length runs past the chunk -- it keeps everything
+intact before (and, for damaged chunks, after) and records what was lost in a
+:class:`ScanReport`: the byte offset, the lost chunk's log time range and size
+from its header, and messages salvaged from a partial chunk.
+
+Every chunk is checked against the message index records that follow it
+(their per-channel counts are what the chunk declares): messages the index
+lists past a damaged record are read at their indexed offsets, and whatever is
+still missing is reported with the index's numbers.  Decompression is bounded
+by :class:`._limits.InflateBudget`; a log time past the int64 range is counted
+and its message dropped.
 """
 
 from __future__ import annotations
@@ -21,7 +28,10 @@ from dataclasses import dataclass, field
 from typing import IO
 
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.records import Channel, Metadata, Schema, Statistics
+
+from flightlog.importers._limits import NS_MAX, InflateBudget, InflateError
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = (
@@ -32,7 +42,11 @@ OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = (
     0x05,
     0x06,
 )
-OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x0B, 0x0C, 0x0F
+OP_MESSAGE_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x0B, 0x0C, 0x0F
+IN_CHUNK = (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE)
+"""The only records a chunk may hold."""
+_RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError, KeyError)
+"""What the ``mcap`` record parsers raise on a damaged record body."""
 _MSG = struct.Struct("<HIQ")  # channel_id, sequence, log_time (publish_time follows)
 _LEN = struct.Struct("<Q")
 
@@ -52,6 +66,7 @@ class LostChunk:
     salvaged_messages: int = 0
     salvaged_bytes: int = 0
     last_salvaged_ns: int | None = None
+    indexed: int | None = None  # messages the chunk's message indexes list
 
 
 @dataclass
@@ -80,6 +95,9 @@ class ScanReport:
     statistics: Statistics | None = None
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     channels: dict[int, ChannelCount] = field(default_factory=dict)
+    indexed: dict[int, int] = field(default_factory=dict)  # per channel, from message indexes
+    bad_time: dict[int, int] = field(default_factory=dict)  # per channel, log time past int64
+    bad_records: list[str] = field(default_factory=list)
 
     @property
     def messages(self) -> int:
@@ -89,6 +107,19 @@ class ScanReport:
 
 def _stream(data: bytes) -> ReadDataStream:
     return ReadDataStream(io.BytesIO(data))
+
+
+@dataclass
+class _Open:
+    """The chunk just read, until the message index records after it have been seen."""
+
+    offset: int
+    read: int
+    lost: LostChunk | None
+    data: bytes | None = None  # kept only when a damaged record stopped the walk
+    stop: int = 0
+    indexed: int = 0
+    has_index: bool = False
 
 
 class McapScan:
@@ -111,32 +142,45 @@ class McapScan:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.handlers: dict[int, Handler | None] = {}
+        self._open: _Open | None = None
+        self._budget = InflateBudget(0)
 
     # ---- records --------------------------------------------------------------
 
-    def _schema_or_channel(self, op: int, body: bytes) -> None:
-        if op == OP_SCHEMA:
-            s = Schema.read(_stream(body))
-            self.schemas[s.id] = s
-        else:
-            ch = Channel.read(_stream(body))
-            if ch.id not in self.channels:
-                self.channels[ch.id] = ch
-                schema = self.schemas.get(ch.schema_id) if ch.schema_id else None
-                self.handlers[ch.id] = self._on_channel(ch, schema)
+    def _schema_or_channel(self, op: int, body: bytes, report: ScanReport) -> None:
+        try:
+            rec = (Schema if op == OP_SCHEMA else Channel).read(_stream(body))
+        except _RECORD_ERRORS as err:
+            what = "schema" if op == OP_SCHEMA else "channel"
+            report.bad_records.append(f"a damaged {what} record was skipped ({err or 'short'})")
+            return
+        if isinstance(rec, Schema):
+            self.schemas[rec.id] = rec
+        elif rec.id not in self.channels:
+            self.channels[rec.id] = rec
+            schema = self.schemas.get(rec.schema_id) if rec.schema_id else None
+            self.handlers[rec.id] = self._on_channel(rec, schema)
 
     def _records(self, data: bytes, report: ScanReport) -> tuple[int, int, int | None]:
-        """Dispatch the records in ``data`` (chunk content): (bytes, messages, last log time)."""
+        """Dispatch the records in ``data`` (chunk content): (bytes walked, messages, last
+        log time).  The walk stops at a record that cannot be one (a length past the end,
+        an opcode a chunk cannot hold, a message too short for its header)."""
         pos, n, count, last = 0, len(data), 0, None
-        handlers, counts = self.handlers, report.channels
+        handlers, counts, bad_time = self.handlers, report.channels, report.bad_time
         unpack_len, unpack_msg = _LEN.unpack_from, _MSG.unpack_from
         while pos + 9 <= n:
             op = data[pos]
             end = pos + 9 + unpack_len(data, pos + 1)[0]
-            if end > n:
+            if end > n or op not in IN_CHUNK:
                 break
             if op == OP_MESSAGE:
+                if end < pos + 31:
+                    break
                 cid, seq, log_ns = unpack_msg(data, pos + 9)
+                if log_ns > NS_MAX:
+                    bad_time[cid] = bad_time.get(cid, 0) + 1
+                    pos = end
+                    continue
                 c = counts.get(cid)
                 if c is None:
                     c = counts[cid] = ChannelCount(first_ns=log_ns)
@@ -150,8 +194,8 @@ class McapScan:
                     h(log_ns, data[pos + 31 : end])
                 count += 1
                 last = log_ns
-            elif op in (OP_SCHEMA, OP_CHANNEL):
-                self._schema_or_channel(op, data[pos + 9 : end])
+            else:
+                self._schema_or_channel(op, data[pos + 9 : end], report)
             pos = end
         return pos, count, last
 
@@ -164,30 +208,112 @@ class McapScan:
             compression = body[32 : 32 + clen].decode()
             raw = body[32 + clen + 8 :]
             if complete:
-                data = _decompress(compression, raw, usize)
+                data = self._budget.inflate(compression, raw, usize)
                 if crc and zlib.crc32(data) != crc:
                     lost.reason = "chunk CRC mismatch (damaged)"
                     report.lost.append(lost)
+                    self._open = _Open(offset, 0, lost)
                     return
             else:
-                data = _decompress_prefix(compression, raw)
-        except (struct.error, UnicodeDecodeError, ValueError, RuntimeError) as err:
+                data = self._budget.inflate(compression, raw, complete=False)
+        except (struct.error, UnicodeDecodeError, InflateError) as err:
             if complete:
-                lost.reason = f"chunk could not be decompressed ({err})"
+                lost.reason = f"chunk could not be decompressed: {err}"
+                self._open = _Open(offset, 0, lost)
             report.lost.append(lost)
             return
         used, count, last = self._records(data, report)
-        if complete:
+        if not complete:
+            lost.salvaged_messages, lost.salvaged_bytes, lost.last_salvaged_ns = count, used, last
+            report.lost.append(lost)
+        elif used < len(data):
+            lost.reason = (
+                f"a damaged record at byte {used} of its {len(data)} uncompressed bytes "
+                "(a length past the chunk's end or an impossible opcode)"
+            )
+            lost.salvaged_messages, lost.salvaged_bytes, lost.last_salvaged_ns = count, used, last
+            report.lost.append(lost)
+            self._open = _Open(offset, count, lost, data, used)
+        else:
             report.chunks += 1
             report.chunk_record_bytes += used
             report.chunk_messages += count
-        else:
-            lost.salvaged_messages, lost.salvaged_bytes, lost.last_salvaged_ns = count, used, last
-            report.lost.append(lost)
+            self._open = _Open(offset, count, None)
+
+    def _message_index(self, body: bytes, report: ScanReport) -> None:
+        """A message index (after its chunk): the chunk's declared count for one channel;
+        messages past a damaged record are read at their indexed offsets."""
+        if len(body) < 6:
+            return
+        cid, nbytes = struct.unpack_from("<HI", body, 0)
+        n = min(nbytes, len(body) - 6) // 16
+        report.indexed[cid] = report.indexed.get(cid, 0) + n
+        op = self._open
+        if op is None:
+            return
+        op.indexed += n
+        op.has_index = True
+        if op.data is None or op.lost is None:
+            return
+        data, lost = op.data, op.lost
+        for k in range(n):
+            off = _LEN.unpack_from(body, 6 + 16 * k + 8)[0]
+            if off < op.stop or off + 9 > len(data) or data[off] != OP_MESSAGE:
+                continue
+            end = off + 9 + _LEN.unpack_from(data, off + 1)[0]
+            if end <= len(data):
+                _, got, last = self._records(data[off:end], report)
+                lost.salvaged_messages += got
+                if last is not None:
+                    prev = lost.last_salvaged_ns
+                    lost.last_salvaged_ns = last if prev is None else max(prev, last)
+
+    def _close(self, report: ScanReport) -> None:
+        """The chunk's message indexes are all seen: hold what was read against them."""
+        op, self._open = self._open, None
+        if op is None or not op.has_index:
+            return
+        if op.lost is not None:
+            op.lost.indexed = op.indexed
+            if op.data is not None and op.lost.salvaged_messages >= op.indexed:
+                op.lost.reason += f"; all {op.indexed} messages recovered from its message index"
+        elif op.read < op.indexed:
+            report.lost.append(
+                LostChunk(
+                    op.offset,
+                    f"{op.read} of the {op.indexed} messages its message index lists were read",
+                    salvaged_messages=op.read,
+                    indexed=op.indexed,
+                )
+            )
+
+    def _top_level(self, op: int, head: bytes, body: bytes, report: ScanReport) -> None:
+        """Dispatch one complete record outside a chunk."""
+        if op in (OP_SCHEMA, OP_CHANNEL):
+            self._schema_or_channel(op, body, report)
+        elif op == OP_MESSAGE:
+            self._records(head + body, report)
+        elif op == OP_MESSAGE_INDEX:
+            self._message_index(body, report)
+        elif op == OP_STATISTICS:
+            try:
+                report.statistics = Statistics.read(_stream(body))
+            except _RECORD_ERRORS:
+                report.bad_records.append("the statistics record is damaged; ignored")
+        elif op == OP_METADATA:
+            try:
+                md = Metadata.read(_stream(body))
+            except _RECORD_ERRORS:
+                report.bad_records.append("a damaged metadata record was skipped")
+                return
+            report.metadata[md.name] = dict(md.metadata)
+            if self._on_metadata is not None:
+                self._on_metadata(md)
 
     def run(self, fh: IO[bytes], size: int) -> ScanReport:
-        """Scan the whole stream (positioned at its start)."""
+        """Scan the whole stream (positioned at its start) of ``size`` bytes."""
         report = ScanReport(size=size)
+        self._budget = InflateBudget(size)
         if fh.read(8) != MAGIC:
             raise ValueError("not an MCAP file (bad magic)")
         pos = 8
@@ -198,8 +324,10 @@ class McapScan:
                 break
             op = head[0]
             length = _LEN.unpack_from(head, 1)[0]
-            body = fh.read(min(length, max(size - pos - 9, 0)))
+            body = fh.read(min(length, max(size - pos - 9, 0)))  # never more than the file
             self._advance(9 + len(body))
+            if op != OP_MESSAGE_INDEX:
+                self._close(report)
             if len(body) < length:
                 report.truncated = True
                 if op == OP_CHUNK:
@@ -207,59 +335,49 @@ class McapScan:
                 break
             if op == OP_CHUNK:
                 self._chunk(body, pos, report, complete=True)
-            elif op in (OP_SCHEMA, OP_CHANNEL):
-                self._schema_or_channel(op, body)
-            elif op == OP_MESSAGE:
-                self._records(head + body, report)
-            elif op == OP_STATISTICS:
-                report.statistics = Statistics.read(_stream(body))
-            elif op == OP_METADATA:
-                md = Metadata.read(_stream(body))
-                report.metadata[md.name] = dict(md.metadata)
-                if self._on_metadata is not None:
-                    self._on_metadata(md)
             elif op == OP_FOOTER:
                 report.footer = True
                 pos += 9 + length
                 break
+            else:
+                self._top_level(op, head, body, report)
             pos += 9 + length
+        self._close(report)
         report.end_offset = pos
         return report
 
 
-def _decompress(compression: str, raw: bytes, size: int) -> bytes:
-    if compression == "":
-        return raw
-    if compression == "zstd":
-        import zstandard
-
-        try:
-            return zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
-        except zstandard.ZstdError as err:
-            raise ValueError(str(err)) from err
-    if compression == "lz4":
-        import lz4.frame  # type: ignore[import-untyped]
-
-        return bytes(lz4.frame.decompress(raw))
-    raise ValueError(f"unsupported chunk compression {compression!r}")
+_FOOTER = 9 + 20 + 8
 
 
-def _decompress_prefix(compression: str, raw: bytes) -> bytes:
-    """As much of a cut-off compressed stream as can be decoded (complete blocks only)."""
-    if compression == "":
-        return raw
-    if compression == "zstd":
-        import zstandard
+def read_statistics(fh: IO[bytes], size: int) -> Statistics | None:
+    """The Statistics record of an intact file's summary, found from its footer.
 
-        try:
-            return bytes(zstandard.ZstdDecompressor().decompressobj().decompress(raw))
-        except zstandard.ZstdError:
-            return b""
-    if compression == "lz4":
-        import lz4.frame  # type: ignore[import-untyped]
-
-        try:
-            return bytes(lz4.frame.LZ4FrameDecompressor().decompress(raw))
-        except RuntimeError:
-            return b""
-    return b""
+    Reads only record headers of the summary section (seeking past the rest), so
+    it costs little and trusts no length beyond the file; None when the file has
+    no summary, or a damaged one.
+    """
+    if size < 8 + _FOOTER:
+        return None
+    fh.seek(size - _FOOTER)
+    tail = fh.read(_FOOTER)
+    if len(tail) < _FOOTER or tail[0] != OP_FOOTER or tail[-8:] != MAGIC:
+        return None
+    pos = _LEN.unpack_from(tail, 9)[0]  # summary_start
+    end = size - _FOOTER
+    if not 8 <= pos < end:
+        return None
+    while pos + 9 <= end:
+        fh.seek(pos)
+        head = fh.read(9)
+        length = _LEN.unpack_from(head, 1)[0]
+        if pos + 9 + length > end:
+            return None
+        if head[0] == OP_STATISTICS:
+            try:
+                stats: Statistics = Statistics.read(_stream(fh.read(length)))
+            except _RECORD_ERRORS:
+                return None
+            return stats
+        pos += 9 + length
+    return None

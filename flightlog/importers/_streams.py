@@ -2,7 +2,8 @@
 
 Importers stream messages into one :class:`TopicSink` per candidate topic; a
 sink keeps its rows in growing float64 blocks (exactly preallocated when the
-message count is known from an index), never a list of message objects, so an
+message count is known from an index, and bounded by the file's size:
+:func:`._limits.capacity_hint`), never a list of message objects, so an
 import's memory is the output arrays plus one decode batch.
 """
 
@@ -15,8 +16,10 @@ import numpy as np
 import numpy.typing as npt
 
 from flightlog.importers._fixedblock import Batcher, FastDecode
+from flightlog.importers._limits import NS_MAX
 from flightlog.importers._ros import (
     KIND_COLUMNS,
+    NO_STAMP,
     JoyMapping,
     array_labels,
     extractor,
@@ -143,6 +146,9 @@ class TopicSink:
             self.acc = Accumulator(len(self.columns), capacity=self._expected or 1024)
         if len(row) != self.acc.width:
             self.mismatched += 1
+            return
+        if not NO_STAMP <= stamp <= NS_MAX:
+            self.fail(ValueError(f"header stamp {stamp} ns is past the int64 range"))
             return
         self.acc.append(log_ns, stamp, row)
 

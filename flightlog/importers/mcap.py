@@ -22,6 +22,8 @@ lost chunk's header otherwise).  ``metadata.extra["lost"]`` holds the numbers.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import struct
 from collections.abc import Callable
@@ -35,8 +37,9 @@ from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
+from flightlog.importers._limits import capacity_hint, embedded_roles
 from flightlog.importers._mcap_loss import describe_loss
-from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan
+from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan, read_statistics
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.progress import progress
@@ -76,17 +79,22 @@ def _ros2_fast(schema: Schema) -> FastDecode | None:
 
 
 def summary_counts(path: Path) -> dict[int, int]:
-    """Per-channel message counts from an intact file's statistics (for preallocation), else {}."""
-    from mcap.reader import SeekingReader
+    """Per-channel preallocation hints from an intact file's statistics, else {}.
 
+    The counts the file declares are bounded by its real size
+    (:func:`._limits.capacity_hint`): a damaged count of 2**40 preallocates nothing
+    unusual.
+    """
     try:
         with path.open("rb") as fh:
-            summary = SeekingReader(fh).get_summary()
-    except (McapError, OSError, ValueError, struct.error, UnicodeDecodeError):
-        return {}  # no (readable) summary: a truncated file, or one written without
-    if summary is None or summary.statistics is None:
+            size = fh.seek(0, 2)
+            stats = read_statistics(fh, size)
+    except OSError:
         return {}
-    return dict(summary.statistics.channel_message_counts)
+    if stats is None:
+        return {}  # no (readable) summary: a truncated file, or one written without
+    hints = {cid: capacity_hint(n, size) for cid, n in stats.channel_message_counts.items()}
+    return {cid: n for cid, n in hints.items() if n is not None}
 
 
 def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, FastDecode | None] | None:
@@ -125,11 +133,8 @@ class _Reader:
     def on_metadata(self, md: Metadata) -> None:
         """flightlog's writer records its role -> topic map; use it as the default choice."""
         if md.name == "flightlog" and "roles" in md.metadata:
-            try:
-                roles = json.loads(md.metadata["roles"])
-            except ValueError:
-                return
-            self.plan.embedded.update({str(k): str(v) for k, v in roles.items()})
+            where = "the flightlog metadata record"
+            self.plan.embedded.update(embedded_roles(md.metadata["roles"], where, self.warnings))
 
     def on_channel(self, ch: Channel, schema: Schema | None) -> Handler | None:
         """Decide how (and whether) to decode a channel."""
@@ -139,10 +144,12 @@ class _Reader:
         if kind is None or not self.plan.wants(ch.topic, msgtype) or ch.topic in self.sinks:
             return None
         try:
-            found = decoder_for(ch.message_encoding, schema)
-        except (McapError, ValueError, KeyError, TypeError, AttributeError) as err:
+            with contextlib.redirect_stderr(io.StringIO()):  # the ROS 2 parser prints, too
+                found = decoder_for(ch.message_encoding, schema)
+        except Exception as err:  # whatever a garbled definition makes a parser raise
             self.warnings.append(
-                f"{ch.topic}: schema {msgtype!r} could not be parsed ({err}); skipped"
+                f"{ch.topic}: schema {msgtype!r} could not be parsed "
+                f"({type(err).__name__}: {err}); skipped"
             )
             return None
         if found is None:

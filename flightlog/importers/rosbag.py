@@ -8,24 +8,25 @@ connections (checked by the connection's MD5 / RIHS01 hash) are decoded in
 batches by :mod:`._fixedblock`; everything else is deserialized by rosbags and
 shares the extractors of :mod:`._ros` with MCAP.
 
-A ROS 1 bag whose index is missing (a truncated recording) cannot be opened by
-rosbags; :mod:`._bag1_salvage` then reads its chunks front to back and keeps
-every intact one, with a warning saying what was lost.
+A ROS 1 bag rosbags cannot read (its index missing after a truncated
+recording, a damaged chunk, ...) is read by :mod:`._bag1_salvage` instead: its
+chunks front to back, every intact one kept, with a warning saying what was
+lost.  What was read is held against the counts the bag declares (the ROS 1
+index, ROS 2 ``metadata.yaml``); a topic short of them is a warning with the
+numbers.
 """
 
 from __future__ import annotations
 
-import json
-import sqlite3
-import struct
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from flightlog.errors import LogFormatError
+from flightlog.errors import FlightlogError, LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
+from flightlog.importers._limits import capacity_hint, embedded_roles, shortfall
 from flightlog.importers._ros import kind_of
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.progress import progress
@@ -33,30 +34,6 @@ from flightlog.types import FlightLog
 
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
 STORAGE_SUFFIXES = (".db3", ".mcap")
-
-
-def _errors() -> tuple[type[BaseException], ...]:
-    """Everything rosbags (and what it wraps) raises on a damaged bag."""
-    import apsw
-    from rosbags.highlevel import AnyReaderError
-    from rosbags.rosbag1 import ReaderError as Reader1Error
-    from rosbags.rosbag2 import ReaderError as Reader2Error
-    from rosbags.serde import SerdeError
-    from rosbags.typesys import TypesysError
-
-    return (
-        AnyReaderError,
-        Reader1Error,
-        Reader2Error,
-        SerdeError,
-        TypesysError,
-        sqlite3.Error,
-        apsw.Error,
-        struct.error,
-        EOFError,
-        ValueError,
-        KeyError,
-    )
 
 
 class Wiring:
@@ -99,11 +76,14 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
 
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
     wiring = Wiring(plan)
+    size = _bag_bytes(path)
+    warnings: list[str] = []
     with AnyReader([path], default_typestore=default) as reader:
         for r in reader.readers:
             custom = getattr(getattr(r, "metadata", None), "custom", None) or {}
             if "flightlog.roles" in custom:
-                plan.embedded.update(json.loads(custom["flightlog.roles"]))
+                where = "the bag's custom metadata"
+                plan.embedded.update(embedded_roles(custom["flightlog.roles"], where, warnings))
         handlers: dict[int, Callable[[int, bytes], None]] = {}
         for c in reader.connections:
             h = wiring.connect(
@@ -111,16 +91,43 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
                 c.msgtype,
                 _deserializer(reader, c.msgtype),
                 _fast(reader, c, fmt),
-                c.msgcount,
+                capacity_hint(c.msgcount, size),
             )
             if h is not None:
                 handlers[c.id] = h
         wanted = [c for c in reader.connections if c.id in handlers]
         total = sum(c.msgcount for c in wanted)
         with progress(f"reading {path.name}", total, show, unit="msgs") as bar:
-            _pump(reader.messages(connections=wanted), handlers, bar.advance)
+            read = _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
-    return build_log(path, fmt, wiring.sinks, wiring.types, plan)
+        declared = _declared(wanted)
+    log = build_log(path, fmt, wiring.sinks, wiring.types, plan)
+    log.metadata.warnings.extend(warnings)
+    got: dict[str, int] = {}
+    for c in wanted:
+        got[c.topic] = got.get(c.topic, 0) + read.get(c.id, 0)
+    source = "the bag index" if fmt == "ros1bag" else "metadata.yaml"
+    short = shortfall(got, declared, source)
+    if short is not None:
+        log.metadata.warnings.insert(0, short.text())
+        log.metadata.extra["lost"] = short.numbers()
+    return log
+
+
+def _bag_bytes(path: Path) -> int:
+    """Bytes on disk of a bag file or of a ROS 2 bag directory's files."""
+    if path.is_file():
+        return path.stat().st_size
+    return sum(p.stat().st_size for p in path.iterdir() if p.is_file())
+
+
+def _declared(connections: Iterable[Any]) -> dict[str, int]:
+    """Per-topic message counts the bag declares (its index, or ``metadata.yaml``)."""
+    out: dict[str, int] = {}
+    for c in connections:
+        if isinstance(c.msgcount, int) and c.msgcount > 0:
+            out[c.topic] = out.get(c.topic, 0) + c.msgcount
+    return out
 
 
 def _fast(reader: Any, conn: Any, fmt: str) -> FastDecode | None:
@@ -141,15 +148,19 @@ def _pump(
     messages: Iterable[tuple[Any, int, bytes]],
     handlers: dict[int, Callable[[int, bytes], None]],
     advance: Callable[[float], None],
-) -> None:
-    """The hot loop: raw messages to their handlers (progress every 4096 messages)."""
+) -> dict[int, int]:
+    """The hot loop: raw messages to their handlers (progress every 4096 messages);
+    returns the messages read per connection id."""
     n = 0
+    read = dict.fromkeys(handlers, 0)
     for conn, t, raw in messages:
         handlers[conn.id](t, raw)
+        read[conn.id] += 1
         n += 1
         if n & 4095 == 0:
             advance(4096)
     advance(n & 4095)
+    return read
 
 
 class RosbagImporter:
@@ -189,20 +200,20 @@ class RosbagImporter:
             )
         try:
             return _read_any(bag, self.name, plan, options.progress)
-        except _errors() as err:
+        except FlightlogError:
+            raise
+        except Exception as err:  # whatever rosbags (or what it wraps) raises on a damaged bag
+            if isinstance(err, OSError) and err.errno is not None:  # not bz2's "Invalid data"
+                raise LogFormatError(bag, f"cannot read: {err.strerror or err}") from err
             reason = _reason(err)
-            if self.version == 1 and _index_missing(reason):
+            if self.version == 1:
                 from flightlog.importers._bag1_salvage import salvage
 
-                return salvage(bag, plan, options.progress)
-            mcaps = sorted(bag.glob("*.mcap")) if self.version == 2 else []
+                return salvage(bag, plan, options.progress, reason)
+            mcaps = sorted(bag.glob("*.mcap"))
             if len(mcaps) == 1:
                 return _recover_mcap_storage(bag, mcaps[0], options, reason)
-            raise LogFormatError(
-                bag, f"unreadable {'ROS 1' if self.version == 1 else 'ROS 2'} bag: {reason}"
-            ) from err
-        except OSError as err:
-            raise LogFormatError(bag, f"cannot read: {err.strerror or err}") from err
+            raise LogFormatError(bag, f"unreadable ROS 2 bag: {reason}") from err
 
 
 def _reason(err: BaseException) -> str:
@@ -227,12 +238,6 @@ def _recover_mcap_storage(bag: Path, storage: Path, options: ImportOptions, why:
         0, f"rosbags could not open the bag ({why}); {storage.name} was read directly instead"
     )
     return log
-
-
-def _index_missing(reason: str) -> bool:
-    """rosbags' words for a bag cut short before its index was written."""
-    r = reason.lower()
-    return any(w in r for w in ("index", "header could not be read", "could not read", "got only"))
 
 
 ROS1_IMPORTER = RosbagImporter(1)
