@@ -16,7 +16,9 @@ that dies mid-chunk costs only that chunk: the scheduler reruns it elsewhere.
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +29,7 @@ from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path
 from flightlog.progress import progress
 from flightlog.sweep.backend import dask_client
+from flightlog.sweep.feasible import check_feasible
 from flightlog.sweep.spec import SweepSpec
 
 ChunkFn = Callable[[SweepSpec, int], pd.DataFrame]
@@ -90,6 +93,10 @@ def run_sweep(
     ``scheduler="inline"`` runs the chunks one after the other in this process
     (no Dask), which tests and debugging like.
     """
+    local = 1 if scheduler == "inline" else workers or (None if scheduler else os.cpu_count())
+    est = check_feasible(spec, local)  # before anything is written
+    if show_progress and est.seconds > 60:
+        print(f"sweep: {est.text()}", file=sys.stderr)
     _prepare(spec, out, resume, force)
     todo = [k for k in range(spec.n_chunks) if not chunk_path(out, k).is_file()]
     done_throws = spec.throws - sum(len(spec.chunk_range(k)) for k in todo)

@@ -48,10 +48,20 @@ uniformly; a single number fixes the value)::
 
 Draws depend only on (seed, throw index), never on the backend, the number of
 workers or the chunking: the same file gives the same table.
+
+Everything is checked before any work starts, and an error names the key:
+ranges must be finite and inside their physical domain (:data:`RANGE_DOMAINS`:
+a height above the ground, durations above zero, noise not negative, an
+elevation within +-90 deg); the scenario must exist (a path is taken relative
+to the sweep file, like ``params``) and the throws built from the corners of
+the ranges must be valid scenarios (the release inside ``duration``, the push
+above the ground).  :func:`flightlog.sweep.feasible.check_feasible` then
+refuses a sweep that could not finish.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -76,6 +86,29 @@ RANGE_KEYS: dict[str, dict[str, Range]] = {
     "sensors": {"gyro_noise": (0.0, 0.0), "gyro_bias": (0.0, 0.0), "acc_noise": (0.0, 0.0)},
 }
 """Ranged tables and their defaults (a fixed value is a range of width 0)."""
+
+RANGE_DOMAINS: dict[str, tuple[float, float, bool, str]] = {
+    "push.acceleration": (0.0, math.inf, False, "m/s^2"),
+    "push.duration": (0.0, math.inf, True, "s"),
+    "push.elevation": (-90.0, 90.0, False, "deg"),
+    "release.height": (0.0, math.inf, True, "m"),
+    "sensors.gyro_noise": (0.0, math.inf, False, "rad/s"),
+    "sensors.gyro_bias": (0.0, math.inf, False, "rad/s"),
+    "sensors.acc_noise": (0.0, math.inf, False, "m/s^2"),
+}
+"""Physical domain of ranged keys: (low, high, low excluded, unit); others need only be finite."""
+
+SCENARIO_KEYS = {
+    "duration": "duration",
+    "hand.release_height": "release.height",
+    "hand.push_duration": "push.duration",
+    "hand.push_acc": "push.acceleration",
+    "hand.push_direction": "push.elevation",
+}
+"""A scenario parameter a drawn throw sets -> the sweep key that sets it."""
+
+MAX_CHUNK = 100_000
+"""Most throws in one work unit (its drawn and packed parameters live in one worker)."""
 
 SPREAD_KEYS = ("mass", "inertia", "k_f")
 TOP_KEYS = {"seed", "throws", "scenario", "duration", "chunk", "attitude", "airframe", "compare"}
@@ -104,6 +137,7 @@ class SweepSpec:
     spread: dict[str, float] = field(default_factory=dict)
     contenders: tuple[Contender, ...] = ()
     source_text: str = ""
+    source_path: str = ""
 
     @property
     def n_chunks(self) -> int:
@@ -131,17 +165,34 @@ def _range(key: str, value: Any) -> Range:
     if isinstance(value, bool):
         raise ParameterError(key, f"expected a number or [low, high], got {value!r}")
     if isinstance(value, (int, float)):
-        return (float(value), float(value))
-    if (
+        lo = hi = float(value)
+    elif (
         isinstance(value, (list, tuple))
         and len(value) == 2
         and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
     ):
         lo, hi = float(value[0]), float(value[1])
-        if lo > hi:
-            raise ParameterError(key, f"low {lo} is above high {hi}")
-        return (lo, hi)
-    raise ParameterError(key, f"expected a number or [low, high], got {value!r}")
+    else:
+        raise ParameterError(key, f"expected a number or [low, high], got {value!r}")
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ParameterError(key, f"must be finite, got {value!r}")
+    if lo > hi:
+        raise ParameterError(key, f"low {lo} is above high {hi}")
+    if key in RANGE_DOMAINS:
+        low, high, strict, unit = RANGE_DOMAINS[key]
+        if lo < low or (strict and lo == low) or hi > high:
+            inside = f"> {low:g}" if strict else f">= {low:g}"
+            if high < math.inf:
+                inside = f"within [{low:g}, {high:g}]"
+            raise ParameterError(key, f"must be {inside} {unit}, got {value!r}")
+    return (lo, hi)
+
+
+def _chunk_size(value: Any) -> int:
+    n = _int("chunk", value, 1)
+    if n > MAX_CHUNK:
+        raise ParameterError("chunk", f"at most {MAX_CHUNK} throws per work unit, got {n}")
+    return n
 
 
 def _int(key: str, value: Any, minimum: int) -> int:
@@ -216,7 +267,12 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
             )
         spread[k] = float(v)
     duration = data.get("duration", 5.0)
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or duration <= 0:
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, (int, float))
+        or not math.isfinite(duration)
+        or duration <= 0
+    ):
         raise ParameterError("duration", f"expected a positive number of seconds, got {duration!r}")
     scenario = data.get("scenario", "paper-test-1")
     if not isinstance(scenario, str):
@@ -226,7 +282,7 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
         throws=_int("throws", data.get("throws", 100), 1),
         scenario=scenario,
         duration=float(duration),
-        chunk=_int("chunk", data.get("chunk", 250), 1),
+        chunk=_chunk_size(data.get("chunk", 250)),
         attitude_mode=mode,
         attitude_ranges=att_ranges,
         ranges=ranges,
@@ -237,13 +293,68 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file."""
+    """Read and validate a sweep file, its scenario and the throws its ranges allow."""
     p = Path(path)
     data = read_toml(p)
     try:
-        return parse_spec(data, base=p.parent, text=p.read_text())
+        spec = parse_spec(data, base=p.parent, text=p.read_text())
+        scenario = _scenario_source(spec.scenario, p.parent)
+        spec = dataclasses.replace(spec, scenario=scenario, source_path=str(p))
+        check_throws(spec)
     except ParameterError as err:
         raise ParameterError(f"{p}: {err.key}", err.reason) from None
+    return spec
+
+
+def _scenario_source(name: str, base: Path) -> str:
+    """A built-in name as is; a path resolved against the sweep file's folder (then the
+    working directory), absolute, so that any worker finds it."""
+    from plant.builtin import BUILTIN
+
+    if name in BUILTIN:
+        return name
+    for folder in (base, Path.cwd()):
+        candidate = folder / name
+        if candidate.is_file():
+            return str(candidate.resolve())
+    raise ParameterError(
+        "scenario",
+        f"{name!r} is neither a built-in ({', '.join(BUILTIN)}) nor a scenario file next to "
+        "the sweep file",
+    )
+
+
+def _corners(spec: SweepSpec) -> list[dict[str, float]]:
+    """Drawn rows at the corners that stress a scenario most: every range at its low end,
+    at its high end, and the push lowest above the ground (strong, long, steep, low)."""
+    base = draw_throw(spec, 0)
+    rows = []
+    for pick in (0, 1, None):
+        row = dict(base)
+        for table, keys in spec.ranges.items():
+            for k, (lo, hi) in keys.items():
+                row[f"{table}_{k}"] = (lo, hi)[pick] if pick is not None else (lo + hi) / 2
+        if pick is None:
+            for k in ("acceleration", "duration", "elevation"):
+                row[f"push_{k}"] = spec.ranges["push"][k][1]
+            row["release_height"] = spec.ranges["release"]["height"][0]
+        rows.append(row)
+    return rows
+
+
+def check_throws(spec: SweepSpec) -> None:
+    """Build the scenario of each corner throw as a worker would; errors name the sweep key."""
+    from flightlog.sweep.chunk import _scenario  # what a worker builds, so checked the same
+    from plant.builtin import load_scenario
+
+    base = load_scenario(spec.scenario)
+    for row in _corners(spec):
+        try:
+            _scenario(base, pd.Series(row), spec.duration)
+        except ParameterError as err:
+            key = SCENARIO_KEYS.get(err.key, f"scenario ({err.key})")
+            reason = f"a throw drawn from these ranges is invalid: {err.reason}"
+            raise ParameterError(key, reason) from None
 
 
 def _uniform_quaternion(rng: np.random.Generator) -> np.ndarray:
