@@ -324,22 +324,30 @@ def _scenario_source(name: str, base: Path) -> str:
     )
 
 
-def _corners(spec: SweepSpec) -> list[dict[str, float]]:
-    """Drawn rows at the corners that stress a scenario most: every range at its low end,
-    at its high end, and the push lowest above the ground (strong, long, steep, low)."""
+def _corners(spec: SweepSpec) -> list[tuple[str, dict[str, float]]]:
+    """Drawn rows at the corners that stress a scenario most, with words for each: every
+    range at its low end, at its high end, and the push that starts lowest (the strongest,
+    longest and steepest push from the lowest release: the hand's travel grows with all
+    three).  The push's start height is monotone in each range, so this corner is exact."""
     base = draw_throw(spec, 0)
-    rows = []
-    for pick in (0, 1, None):
+    push, height = spec.ranges["push"], spec.ranges["release"]["height"][0]
+    worst = (
+        f"the strongest, longest, steepest push ({push['acceleration'][1]:g} m/s^2, "
+        f"{push['duration'][1]:g} s, {push['elevation'][1]:g} deg) from the lowest release "
+        f"({height:g} m)"
+    )
+    out = []
+    for words, pick in (("the low end of every range", 0), ("the high end", 1), (worst, None)):
         row = dict(base)
         for table, keys in spec.ranges.items():
             for k, (lo, hi) in keys.items():
                 row[f"{table}_{k}"] = (lo, hi)[pick] if pick is not None else (lo + hi) / 2
         if pick is None:
             for k in ("acceleration", "duration", "elevation"):
-                row[f"push_{k}"] = spec.ranges["push"][k][1]
-            row["release_height"] = spec.ranges["release"]["height"][0]
-        rows.append(row)
-    return rows
+                row[f"push_{k}"] = push[k][1]
+            row["release_height"] = height
+        out.append((words, row))
+    return out
 
 
 def check_throws(spec: SweepSpec) -> None:
@@ -348,12 +356,12 @@ def check_throws(spec: SweepSpec) -> None:
     from plant.builtin import load_scenario
 
     base = load_scenario(spec.scenario)
-    for row in _corners(spec):
+    for words, row in _corners(spec):
         try:
             _scenario(base, pd.Series(row), spec.duration)
         except ParameterError as err:
             key = SCENARIO_KEYS.get(err.key, f"scenario ({err.key})")
-            reason = f"a throw drawn from these ranges is invalid: {err.reason}"
+            reason = f"the throw drawn at {words} is invalid: {err.reason}"
             raise ParameterError(key, reason) from None
 
 

@@ -176,4 +176,4 @@ def test_the_shipped_sweep_file_parses() -> None:
     path = Path(__file__).resolve().parents[2] / "sample_logs" / "sweeps" / "envelope.toml"
     spec = load_spec(path)
     assert spec.throws == 2000 and [c.label for c in spec.contenders] == ["paper", "robust"]
-    assert spec.attitude_mode == "uniform" and spec.ranges["release"]["height"] == (0.8, 3.0)
+    assert spec.attitude_mode == "uniform" and spec.ranges["release"]["height"] == (1.0, 3.0)
