@@ -300,8 +300,7 @@ def _chunk(
     """Inflate and dispatch one chunk; (content, where its walk stopped, its loss or None)."""
     try:
         kind = f["compression"].decode("ascii")
-        declared = _U32.unpack(f["size"])[0] if "size" in f else None
-        content = s.budget.inflate(kind, d, declared)
+        content = s.budget.inflate(kind, d)  # bz2/lz4 end themselves; "size" is not trusted
     except (KeyError, struct.error, UnicodeDecodeError, InflateError) as err:
         s.lost.append(LostChunk(pos, f"chunk could not be decompressed: {err}"))
         return None
@@ -368,7 +367,7 @@ def _indexed_loss(
 
     declared = by_topic([kv for ci in infos for kv in ci.counts.items()])
     read = by_topic(list(s.read.items()))
-    short = shortfall(read, declared, "the bag index")
+    short = shortfall(read, declared, "the bag index", s.budget.file_bytes)
     parts = [f"damaged ROS 1 bag, read front to back (rosbags: {why or 'failed'})"]
     parts += [f"chunk at byte {c.pos}: {c.reason}" for c in s.lost]
     total = sum(declared.values())

@@ -195,12 +195,24 @@ def in_ns_range(ns: int) -> bool:
     return 0 <= ns <= NS_MAX
 
 
+MIN_MESSAGE_BYTES = 16
+"""[B] the least a message takes inflated (a time stamp and a length): the most
+messages a file can hold is its inflate budget over this."""
+
+
+def most_messages(file_bytes: int) -> int:
+    """Most messages a file of ``file_bytes`` can hold (a declared count above is damage)."""
+    return InflateBudget(file_bytes).total // MIN_MESSAGE_BYTES
+
+
 @dataclass(frozen=True)
 class Shortfall:
-    """Topics with fewer messages read than the file declares."""
+    """Topics with fewer messages read than the file declares (and counts it cannot hold)."""
 
     source: str
     missing: dict[str, tuple[int, int]]  # topic -> (read, declared)
+    impossible: dict[str, int]  # topic -> a declared count past :func:`most_messages`
+    file_bytes: int = 0
 
     @property
     def lost(self) -> int:
@@ -209,11 +221,20 @@ class Shortfall:
 
     def text(self) -> str:
         """One warning line."""
-        parts = [f"{t} {r} of {d}" for t, (r, d) in sorted(self.missing.items())]
-        return (
-            f"{self.lost} message(s) fewer than {self.source} declares were read "
-            f"({', '.join(parts)}); the rest is lost or unreadable"
-        )
+        out = []
+        if self.missing:
+            parts = [f"{t} {r} of {d}" for t, (r, d) in sorted(self.missing.items())]
+            out.append(
+                f"{self.lost} message(s) fewer than {self.source} declares were read "
+                f"({', '.join(parts)}); the rest is lost or unreadable"
+            )
+        if self.impossible:
+            parts = [f"{t} {d}" for t, d in sorted(self.impossible.items())]
+            out.append(
+                f"{self.source} declares more messages than a file of {self.file_bytes} bytes "
+                f"can hold ({', '.join(parts)}): a damaged count, ignored"
+            )
+        return "; ".join(out)
 
     def numbers(self) -> dict[str, object]:
         """For ``metadata.extra``."""
@@ -221,19 +242,25 @@ class Shortfall:
             "source": self.source,
             "messages_lost": self.lost,
             "topics": {t: {"read": r, "declared": d} for t, (r, d) in self.missing.items()},
+            "impossible": dict(self.impossible),
         }
 
 
 def shortfall(
-    read: Mapping[str, int], declared: Mapping[str, int], source: str
+    read: Mapping[str, int], declared: Mapping[str, int], source: str, file_bytes: int
 ) -> Shortfall | None:
-    """Topics whose ``read`` count is below the ``declared`` one, None when none is."""
+    """Topics whose ``read`` count is below the ``declared`` one, and declared counts a
+    file of ``file_bytes`` cannot hold; None when there are neither."""
+    most = most_messages(file_bytes)
+    impossible = {t: int(d) for t, d in declared.items() if not 0 <= d <= most}
     missing = {
         t: (read.get(t, 0), int(d))
         for t, d in declared.items()
-        if isinstance(d, int) and 0 <= d <= NS_MAX and read.get(t, 0) < d
+        if t not in impossible and read.get(t, 0) < d
     }
-    return Shortfall(source, missing) if missing else None
+    if not missing and not impossible:
+        return None
+    return Shortfall(source, missing, impossible, file_bytes)
 
 
 def embedded_roles(text: object, where: str, warnings: list[str]) -> dict[str, str]:

@@ -22,26 +22,26 @@ from typing import Any
 
 from mcap.records import Channel
 
-from flightlog.importers._limits import Shortfall, shortfall
+from flightlog.importers._limits import Shortfall, most_messages, shortfall
 from flightlog.importers._mcap_scan import ScanReport
 
 
 def _expected(report: ScanReport) -> tuple[int | None, int | None, str]:
-    """(total messages, last log time [ns], where that came from) if any record says so."""
-    if report.statistics is not None and report.statistics.message_count:
-        st = report.statistics
+    """(total messages, last log time [ns], where that came from) if any record says so
+    (a total more than the file can hold is damage, not a count)."""
+    most = most_messages(report.size)
+    st = report.statistics
+    if st is not None and 0 < st.message_count <= most:
         return st.message_count, st.message_end_time, "the file's statistics record"
     fl = report.metadata.get("flightlog", {})
     if "messages" in fl:
         try:
+            total = int(fl["messages"])
             end = int(fl["end_ns"]) if "end_ns" in fl else None
-            return (
-                int(fl["messages"]),
-                end,
-                "the flightlog metadata record at the start of the file",
-            )
         except ValueError:
-            pass
+            return None, None, ""
+        if 0 <= total <= most:
+            return total, end, "the flightlog metadata record at the start of the file"
     return None, None, ""
 
 
@@ -59,7 +59,7 @@ def _per_topic(report: ScanReport, channels: Mapping[int, Channel]) -> Shortfall
         return None
     read = _by_topic({c: k.messages for c, k in report.channels.items()}, channels)
     declared = _by_topic(dict(report.statistics.channel_message_counts), channels)
-    return shortfall(read, declared, "the file's statistics record")
+    return shortfall(read, declared, "the file's statistics record", report.size)
 
 
 def _count(report: ScanReport, recovered: int, estimate: int) -> tuple[int | None, bool, str]:
@@ -134,9 +134,15 @@ def describe_loss(
     def rel(ns: int | None) -> str:
         return "?" if ns is None else f"{(ns - start_ns) * 1e-9:.3f}"
 
-    if lost_n == 0 and not per_topic:
-        only = "; only the index is lost" if report.truncated else ""
-        parts.append(f"all {recovered} messages recovered (per {source or 'the indexes'}){only}")
+    missing = per_topic is not None and bool(per_topic.missing)
+    if (lost_n == 0 or not (report.lost or report.truncated)) and not missing:
+        if lost_n == 0:
+            only = "; only the index is lost" if report.truncated else ""
+            parts.append(
+                f"all {recovered} messages recovered (per {source or 'the indexes'}){only}"
+            )
+        if per_topic is not None:
+            parts.append(per_topic.text())
     else:
         salvaged = sum(ch.salvaged_messages for ch in report.lost)
         extra = f" and {salvaged} salvaged from damaged ones" if salvaged else ""

@@ -107,7 +107,7 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
     for c in wanted:
         got[c.topic] = got.get(c.topic, 0) + read.get(c.id, 0)
     source = "the bag index" if fmt == "ros1bag" else "metadata.yaml"
-    short = shortfall(got, declared, source)
+    short = shortfall(got, declared, source, size)
     if short is not None:
         log.metadata.warnings.insert(0, short.text())
         log.metadata.extra["lost"] = short.numbers()
