@@ -219,14 +219,17 @@ class Shortfall:
         """Messages missing in all."""
         return sum(d - r for r, d in self.missing.values())
 
+    def detail(self) -> str:
+        """``/attitude 635 of 670, /imu 2538 of 2680``: read of declared, per topic."""
+        return ", ".join(f"{t} {r} of {d}" for t, (r, d) in sorted(self.missing.items()))
+
     def text(self) -> str:
-        """One warning line."""
+        """One warning line ("" when there is nothing to say)."""
         out = []
         if self.missing:
-            parts = [f"{t} {r} of {d}" for t, (r, d) in sorted(self.missing.items())]
             out.append(
                 f"{self.lost} message(s) fewer than {self.source} declares were read "
-                f"({', '.join(parts)}); the rest is lost or unreadable"
+                f"({self.detail()}); the rest is lost or unreadable"
             )
         if self.impossible:
             parts = [f"{t} {d}" for t, d in sorted(self.impossible.items())]

@@ -17,13 +17,14 @@ so no loss is silent even when no damaged record was noticed.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
 from mcap.records import Channel
 
 from flightlog.importers._limits import Shortfall, most_messages, shortfall
-from flightlog.importers._mcap_scan import ScanReport
+from flightlog.importers._mcap_scan import LostChunk, ScanReport
 
 
 def _expected(report: ScanReport) -> tuple[int | None, int | None, str]:
@@ -81,6 +82,17 @@ def _count(report: ScanReport, recovered: int, estimate: int) -> tuple[int | Non
     return None, False, "the number of lost messages is unknown (no index or statistics survived)"
 
 
+def _lost_times(ch: LostChunk) -> tuple[int | None, int | None]:
+    """The log time range [ns] a damaged chunk lost: exact from its message index when the
+    index was read, else from the last message salvaged (or the chunk's start) to its end."""
+    if ch.missing_ns is not None:
+        return ch.missing_ns
+    if ch.indexed is not None and ch.salvaged_messages >= ch.indexed:
+        return None, None  # everything it listed was read
+    lo = ch.last_salvaged_ns if ch.last_salvaged_ns is not None else ch.start_ns
+    return lo, ch.end_ns
+
+
 def describe_loss(
     report: ScanReport, channels: Mapping[int, Channel], start_ns: int
 ) -> tuple[str, dict[str, Any]] | None:
@@ -89,7 +101,14 @@ def describe_loss(
     per_topic = _per_topic(report, channels)
     expected, expected_end, source = _expected(report)
     short = expected is not None and expected > recovered
-    damaged = report.truncated or report.lost or report.bad_time or report.bad_records
+    notes = list(report.bad_records)
+    st = report.statistics
+    if st is not None and st.message_count > most_messages(report.size):
+        notes.append(
+            f"the file's statistics record declares {st.message_count} messages in all, more "
+            f"than a file of {report.size} bytes can hold: a damaged count, ignored"
+        )
+    damaged = report.truncated or report.lost or report.bad_time or notes
     if not (damaged or short or per_topic):
         return None
     per_msg = report.chunk_record_bytes / report.chunk_messages if report.chunk_messages else None
@@ -97,13 +116,13 @@ def describe_loss(
         (c.last_ns for c in report.channels.values() if c.last_ns is not None), default=None
     )
     t_from: int | None = None
-    t_to: int | None = expected_end
+    t_to: int | None = expected_end if report.truncated else None
     estimate = 0
     for ch in report.lost:
-        lo = ch.last_salvaged_ns if ch.last_salvaged_ns is not None else ch.start_ns
+        lo, hi = _lost_times(ch)
         t_from = lo if t_from is None or (lo is not None and lo < t_from) else t_from
-        if ch.end_ns is not None:
-            t_to = ch.end_ns if t_to is None else max(t_to, ch.end_ns)
+        if hi is not None:
+            t_to = hi if t_to is None else max(t_to, hi)
         if ch.uncompressed_size is not None and per_msg:
             estimate += max(0, round((ch.uncompressed_size - ch.salvaged_bytes) / per_msg))
     if t_from is None:
@@ -119,7 +138,7 @@ def describe_loss(
     for ch in report.lost:
         salv = f", {ch.salvaged_messages} messages salvaged from it" if ch.salvaged_messages else ""
         parts.append(f"chunk at byte {ch.offset}: {ch.reason}{salv}")
-    parts.extend(report.bad_records)
+    parts.extend(notes)
     if report.bad_time:
         n = sum(report.bad_time.values())
         where = ", ".join(
@@ -135,7 +154,8 @@ def describe_loss(
         return "?" if ns is None else f"{(ns - start_ns) * 1e-9:.3f}"
 
     missing = per_topic is not None and bool(per_topic.missing)
-    if (lost_n == 0 or not (report.lost or report.truncated)) and not missing:
+    unknown = lost_n is None and bool(report.lost or report.truncated)
+    if not (missing or unknown or (lost_n or 0) > 0):
         if lost_n == 0:
             only = "; only the index is lost" if report.truncated else ""
             parts.append(
@@ -147,8 +167,11 @@ def describe_loss(
         salvaged = sum(ch.salvaged_messages for ch in report.lost)
         extra = f" and {salvaged} salvaged from damaged ones" if salvaged else ""
         parts.append(f"recovered {recovered} messages ({report.chunks} intact chunks{extra})")
+        if per_topic is not None and per_topic.missing and source == per_topic.source:
+            count = count.replace(f"from {source})", f"from {source}: {per_topic.detail()})")
+            per_topic = dataclasses.replace(per_topic, missing={})
         parts.append(count)
-        if per_topic is not None:
+        if per_topic is not None and per_topic.text():
             parts.append(per_topic.text())
         if report.lost or report.truncated:
             if t_to is not None:

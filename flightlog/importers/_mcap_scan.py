@@ -67,6 +67,7 @@ class LostChunk:
     salvaged_bytes: int = 0
     last_salvaged_ns: int | None = None
     indexed: int | None = None  # messages the chunk's message indexes list
+    missing_ns: tuple[int, int] | None = None  # log times of the indexed messages not read
 
 
 @dataclass
@@ -117,6 +118,8 @@ class _Open:
     read: int
     lost: LostChunk | None
     data: bytes | None = None  # kept only when a damaged record stopped the walk
+    start_ns: int | None = None
+    end_ns: int | None = None
     stop: int = 0
     indexed: int = 0
     has_index: bool = False
@@ -238,7 +241,7 @@ class McapScan:
             report.chunks += 1
             report.chunk_record_bytes += used
             report.chunk_messages += count
-            self._open = _Open(offset, count, None)
+            self._open = _Open(offset, count, None, start_ns=lost.start_ns, end_ns=lost.end_ns)
 
     def _message_index(self, body: bytes, report: ScanReport) -> None:
         """A message index (after its chunk): the chunk's declared count for one channel;
@@ -257,16 +260,18 @@ class McapScan:
             return
         data, lost = op.data, op.lost
         for k in range(n):
-            off = _LEN.unpack_from(body, 6 + 16 * k + 8)[0]
-            if off < op.stop or off + 9 > len(data) or data[off] != OP_MESSAGE:
+            log_ns, off = struct.unpack_from("<QQ", body, 6 + 16 * k)
+            if off < op.stop:
                 continue
-            end = off + 9 + _LEN.unpack_from(data, off + 1)[0]
-            if end <= len(data):
-                _, got, last = self._records(data[off:end], report)
-                lost.salvaged_messages += got
-                if last is not None:
-                    prev = lost.last_salvaged_ns
-                    lost.last_salvaged_ns = last if prev is None else max(prev, last)
+            got = 0
+            if off + 9 <= len(data) and data[off] == OP_MESSAGE:
+                end = off + 9 + _LEN.unpack_from(data, off + 1)[0]
+                if end <= len(data):
+                    got = self._records(data[off:end], report)[1]
+            lost.salvaged_messages += got
+            if not got:
+                lo, hi = lost.missing_ns or (log_ns, log_ns)
+                lost.missing_ns = (min(lo, log_ns), max(hi, log_ns))
 
     def _close(self, report: ScanReport) -> None:
         """The chunk's message indexes are all seen: hold what was read against them."""
@@ -282,6 +287,8 @@ class McapScan:
                 LostChunk(
                     op.offset,
                     f"{op.read} of the {op.indexed} messages its message index lists were read",
+                    start_ns=op.start_ns,
+                    end_ns=op.end_ns,
                     salvaged_messages=op.read,
                     indexed=op.indexed,
                 )
