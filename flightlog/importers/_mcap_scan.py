@@ -236,7 +236,7 @@ class McapScan:
             )
             lost.salvaged_messages, lost.salvaged_bytes, lost.last_salvaged_ns = count, used, last
             report.lost.append(lost)
-            self._open = _Open(offset, count, lost, data, used)
+            self._open = _Open(offset, count, lost, data=data, stop=used)
         else:
             report.chunks += 1
             report.chunk_record_bytes += used
