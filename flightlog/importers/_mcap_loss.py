@@ -125,7 +125,7 @@ def describe_loss(
             t_to = hi if t_to is None else max(t_to, hi)
         if ch.uncompressed_size is not None and per_msg:
             estimate += max(0, round((ch.uncompressed_size - ch.salvaged_bytes) / per_msg))
-    if t_from is None:
+    if t_from is None and report.truncated:
         t_from = last_ok
     if report.truncated:
         head = (
@@ -173,7 +173,9 @@ def describe_loss(
         parts.append(count)
         if per_topic is not None and per_topic.text():
             parts.append(per_topic.text())
-        if report.lost or report.truncated:
+        if t_from is None and t_to is None:
+            pass  # nothing says when
+        elif report.lost or report.truncated:
             if t_to is not None:
                 parts.append(f"lost log time t = {rel(t_from)} s to {rel(t_to)} s")
             else:

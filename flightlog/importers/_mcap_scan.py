@@ -23,7 +23,7 @@ from __future__ import annotations
 import io
 import struct
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import IO
 
@@ -42,7 +42,8 @@ OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = (
     0x05,
     0x06,
 )
-OP_MESSAGE_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x0B, 0x0C, 0x0F
+OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x07, 0x08
+OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x0B, 0x0C, 0x0F
 IN_CHUNK = (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE)
 """The only records a chunk may hold."""
 _RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError, KeyError)
@@ -317,8 +318,16 @@ class McapScan:
             if self._on_metadata is not None:
                 self._on_metadata(md)
 
-    def run(self, fh: IO[bytes], size: int) -> ScanReport:
-        """Scan the whole stream (positioned at its start) of ``size`` bytes."""
+    def run(
+        self, fh: IO[bytes], size: int, resync: Mapping[int, tuple[int, int]] | None = None
+    ) -> ScanReport:
+        """Scan the whole stream (positioned at its start) of ``size`` bytes.
+
+        ``resync``: chunk offset -> log time range, from an intact summary; a record whose
+        length runs past the end of the file is then skipped to the next chunk instead of
+        ending the scan (and, if it was a chunk, its time range is known).
+        """
+        starts = sorted(resync or {})
         report = ScanReport(size=size)
         self._budget = InflateBudget(size)
         if fh.read(8) != MAGIC:
@@ -331,6 +340,21 @@ class McapScan:
                 break
             op = head[0]
             length = _LEN.unpack_from(head, 1)[0]
+            nxt = next((r for r in starts if r > pos), None) if pos + 9 + length > size else None
+            if nxt is not None:
+                self._close(report)
+                _skip(fh, nxt - pos - 9)
+                self._advance(nxt - pos)
+                report.lost.append(
+                    LostChunk(
+                        pos,
+                        f"a record declaring {length} bytes, past the end of the file; "
+                        f"read on from the next chunk the summary lists, at byte {nxt}",
+                        *(resync or {}).get(pos, (None, None)),
+                    )
+                )
+                pos = nxt
+                continue
             body = fh.read(min(length, max(size - pos - 9, 0)))  # never more than the file
             self._advance(9 + len(body))
             if op != OP_MESSAGE_INDEX:
@@ -357,34 +381,57 @@ class McapScan:
 _FOOTER = 9 + 20 + 8
 
 
-def read_statistics(fh: IO[bytes], size: int) -> Statistics | None:
-    """The Statistics record of an intact file's summary, found from its footer.
+def _skip(fh: IO[bytes], n: int) -> None:
+    """Read past ``n`` bytes of a forward-only stream, 1 MiB at a time."""
+    while n > 0 and (b := fh.read(min(n, 1 << 20))):
+        n -= len(b)
 
-    Reads only record headers of the summary section (seeking past the rest), so
-    it costs little and trusts no length beyond the file; None when the file has
-    no summary, or a damaged one.
+
+@dataclass
+class Summary:
+    """What an intact summary section says: the statistics and where every chunk starts."""
+
+    statistics: Statistics | None = None
+    chunks: dict[int, tuple[int, int]] = field(default_factory=dict)  # offset -> log times
+
+    @property
+    def chunk_starts(self) -> list[int]:
+        """Chunk offsets, in order."""
+        return sorted(self.chunks)
+
+
+def read_summary(fh: IO[bytes], size: int) -> Summary:
+    """The Statistics record and the chunk offsets of a file's summary, found from its
+    footer (empty when the file has no summary, or a damaged one).
+
+    Reads record headers of the summary section, and the bodies of those two kinds only
+    (seeking past the rest), so it costs little and trusts no length beyond the file.
     """
+    out = Summary()
     if size < 8 + _FOOTER:
-        return None
+        return out
     fh.seek(size - _FOOTER)
     tail = fh.read(_FOOTER)
     if len(tail) < _FOOTER or tail[0] != OP_FOOTER or tail[-8:] != MAGIC:
-        return None
+        return out
     pos = _LEN.unpack_from(tail, 9)[0]  # summary_start
     end = size - _FOOTER
     if not 8 <= pos < end:
-        return None
+        return out
     while pos + 9 <= end:
         fh.seek(pos)
         head = fh.read(9)
         length = _LEN.unpack_from(head, 1)[0]
         if pos + 9 + length > end:
-            return None
+            return Summary()
         if head[0] == OP_STATISTICS:
             try:
-                stats: Statistics = Statistics.read(_stream(fh.read(length)))
+                out.statistics = Statistics.read(_stream(fh.read(length)))
             except _RECORD_ERRORS:
-                return None
-            return stats
+                return Summary()
+        elif head[0] == OP_CHUNK_INDEX and length >= 24:
+            t0, t1, start = struct.unpack("<QQQ", fh.read(24))
+            if 8 <= start < size:
+                out.chunks[start] = (t0, t1)
         pos += 9 + length
-    return None
+    return out

@@ -39,7 +39,7 @@ from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._limits import capacity_hint, embedded_roles
 from flightlog.importers._mcap_loss import describe_loss
-from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan, read_statistics
+from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan, read_summary
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.progress import progress
@@ -78,8 +78,9 @@ def _ros2_fast(schema: Schema) -> FastDecode | None:
     return fast_decode(name, store.hash_rihs01(name))
 
 
-def summary_counts(path: Path) -> dict[int, int]:
-    """Per-channel preallocation hints from an intact file's statistics, else {}.
+def summary_counts(path: Path) -> tuple[dict[int, int], dict[int, tuple[int, int]]]:
+    """Per-channel preallocation hints from an intact file's statistics, and the offsets
+    of its chunks (for the scan to resynchronise on); empty without a summary.
 
     The counts the file declares are bounded by its real size
     (:func:`._limits.capacity_hint`): a damaged count of 2**40 preallocates nothing
@@ -88,13 +89,13 @@ def summary_counts(path: Path) -> dict[int, int]:
     try:
         with path.open("rb") as fh:
             size = fh.seek(0, 2)
-            stats = read_statistics(fh, size)
+            summary = read_summary(fh, size)
     except OSError:
-        return {}
-    if stats is None:
-        return {}  # no (readable) summary: a truncated file, or one written without
-    hints = {cid: capacity_hint(n, size) for cid, n in stats.channel_message_counts.items()}
-    return {cid: n for cid, n in hints.items() if n is not None}
+        return {}, {}
+    stats = summary.statistics
+    counts = dict(stats.channel_message_counts) if stats is not None else {}
+    hints = {cid: capacity_hint(n, size) for cid, n in counts.items()}
+    return {cid: n for cid, n in hints.items() if n is not None}, summary.chunks
 
 
 def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, FastDecode | None] | None:
@@ -190,7 +191,7 @@ class McapImporter:
         """
         plan = make_plan(path, options)
         reader = _Reader(path, plan, zstd_messages)
-        reader.expected = summary_counts(path)
+        reader.expected, chunks = summary_counts(path)
         size = path.stat().st_size
         try:
             with (
@@ -198,7 +199,7 @@ class McapImporter:
                 progress(f"reading {path.name}", size, options.progress, unit="B") as bar,
             ):
                 scan = McapScan(reader.on_channel, reader.on_metadata, bar.advance)
-                report = scan.run(fh, size)
+                report = scan.run(fh, size, chunks)
         except OSError as err:
             raise LogFormatError(path, f"cannot read: {err.strerror or err}") from err
         except (McapError, ValueError, struct.error, UnicodeDecodeError) as err:
