@@ -80,7 +80,10 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
     warnings: list[str] = []
     with AnyReader([path], default_typestore=default) as reader:
         for r in reader.readers:
-            custom = getattr(getattr(r, "metadata", None), "custom", None) or {}
+            meta = getattr(r, "metadata", None) or getattr(
+                getattr(r, "storage", None), "metadata", None
+            )
+            custom = getattr(meta, "custom", None) or {}  # rosbags >= 0.10 keeps it in .storage
             if "flightlog.roles" in custom:
                 where = "the bag's custom metadata"
                 plan.embedded.update(embedded_roles(custom["flightlog.roles"], where, warnings))
