@@ -18,6 +18,8 @@ wall-clock limits) the way ``flightlog info`` does (``open_log``, ``describe``,
 ``intact``      read, every stream as long as in the good file;
 ``warned``      read with fewer samples and a warning the good file does not have;
 ``silent``      read with fewer samples and no new warning (silent loss);
+``uncounted``   a CSV read with fewer rows: it declares no count, so deleted rows cannot
+                be noticed (only their time gap, which ``info`` lists);
 ``clean``       a :class:`FlightlogError` whose message names the file (and no numpy repr);
 ``bad-message`` a :class:`FlightlogError` that does not name the file or shows a numpy repr;
 ``traceback``   any other exception (or the child died);
@@ -40,6 +42,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -200,6 +203,7 @@ def run_case(path: Path, timeout: float, memory: int) -> dict[str, object]:
         os.close(rfd)
         code = 0
         try:
+            warnings.simplefilter("ignore")  # as the CLI: warnings are lines, not errors
             resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
             out = json.dumps(_import(path)).encode()
             with os.fdopen(wfd, "wb") as fh:
@@ -240,7 +244,7 @@ def run_case(path: Path, timeout: float, memory: int) -> dict[str, object]:
     return result
 
 
-def classify(result: dict[str, object], path: Path, good: dict[str, object]) -> str:
+def classify(result: dict[str, object], path: Path, good: dict[str, object], fmt: str = "") -> str:
     """One of the classes of the module docstring."""
     if "hang" in result:
         return "hang"
@@ -255,7 +259,35 @@ def classify(result: dict[str, object], path: Path, good: dict[str, object]) -> 
     if all(counts.get(k, 0) >= n for k, n in ref.items()):
         return "intact"
     new = set(map(str, result["warnings"])) - set(map(str, good["warnings"]))  # type: ignore[call-overload]
-    return "warned" if new else "silent"
+    if new:
+        return "warned"
+    return "uncounted" if fmt == "csv" else "silent"
+
+
+def run_format(
+    fmt: str, cases: range, seed: int, tmp: Path, timeout: float = 30.0, memory: int = 3 << 30
+) -> list[dict[str, object]]:
+    """Damage the good ``fmt`` sample once per case and import each copy; one row per case."""
+    good_path = SAMPLES / f"{BASE}.{fmt}"
+    good = run_case(good_path, timeout, memory)
+    assert "counts" in good, f"the good sample does not read: {good}"
+    rows: list[dict[str, object]] = []
+    for case in cases:
+        rng = random.Random(f"{seed}:{fmt}:{case}")
+        work = tmp / f"{fmt}-{case}"
+        work.mkdir()
+        path, how = damage(fmt, good_path, work, rng)
+        result = run_case(path, timeout, memory)
+        cls = classify(result, path, good, fmt)
+        rows.append({"format": fmt, "case": case, "damage": how, "class": cls, **result})
+        shutil.rmtree(work)
+    return rows
+
+
+def warm() -> None:
+    """Import the importers once, before forking (each child then starts warm)."""
+    for module in ("flightlog.importers.mcap", "flightlog.importers.rosbag", "flightlog.info"):
+        importlib.import_module(module)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -268,35 +300,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--show", default="silent,bad-message,traceback,hang", help="classes to list")
     ap.add_argument("--json", type=Path, help="write every case here")
     args = ap.parse_args(argv)
-    for module in ("flightlog.importers.mcap", "flightlog.importers.rosbag", "flightlog.info"):
-        importlib.import_module(module)  # warm the imports once, before forking
-
+    warm()
     show = set(args.show.split(","))
     rows: list[dict[str, object]] = []
-    totals: dict[str, Counter[str]] = {}
+    all_bad = 0
     with tempfile.TemporaryDirectory(prefix="flightlog-damage-") as tmp:
         for fmt in args.formats.split(","):
-            good_path = SAMPLES / f"{BASE}.{fmt}"
-            good = run_case(good_path, args.timeout, args.memory)
-            assert "counts" in good, f"the good sample does not read: {good}"
-            counts: Counter[str] = Counter()
             t0 = time.monotonic()
-            for case in range(args.cases):
-                rng = random.Random(f"{args.seed}:{fmt}:{case}")
-                work = Path(tmp) / f"{fmt}-{case}"
-                work.mkdir()
-                path, how = damage(fmt, good_path, work, rng)
-                result = run_case(path, args.timeout, args.memory)
-                cls = classify(result, path, good)
-                counts[cls] += 1
-                rows.append({"format": fmt, "case": case, "damage": how, "class": cls, **result})
-                if cls in show:
-                    detail = result.get("crash") or result.get("error") or result.get("hang")
-                    where = result.get("where", "")
-                    print(f"{fmt} #{case} [{cls}] {how}: {detail} {where}", file=sys.stderr)
-                shutil.rmtree(work)
-            totals[fmt] = counts
+            got = run_format(
+                fmt, range(args.cases), args.seed, Path(tmp), args.timeout, args.memory
+            )
+            rows += got
+            counts = Counter(str(r["class"]) for r in got)
+            for r in got:
+                if r["class"] in show:
+                    detail = r.get("crash") or r.get("error") or r.get("hang")
+                    print(
+                        f"{fmt} #{r['case']} [{r['class']}] {r['damage']}: {detail} "
+                        f"{r.get('where', '')}",
+                        file=sys.stderr,
+                    )
             bad = sum(counts[c] for c in BAD_CLASSES)
+            all_bad += bad
             print(
                 f"{fmt:10s} {args.cases} cases in {time.monotonic() - t0:.0f} s: "
                 + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
@@ -304,7 +329,6 @@ def main(argv: list[str] | None = None) -> int:
             )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1, default=str))
-    all_bad = sum(totals[f][c] for f in totals for c in BAD_CLASSES)
     print(f"total bad (silent, bad-message, traceback, hang): {all_bad}")
     return 0
 
