@@ -32,7 +32,7 @@ from typing import Any
 from flightlog.errors import LogFormatError
 from flightlog.importers._assemble import Plan, build_log
 from flightlog.importers._fixedblock import fast_decode
-from flightlog.importers._limits import InflateBudget, InflateError, shortfall
+from flightlog.importers._limits import InflateBudget, InflateError
 from flightlog.importers._ros import normalize_type
 from flightlog.importers.rosbag import BAG1_MAGIC, Wiring
 from flightlog.progress import progress
@@ -115,7 +115,7 @@ class LostChunk:
 
 
 @dataclass
-class _Salvage:
+class Salvage:
     path: Path
     plan: Plan
     budget: InflateBudget
@@ -226,7 +226,7 @@ def _bag_header(buf: bytes) -> tuple[int | None, int | None]:
     return count, index
 
 
-def _read_index(buf: bytes, pos: int, s: _Salvage) -> list[ChunkInfo] | None:
+def _read_index(buf: bytes, pos: int, s: Salvage) -> list[ChunkInfo] | None:
     """The index at ``pos``: its connections go to ``s``; its chunk infos, None if damaged."""
     infos: list[ChunkInfo] = []
     while (rec := _record_at(buf, pos)) is not None:
@@ -257,7 +257,7 @@ def _read_index(buf: bytes, pos: int, s: _Salvage) -> list[ChunkInfo] | None:
     return sorted(infos, key=lambda c: c.pos)
 
 
-def _walk(s: _Salvage, buf: bytes, end: int, resync: list[int], bar: Any) -> int:
+def _walk(s: Salvage, buf: bytes, end: int, resync: list[int], bar: Any) -> int:
     """Read records from the first after the bag header up to ``end``; returns where the
     walk stopped (``end`` unless the bag is cut short and no index says where to go on)."""
     pos = len(BAG1_MAGIC)
@@ -295,7 +295,7 @@ def _walk(s: _Salvage, buf: bytes, end: int, resync: list[int], bar: Any) -> int
 
 
 def _chunk(
-    s: _Salvage, pos: int, f: dict[str, bytes], d: bytes
+    s: Salvage, pos: int, f: dict[str, bytes], d: bytes
 ) -> tuple[bytes, int, LostChunk | None] | None:
     """Inflate and dispatch one chunk; (content, where its walk stopped, its loss or None)."""
     try:
@@ -319,7 +319,7 @@ def salvage(path: Path, plan: Plan, show: bool, why: str = "") -> FlightLog:
     buf = path.read_bytes()  # the file, as it is: nothing here is sized by a declared length
     if not buf.startswith(BAG1_MAGIC):
         raise LogFormatError(path, "not a ROS 1 bag (bad magic)")
-    s = _Salvage(path, plan, InflateBudget(len(buf)))
+    s = Salvage(path, plan, InflateBudget(len(buf)))
     chunk_count, index_pos = _bag_header(buf)
     infos = _read_index(buf, index_pos, s) if index_pos and index_pos < len(buf) else None
     end = index_pos if infos is not None and index_pos else len(buf)
@@ -337,62 +337,21 @@ def salvage(path: Path, plan: Plan, show: bool, why: str = "") -> FlightLog:
             f"before byte {stopped} of {len(buf)}",
         )
     log = build_log(path, "ros1bag", s.wiring.sinks, s.wiring.types, plan)
+    from flightlog.importers._bag1_loss import indexed_loss, rel_s, truncated_loss
+
     if infos is not None:
-        text, lost = _indexed_loss(s, infos, why, log.metadata.start_ns)
+        text, lost = indexed_loss(s, infos, why, log.metadata.start_ns)
     else:
-        text, lost = _truncated_loss(s, len(buf), stopped, (chunk_count, index_pos), cut)
-        text += f"; lost log time from t = {_rel(s.last_ns, log.metadata.start_ns)} s to the end"
-        text += " of the recording"
+        text, lost = truncated_loss(s, len(buf), stopped, (chunk_count, index_pos), cut)
+        text += f"; lost log time from t = {rel_s(s.last_ns, log.metadata.start_ns)} s to the "
+        text += "end of the recording"
     log.metadata.warnings.insert(0, text)
     log.metadata.warnings[1:1] = s.warnings
     log.metadata.extra["lost"] = lost
     return log
 
 
-def _rel(ns: int | None, start: int) -> str:
-    return "?" if ns is None else f"{(ns - start) * 1e-9:.3f}"
-
-
-def _indexed_loss(
-    s: _Salvage, infos: list[ChunkInfo], why: str, start: int
-) -> tuple[str, dict[str, Any]]:
-    """The warning and numbers when the index survived: exact, per topic."""
-
-    def by_topic(pairs: list[tuple[int, int]]) -> dict[str, int]:
-        out: dict[str, int] = {}
-        for cid, n in pairs:
-            name = s.conns[cid].topic if cid in s.conns else f"connection {cid}"
-            out[name] = out.get(name, 0) + n
-        return out
-
-    declared = by_topic([kv for ci in infos for kv in ci.counts.items()])
-    read = by_topic(list(s.read.items()))
-    short = shortfall(read, declared, "the bag index", s.budget.file_bytes)
-    parts = [f"damaged ROS 1 bag, read front to back (rosbags: {why or 'failed'})"]
-    parts += [f"chunk at byte {c.pos}: {c.reason}" for c in s.lost]
-    total = sum(declared.values())
-    lost_pos = {c.pos for c in s.lost}
-    gone = [ci for ci in infos if ci.pos in lost_pos]
-    parts.append(f"recovered {s.messages} of {total} messages ({s.chunks} intact chunks)")
-    if short is not None:
-        parts.append(short.text())
-    if gone:
-        t0, t1 = min(c.start_ns for c in gone), max(c.end_ns for c in gone)
-        parts.append(f"lost log time within t = {_rel(t0, start)} s to {_rel(t1, start)} s")
-    numbers: dict[str, Any] = {
-        "truncated": False,
-        "size": s.budget.file_bytes,
-        "chunks_recovered": s.chunks,
-        "chunks_lost": len(s.lost),
-        "messages_recovered": s.messages,
-        "messages_lost": short.lost if short is not None else 0,
-        "exact": True,
-        "per_topic": short.numbers() if short is not None else None,
-    }
-    return "; ".join(parts), numbers
-
-
-def _salvage_cut(s: _Salvage, buf: bytes, pos: int) -> int:
+def _salvage_cut(s: Salvage, buf: bytes, pos: int) -> int:
     """Messages recovered from the cut-off record at ``pos`` (0 unless it is a chunk)."""
     if pos + 4 > len(buf):
         return 0
@@ -409,44 +368,3 @@ def _salvage_cut(s: _Salvage, buf: bytes, pos: int) -> int:
         return 0
     n, _ = s.chunk_content(content)
     return n
-
-
-def _truncated_loss(
-    s: _Salvage, size: int, pos: int, header: tuple[int | None, int | None], cut: int
-) -> tuple[str, dict[str, Any]]:
-    """The warning and numbers of a bag without an index: the loss estimated."""
-    chunk_count, index_pos = header
-    kept = s.messages - cut
-    text = (
-        f"truncated ROS 1 bag (no index): the file has {size} bytes and its last complete "
-        f"record ends at byte {pos}; {kept} messages in {s.chunks} intact chunks recovered"
-    )
-    if cut:
-        text += f", {cut} more salvaged from the cut-off chunk"
-    text += "".join(f"; chunk at byte {c.pos}: {c.reason}" for c in s.lost)
-    est: int | None = None
-    if chunk_count:
-        text += (
-            f"; lost {max(chunk_count - s.chunks, 0)} of {chunk_count} chunks (per the bag header)"
-        )
-    if index_pos and index_pos > pos and kept and s.first_chunk is not None:
-        per_byte = kept / max(pos - s.first_chunk, 1)
-        est = max(round((index_pos - pos) * per_byte) - cut, 0)
-        text += (
-            f", about {est} messages (estimated from the {index_pos - pos} bytes missing before "
-            "the index position the bag header gives)"
-        )
-    elif not chunk_count:
-        text += "; the bag header does not say how much data there was: the loss is uncounted"
-    numbers: dict[str, Any] = {
-        "truncated": True,
-        "end_offset": pos,
-        "size": size,
-        "chunks_recovered": s.chunks,
-        "chunks_in_header": chunk_count,
-        "messages_recovered": s.messages,
-        "messages_lost": est,
-        "exact": False,
-        "lost_from_ns": s.last_ns,
-    }
-    return text, numbers
