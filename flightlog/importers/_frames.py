@@ -175,5 +175,9 @@ def role_frame(role: str, sink: TopicSink, joy: JoyMapping) -> RoleFrame | None:
         frame = pd.DataFrame({k: np.asarray(v, np.float64) for k, v in c.data.items()}, copy=False)
         return RoleFrame(role, sink.topic, source, frame, log_ns, stamp_ns, c.conv, c.warn)
     keep = c.keep
+    c.warn.append(
+        f"{role}: {int((~keep).sum())} sample(s) of {sink.topic} without a usable value (NaN, "
+        "infinite or a zero quaternion) dropped"
+    )
     frame = pd.DataFrame({k: np.asarray(v, np.float64)[keep] for k, v in c.data.items()})
     return RoleFrame(role, sink.topic, source, frame, log_ns[keep], stamp_ns[keep], c.conv, c.warn)

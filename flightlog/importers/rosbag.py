@@ -18,6 +18,7 @@ numbers.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,8 @@ from flightlog.progress import progress
 from flightlog.types import FlightLog
 
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
+ROS_TYPE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)+")
+"""``pkg/Type`` or ``pkg/msg/Type``: anything else in a bag's connection is damage."""
 STORAGE_SUFFIXES = (".db3", ".mcap")
 
 
@@ -89,6 +92,12 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool) -> FlightLog:
                 plan.embedded.update(embedded_roles(custom["flightlog.roles"], where, warnings))
         handlers: dict[int, Callable[[int, bytes], None]] = {}
         for c in reader.connections:
+            if not ROS_TYPE.fullmatch(c.msgtype):
+                warnings.append(
+                    f"{c.topic}: message type {c.msgtype!r} is not a ROS type name (damaged); "
+                    "the topic was skipped"
+                )
+                continue
             h = wiring.connect(
                 c.topic,
                 c.msgtype,

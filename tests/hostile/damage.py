@@ -6,6 +6,7 @@ infos, sqlite, YAML), so the test knows exactly what was broken and what the fil
 from __future__ import annotations
 
 import io
+import json
 import re
 import sqlite3
 import struct
@@ -13,6 +14,7 @@ import zlib
 from collections.abc import Callable
 from pathlib import Path
 
+import pandas as pd
 from mcap.records import (
     Chunk,
     DataEnd,
@@ -28,6 +30,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from flightlog.synthetic import synthetic_throw
 from flightlog.types import FlightLog, LogMetadata
+from tests.hostile.harness import DEFAULT_MEMORY, CliResult, assert_unchanged, run_cli, snapshot
 
 MAGIC = b"\x89MCAP0\r\n"
 START_NS = 1_650_000_000_000_000_000
@@ -39,6 +42,46 @@ def throw_log(rate: float = 400.0) -> FlightLog:
     imu = df[["t", "acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]]
     att = df[["t", "q_w", "q_x", "q_y", "q_z"]].iloc[::4].reset_index(drop=True)
     return FlightLog({"imu": imu, "attitude": att}, LogMetadata(start_ns=START_NS))
+
+
+CANONICAL = [
+    "t",
+    "acc_x",
+    "acc_y",
+    "acc_z",
+    "gyro_x",
+    "gyro_y",
+    "gyro_z",
+    "q_w",
+    "q_x",
+    "q_y",
+    "q_z",
+]
+
+
+def canonical_table(rate: float = 400.0) -> pd.DataFrame:
+    """The synthetic throw as a canonical CSV's table (IMU and attitude)."""
+    return synthetic_throw(rate=rate, noise=0.02, seed=3)[CANONICAL].copy()
+
+
+def run_unchanged(
+    args: list[str], cwd: Path, timeout: float = 90.0, memory: int = DEFAULT_MEMORY
+) -> CliResult:
+    """Run ``flightlog ARGS``; no traceback, and nothing under ``cwd`` changed or added."""
+    before = snapshot(cwd)
+    result = run_cli(args, cwd=cwd, timeout=timeout, memory=memory)
+    assert "Traceback" not in result.stderr + result.stdout, result.stderr
+    assert_unchanged(cwd, before)
+    return result
+
+
+def info_json(path: Path, cwd: Path, timeout: float = 90.0, memory: int = DEFAULT_MEMORY) -> dict:
+    """``flightlog info PATH --json`` succeeded: its summary, plus ``counts`` per role."""
+    result = run_unchanged(["info", str(path), "--json"], cwd, timeout, memory)
+    assert result.code == 0, result.stderr
+    out: dict = json.loads(result.stdout)
+    out["counts"] = {s["role"]: s["count"] for s in out["streams"]}
+    return out
 
 
 # ---- MCAP ---------------------------------------------------------------------------------

@@ -10,7 +10,6 @@ of the damaged one.
 
 from __future__ import annotations
 
-import json
 import shutil
 import struct
 from pathlib import Path
@@ -18,20 +17,9 @@ from pathlib import Path
 import pytest
 
 from tests.hostile import damage as D
-from tests.hostile.harness import assert_unchanged, run_cli, snapshot
 
 K, M = 3, 40
 """The damaged chunk, and the message within it whose record is broken."""
-
-
-def info(path: Path, cwd: Path) -> dict:
-    before = snapshot(cwd)
-    result = run_cli(["info", str(path), "--json"], cwd=cwd, timeout=90.0)
-    assert result.code == 0 and "Traceback" not in result.stderr, result.stderr
-    assert_unchanged(cwd, before)
-    out: dict = json.loads(result.stdout)
-    out["counts"] = {s["role"]: s["count"] for s in out["streams"]}
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +77,7 @@ def test_a_bad_record_inside_a_chunk_costs_one_message(
     total = D.topic_counts(good_mcap)
     n = sum(total.values())
     topic = _topic_of_message(good_mcap, K, M)
-    got = info(bad, tmp_path)
+    got = D.info_json(bad, tmp_path)
     role = topic.strip("/")
     assert got["counts"][role] == total[topic] - 1
     w = got["warnings"][0]
@@ -113,7 +101,7 @@ def test_without_message_indexes_the_rest_of_the_chunk_is_counted(
     recs = D.mcap_records(good_mcap)
     msgs = [r for r in breakup_chunk(recs[D.chunks(recs)[K]]) if type(r).__name__ == "Message"]  # type: ignore[arg-type]
     gone = len(msgs) - M
-    got = info(bad, tmp_path)
+    got = D.info_json(bad, tmp_path)
     assert sum(got["counts"].values()) == sum(total.values()) - gone
     w = got["warnings"][0]
     assert f"lost {gone} of {sum(total.values())} messages (exact" in w
@@ -132,7 +120,7 @@ def test_statistics_declaring_more_than_the_file_holds(good_mcap: Path, tmp_path
             recs[i] = Statistics(**{**r.__dict__, "channel_message_counts": counts})
     bad = D.write_mcap(recs, tmp_path / "bad.mcap")
     total = D.topic_counts(good_mcap)
-    got = info(bad, tmp_path)
+    got = D.info_json(bad, tmp_path)
     assert got["counts"] == {"imu": total["/imu"], "attitude": total["/attitude"]}
     w = " ".join(got["warnings"])
     assert f"/imu {total['/imu']} of {total['/imu'] + 25}" in w
@@ -162,7 +150,7 @@ def test_one_corrupt_bag_chunk_costs_only_that_chunk(
     for _, c in infos:
         for t, n in c.items():
             declared[t] = declared.get(t, 0) + n
-    got = info(bad, tmp_path)
+    got = D.info_json(bad, tmp_path)
     for topic, n in declared.items():
         assert got["counts"][topic.strip("/")] == n - lost.get(topic, 0)
     w = got["warnings"][0]
@@ -185,7 +173,7 @@ def test_a_bad_record_inside_a_bag_chunk_costs_one_message(tmp_path: Path) -> No
     infos = D.bag_chunk_infos(good)
     bad = D.bad_length_in_bag_chunk(good, tmp_path / "bad.bag", infos[K][0], 20)
     total = sum(sum(c.values()) for _, c in infos)
-    got = info(bad, tmp_path)
+    got = D.info_json(bad, tmp_path)
     assert sum(got["counts"].values()) == total - 1
     assert f"recovered {total - 1} of {total} messages" in got["warnings"][0]
 
@@ -199,7 +187,7 @@ def test_ros2_bag_with_fewer_messages_than_metadata_yaml(tmp_path: Path, storage
     bag = tmp_path / "bag"
     shutil.copytree(good, bag)
     D.set_yaml_count(bag, "/imu", str(len(log["imu"]) + 100))
-    got = info(bag, tmp_path)
+    got = D.info_json(bag, tmp_path)
     assert got["counts"]["imu"] == len(log["imu"])
     w = got["warnings"][0]
     assert "100 message(s) fewer than metadata.yaml declares were read" in w
@@ -219,6 +207,6 @@ def test_rows_gone_from_a_sqlite_bag(tmp_path: Path) -> None:
     with AnyReader([bag]) as r:
         imu = [c for c in r.connections if c.topic == "/imu"]
         by_rosbags = sum(1 for _ in r.messages(connections=imu))
-    got = info(bag, tmp_path)
+    got = D.info_json(bag, tmp_path)
     assert got["counts"]["imu"] == by_rosbags == len(log["imu"]) - 100
     assert f"/imu {by_rosbags} of {len(log['imu'])}" in got["warnings"][0]

@@ -9,7 +9,6 @@ unchanged and nothing else appears.
 
 from __future__ import annotations
 
-import json
 import struct
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import pytest
 from mcap.records import Chunk
 
 from tests.hostile import damage as D
-from tests.hostile.harness import CliResult, assert_unchanged, run_cli, snapshot
+from tests.hostile.harness import assert_unchanged, run_cli, snapshot
 
 MEMORY = 3 << 30
 """[B] address space of each command: a 4.3 GB inflate or an 8 TiB allocation cannot fit."""
@@ -32,15 +31,8 @@ def good_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return McapWriter().write(D.throw_log(), tmp_path_factory.mktemp("good") / "good.mcap")
 
 
-def info(path: Path, cwd: Path) -> tuple[CliResult, dict]:
-    result = run_cli(["info", str(path), "--json"], cwd=cwd, timeout=TIMEOUT, memory=MEMORY)
-    assert result.code == 0, result.stderr
-    assert "Traceback" not in result.stderr
-    return result, json.loads(result.stdout)
-
-
-def counts(summary: dict) -> dict[str, int]:
-    return {s["role"]: s["count"] for s in summary["streams"]}
+def info(path: Path, cwd: Path) -> dict:
+    return D.info_json(path, cwd, timeout=TIMEOUT, memory=MEMORY)
 
 
 @pytest.mark.parametrize(
@@ -67,10 +59,8 @@ def test_a_zstd_bomb_chunk_is_refused_and_the_rest_read(
     assert bad.stat().st_size < 512 << 10
     lost = D.chunk_topic_counts(good_mcap, k)
     total = D.topic_counts(good_mcap)
-    before = snapshot(tmp_path)
-    _, summary = info(bad, tmp_path)
-    assert_unchanged(tmp_path, before)
-    got = counts(summary)
+    summary = info(bad, tmp_path)
+    got = summary["counts"]
     assert got["imu"] == total["/imu"] - lost["/imu"]
     assert got["attitude"] == total["/attitude"] - lost["/attitude"]
     w = summary["warnings"][0]
@@ -103,11 +93,9 @@ def test_statistics_claiming_2_to_the_40_messages(
 ) -> None:
     """Per-channel counts preallocate the arrays; a damaged 2**40 would ask numpy for TiB."""
     bad = D.with_statistics(good_mcap, tmp_path / "stats.mcap", 2**40, per_channel)
-    before = snapshot(tmp_path)
-    _, summary = info(bad, tmp_path)
-    assert_unchanged(tmp_path, before)
+    summary = info(bad, tmp_path)
     total = D.topic_counts(good_mcap)
-    assert counts(summary) == {"imu": total["/imu"], "attitude": total["/attitude"]}
+    assert summary["counts"] == {"imu": total["/imu"], "attitude": total["/attitude"]}
     w = " ".join(summary["warnings"])
     if per_channel is not None:
         assert f"/imu {per_channel}" in w and "a damaged count, ignored" in w
@@ -125,10 +113,8 @@ def test_metadata_yaml_claiming_2_to_the_40_messages(
     log = D.throw_log()
     bag = Ros2BagWriter(storage).write(log, tmp_path / "bag")
     D.set_yaml_count(bag, topic, str(2**40))
-    before = snapshot(tmp_path)
-    _, summary = info(bag, tmp_path)
-    assert_unchanged(tmp_path, before)
-    assert counts(summary) == {"imu": len(log["imu"]), "attitude": len(log["attitude"])}
+    summary = info(bag, tmp_path)
+    assert summary["counts"] == {"imu": len(log["imu"]), "attitude": len(log["attitude"])}
     if topic is not None:
         w = summary["warnings"][0]
         assert "metadata.yaml declares more messages than a file of" in w
@@ -154,10 +140,8 @@ def test_a_bag_index_claiming_4_billion_messages(tmp_path: Path) -> None:
     struct.pack_into("<I", buf, at, 2**32 - 1)
     bad = tmp_path / "bad.bag"
     bad.write_bytes(bytes(buf))
-    before = snapshot(tmp_path)
-    _, summary = info(bad, tmp_path)
-    assert_unchanged(tmp_path, before)
-    assert counts(summary) == {"imu": len(log["imu"]), "attitude": len(log["attitude"])}
+    summary = info(bad, tmp_path)
+    assert summary["counts"] == {"imu": len(log["imu"]), "attitude": len(log["attitude"])}
     w = summary["warnings"][0]
     total = len(log["imu"]) + len(log["attitude"])
     assert w.startswith("damaged ROS 1 bag, read front to back (rosbags: ")

@@ -18,42 +18,15 @@ import pytest
 
 from controller.errors import InputError, ParameterError
 from flightlog.errors import LogFormatError, MissingStreamError, OutputError
+from tests.hostile import damage as D
 from tests.hostile.harness import (
-    CliResult,
     assert_clean_failure,
-    assert_unchanged,
-    run_cli,
-    snapshot,
 )
 
 
 @pytest.fixture(scope="module")
 def table() -> pd.DataFrame:
-    from flightlog.synthetic import synthetic_throw
-
-    df = synthetic_throw(rate=200.0, noise=0.02, seed=3)
-    cols = [
-        "t",
-        "acc_x",
-        "acc_y",
-        "acc_z",
-        "gyro_x",
-        "gyro_y",
-        "gyro_z",
-        "q_w",
-        "q_x",
-        "q_y",
-        "q_z",
-    ]
-    return df[cols].copy()
-
-
-def run(args: list[str], cwd: Path) -> CliResult:
-    before = snapshot(cwd)
-    result = run_cli(args, cwd=cwd, timeout=90.0)
-    assert "Traceback" not in result.stderr + result.stdout, result.stderr
-    assert_unchanged(cwd, before)
-    return result
+    return D.canonical_table(rate=200.0)
 
 
 @pytest.mark.parametrize("exists", [True, False], ids=["bad-csv", "missing"])
@@ -63,7 +36,7 @@ def test_a_file_name_with_a_newline_is_quoted(
     bad = tmp_path / "throw\nday 2.csv"
     if exists:
         table.drop(columns=["gyro_z"]).to_csv(bad, index=False)
-    result = run(["info", str(bad)], tmp_path)
+    result = D.run_unchanged(["info", str(bad)], tmp_path)
     assert result.code != 0
     lines = result.lines()
     assert len(lines) == 1, result.stderr
@@ -72,12 +45,11 @@ def test_a_file_name_with_a_newline_is_quoted(
 
 def test_a_yaml_error_is_one_line(tmp_path: Path) -> None:
     from flightlog.writers.rosbag import Ros2BagWriter
-    from tests.hostile.damage import throw_log
 
-    bag = Ros2BagWriter("sqlite3").write(throw_log(), tmp_path / "bag")
+    bag = Ros2BagWriter("sqlite3").write(D.throw_log(), tmp_path / "bag")
     meta = bag / "metadata.yaml"
     meta.write_text(meta.read_text().replace("  message_count: ", "  message_count: [", 1))
-    result = run(["info", str(bag)], tmp_path)
+    result = D.run_unchanged(["info", str(bag)], tmp_path)
     assert_clean_failure(result, names=bag, reason="metadata.yaml")
     line = result.lines()[0]
     assert "^" not in result.stderr and "<unicode string>" not in line
@@ -89,13 +61,13 @@ def test_an_extra_text_column_is_ignored_with_a_note(table: pd.DataFrame, tmp_pa
     table.to_csv(plain, index=False)
     extra = tmp_path / "extra.csv"
     table.assign(frame_id="base_link", note="hand").to_csv(extra, index=False)
-    a = json.loads(run(["info", str(plain), "--json"], tmp_path).stdout)
-    b = json.loads(run(["info", str(extra), "--json"], tmp_path).stdout)
+    a = json.loads(D.run_unchanged(["info", str(plain), "--json"], tmp_path).stdout)
+    b = json.loads(D.run_unchanged(["info", str(extra), "--json"], tmp_path).stdout)
     assert [s["count"] for s in a["streams"]] == [s["count"] for s in b["streams"]]
     assert [s["columns"] for s in a["streams"]] == [s["columns"] for s in b["streams"]]
     note = "column(s) not used by the canonical CSV reader, ignored: frame_id (text), note (text)"
     assert note in b["warnings"]
-    result = run(["replay", str(extra)], tmp_path)
+    result = D.run_unchanged(["replay", str(extra)], tmp_path)
     assert result.code == 0, result.stderr
 
 
@@ -104,21 +76,21 @@ def test_a_text_value_in_a_used_column(table: pd.DataFrame, tmp_path: Path) -> N
     df.loc[7, "gyro_y"] = "n/a?"
     bad = tmp_path / "bad.csv"
     df.to_csv(bad, index=False)
-    result = run(["info", str(bad)], tmp_path)
+    result = D.run_unchanged(["info", str(bad)], tmp_path)
     assert_clean_failure(result, names=bad, reason="column 'gyro_y' at data row 8 holds 'n/a?'")
 
 
 def test_an_incomplete_quaternion(table: pd.DataFrame, tmp_path: Path) -> None:
     bad = tmp_path / "bad.csv"
     table.drop(columns=["q_y"]).to_csv(bad, index=False)
-    result = run(["info", str(bad)], tmp_path)
+    result = D.run_unchanged(["info", str(bad)], tmp_path)
     assert_clean_failure(result, names=bad, reason="incomplete quaternion: column(s) q_y missing")
 
 
 def test_a_column_named_twice(table: pd.DataFrame, tmp_path: Path) -> None:
     bad = tmp_path / "bad.csv"
     table.rename(columns={"q_y": "t"}).to_csv(bad, index=False)
-    result = run(["info", str(bad)], tmp_path)
+    result = D.run_unchanged(["info", str(bad)], tmp_path)
     assert_clean_failure(result, names=bad, reason="column(s) 't' appear twice")
 
 

@@ -20,11 +20,7 @@ import pytest
 
 from tests.hostile import damage as D
 from tests.hostile.harness import (
-    CliResult,
     assert_clean_failure,
-    assert_unchanged,
-    run_cli,
-    snapshot,
 )
 
 M = 40
@@ -35,21 +31,6 @@ def good_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from flightlog.writers.mcap import McapWriter
 
     return McapWriter().write(D.throw_log(), tmp_path_factory.mktemp("good") / "good.mcap")
-
-
-def run(args: list[str], cwd: Path) -> CliResult:
-    before = snapshot(cwd)
-    result = run_cli(args, cwd=cwd, timeout=90.0)
-    assert "Traceback" not in result.stderr + result.stdout, result.stderr
-    assert_unchanged(cwd, before)
-    return result
-
-
-def summary(result: CliResult) -> dict:
-    assert result.code == 0, result.stderr
-    out: dict = json.loads(result.stdout)
-    out["counts"] = {s["role"]: s["count"] for s in out["streams"]}
-    return out
 
 
 # ---- MCAP ---------------------------------------------------------------------------------
@@ -63,7 +44,7 @@ def test_a_log_time_past_int64_drops_that_message(
         struct.pack_into("<Q", data, D.nth_message(bytes(data), M) + 9 + 6, log_time)
 
     bad = D.edit_chunk(good_mcap, tmp_path / "bad.mcap", 3, edit)
-    got = summary(run(["info", str(bad), "--json"], tmp_path))
+    got = D.info_json(bad, tmp_path)
     total = D.topic_counts(good_mcap)
     assert sum(got["counts"].values()) == sum(total.values()) - 1
     w = got["warnings"][0]
@@ -83,7 +64,7 @@ def test_a_record_length_past_2_to_the_63(good_mcap: Path, tmp_path: Path, lengt
     struct.pack_into("<Q", data, starts[5] + 1, length)
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
-    got = summary(run(["info", str(bad), "--json"], tmp_path))
+    got = D.info_json(bad, tmp_path)
     lost = D.chunk_topic_counts(good_mcap, 5)
     total = D.topic_counts(good_mcap)
     assert got["counts"]["imu"] == total["/imu"] - lost["/imu"]
@@ -103,13 +84,14 @@ def test_a_garbled_message_definition_skips_that_channel(
     good_mcap: Path, tmp_path: Path, definition: bytes
 ) -> None:
     bad = D.with_schema(good_mcap, tmp_path / "bad.mcap", "sensor_msgs/msg/Imu", definition)
-    result = run(["info", str(bad), "--json"], tmp_path)
-    assert "Error processing" not in result.stderr  # the parser's own print is swallowed
-    got = summary(result)
+    result = D.run_unchanged(["info", str(bad), "--json"], tmp_path)
+    assert result.code == 0 and "Error processing" not in result.stderr  # its print swallowed
+    got = json.loads(result.stdout)
+    got["counts"] = {s["role"]: s["count"] for s in got["streams"]}
     assert "imu" not in got["counts"] and got["counts"]["attitude"] == 670
     said = [w for w in got["warnings"] if w.startswith("/imu: ")]
     assert said and ("could not be parsed" in said[0] or "could not be decoded" in said[0])
-    result = run(["replay", str(bad)], tmp_path)  # the IMU is gone: a clean refusal
+    result = D.run_unchanged(["replay", str(bad)], tmp_path)  # the IMU is gone: a clean refusal
     assert_clean_failure(result, names=bad, reason="imu")
 
 
@@ -118,7 +100,7 @@ def test_a_role_map_of_the_wrong_type_is_ignored(
     good_mcap: Path, tmp_path: Path, roles: str
 ) -> None:
     bad = D.with_metadata(good_mcap, tmp_path / "bad.mcap", "flightlog", {"roles": roles})
-    got = summary(run(["info", str(bad), "--json"], tmp_path))
+    got = D.info_json(bad, tmp_path)
     assert got["counts"] == {"imu": 2680, "attitude": 670}
     assert (
         "the role map in the flightlog metadata record is damaged (not a JSON table of names); "
@@ -135,7 +117,7 @@ def test_a_ros2_role_map_of_the_wrong_type_is_ignored(tmp_path: Path) -> None:
     start = text.index("flightlog.roles: ")
     end = text.index("\n  duration:", start)
     meta.write_text(text[:start] + "flightlog.roles: '[3]'" + text[end:])
-    got = summary(run(["info", str(bag), "--json"], tmp_path))
+    got = D.info_json(bag, tmp_path)
     assert got["counts"] == {"imu": 2680, "attitude": 670}
     assert any("the role map in the bag's custom metadata is damaged" in w for w in got["warnings"])
 
@@ -144,25 +126,8 @@ def test_a_ros2_role_map_of_the_wrong_type_is_ignored(tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def good_csv(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
-    """A canonical CSV's table (IMU and attitude at 400 Hz)."""
-    from flightlog.synthetic import synthetic_throw
-
-    df = synthetic_throw(rate=400.0, noise=0.02, seed=3)
-    cols = [
-        "t",
-        "acc_x",
-        "acc_y",
-        "acc_z",
-        "gyro_x",
-        "gyro_y",
-        "gyro_z",
-        "q_w",
-        "q_x",
-        "q_y",
-        "q_z",
-    ]
-    return df[cols].copy()
+def good_csv() -> pd.DataFrame:
+    return D.canonical_table(rate=400.0)
 
 
 @pytest.mark.parametrize("value", ["inf", "-inf", "1e400"])
@@ -171,7 +136,7 @@ def test_an_infinite_time_in_a_csv(good_csv: pd.DataFrame, tmp_path: Path, value
     df.loc[100, "t"] = value
     bad = tmp_path / "bad.csv"
     df.to_csv(bad, index=False)
-    result = run(["info", str(bad)], tmp_path)
+    result = D.run_unchanged(["info", str(bad)], tmp_path)
     assert_clean_failure(result, names=bad, reason="at data row 101 is not finite")
 
 
@@ -180,7 +145,7 @@ def test_a_time_past_the_year_2262_in_a_csv(good_csv: pd.DataFrame, tmp_path: Pa
     df["t"] = df["t"] + 1e12  # seconds: 31700 years
     bad = tmp_path / "bad.csv"
     df.to_csv(bad, index=False)
-    result = run(["info", str(bad)], tmp_path)
+    result = D.run_unchanged(["info", str(bad)], tmp_path)
     assert_clean_failure(result, names=bad, reason="past the int64 nanosecond range")
 
 
@@ -192,7 +157,7 @@ def test_integer_nanosecond_times_in_a_csv_are_converted(
     df["t"] = np.round(df["t"].to_numpy() * 1e9).astype(np.int64) + start_ns
     bad = tmp_path / "ns.csv"
     df.to_csv(bad, index=False)
-    got = summary(run(["info", str(bad), "--json"], tmp_path))
+    got = D.info_json(bad, tmp_path)
     span = float(good_csv["t"].iloc[-1] - good_csv["t"].iloc[0])
     assert got["duration_s"] == pytest.approx(span, abs=1e-9)  # not 8.5e9 s
     assert got["start_ns"] == start_ns + round(good_csv["t"].iloc[0] * 1e9)
@@ -208,7 +173,7 @@ def test_integer_seconds_are_not_taken_for_nanoseconds(
     df["t"] = np.arange(50)  # a 1 Hz log in whole seconds
     p = tmp_path / "s.csv"
     df.to_csv(p, index=False)
-    got = summary(run(["info", str(p), "--json"], tmp_path))
+    got = D.info_json(p, tmp_path)
     assert got["duration_s"] == 49.0
     assert not any("nanoseconds" in w for w in got["warnings"])
 
@@ -221,7 +186,7 @@ def test_ros2_bag_metadata_with_negative_and_nan_counts(tmp_path: Path) -> None:
         bag = tmp_path / f"bag{value}"
         shutil.copytree(good, bag)
         D.set_yaml_count(bag, "/imu", value)
-        result = run(["info", str(bag)], tmp_path)
+        result = D.run_unchanged(["info", str(bag)], tmp_path)
         if result.code:
             assert_clean_failure(result, names=bag)
         else:
