@@ -37,7 +37,7 @@ from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
-from flightlog.importers._limits import capacity_hint, embedded_roles
+from flightlog.importers._limits import InflateBudget, capacity_hint, embedded_roles
 from flightlog.importers._mcap_loss import describe_loss
 from flightlog.importers._mcap_scan import MAGIC, Handler, McapScan, read_summary
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
@@ -126,6 +126,7 @@ class _Reader:
         self.path = path
         self.plan = plan
         self.zstd_messages = zstd_messages
+        self.budget = InflateBudget(path.stat().st_size if zstd_messages else 0)
         self.sinks: dict[str, TopicSink] = {}
         self.types: dict[str, str] = {}
         self.warnings: list[str] = []
@@ -161,11 +162,8 @@ class _Reader:
             return None
         decode, fast = found
         if self.zstd_messages:  # rosbag2 "message" compression: each payload is a zstd frame
-            import zstandard
-
-            inflate = zstandard.ZstdDecompressor().decompress
-            inner = decode
-            decode, fast = (lambda data: inner(inflate(data))), None
+            budget, inner = self.budget, decode
+            decode, fast = (lambda data: inner(budget.inflate("zstd", data))), None
         sink = TopicSink(ch.topic, msgtype, kind, self.plan.joy, self.expected.get(ch.id))
         self.sinks[ch.topic] = sink
         return raw_handler(sink, decode, fast)
