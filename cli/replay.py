@@ -18,6 +18,7 @@ from cli.common import add_import_options, add_param_options, controller_params,
 from controller import ControllerParams
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, ensure_not_input
+from flightlog.outcome import run_outcome
 from flightlog.replay import file_digest, replay
 from flightlog.report.context import Run, Trajectory
 from flightlog.report.sources import check_output_dir, replay_run
@@ -31,7 +32,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "replay",
         help="replay a log, or a directory of logs, through the controller (open or closed loop)",
         description=(
-            "Feed a recorded log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog) to the "
+            "Feed a recorded log (MCAP, ROS 1 bag, ROS 2 bag, CSV, PX4 ULog, ArduPilot DataFlash, "
+            "MAVLink tlog) to the "
             "deployment controller and print the detected events: launch (gamma_mu), "
             "free-fall intervals (gamma_a) and recovery (gamma_R). With --closed-loop the "
             "hand phase comes from the log and the simulated plant flies from the release. "
@@ -135,16 +137,16 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
     trace.metadata["source_sha256"] = file_digest(args.log)
     if args.out is not None:
         write_trace(trace, args.out)
-    plant = sim.plant_frame()
-    trajectory = Trajectory.from_truth(plant)
-    warnings = list(log.metadata.warnings)
     t_release = float(trace.metadata.get("t_release_from_log", float("nan")))
+    plant = sim.plant_frame()
+    trajectory = Trajectory.from_truth(plant[plant["t"] >= t_release])  # the hand: the log's
+    warnings = list(log.metadata.warnings)
     summary = {
         "source": str(args.log),
         "mode": "closed-loop",
         "release_from_log_s": t_release,
         "events": trace.events.to_dict(),
-        "outcome": sim.outcome.to_dict(),
+        "outcome": {**run_outcome(trace), **sim.outcome.to_dict()},
         "warnings": warnings,
     }
     summary.update(_write_views(args, Run(f"{args.log.stem} (closed loop)", trace, trajectory)))
@@ -190,7 +192,7 @@ def _run_batch(args: argparse.Namespace, params: ControllerParams) -> int:
         print(table.to_json(orient="records", indent=2))
         return 0
     shown = ["log", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
-             "recovery_after_launch_s", "warnings", "error"]  # fmt: skip
+             "recovery_after_launch_s", "category", "anomalies", "warnings", "error"]  # fmt: skip
     with pd.option_context("display.width", 200, "display.max_colwidth", 60):
         print(table[[c for c in shown if c in table]].to_string(index=False, float_format="%.3f"))
     failed = int(table["error"].notna().sum()) if "error" in table else 0

@@ -1,18 +1,35 @@
-"""Whether a sweep can finish: its wall time at the measured rate, and its table's memory.
+"""Whether a sweep can run and finish, checked before any work.
 
-Checked before anything is written (:func:`flightlog.sweep.runner.run_sweep`
-calls :func:`check_feasible` first): a sweep longer than :data:`MAX_HOURS` at
-:data:`SIM_RATE` on the workers it will have, or whose results table would
-take more than half this machine's memory, is refused with the estimate.
+:func:`check_throws` (from :func:`flightlog.sweep.spec.load_spec`): the scenario
+exists (:func:`scenario_source`) and the throws at the corners of the ranges are
+valid scenarios, built as a worker builds them.  :func:`check_feasible` (from
+:func:`flightlog.sweep.runner.run_sweep`, before anything is written): a sweep
+longer than :data:`MAX_HOURS` at :data:`SIM_RATE` on the workers it will have, or
+whose results table would take more than half this machine's memory, is refused
+with the estimate.
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
 
 from controller.errors import ParameterError
-from flightlog.sweep.spec import SweepSpec
+from flightlog.sweep.spec import SweepSpec, draw_throw
+
+SCENARIO_KEYS = {
+    "duration": "duration",
+    "hand.release_height": "release.height",
+    "hand.push_duration": "push.duration",
+    "hand.push_acc": "push.acceleration",
+    "hand.push_direction": "push.elevation",
+    "hand.t_lift": "lift",
+    "hand.t_push": "lift",
+}
+"""A scenario parameter a drawn throw sets -> the sweep key that sets it."""
 
 SIM_RATE = 800.0
 """[simulated vehicle-seconds per wall-clock second] one sweep worker flies.
@@ -26,6 +43,65 @@ MAX_HOURS = 168.0
 
 ROW_BYTES = 1000
 """[B] memory per result row while the table is assembled (about 270 in the frame, x3)."""
+
+
+def scenario_source(name: str, base: Path) -> str:
+    """A built-in name as is; a path resolved against the sweep file's folder (then the
+    working directory), absolute, so that any worker finds it."""
+    from plant.builtin import BUILTIN
+
+    if name in BUILTIN:
+        return name
+    for folder in (base, Path.cwd()):
+        candidate = folder / name
+        if candidate.is_file():
+            return str(candidate.resolve())
+    raise ParameterError(
+        "scenario",
+        f"{name!r} is neither a built-in ({', '.join(BUILTIN)}) nor a scenario file next to "
+        "the sweep file",
+    )
+
+
+def _corners(spec: SweepSpec) -> list[tuple[str, dict[str, float]]]:
+    """Drawn rows at the corners that stress a scenario most, with words for each: every
+    range at its low end, at its high end, and the push that starts lowest (the strongest,
+    longest and steepest push from the lowest release: the hand's travel grows with all
+    three).  The push's start height is monotone in each range, so this corner is exact."""
+    base = draw_throw(spec, 0)
+    push, height = spec.ranges["push"], spec.ranges["release"]["height"][0]
+    worst = (
+        f"the strongest, longest, steepest push ({push['acceleration'][1]:g} m/s^2, "
+        f"{push['duration'][1]:g} s, {push['elevation'][1]:g} deg) from the lowest release "
+        f"({height:g} m)"
+    )
+    out = []
+    for words, pick in (("the low end of every range", 0), ("the high end", 1), (worst, None)):
+        row = dict(base)
+        for table, keys in spec.ranges.items():
+            for k, (lo, hi) in keys.items():
+                row[f"{table}_{k}"] = (lo, hi)[pick] if pick is not None else (lo + hi) / 2
+        if pick is None:
+            for k in ("acceleration", "duration", "elevation"):
+                row[f"push_{k}"] = push[k][1]
+            row["release_height"] = height
+        out.append((words, row))
+    return out
+
+
+def check_throws(spec: SweepSpec) -> None:
+    """Build the scenario of each corner throw as a worker would; errors name the sweep key."""
+    from flightlog.sweep.chunk import _scenario  # what a worker builds, so checked the same
+    from plant.builtin import load_scenario
+
+    base = load_scenario(spec.scenario)
+    for words, row in _corners(spec):
+        try:
+            _scenario(base, pd.Series(row), spec.duration, spec.lift)
+        except ParameterError as err:
+            key = SCENARIO_KEYS.get(err.key, f"scenario ({err.key})")
+            reason = f"the throw drawn at {words} is invalid: {err.reason}"
+            raise ParameterError(key, reason) from None
 
 
 @dataclass(frozen=True)

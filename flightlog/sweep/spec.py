@@ -7,6 +7,7 @@ uniformly; a single number fixes the value)::
     throws = 2000
     scenario = "paper-test-1" # base throw (built-in name or a scenario TOML path)
     duration = 5.0            # simulated seconds per throw, from the grab on
+    lift = 0.5                # seconds the hand takes from the ground to the hold point
     chunk = 250               # throws per work unit (one batched plant call)
 
     [attitude]                # at release (the hand's pose), degrees
@@ -38,13 +39,23 @@ uniformly; a single number fixes the value)::
     inertia = 0.10
     k_f = 0.05
 
+    [gps]                     # the contenders' GPS receiver (sim.contenders.Gps)
+    fraction = 0.5            # share of throws flown with GPS fixes (drawn per throw)
+    position_noise = 0.5      # [m]
+    velocity_noise = 0.1      # [m/s]
+    rate = 5.0                # [Hz]
+
     [[compare]]               # each throw is flown by every entry (default: paper)
     label = "paper"
-    variant = "paper"
+    variant = "paper"         # "default": controller.params.DEFAULT_VARIANT
     [[compare]]
     label = "robust"
     variant = "robust"
     params = "my-gains.toml"  # optional, relative to the sweep file
+    [[compare]]               # a throw-mode contender (sim.contenders) instead
+    label = "ardupilot-throw"
+    contender = "ardupilot-throw"   # or "px4-throw"
+    settings = { THROW_MOT_START = 1, setting = "2026" }   # its parameters, by name
 
 Draws depend only on (seed, throw index), never on the backend, the number of
 workers or the chunking: the same file gives the same table.
@@ -55,8 +66,9 @@ a height above the ground, durations above zero, noise not negative, an
 elevation within +-90 deg); the scenario must exist (a path is taken relative
 to the sweep file, like ``params``) and the throws built from the corners of
 the ranges must be valid scenarios (the release inside ``duration``, the push
-above the ground).  :func:`flightlog.sweep.feasible.check_feasible` then
-refuses a sweep that could not finish.
+above the ground; :mod:`flightlog.sweep.feasible` has these checks, and
+:func:`~flightlog.sweep.feasible.check_feasible` that refuses a sweep that
+could not finish).
 """
 
 from __future__ import annotations
@@ -74,8 +86,10 @@ import numpy as np
 import pandas as pd
 
 from controller import ControllerParams
-from controller.config import read_toml
+from controller.config import from_mapping, read_toml
 from controller.errors import ParameterError
+from controller.params import DEFAULT_VARIANT
+from sim.contenders import Gps, Strategy, strategy_from, strategy_mapping
 
 Range = tuple[float, float]
 
@@ -98,28 +112,28 @@ RANGE_DOMAINS: dict[str, tuple[float, float, bool, str]] = {
 }
 """Physical domain of ranged keys: (low, high, low excluded, unit); others need only be finite."""
 
-SCENARIO_KEYS = {
-    "duration": "duration",
-    "hand.release_height": "release.height",
-    "hand.push_duration": "push.duration",
-    "hand.push_acc": "push.acceleration",
-    "hand.push_direction": "push.elevation",
-}
-"""A scenario parameter a drawn throw sets -> the sweep key that sets it."""
-
 MAX_CHUNK = 100_000
 """Most throws in one work unit (its drawn and packed parameters live in one worker)."""
 
 SPREAD_KEYS = ("mass", "inertia", "k_f")
-TOP_KEYS = {"seed", "throws", "scenario", "duration", "chunk", "attitude", "airframe", "compare"}
+TOP_KEYS = {
+    "seed", "throws", "scenario", "duration", "chunk", "attitude", "airframe", "compare", "gps",
+    "lift",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Contender:
-    """One controller configuration every throw is flown with."""
+    """One controller configuration every throw is flown with.
+
+    ``strategy`` is a throw-mode contender (:mod:`sim.contenders`) flying instead of
+    the paper's controller; ``params`` then gives the airframe it flies and the
+    recovery test its verdict is judged by.
+    """
 
     label: str
     params: ControllerParams
+    strategy: Strategy | None = None
 
 
 @dataclass(frozen=True)
@@ -137,6 +151,9 @@ class SweepSpec:
     spread: dict[str, float] = field(default_factory=dict)
     contenders: tuple[Contender, ...] = ()
     source_text: str = ""
+    gps_fraction: float = 1.0
+    gps: Gps = field(default_factory=Gps)
+    lift: float = 0.5
     source_path: str = ""
 
     @property
@@ -154,6 +171,10 @@ class SweepSpec:
             {
                 "text": self.source_text,
                 "params": [c.params.to_mapping() for c in self.contenders],
+                "strategies": [
+                    None if c.strategy is None else strategy_mapping(c.strategy)
+                    for c in self.contenders
+                ],
             },
             sort_keys=True,
             default=str,
@@ -211,18 +232,40 @@ def _contenders(entries: Any, base: Path) -> tuple[Contender, ...]:
         key = f"compare[{i}]"
         if not isinstance(entry, Mapping):
             raise ParameterError(key, "expected a table")
-        unknown = set(entry) - {"label", "variant", "params"}
+        unknown = set(entry) - {"label", "variant", "params", "contender", "settings"}
         if unknown:
             raise ParameterError(
-                f"{key}.{sorted(unknown)[0]}", "unknown key (label, variant, params)"
+                f"{key}.{sorted(unknown)[0]}",
+                "unknown key (label, variant, params, contender, settings)",
             )
         params = ControllerParams()
         if "params" in entry:
             params = ControllerParams.from_toml(base / str(entry["params"]))
+        default_label = params.variant
         if "variant" in entry:
-            params = params.replace(variant=str(entry["variant"]))
-        label = str(entry.get("label", params.variant))
-        out.append(Contender(label, params))
+            variant = str(entry["variant"])
+            if variant == "default":
+                variant, default_label = DEFAULT_VARIANT, f"default ({DEFAULT_VARIANT})"
+            else:
+                default_label = variant
+            params = params.replace(variant=variant)
+        strategy = None
+        name = entry.get("contender", "paper")
+        if not isinstance(name, str):
+            raise ParameterError(f"{key}.contender", f"expected a name, got {name!r}")
+        settings = entry.get("settings", {})
+        if not isinstance(settings, Mapping):
+            raise ParameterError(f"{key}.settings", "expected a table of parameters")
+        if name != "paper":
+            if "variant" in entry:
+                raise ParameterError(f"{key}.variant", f"a variant of the paper's controller, "
+                                     f"not of {name!r}")  # fmt: skip
+            strategy = strategy_from(name, settings, prefix=f"{key}.settings")
+            default_label = name
+        elif settings:
+            raise ParameterError(f"{key}.settings", "only a throw-mode contender takes settings")
+        label = str(entry.get("label", default_label))
+        out.append(Contender(label, params, strategy))
     labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
         raise ParameterError("compare", f"labels must be unique, got {labels}")
@@ -277,6 +320,29 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
     scenario = data.get("scenario", "paper-test-1")
     if not isinstance(scenario, str):
         raise ParameterError("scenario", "expected a built-in name or a TOML path")
+    gps_t = data.get("gps", {})
+    if not isinstance(gps_t, Mapping):
+        raise ParameterError("gps", "expected a table")
+    gps_t = dict(gps_t)
+    fraction = gps_t.pop("fraction", 1.0)
+    if (
+        isinstance(fraction, bool)
+        or not isinstance(fraction, (int, float))
+        or not 0 <= fraction <= 1
+    ):
+        raise ParameterError("gps.fraction", f"expected a share in [0, 1], got {fraction!r}")
+    gps = from_mapping(Gps, gps_t, prefix="gps")
+    lift = data.get("lift", 0.5)
+    if (
+        isinstance(lift, bool)
+        or not isinstance(lift, (int, float))
+        or not math.isfinite(lift)
+        or lift <= 0
+    ):
+        raise ParameterError("lift", f"expected a positive number of seconds, got {lift!r}")
+    if float(duration) <= 0.5 + float(lift):
+        raise ParameterError("duration", f"ends before the release (lift {lift} s, push from "
+                             f"{0.3 + lift:g} s)")  # fmt: skip
     return SweepSpec(
         seed=_int("seed", data.get("seed", 0), 0),
         throws=_int("throws", data.get("throws", 100), 1),
@@ -289,6 +355,9 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
         spread=spread,
         contenders=_contenders(data.get("compare"), base),
         source_text=text or json.dumps(dict(data), sort_keys=True, default=str),
+        gps_fraction=float(fraction),
+        gps=gps,
+        lift=float(lift),
     )
 
 
@@ -298,71 +367,14 @@ def load_spec(path: str | Path) -> SweepSpec:
     data = read_toml(p)
     try:
         spec = parse_spec(data, base=p.parent, text=p.read_text())
-        scenario = _scenario_source(spec.scenario, p.parent)
+        from flightlog.sweep.feasible import check_throws, scenario_source
+
+        scenario = scenario_source(spec.scenario, p.parent)
         spec = dataclasses.replace(spec, scenario=scenario, source_path=str(p))
         check_throws(spec)
     except ParameterError as err:
         raise ParameterError(f"{p}: {err.key}", err.reason) from None
     return spec
-
-
-def _scenario_source(name: str, base: Path) -> str:
-    """A built-in name as is; a path resolved against the sweep file's folder (then the
-    working directory), absolute, so that any worker finds it."""
-    from plant.builtin import BUILTIN
-
-    if name in BUILTIN:
-        return name
-    for folder in (base, Path.cwd()):
-        candidate = folder / name
-        if candidate.is_file():
-            return str(candidate.resolve())
-    raise ParameterError(
-        "scenario",
-        f"{name!r} is neither a built-in ({', '.join(BUILTIN)}) nor a scenario file next to "
-        "the sweep file",
-    )
-
-
-def _corners(spec: SweepSpec) -> list[tuple[str, dict[str, float]]]:
-    """Drawn rows at the corners that stress a scenario most, with words for each: every
-    range at its low end, at its high end, and the push that starts lowest (the strongest,
-    longest and steepest push from the lowest release: the hand's travel grows with all
-    three).  The push's start height is monotone in each range, so this corner is exact."""
-    base = draw_throw(spec, 0)
-    push, height = spec.ranges["push"], spec.ranges["release"]["height"][0]
-    worst = (
-        f"the strongest, longest, steepest push ({push['acceleration'][1]:g} m/s^2, "
-        f"{push['duration'][1]:g} s, {push['elevation'][1]:g} deg) from the lowest release "
-        f"({height:g} m)"
-    )
-    out = []
-    for words, pick in (("the low end of every range", 0), ("the high end", 1), (worst, None)):
-        row = dict(base)
-        for table, keys in spec.ranges.items():
-            for k, (lo, hi) in keys.items():
-                row[f"{table}_{k}"] = (lo, hi)[pick] if pick is not None else (lo + hi) / 2
-        if pick is None:
-            for k in ("acceleration", "duration", "elevation"):
-                row[f"push_{k}"] = push[k][1]
-            row["release_height"] = height
-        out.append((words, row))
-    return out
-
-
-def check_throws(spec: SweepSpec) -> None:
-    """Build the scenario of each corner throw as a worker would; errors name the sweep key."""
-    from flightlog.sweep.chunk import _scenario  # what a worker builds, so checked the same
-    from plant.builtin import load_scenario
-
-    base = load_scenario(spec.scenario)
-    for words, row in _corners(spec):
-        try:
-            _scenario(base, pd.Series(row), spec.duration)
-        except ParameterError as err:
-            key = SCENARIO_KEYS.get(err.key, f"scenario ({err.key})")
-            reason = f"the throw drawn at {words} is invalid: {err.reason}"
-            raise ParameterError(key, reason) from None
 
 
 def _uniform_quaternion(rng: np.random.Generator) -> np.ndarray:
@@ -418,6 +430,7 @@ def draw_throw(spec: SweepSpec, index: int) -> dict[str, float]:
         s = spec.spread.get(k, 0.0)
         row[f"scale_{k}"] = float(1.0 + rng.uniform(-s, s))
     row["spin_norm"] = math.sqrt(row["spin_x"] ** 2 + row["spin_y"] ** 2 + row["spin_z"] ** 2)
+    row["gps"] = float(rng.random() < spec.gps_fraction)  # drawn last: earlier draws unchanged
     return row
 
 

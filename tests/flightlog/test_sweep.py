@@ -14,6 +14,7 @@ import pytest
 
 from cli.main import main
 from controller.errors import ParameterError
+from flightlog.errors import OutputError
 from flightlog.sweep.chunk import FAULT_ENV, run_chunk
 from flightlog.sweep.runner import chunk_path, run_sweep
 from flightlog.sweep.spec import draw_throw, load_spec, parse_spec
@@ -119,7 +120,7 @@ def test_resume_continues_an_interrupted_sweep(tmp_path: Path) -> None:
     assert 2 <= len(kept) < 10, "the sweep should have been interrupted part-way"
     assert not (out / "results.parquet").exists()
     spec = load_spec(path)
-    with pytest.raises(Exception, match="exists and is not empty"):
+    with pytest.raises(OutputError, match="exists and is not empty"):
         run_sweep(spec, out, run_chunk, scheduler="inline")
     table = run_sweep(spec, out, run_chunk, scheduler="inline", resume=True)
     for p, mtime in kept.items():
@@ -144,7 +145,7 @@ def test_cli_sweep_writes_table_and_report(
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
     text = capsys.readouterr().out
-    assert "8 throws x 2 contender(s)" in text and "recovered [%]" in text
+    assert "8 throws x 2 contender(s)" in text and "recovered and flew on [%]" in text
     html = (out / "report" / "index.html").read_text()
     assert "data:image/png;base64," in html and "robust" in html
     for name in ("envelope", "outcomes", "recovery_time", "altitude_lost"):
