@@ -17,6 +17,7 @@ __all__ = [
     "FlightlogError",
     "FlightlogWarning",
     "InputError",
+    "InputFileError",
     "LogFormatError",
     "MissingStreamError",
     "OutputError",
@@ -79,3 +80,13 @@ class OutputError(FlightlogError):
         self.path = str(path)
         self.reason = one_line(reason)
         super().__init__(f"{show_path(path)}: {self.reason}")
+
+
+class InputFileError(FlightlogError):
+    """An input file cannot be read: missing, not a regular file, unreadable, not UTF-8, ..."""
+
+    def __init__(self, path: str | Path, what: str, reason: str) -> None:
+        self.path = str(path)
+        self.what = what
+        self.reason = one_line(reason)
+        super().__init__(f"{show_path(path)} ({what}): {self.reason}")
