@@ -217,6 +217,8 @@ def _numeric(path: Path, df: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
 
 def _seconds(df: pd.DataFrame) -> tuple[pd.DataFrame, int, str]:
     """Integer nanosecond times as seconds from the first row: (frame, start [ns], note)."""
+    if "t" not in df.columns:
+        return df, 0, ""  # frame_to_log names the missing columns
     col = df["t"]
     if pd.api.types.is_integer_dtype(col):
         ns = col.to_numpy(dtype=np.int64)
