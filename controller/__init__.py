@@ -3,13 +3,13 @@
 Imports nothing from ``flightlog`` or ``cli``.  Public API::
 
     from controller import DeploymentController, ControllerInputs, ControllerParams
-    trace = DeploymentController(ControllerParams(variant="paper")).run(inputs)
+    trace = DeploymentController(ControllerParams()).run(inputs)  # the default variant
 """
 
 from controller.core import ControllerInputs, DeploymentController, StepOutput, run
 from controller.errors import FlightlogError, FlightlogWarning, InputError, ParameterError
 from controller.events import MIN_FREE_FALL, Anomaly, Events, GroundContact
-from controller.layout import TRACE_COLUMNS
+from controller.layout import COLUMN_UNITS, TRACE_COLUMNS
 from controller.params import (
     VARIANTS,
     ActuatorScaling,
@@ -23,6 +23,7 @@ from controller.params import (
 from controller.trace import Trace
 
 __all__ = [
+    "COLUMN_UNITS",
     "MIN_FREE_FALL",
     "TRACE_COLUMNS",
     "VARIANTS",
