@@ -246,9 +246,9 @@ def test_fewer_messages_than_metadata_counts_is_a_warning(ros2_bag: Path) -> Non
         ).fetchone()
     log = open_log(ros2_bag, OPTS)
     assert len(log["imu"]) == left < 4308
-    assert any(w.startswith(f"/imu: {left} of the 4308 messages") for w in log.metadata.warnings), (
-        log.metadata.warnings
-    )
+    short = f"{4308 - left} message(s) fewer than metadata.yaml declares were read "
+    short += f"(/imu {left} of 4308)"  # i12's one shortfall warning per bag
+    assert any(w.startswith(short) for w in log.metadata.warnings), log.metadata.warnings
     assert log.metadata.extra["topics"]["/imu"]["messages"] == 4308
 
 
