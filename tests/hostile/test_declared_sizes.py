@@ -83,7 +83,7 @@ def test_the_only_chunk_a_bomb_is_one_clean_line(tmp_path: Path) -> None:
     result = run_cli(["info", str(bad)], cwd=tmp_path, timeout=TIMEOUT, memory=MEMORY)
     from tests.hostile.harness import assert_clean_failure
 
-    assert_clean_failure(result, names=bad, reason="no supported stream")
+    assert_clean_failure(result, names=bad, reason="no IMU stream")
     assert_unchanged(tmp_path, before)
 
 
