@@ -22,6 +22,8 @@ lost chunk's header otherwise).  ``metadata.extra["lost"]`` holds the numbers.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import struct
 from collections.abc import Callable
@@ -37,8 +39,9 @@ from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._inventory import TopicStats, collect
+from flightlog.importers._limits import InflateBudget, capacity_hint, embedded_roles
 from flightlog.importers._mcap_loss import describe_loss
-from flightlog.importers._mcap_scan import MAGIC, ChannelCount, Handler, McapScan
+from flightlog.importers._mcap_scan import MAGIC, ChannelCount, Handler, McapScan, read_summary
 from flightlog.importers._ros import kind_of, normalize_type, wrap_json
 from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
@@ -79,18 +82,24 @@ def _ros2_fast(schema: Schema) -> FastDecode | None:
     return fast_decode(name, store.hash_rihs01(name))
 
 
-def summary_counts(path: Path) -> dict[int, int]:
-    """Per-channel message counts from an intact file's statistics (for preallocation), else {}."""
-    from mcap.reader import SeekingReader
+def summary_counts(path: Path) -> tuple[dict[int, int], dict[int, tuple[int, int]]]:
+    """Per-channel preallocation hints from an intact file's statistics, and the offsets
+    of its chunks (for the scan to resynchronise on); empty without a summary.
 
+    The counts the file declares are bounded by its real size
+    (:func:`._limits.capacity_hint`): a damaged count of 2**40 preallocates nothing
+    unusual.
+    """
     try:
         with path.open("rb") as fh:
-            summary = SeekingReader(fh).get_summary()
-    except (McapError, OSError, ValueError, struct.error, UnicodeDecodeError):
-        return {}  # no (readable) summary: a truncated file, or one written without
-    if summary is None or summary.statistics is None:
-        return {}
-    return dict(summary.statistics.channel_message_counts)
+            size = fh.seek(0, 2)
+            summary = read_summary(fh, size)
+    except OSError:
+        return {}, {}
+    stats = summary.statistics
+    counts = dict(stats.channel_message_counts) if stats is not None else {}
+    hints = {cid: capacity_hint(n, size) for cid, n in counts.items()}
+    return {cid: n for cid, n in hints.items() if n is not None}, summary.chunks
 
 
 def decoder_for(encoding: str, schema: Schema | None) -> tuple[Decoder, FastDecode | None] | None:
@@ -121,6 +130,7 @@ class _Reader:
         self.path = path
         self.plan = plan
         self.zstd_messages = zstd_messages
+        self.budget = InflateBudget(path.stat().st_size if zstd_messages else 0)
         self.sinks: dict[str, TopicSink] = {}
         self.types: dict[str, str] = {}
         self.warnings: list[str] = []
@@ -135,11 +145,8 @@ class _Reader:
         if md.name == "flightlog" and provenance.KEY in md.metadata:
             self.provenance = provenance.decode(md.metadata[provenance.KEY])
         if md.name == "flightlog" and "roles" in md.metadata:
-            try:
-                roles = json.loads(md.metadata["roles"])
-            except ValueError:
-                return
-            self.plan.embedded.update({str(k): str(v) for k, v in roles.items()})
+            where = "the flightlog metadata record"
+            self.plan.embedded.update(embedded_roles(md.metadata["roles"], where, self.warnings))
 
     def on_channel(self, ch: Channel, schema: Schema | None) -> Handler | None:
         """Decide how (and whether) to decode a channel."""
@@ -159,10 +166,12 @@ class _Reader:
         if kind is None or not self.plan.wants(ch.topic, msgtype) or ch.topic in self.sinks:
             return None
         try:
-            found = decoder_for(ch.message_encoding, schema)
-        except (McapError, ValueError, KeyError, TypeError, AttributeError) as err:
+            with contextlib.redirect_stderr(io.StringIO()):  # the ROS 2 parser prints, too
+                found = decoder_for(ch.message_encoding, schema)
+        except Exception as err:  # whatever a garbled definition makes a parser raise
             self.warnings.append(
-                f"{ch.topic}: schema {msgtype!r} could not be parsed ({err}); skipped"
+                f"{ch.topic}: schema {msgtype!r} could not be parsed "
+                f"({type(err).__name__}: {err}); skipped"
             )
             return None
         if found is None:
@@ -173,11 +182,8 @@ class _Reader:
             return None
         decode, fast = found
         if self.zstd_messages:  # rosbag2 "message" compression: each payload is a zstd frame
-            import zstandard
-
-            inflate = zstandard.ZstdDecompressor().decompress
-            inner = decode
-            decode, fast = (lambda data: inner(inflate(data))), None
+            budget, inner = self.budget, decode
+            decode, fast = (lambda data: inner(budget.inflate("zstd", data))), None
         sink = TopicSink(ch.topic, msgtype, kind, self.plan.joy, self.expected.get(ch.id))
         self.sinks[ch.topic] = sink
         return raw_handler(sink, decode, fast)
@@ -203,7 +209,7 @@ class McapImporter:
         """
         plan = make_plan(path, options)
         reader = _Reader(path, plan, zstd_messages)
-        reader.expected = summary_counts(path)
+        reader.expected, chunks = summary_counts(path)
         size = path.stat().st_size
         try:
             with (
@@ -211,7 +217,7 @@ class McapImporter:
                 progress(f"reading {path.name}", size, options.progress, unit="B") as bar,
             ):
                 scan = McapScan(reader.on_channel, reader.on_metadata, bar.advance)
-                report = scan.run(fh, size)
+                report = scan.run(fh, size, chunks)
         except OSError as err:
             raise LogFormatError(path, f"cannot read: {err.strerror or err}") from err
         except (McapError, ValueError, struct.error, UnicodeDecodeError) as err:
