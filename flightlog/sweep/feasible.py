@@ -15,8 +15,6 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-import pandas as pd
-
 from controller.errors import ParameterError
 from flightlog.sweep.spec import SweepSpec, draw_throw
 
@@ -97,7 +95,7 @@ def check_throws(spec: SweepSpec) -> None:
     base = load_scenario(spec.scenario)
     for words, row in _corners(spec):
         try:
-            _scenario(base, pd.Series(row), spec.duration, spec.lift)
+            _scenario(base, dict(row), spec.duration, spec.lift)
         except ParameterError as err:
             key = SCENARIO_KEYS.get(err.key, f"scenario ({err.key})")
             reason = f"the throw drawn at {words} is invalid: {err.reason}"
