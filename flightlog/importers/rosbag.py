@@ -8,33 +8,28 @@ connections (checked by the connection's MD5 / RIHS01 hash) are decoded in
 batches by :mod:`._fixedblock`; everything else is deserialized by rosbags and
 shares the extractors of :mod:`._ros` with MCAP.
 
-A ROS 1 bag whose index is missing (a truncated recording) cannot be opened by
-rosbags; :mod:`._bag1_salvage` then reads its chunks front to back and keeps
-every intact one, with a warning saying what was lost.
-
-A ROS 2 bag is its directory, its ``metadata.yaml`` or one of its ``.db3``
-storage files (with the ``metadata.yaml`` beside it).  Messages left in a
-sqlite3 write-ahead log are read from a checkpointed copy
-(:mod:`._ros2_storage`), and the counts read are compared with the bag's own
-(``metadata.yaml``, the ROS 1 index): fewer is a warning, never a silently
-short log.  ``/tf_static`` is read for the IMU's mounting (:mod:`._tf`).
-"""
-
-from __future__ import annotations
-
-import json
-import sqlite3
-import struct
-from collections.abc import Callable, Iterable
-from pathlib import Path
-from typing import Any
-
 from flightlog import provenance
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._inventory import TopicStats, collect
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+from flightlog import provenance
+from flightlog.errors import FlightlogError, LogFormatError
+from flightlog.importers import ImportOptions
+from flightlog.importers._assemble import Plan, build_log, make_plan
+from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
+from flightlog.importers._inventory import TopicStats, collect
+from flightlog.importers._limits import capacity_hint, embedded_roles, shortfall
 from flightlog.importers._ros import kind_of
 from flightlog.importers._ros2_storage import readable_bag, sqlite_topics
 from flightlog.importers._rosout import RosoutEvents, is_log
@@ -44,33 +39,11 @@ from flightlog.progress import progress
 from flightlog.types import FlightLog
 
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
+ROS_TYPE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)+")
+"""``pkg/Type`` or ``pkg/msg/Type``: anything else in a bag's connection is damage."""
 STORAGE_SUFFIXES = (".db3", ".mcap")
 PROVENANCE_KEY = "flightlog.provenance"
 """A ROS 2 bag's ``custom_data`` key of a simulated log's provenance."""
-
-
-def _errors() -> tuple[type[BaseException], ...]:
-    """Everything rosbags (and what it wraps) raises on a damaged bag."""
-    import apsw
-    from rosbags.highlevel import AnyReaderError
-    from rosbags.rosbag1 import ReaderError as Reader1Error
-    from rosbags.rosbag2 import ReaderError as Reader2Error
-    from rosbags.serde import SerdeError
-    from rosbags.typesys import TypesysError
-
-    return (
-        AnyReaderError,
-        Reader1Error,
-        Reader2Error,
-        SerdeError,
-        TypesysError,
-        sqlite3.Error,
-        apsw.Error,
-        struct.error,
-        EOFError,
-        ValueError,
-        KeyError,
-    )
 
 
 class Wiring:
@@ -121,39 +94,73 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
 
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
     wiring = Wiring(plan)
+    size = _bag_bytes(path)
+    warnings: list[str] = []
     custom = _custom_data(path) if fmt == "ros2bag" else {}
     if "flightlog.roles" in custom:
-        plan.embedded.update(json.loads(custom["flightlog.roles"]))
+        where = "the bag's custom metadata"
+        plan.embedded.update(embedded_roles(custom["flightlog.roles"], where, warnings))
     prov = provenance.decode(custom[PROVENANCE_KEY]) if PROVENANCE_KEY in custom else None
     with AnyReader([path], default_typestore=default) as reader:
         if fmt == "ros1bag":
             prov = _ros1_provenance(reader)
         handlers: dict[int, Callable[[int, bytes], None]] = {}
         for c in reader.connections:
+            if not ROS_TYPE.fullmatch(c.msgtype):
+                warnings.append(
+                    f"{c.topic}: message type {c.msgtype!r} is not a ROS type name (damaged); "
+                    "the topic was skipped"
+                )
+                continue
             h = wiring.connect(
                 c.topic,
                 c.msgtype,
                 _deserializer(reader, c.msgtype),
                 _fast(reader, c, fmt),
-                c.msgcount,
+                capacity_hint(c.msgcount, size),
             )
             if h is not None:
                 handlers[c.id] = h
         wanted = [c for c in reader.connections if c.id in handlers]
         total = sum(c.msgcount for c in wanted)
+        read: dict[int, int] = {}
         if wanted:  # connections=[] would mean "no filter": every message of the bag
             with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
-                _pump(reader.messages(connections=wanted), handlers, bar.advance)
+                read = _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
         inventory = _inventory(reader, path, set(handlers))
-        short = _short_topics(wanted, wiring.sinks)
+        declared = _declared(wanted)
     log = build_log(
         source, fmt, wiring.sinks, wiring.types, plan, inventory, wiring.statics, wiring.rosout
     )
-    log.metadata.warnings.extend(short)
+    log.metadata.warnings.extend(warnings)
+    got: dict[str, int] = {}
+    for c in wanted:
+        got[c.topic] = got.get(c.topic, 0) + read.get(c.id, 0)
+    origin = "the bag index" if fmt == "ros1bag" else "metadata.yaml"
+    short = shortfall(got, declared, origin, size)
+    if short is not None:
+        log.metadata.warnings.insert(0, short.text())
+        log.metadata.extra["lost"] = short.numbers()
     if prov is not None:
         log.metadata.extra[provenance.KEY] = prov
     return log
+
+
+def _bag_bytes(path: Path) -> int:
+    """Bytes on disk of a bag file or of a ROS 2 bag directory's files."""
+    if path.is_file():
+        return path.stat().st_size
+    return sum(p.stat().st_size for p in path.iterdir() if p.is_file())
+
+
+def _declared(connections: Iterable[Any]) -> dict[str, int]:
+    """Per-topic message counts the bag declares (its index, or ``metadata.yaml``)."""
+    out: dict[str, int] = {}
+    for c in connections:
+        if isinstance(c.msgcount, int) and c.msgcount > 0:
+            out[c.topic] = out.get(c.topic, 0) + c.msgcount
+    return out
 
 
 def _inventory(reader: Any, path: Path, read: set[int]) -> dict[str, TopicStats]:
@@ -174,25 +181,6 @@ def _inventory(reader: Any, path: Path, read: set[int]) -> dict[str, TopicStats]
             if topic in table:
                 table[topic].first_ns, table[topic].last_ns = s.first_ns, s.last_ns
     return table
-
-
-def _short_topics(wanted: list[Any], sinks: dict[str, TopicSink]) -> list[str]:
-    """Warnings for topics that yielded fewer messages than the bag's own count."""
-    expected: dict[str, int] = {}
-    for c in wanted:
-        expected[c.topic] = expected.get(c.topic, 0) + int(c.msgcount)
-    out = []
-    for topic, n in sorted(expected.items()):
-        sink = sinks.get(topic)
-        if sink is None:
-            continue
-        got = sink.count + sink.failed + sink.mismatched
-        if got < n:
-            out.append(
-                f"{topic}: {got} of the {n} messages the bag's index or metadata.yaml counts "
-                f"were read ({n - got} missing: the storage may be damaged or incomplete)"
-            )
-    return out
 
 
 def _custom_data(bag: Path) -> dict[str, str]:
@@ -236,15 +224,19 @@ def _pump(
     messages: Iterable[tuple[Any, int, bytes]],
     handlers: dict[int, Callable[[int, bytes], None]],
     advance: Callable[[float], None],
-) -> None:
-    """The hot loop: raw messages to their handlers (progress every 4096 messages)."""
+) -> dict[int, int]:
+    """The hot loop: raw messages to their handlers (progress every 4096 messages);
+    returns the messages read per connection id."""
     n = 0
+    read = dict.fromkeys(handlers, 0)
     for conn, t, raw in messages:
         handlers[conn.id](t, raw)
+        read[conn.id] += 1
         n += 1
         if n & 4095 == 0:
             advance(4096)
     advance(n & 4095)
+    return read
 
 
 class RosbagImporter:
@@ -292,20 +284,20 @@ class RosbagImporter:
             if note:
                 log.metadata.warnings.insert(0, note)
             return log
-        except _errors() as err:
+        except FlightlogError:
+            raise
+        except Exception as err:  # whatever rosbags (or what it wraps) raises on a damaged bag
+            if isinstance(err, OSError) and err.errno is not None:  # not bz2's "Invalid data"
+                raise LogFormatError(bag, f"cannot read: {err.strerror or err}") from err
             reason = _reason(err)
-            if self.version == 1 and _index_missing(reason):
+            if self.version == 1:
                 from flightlog.importers._bag1_salvage import salvage
 
-                return salvage(bag, plan, options.progress)
-            mcaps = sorted(bag.glob("*.mcap")) if self.version == 2 else []
+                return salvage(bag, plan, options.progress, reason)
+            mcaps = sorted(bag.glob("*.mcap"))
             if len(mcaps) == 1:
                 return _recover_mcap_storage(bag, mcaps[0], options, reason)
-            raise LogFormatError(
-                bag, f"unreadable {'ROS 1' if self.version == 1 else 'ROS 2'} bag: {reason}"
-            ) from err
-        except OSError as err:
-            raise LogFormatError(bag, f"cannot read: {err.strerror or err}") from err
+            raise LogFormatError(bag, f"unreadable ROS 2 bag: {reason}") from err
 
 
 def _reason(err: BaseException) -> str:
@@ -333,12 +325,6 @@ def _recover_mcap_storage(bag: Path, storage: Path, options: ImportOptions, why:
         0, f"rosbags could not open the bag ({why}); {storage.name} was read directly instead"
     )
     return log
-
-
-def _index_missing(reason: str) -> bool:
-    """rosbags' words for a bag cut short before its index was written."""
-    r = reason.lower()
-    return any(w in r for w in ("index", "header could not be read", "could not read", "got only"))
 
 
 ROS1_IMPORTER = RosbagImporter(1)
