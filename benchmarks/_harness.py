@@ -177,19 +177,21 @@ def comparison_table(
         return title
     base = next((t for t in timings if t.name == baseline), timings[0])
     width = max(12, *(len(t.name) for t in timings)) + 2
-    head = f"{'':<{width}}{'median s':>10}{'min s':>9}{'max s':>9}{'runs':>6}{'rate (median)':>20}"
+    rates = [f"{_si(t.rate)}{t.unit}/s" if t.count is not None else "" for t in timings]
+    rw = max(20, *(len(r) + 2 for r in rates))  # a wide unit never runs into "runs"
+    head = f"{'':<{width}}{'median s':>10}{'min s':>9}{'max s':>9}{'runs':>6}"
+    head += f"{'rate (median)':>{rw}}"
     head += f"{'vs ' + base.name:>{max(8, len(base.name) + 5)}}"
     lines = [title] if title else []
     lines += [head, "-" * len(head)]
-    for t in timings:
-        rate = f"{_si(t.rate)}{t.unit}/s" if t.count is not None else ""
+    for t, rate in zip(timings, rates, strict=True):
         if t.count is not None and base.count is not None:
             ratio = t.rate / base.rate
         else:
             ratio = base.median / t.median
         lines.append(
             f"{t.name:<{width}}{t.median:>10.3f}{t.min:>9.3f}{t.max:>9.3f}{len(t.times):>6}"
-            f"{rate:>20}{ratio:>{max(8, len(base.name) + 5)}.2f}x"
+            f"{rate:>{rw}}{ratio:>{max(8, len(base.name) + 5)}.2f}x"
         )
     return "\n".join(lines)
 
