@@ -32,7 +32,7 @@ from flightlog.fileio import atomic_dir
 from flightlog.report import figures
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.html import FigureEntry, render_html
-from flightlog.report.interactive import InteractiveJob
+from flightlog.report.interactive_job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
 from flightlog.report.style import RC, save_figure
 
