@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.text import Annotation
 from matplotlib.transforms import blended_transform_factory
 
 from controller import Trace
@@ -172,6 +173,8 @@ def _place(
     placed: list[list[tuple[float, float]]] = [[] for _ in range(n_rows)]  # per row, fractions
     trans = blended_transform_factory(ax.transData, ax.transAxes)
     used = 0
+    notes: list[Annotation] = []
+    extremes: dict[tuple[int, str, bool], list[Annotation]] = {}  # leftmost, rightmost
     for t, text, colour, bold in items:
         f = (t - x0) / span
         if not 0.0 <= f <= 1.0:
@@ -185,7 +188,7 @@ def _place(
             continue
         placed[row].append((lo, hi))
         used = max(used, row + 1)
-        ax.annotate(
+        note = ax.annotate(
             text,
             xy=(t, 1.0),
             xycoords=trans,
@@ -198,7 +201,31 @@ def _place(
             fontweight="bold" if bold else "normal",
             annotation_clip=False,
         )
+        notes.append(note)
+        ends = extremes.setdefault((row, text, bold), [note, note])
+        for i, better in ((0, t < ends[0].xy[0]), (1, t > ends[1].xy[0])):
+            if better:
+                ends[i] = note
+    _layout_only_extremes(notes, extremes)
     return used
+
+
+def _layout_only_extremes(
+    notes: Sequence[Annotation], extremes: dict[tuple[int, str, bool], list[Annotation]]
+) -> None:
+    """Leave out of the layout every placed text but the leftmost and rightmost of each
+    text in each row.
+
+    The same text in the same row has the same box, shifted by its time, so the
+    union of the boxes, which is all the constrained layout reads, is that of those
+    two: the layout and the figure stay exactly the same, and the layout no longer
+    measures the ~90 letters of a busy log (bench_replay.py, figures stage: the
+    letters were about a third of the layout's time).
+    """
+    keep = {id(note) for ends in extremes.values() for note in ends}
+    for note in notes:
+        if id(note) not in keep:
+            note.set_in_layout(False)
 
 
 LETTER_PRIORITY = ("crash", "launch", "free_fall", "recovery", "landing", "contact", "reset")
