@@ -9,6 +9,7 @@ replayed with paper (parameters ...)").
 from __future__ import annotations
 
 import hashlib
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -135,8 +136,29 @@ def replay(
     options: ImportOptions | None = None,
     rate: float | None = None,
 ) -> ReplayResult:
-    """Open any supported log and replay it open-loop through the controller."""
+    """Open any supported log and replay it open-loop through the controller.
+
+    The file's SHA-256 is computed on a thread while the log is read (hashlib and
+    file reads release the GIL): ~0.07 s of a 65 MB log off the replay's path.
+    """
     p = Path(path)
-    result = replay_log(open_log(p, options), params, rate)
-    result.trace.metadata["source_sha256"] = file_digest(p)
+    digest: dict[str, str | BaseException] = {}
+
+    def hash_file() -> None:
+        try:
+            digest["sha256"] = file_digest(p)
+        except BaseException as err:  # raised below, in the caller's thread
+            digest["sha256"] = err
+
+    hasher = threading.Thread(target=hash_file, name="flightlog-sha256")
+    hasher.start()
+    try:
+        log = open_log(p, options)
+    finally:
+        hasher.join()  # no thread left running: later stages may fork
+    sha = digest["sha256"]
+    if isinstance(sha, BaseException):
+        raise sha
+    result = replay_log(log, params, rate)
+    result.trace.metadata["source_sha256"] = sha
     return result

@@ -80,33 +80,73 @@ class Section:
     keys: tuple[str, ...] = field(default=())
 
 
+ROW_BLOCK = 8192
+"""Rows of the signal table filled at a time (about 1.7 MB of it: it stays in cache)."""
+
+
 def signal_table(ctx: ReportContext, run: int, keys: list[str]) -> F32Array:
     """``(N, len(keys))`` float32 values of run ``run`` in display units (degrees for angles).
 
-    Trace columns are copied as blocks of adjacent columns (numpy gathers
-    single columns of a wide table slowly; ``keys`` in the Trace's order make
-    few blocks), in float32 as the page carries them.
+    Trace columns are copied as blocks of adjacent columns when the Trace is
+    held as a table (numpy gathers single columns of a wide table slowly; ``keys``
+    in the Trace's order make few blocks), in float32 as the page carries them.
+    Every single column (a Trace held by column, the scaled and the Euler ones)
+    is written :data:`ROW_BLOCK` rows at a time: column by column over the whole
+    table, each of its ~50 columns swept all 125 MB of it again (bench_replay.py,
+    10 min at 1 kHz: this table was 1.3-2.3 s of the interactive page).
     """
     tr = ctx.runs[run].trace
     out = np.empty((len(tr), len(keys)), dtype=np.float32)
     trace_keys = [(j, tr.columns.index(k)) for j, k in enumerate(keys) if k in tr.columns]
+    columns: list[tuple[int, FloatArray]] = []  # (j, source) copied as they are
     if tr.store.has_table:
         for j0, j1, i0 in _runs(trace_keys):
             out[:, j0:j1] = tr.data[:, i0 : i0 + j1 - j0]
     else:  # a Trace held by column (an open-loop run): no table to make, copy each column
-        for j, i in trace_keys:
-            out[:, j] = tr[tr.columns[i]]
+        columns = [(j, tr[tr.columns[i]]) for j, i in trace_keys]
+    scaled = [j for j, key in enumerate(keys) if key.startswith(("gyro_", "err_"))]
     euler: dict[tuple[str, bool], FloatArray] = {}
+    angles: list[tuple[int, FloatArray]] = []  # (j, angle [rad]) written in degrees
     for j, key in enumerate(keys):
-        if key.startswith(("gyro_", "err_")):
-            out[:, j] *= np.float32(DEG)
-        elif key.startswith(("eul_", "eulu_")):
-            unwrap = key.startswith("eulu_")
+        if key.startswith(("eul_", "eulu_")):
             prefix = "q_d" if key.endswith("_d") else "q"
-            if (prefix, unwrap) not in euler:
-                euler[(prefix, unwrap)] = euler_zyx_array(ctx.quaternion(run, prefix), unwrap)
-            out[:, j] = euler[(prefix, unwrap)][:, _EULER.index(key.split("_")[1])] * DEG
+            series = _euler_angles(ctx, run, prefix, key.startswith("eulu_"), euler)
+            angles.append((j, series[:, _EULER.index(key.split("_")[1])]))
+    deg32 = np.float32(DEG)
+    for r0 in range(0, len(tr), ROW_BLOCK):
+        rows = slice(r0, r0 + ROW_BLOCK)
+        block = out[rows]
+        for j, col in columns:
+            block[:, j] = col[rows]
+        for j in scaled:
+            block[:, j] *= deg32
+        for j, ang in angles:
+            block[:, j] = ang[rows] * DEG
     return out
+
+
+def _euler_angles(
+    ctx: ReportContext,
+    run: int,
+    prefix: str,
+    unwrap: bool,
+    done: dict[tuple[str, bool], FloatArray],
+) -> FloatArray:
+    """ZYX angles [rad] of ``prefix``, wrapped or unwrapped, each conversion made once.
+
+    The unwrapped angles are the wrapped ones with roll and yaw unwrapped, as
+    :func:`~controller.quaternion.euler_zyx_array` makes them with ``unwrap=True``.
+    """
+    if (prefix, unwrap) not in done:
+        if (prefix, False) not in done:
+            done[(prefix, False)] = euler_zyx_array(ctx.quaternion(run, prefix))
+        if unwrap:
+            ang = done[(prefix, False)].copy()
+            if len(ang) > 1:
+                ang[:, 0] = np.unwrap(ang[:, 0])
+                ang[:, 2] = np.unwrap(ang[:, 2])
+            done[(prefix, True)] = ang
+    return done[(prefix, unwrap)]
 
 
 def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
