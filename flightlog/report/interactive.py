@@ -43,6 +43,8 @@ from bokeh.document import Document
 from bokeh.embed import components
 from bokeh.models import ColumnDataSource, CustomJS, HoverTool, Range1d
 from bokeh.models.annotations import LabelSet, Legend, LegendItem
+from bokeh.models.glyphs import Line, Scatter
+from bokeh.models.renderers import GlyphRenderer
 from bokeh.plotting import figure
 from bokeh.resources import Resources
 from bokeh.settings import settings
@@ -142,6 +144,18 @@ def _bounds(keys: Sequence[str], values: Any) -> dict[str, tuple[float, float]]:
     return {k: (float(lo[j]), float(hi[j])) for j, k in enumerate(keys)}
 
 
+def _add(p: Any, glyph: Any, source: ColumnDataSource, **renderer: Any) -> GlyphRenderer[Any]:
+    """``glyph`` drawn on ``p`` from ``source``, as ``p.line``/``p.scatter`` would, minus
+    the selection and muted copies of the glyph that bokeh.plotting makes for every
+    line: the page has no selection tool and its legends hide rather than mute, so
+    BokehJS's own defaults ("auto") serve.  Each copy is a model built and serialised
+    in Python: 10-15 % of the page's time (bench_replay.py, 10 min at 1 kHz).
+    """
+    r = GlyphRenderer(data_source=source, glyph=glyph, **renderer)
+    p.renderers.append(r)
+    return r
+
+
 class _Builder:
     """Builds the plots of one page, sharing the time range, sources and event glyphs."""
 
@@ -203,17 +217,16 @@ class _Builder:
         hover_renderers: list[Any] = []
         for c in panel.curves:
             src = self.shown[c.run]
-            line: Any = p.line(
-                "t",
-                c.key,
-                source=src,
-                line_color=c.colour,
-                line_width=c.width,
-                line_dash=c.dash,
+            line = _add(
+                p,
+                Line(x="t", y=c.key, line_color=c.colour, line_width=c.width, line_dash=c.dash),
+                src,
                 name=c.label,
             )
             if c.key in DOTTED:
-                dots = p.scatter("t", c.key, source=src, size=4, color=c.colour, visible=False)
+                dot = Scatter(x="t", y=c.key, size=4, fill_color=c.colour, line_color=c.colour,
+                              hatch_color=c.colour)  # fmt: skip
+                dots = _add(p, dot, src, visible=False)
                 line.tags = [dots, c.run]
                 line.js_on_change("visible", self.visible_cb)
                 self.lines[c.run].append(line)
