@@ -24,11 +24,12 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from controller import layout as L
 from controller.events import MIN_FREE_FALL
 from controller.jit import jit
-from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
+from controller.laws import Params, altitude_reference, attitude_torque, mix, motor_speeds, thrust
 from controller.quaternion import Quat, Vec3, axis_angle, qconj, qmul, qpositive, rotation_angle
 from controller.reference import blend_references, recovery_parts, user_reference
 from controller.switches import (
@@ -48,8 +49,6 @@ RUN_COLUMNS: tuple[str, ...] = (
 )  # fmt: skip
 """Trace columns :func:`run_kernel` writes, in its output's row order (``acc_norm`` and
 ``gamma_a`` depend on one sample only, but event detection reads them at once)."""
-RUN_INDEX = np.array([L.TRACE_COLUMNS.index(c) for c in RUN_COLUMNS], dtype=np.int64)
-""":data:`RUN_COLUMNS` as indices into a Trace row (a compile-time constant for numba)."""
 N_RUN = len(RUN_COLUMNS)
 
 DERIVED_COLUMNS: tuple[str, ...] = (
@@ -61,16 +60,35 @@ row order of :func:`derive_kernel`'s output."""
 N_DERIVED = len(DERIVED_COLUMNS)
 
 
+State = tuple[float, float, float, float, float, float, float, float, float, float]
+"""The controller state as a value (:data:`~controller.layout.N_STATE` floats, ``S_*`` order)."""
+Signals = tuple[
+    float, float, float, float, float, float, Quat, Quat, Quat, Vec3, Vec3, float,
+    tuple[float, float, float, float], tuple[float, float, float, float], float, float,
+]  # fmt: skip
+"""What one tick computes: ``(acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R,
+q_r, q_j, q_d, err, tau, F, f, omega, z_d, cos_xy)``."""
+
+
+_N_STATE = L.N_STATE  # plain globals: numba needs the lengths of to_fixed_tuple as literals
+_N_PARAMS = L.N_PARAMS
+
+
+@jit
+def cleared(st: State) -> State:
+    """``st`` with every integral and latch cleared (a new deployment, section VI); the clock
+    and the reset count are kept."""
+    return (
+        st[L.S_STARTED], st[L.S_T_PREV], 0.0, 0.0, np.nan, np.nan, 0.0, 0.0, st[L.S_RESETS], -1.0,
+    )  # fmt: skip
+
+
 @jit
 def reset_state(s: Array) -> None:
-    """Clear every integral and latch (a new deployment, section VI); keep the clock."""
-    s[L.S_I_MU] = 0.0
-    s[L.S_I_R] = 0.0
-    s[L.S_TZ0] = np.nan
-    s[L.S_Z0] = np.nan
-    s[L.S_FF_SEEN] = 0.0
-    s[L.S_FF_T] = -1.0
-    s[L.S_LAND_T] = 0.0
+    """Clear every integral and latch of the state array ``s`` in place; keep the clock."""
+    st = cleared(state_tuple(s))
+    for k in range(L.N_STATE):
+        s[k] = st[k]
 
 
 @jit
@@ -82,8 +100,20 @@ def new_state() -> Array:
 
 
 @jit
+def state_tuple(s: Array) -> State:
+    """The state array as a value."""
+    return to_fixed_tuple(s, _N_STATE)  # type: ignore[call-arg, no-any-return]  # a numba intrinsic
+
+
+@jit
+def params_tuple(p: Array) -> tuple[float, ...]:
+    """The parameter array as a value."""
+    return to_fixed_tuple(p, _N_PARAMS)  # type: ignore[call-arg, no-any-return]  # a numba intrinsic
+
+
+@jit
 def stateless_part(
-    p: Array, q: Quat, w: Vec3, q_usr: Quat
+    p: Params, q: Quat, w: Vec3, q_usr: Quat
 ) -> tuple[float, Quat, Quat, float, float]:
     """What one tick computes from its own sample alone: ``(cos_xy, q_r, q_j, gamma_theta,
     gamma_Omega)`` by (5), (28)-(31), (38), (39)."""
@@ -99,42 +129,29 @@ def stateless_part(
 
 
 @jit
-def step_kernel(
-    p: Array,
-    s: Array,
-    t: float,
-    ax: float,
-    ay: float,
-    az: float,
-    wx: float,
-    wy: float,
-    wz: float,
-    q: Quat,
-    z: float,
-    z_dot: float,
-    q_usr: Quat,
-    z_usr: float,
-    out: Array,
-) -> None:
-    """Advance the controller state ``s`` to time ``t`` [s] and fill Trace row ``out``.
+def tick(
+    p: Params, st: State, t: float, a: Vec3, w: Vec3, q: Quat, z: float, z_dot: float,
+    q_usr: Quat, z_usr: float,
+) -> tuple[State, Signals]:  # fmt: skip
+    """One controller tick at time ``t`` [s] from state ``st``: ``(next state, signals)``.
 
     Inputs: specific force ``a`` [m/s^2] and body rate ``w`` [rad/s] (body FLU),
     unit attitude ``q`` (body to world ENU), altitude ``z`` and ``z_dot`` [m, m/s]
     (NaN when not measured), pilot attitude ``q_usr`` and altitude ``z_usr`` [m].
+
+    The one implementation of the tick, written on values: no array goes in or out, so
+    the compiled loops around it pay no reference counting (issue 16: the atomic
+    increments and decrements of the arrays a tick used to take were a quarter of the
+    open-loop replay's time).  :func:`step_kernel` is the same tick on arrays.
     """
-    if s[L.S_STARTED] == 0.0:
-        dt = 0.0
-        s[L.S_STARTED] = 1.0
-    else:
-        dt = t - s[L.S_T_PREV]
-    s[L.S_T_PREV] = t
-    w = (wx, wy, wz)
+    started, t_prev, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t = st
+    dt = t - t_prev if started != 0.0 else 0.0
 
     # switches on the accelerometer: (35), (46)
-    acc_norm = math.sqrt(ax * ax + ay * ay + az * az)
+    acc_norm = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     gamma_a = free_fall_switch(acc_norm, p[L.P_ALPHA_A], p[L.P_BETA_A])  # (35)
-    s[L.S_I_MU] += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
-    gamma_mu = saturating_integral(s[L.S_I_MU], p[L.P_ZETA_MU])  # (46)
+    i_mu += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
+    gamma_mu = saturating_integral(i_mu, p[L.P_ZETA_MU])  # (46)
 
     # references (28)-(31) and the handover conditions (38), (39)
     cos_xy, q_r, q_j, gamma_theta, gamma_Omega = stateless_part(p, q, w, q_usr)
@@ -146,14 +163,14 @@ def step_kernel(
         # (first to last low tick, as the events define one): a one-sample dip at an
         # impact or a catch does not open the gate
         if gamma_mu >= 0.5 and gamma_a < 0.5:
-            s[L.S_FF_T] = 0.0 if s[L.S_FF_T] < 0.0 else s[L.S_FF_T] + dt
-            if s[L.S_FF_T] >= MIN_FREE_FALL - 1e-9:
-                s[L.S_FF_SEEN] = 1.0
+            ff_t = 0.0 if ff_t < 0.0 else ff_t + dt
+            if ff_t >= MIN_FREE_FALL - 1e-9:
+                ff_seen = 1.0
         else:
-            s[L.S_FF_T] = -1.0
-        gate = s[L.S_FF_SEEN]
-    s[L.S_I_R] += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
-    gamma_R = saturating_integral(s[L.S_I_R], p[L.P_BETA_R])  # (40)
+            ff_t = -1.0
+        gate = ff_seen
+    i_r += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
+    gamma_R = saturating_integral(i_r, p[L.P_BETA_R])  # (40)
 
     # blended reference and attitude error: (32)-(34), (37)
     short = p[L.P_SHORT_BLEND] != 0.0
@@ -165,16 +182,40 @@ def step_kernel(
     tau = attitude_torque(p, gamma_a, err, w)  # (37)
 
     # altitude: (49)-(51), (8)
-    if math.isnan(s[L.S_TZ0]) and gamma_R >= 0.5:  # (49)
-        s[L.S_TZ0] = t
+    if math.isnan(t_z0) and gamma_R >= 0.5:  # (49)
+        t_z0 = t
         z_meas = p[L.P_ZMIN] if math.isnan(z) else z
-        s[L.S_Z0] = max(z_meas, max(p[L.P_ZMIN], z_usr))  # (50)
-    z_d = altitude_reference(t, s[L.S_TZ0], s[L.S_Z0], p[L.P_VZR], z_usr)  # (51)
+        z0 = max(z_meas, max(p[L.P_ZMIN], z_usr))  # (50)
+    z_d = altitude_reference(t, t_z0, z0, p[L.P_VZR], z_usr)  # (51)
     F = thrust(p, z, z_d, z_dot, cos_xy)  # (8)
 
     f = mix(p, tau, F)  # (42)
     omega = motor_speeds(f, gamma_mu, p[L.P_KF])  # (47)
 
+    # reset after landing (section VI): deployed, pilot asks for the ground, vehicle on it
+    landed = (
+        not math.isnan(t_z0)
+        and z_usr <= p[L.P_Z_LAND]
+        and not math.isnan(z)
+        and z <= p[L.P_Z_LAND]
+        and (math.isnan(z_dot) or abs(z_dot) <= p[L.P_V_LAND])
+    )
+    land_t = land_t + dt if landed else 0.0
+    nxt: State = (1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t)
+    if land_t >= p[L.P_T_LAND]:
+        nxt = cleared((1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets + 1.0, ff_t))
+    sig: Signals = (
+        acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, q_d, err, tau,
+        F, f, omega, z_d, cos_xy,
+    )  # fmt: skip
+    return nxt, sig
+
+
+@jit
+def write_row(out: Array, t: float, w: Vec3, q: Quat, z: float, z_dot: float, sig: Signals) -> None:
+    """One tick's full Trace row into ``out`` (``N_COLS``, ``TRACE_COLUMNS`` order)."""
+    acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R = sig[:6]
+    q_r, q_j, q_d, err, tau, F, f, omega, z_d, cos_xy = sig[6:]
     out[L.C_T] = t
     out[L.C_ACC_NORM] = acc_norm
     out[L.C_GAMMA_A] = gamma_a
@@ -199,18 +240,19 @@ def step_kernel(
     out[L.C_COS] = cos_xy
     out[L.C_ZDOT] = z_dot
 
-    # reset after landing (section VI): deployed, pilot asks for the ground, vehicle on it
-    landed = (
-        not math.isnan(s[L.S_TZ0])
-        and z_usr <= p[L.P_Z_LAND]
-        and not math.isnan(z)
-        and z <= p[L.P_Z_LAND]
-        and (math.isnan(z_dot) or abs(z_dot) <= p[L.P_V_LAND])
-    )
-    s[L.S_LAND_T] = s[L.S_LAND_T] + dt if landed else 0.0
-    if s[L.S_LAND_T] >= p[L.P_T_LAND]:
-        reset_state(s)
-        s[L.S_RESETS] += 1.0
+
+@jit
+def step_kernel(
+    p: Array, s: Array, t: float, ax: float, ay: float, az: float, wx: float, wy: float,
+    wz: float, q: Quat, z: float, z_dot: float, q_usr: Quat, z_usr: float, out: Array,
+) -> None:  # fmt: skip
+    """:func:`tick` on arrays: advance the state array ``s`` to time ``t`` [s] and fill the
+    Trace row ``out`` (``N_COLS``); inputs as :func:`tick`'s."""
+    w = (wx, wy, wz)
+    nxt, sig = tick(p, state_tuple(s), t, (ax, ay, az), w, q, z, z_dot, q_usr, z_usr)
+    for k in range(L.N_STATE):
+        s[k] = nxt[k]
+    write_row(out, t, w, q, z, z_dot, sig)
 
 
 @jit
@@ -227,32 +269,39 @@ def run_kernel(
     z_usr: Array,
     out: Array,
 ) -> None:
-    """:func:`step_kernel` over ``N`` samples; ``out`` is ``(N_RUN, N)``: :data:`RUN_COLUMNS`.
-
-    Each tick's row goes to a small buffer that stays in the first-level cache; only
-    the :data:`RUN_COLUMNS` of it are stored, each into its own contiguous column.
-    """
-    row = np.empty(L.N_COLS)
+    """:func:`tick` over ``N`` samples; ``out`` is ``(N_RUN, N)``: :data:`RUN_COLUMNS`,
+    each into its own contiguous column."""
+    pt = params_tuple(p)
+    st = state_tuple(s)
     for i in range(t.shape[0]):
-        step_kernel(
-            p,
-            s,
+        st, sig = tick(
+            pt,
+            st,
             t[i],
-            acc[i, 0],
-            acc[i, 1],
-            acc[i, 2],
-            gyro[i, 0],
-            gyro[i, 1],
-            gyro[i, 2],
+            (acc[i, 0], acc[i, 1], acc[i, 2]),
+            (gyro[i, 0], gyro[i, 1], gyro[i, 2]),
             (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
             z[i],
             z_dot[i],
             (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
             z_usr[i],
-            row,
         )
-        for k in range(N_RUN):
-            out[k, i] = row[RUN_INDEX[k]]
+        acc_norm, gamma_a, gamma_mu, _, _, gamma_R, _, _, q_d, err, tau, F, f, omega, z_d, _ = sig
+        out[0, i] = acc_norm  # RUN_COLUMNS order
+        out[1, i] = gamma_a
+        out[2, i] = gamma_mu
+        out[3, i] = gamma_R
+        for k in range(4):
+            out[4 + k, i] = q_d[k]
+            out[15 + k, i] = f[k]
+            out[19 + k, i] = omega[k]
+        for k in range(3):
+            out[8 + k, i] = err[k]
+            out[11 + k, i] = tau[k]
+        out[14, i] = F
+        out[23, i] = z_d
+    for k in range(L.N_STATE):
+        s[k] = st[k]
 
 
 @jit

@@ -18,7 +18,9 @@ from controller.jit import jit
 from controller.quaternion import Vec3
 from controller.switches import spherical_bound
 
-Params = npt.NDArray[np.float64]
+Params = npt.NDArray[np.float64] | tuple[float, ...]
+"""The packed parameters (:meth:`ControllerParams.pack`), as the array or as its tuple: the
+compiled tick takes the tuple (a value: no reference counting), other callers the array."""
 Motors = tuple[float, float, float, float]
 
 
@@ -93,27 +95,28 @@ def mix(p: Params, tau: Vec3, F: float) -> Motors:
     torque columns of ``A^-1`` sum to zero, so scaling them never changes the
     total thrust (a naive clip would let yaw demand lift the vehicle away).
     """
-    m = p[L.P_MIXINV : L.P_MIXINV + 16]
+    m = L.P_MIXINV  # indexed in place: a slice would be a new array, reference-counted
     f_max = p[L.P_FMOTOR]
-    col_f_max = max(max(m[3], m[7]), max(m[11], m[15]))
+    col_f_max = max(max(p[m + 3], p[m + 7]), max(p[m + 11], p[m + 15]))
     F = min(max(F, 0.0), f_max / col_f_max)
-    base = (m[3] * F, m[7] * F, m[11] * F, m[15] * F)
+    base = (p[m + 3] * F, p[m + 7] * F, p[m + 11] * F, p[m + 15] * F)
     rp = (
-        m[0] * tau[0] + m[1] * tau[1],
-        m[4] * tau[0] + m[5] * tau[1],
-        m[8] * tau[0] + m[9] * tau[1],
-        m[12] * tau[0] + m[13] * tau[1],
+        p[m] * tau[0] + p[m + 1] * tau[1],
+        p[m + 4] * tau[0] + p[m + 5] * tau[1],
+        p[m + 8] * tau[0] + p[m + 9] * tau[1],
+        p[m + 12] * tau[0] + p[m + 13] * tau[1],
     )
     a = _largest_scale(base, rp, f_max)
     base = (base[0] + a * rp[0], base[1] + a * rp[1], base[2] + a * rp[2], base[3] + a * rp[3])
-    return add_yaw_last(m, base, tau[2], f_max)
+    return add_yaw_last(p, base, tau[2], f_max)
 
 
 @jit
-def add_yaw_last(m: Params, base: Motors, tau_z: float, f_max: float) -> Motors:
-    """Motor thrusts ``base`` plus the yaw column of ``A^-1`` (``m``) times ``tau_z``, scaled
+def add_yaw_last(p: Params, base: Motors, tau_z: float, f_max: float) -> Motors:
+    """Motor thrusts ``base`` plus the yaw column of ``A^-1`` (in ``p``) times ``tau_z``, scaled
     to what the motors' ``[0, f_max]`` leaves (yaw last in every saturating mixer)."""
-    yw = (m[2] * tau_z, m[6] * tau_z, m[10] * tau_z, m[14] * tau_z)
+    m = L.P_MIXINV
+    yw = (p[m + 2] * tau_z, p[m + 6] * tau_z, p[m + 10] * tau_z, p[m + 14] * tau_z)
     b = _largest_scale(base, yw, f_max)
     return (
         min(max(base[0] + b * yw[0], 0.0), f_max),

@@ -203,7 +203,7 @@ def mix_attitude_first(p: Array, tau: Vec3, F: float) -> Motors:
         hi = min(hi, (f_max - rp[i]) / c[i])
     F = min(max(F, lo), max(hi, lo))
     base = (c[0] * F + rp[0], c[1] * F + rp[1], c[2] * F + rp[2], c[3] * F + rp[3])
-    return add_yaw_last(m, base, tau[2], f_max)
+    return add_yaw_last(p, base, tau[2], f_max)
 
 
 @jit
