@@ -27,8 +27,7 @@ import numpy.typing as npt
 from controller import layout as L
 from controller.errors import FlightlogWarning, InputError
 from controller.kernel import (
-    DERIVED_COLUMNS,
-    N_DERIVED,
+    DERIVED_GROUPS,
     N_RUN,
     RUN_COLUMNS,
     derive_kernel,
@@ -101,24 +100,31 @@ def _read_only(a: FloatArray) -> FloatArray:
     return view
 
 
-def _derived(p: FloatArray, gyro: FloatArray, q: FloatArray, q_usr: FloatArray) -> FloatArray:
-    """:data:`~controller.kernel.DERIVED_COLUMNS` of a run, ``(N_DERIVED, N)``."""
-    out = np.empty((N_DERIVED, len(q)))
-    derive_kernel(p, gyro, q, q_usr, out)
+def _derived(
+    group: int, p: FloatArray, acc: FloatArray, gyro: FloatArray, q: FloatArray,
+    z: FloatArray, z_dot: FloatArray, q_usr: FloatArray, run: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """The columns of :data:`~controller.kernel.DERIVED_GROUPS` ``[group]``, ``(n, N)``."""
+    out = np.empty((len(DERIVED_GROUPS[group]), len(q)))
+    derive_kernel(group, p, acc, gyro, q, z, z_dot, q_usr, run, out)
     return out
 
 
 def _run_columns(
-    out: FloatArray, p: FloatArray, t: FloatArray, gyro: FloatArray, q: FloatArray,
-    z: FloatArray, z_dot: FloatArray, q_usr: FloatArray,
+    out: FloatArray, p: FloatArray, t: FloatArray, acc: FloatArray, gyro: FloatArray,
+    q: FloatArray, z: FloatArray, z_dot: FloatArray, q_usr: FloatArray,
 ) -> TraceColumns:  # fmt: skip
-    """A run's Trace columns: what the kernel wrote, the inputs, the derived group."""
+    """A run's Trace columns: what the kernel wrote, the inputs, the derived groups."""
     cols = dict(zip(RUN_COLUMNS, out, strict=True))
     cols.update(t=t, z=z, z_dot=z_dot)
     cols.update({f"q_{c}": q[:, k] for k, c in enumerate("wxyz")})
     cols.update({f"gyro_{c}": gyro[:, k] for k, c in enumerate("xyz")})
-    derive = partial(_derived, p.copy(), gyro, q, q_usr)
-    return TraceColumns(len(t), cols, [(DERIVED_COLUMNS, derive)])
+    p = p.copy()
+    groups = [
+        (names, partial(_derived, g, p, acc, gyro, q, z, z_dot, q_usr, out))
+        for g, names in enumerate(DERIVED_GROUPS)
+    ]
+    return TraceColumns(len(t), cols, groups)
 
 
 @dataclass(frozen=True)
@@ -279,12 +285,13 @@ class DeploymentController:
         """Every sample of ``inputs`` through the controller, continuing from its state.
 
         The Trace keeps the inputs it copies (``t``, ``q``, ``gyro``, ``z``, ``z_dot``)
-        and computes the signals of one sample alone when first read (see
-        :mod:`controller.trace`); the compiled loop stores only
-        :data:`~controller.kernel.RUN_COLUMNS`, 24 of the 45, into ``out``: an
-        optional C-contiguous float64 ``(N_RUN, len(inputs))`` buffer (the Trace
-        then views it).  Fresh memory costs the operating system time on its first
-        touch (an hour at 1 kHz is 0.7 GB of it), so batch jobs may reuse one.
+        and computes every other signal when first read (see :mod:`controller.trace`
+        and :mod:`controller.kernel`): the compiled loop stores only
+        :data:`~controller.kernel.RUN_COLUMNS`, the 3 of the 45 that depend on the
+        controller's state, into ``out``: an optional C-contiguous float64
+        ``(N_RUN, len(inputs))`` buffer (the Trace then views it, and computes its
+        other columns from it when they are read: reuse a buffer only once the
+        Trace that views it is no longer read).
         """
         if len(inputs) and inputs.t[0] <= self._t_last:
             raise InputError("t", 0, f"time {inputs.t[0]!r} does not follow {self._t_last!r}")
@@ -301,7 +308,7 @@ class DeploymentController:
         run_kernel(self._p, self._s, t, acc, gyro, q, z, z_dot, q_usr, z_usr, out)
         if len(inputs):
             self._t_last = float(inputs.t[-1])
-        cols = _run_columns(out, self._p, t, gyro, q, z, z_dot, q_usr)
+        cols = _run_columns(out, self._p, t, acc, gyro, q, z, z_dot, q_usr)
         return Trace.from_columns(cols, self.metadata())
 
 

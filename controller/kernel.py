@@ -7,15 +7,20 @@ compiled loop.  Integrals use the actual time step between ticks (right-hand
 rectangle rule: the sample at ``t_k`` weighs ``t_k - t_(k-1)``; the first tick
 weighs 0).
 
+The tick is two functions: :func:`advance` (the switches, the integrals and latches
+of the state, the altitude reference) and :func:`command` (what follows from them
+and the sample: the blended reference, the attitude error, torque, thrust, mixer and
+rotor speeds).  :func:`tick` is the two in order; :func:`step_kernel` is it on arrays.
+
 What :func:`run_kernel` stores (issue 16: the Trace of an hour at 1 kHz is 1.3 GB
 of fresh memory when every column is written per tick, and the first touch of
-that memory costs more than the controller): only the :data:`RUN_COLUMNS`, the
-signals that depend on the controller's state, one contiguous column each.  The
-inputs it copies into a Trace row (``t``, ``q``, ``gyro``, ``z``, ``z_dot``) are
-the inputs themselves, and the signals that depend on one sample's inputs only
-(:data:`DERIVED_COLUMNS`: the handover conditions, ``q_r``, ``q_j``, ``cos_xy``)
-are computed by :func:`derive_kernel` when a reader first asks for them, through
-the same :func:`stateless_part` the tick calls, so they are the same bits.
+that memory costs more than the controller): only :func:`advance`, and only the
+:data:`RUN_COLUMNS`, the three signals that depend on the controller's state, one
+contiguous column each.  The inputs a Trace row copies (``t``, ``q``, ``gyro``,
+``z``, ``z_dot``) are the inputs themselves, and every other signal depends on one
+sample's inputs and those three only: :func:`derive_kernel` computes them (in the
+groups of :data:`DERIVED_GROUPS`) when a reader first asks for one, through the very
+:func:`stateless_part` and :func:`command` the tick calls, so they are the same bits.
 """
 
 from __future__ import annotations
@@ -41,33 +46,37 @@ from controller.switches import (
 
 Array = npt.NDArray[np.float64]
 
-RUN_COLUMNS: tuple[str, ...] = (
-    "acc_norm", "gamma_a", "gamma_mu", "gamma_R",
-    "q_d_w", "q_d_x", "q_d_y", "q_d_z", "err_x", "err_y", "err_z",
-    "tau_x", "tau_y", "tau_z", "F", "f_1", "f_2", "f_3", "f_4",
-    "omega_1", "omega_2", "omega_3", "omega_4", "z_d",
-)  # fmt: skip
-"""Trace columns :func:`run_kernel` writes, in its output's row order (``acc_norm`` and
-``gamma_a`` depend on one sample only, but event detection reads them at once)."""
+RUN_COLUMNS: tuple[str, ...] = ("gamma_mu", "gamma_R", "z_d")
+"""Trace columns :func:`run_kernel` writes, in its output's row order: those that depend on
+the controller's state (the integrals of (46) and (40), the latch of (49))."""
 N_RUN = len(RUN_COLUMNS)
 
-DERIVED_COLUMNS: tuple[str, ...] = (
+SWITCH_COLUMNS: tuple[str, ...] = ("acc_norm", "gamma_a")
+STATELESS_COLUMNS: tuple[str, ...] = (
     "gamma_theta", "gamma_Omega", "q_r_w", "q_r_x", "q_r_y", "q_r_z",
     "q_j_w", "q_j_x", "q_j_y", "q_j_z", "cos_xy",
 )  # fmt: skip
-"""Trace columns that depend on one sample's ``q``, ``gyro`` and ``q_usr`` only, in the
-row order of :func:`derive_kernel`'s output."""
+COMMAND_COLUMNS: tuple[str, ...] = (
+    "q_d_w", "q_d_x", "q_d_y", "q_d_z", "err_x", "err_y", "err_z",
+    "tau_x", "tau_y", "tau_z", "F", "f_1", "f_2", "f_3", "f_4",
+    "omega_1", "omega_2", "omega_3", "omega_4",
+)  # fmt: skip
+DERIVED_GROUPS: tuple[tuple[str, ...], ...] = (SWITCH_COLUMNS, STATELESS_COLUMNS, COMMAND_COLUMNS)
+"""Trace columns computed on first read, by group (:func:`derive_kernel`'s ``group``): the
+accelerometer's switch (35) and norm; what (5), (28)-(31), (38), (39) make of one sample's
+attitude and rate; and :func:`command`'s outputs."""
+DERIVED_COLUMNS: tuple[str, ...] = SWITCH_COLUMNS + STATELESS_COLUMNS + COMMAND_COLUMNS
 N_DERIVED = len(DERIVED_COLUMNS)
 
 
 State = tuple[float, float, float, float, float, float, float, float, float, float]
 """The controller state as a value (:data:`~controller.layout.N_STATE` floats, ``S_*`` order)."""
-Signals = tuple[
-    float, float, float, float, float, float, Quat, Quat, Quat, Vec3, Vec3, float,
-    tuple[float, float, float, float], tuple[float, float, float, float], float, float,
-]  # fmt: skip
-"""What one tick computes: ``(acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R,
-q_r, q_j, q_d, err, tau, F, f, omega, z_d, cos_xy)``."""
+Motors = tuple[float, float, float, float]
+Switches = tuple[float, float, float, float, float, float, Quat, Quat, float, float]
+"""What :func:`advance` computes: ``(acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega,
+gamma_R, q_r, q_j, z_d, cos_xy)``."""
+Command = tuple[Quat, Vec3, Vec3, float, Motors, Motors]
+"""What :func:`command` computes: ``(q_d, err, tau, F, f, omega)``."""
 
 
 _N_STATE = L.N_STATE  # plain globals: numba needs the lengths of to_fixed_tuple as literals
@@ -129,20 +138,20 @@ def stateless_part(
 
 
 @jit
-def tick(
+def advance(
     p: Params, st: State, t: float, a: Vec3, w: Vec3, q: Quat, z: float, z_dot: float,
     q_usr: Quat, z_usr: float,
-) -> tuple[State, Signals]:  # fmt: skip
-    """One controller tick at time ``t`` [s] from state ``st``: ``(next state, signals)``.
+) -> tuple[State, Switches]:  # fmt: skip
+    """The state part of one tick at time ``t`` [s] from state ``st``: ``(next state,
+    switches)``, by (35), (38)-(40), (46), (49)-(51) and the landing reset.
 
     Inputs: specific force ``a`` [m/s^2] and body rate ``w`` [rad/s] (body FLU),
     unit attitude ``q`` (body to world ENU), altitude ``z`` and ``z_dot`` [m, m/s]
     (NaN when not measured), pilot attitude ``q_usr`` and altitude ``z_usr`` [m].
 
-    The one implementation of the tick, written on values: no array goes in or out, so
-    the compiled loops around it pay no reference counting (issue 16: the atomic
-    increments and decrements of the arrays a tick used to take were a quarter of the
-    open-loop replay's time).  :func:`step_kernel` is the same tick on arrays.
+    Written on values: no array goes in or out, so the compiled loops around it pay
+    no reference counting (issue 16: the atomic increments and decrements of the arrays
+    a tick used to take were a quarter of the open-loop replay's time).
     """
     started, t_prev, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t = st
     dt = t - t_prev if started != 0.0 else 0.0
@@ -172,25 +181,12 @@ def tick(
     i_r += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
     gamma_R = saturating_integral(i_r, p[L.P_BETA_R])  # (40)
 
-    # blended reference and attitude error: (32)-(34), (37)
-    short = p[L.P_SHORT_BLEND] != 0.0
-    q_d = blend_references(q_r, q_j, gamma_R, short)  # (32)
-    q_e = qmul(qconj(q_d), q)
-    if short:
-        q_e = qpositive(q_e)
-    err = axis_angle(q_e)  # 2 ln(q_d* (x) q)
-    tau = attitude_torque(p, gamma_a, err, w)  # (37)
-
-    # altitude: (49)-(51), (8)
+    # altitude: (49)-(51)
     if math.isnan(t_z0) and gamma_R >= 0.5:  # (49)
         t_z0 = t
         z_meas = p[L.P_ZMIN] if math.isnan(z) else z
         z0 = max(z_meas, max(p[L.P_ZMIN], z_usr))  # (50)
     z_d = altitude_reference(t, t_z0, z0, p[L.P_VZR], z_usr)  # (51)
-    F = thrust(p, z, z_d, z_dot, cos_xy)  # (8)
-
-    f = mix(p, tau, F)  # (42)
-    omega = motor_speeds(f, gamma_mu, p[L.P_KF])  # (47)
 
     # reset after landing (section VI): deployed, pilot asks for the ground, vehicle on it
     landed = (
@@ -204,18 +200,51 @@ def tick(
     nxt: State = (1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t)
     if land_t >= p[L.P_T_LAND]:
         nxt = cleared((1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets + 1.0, ff_t))
-    sig: Signals = (
-        acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, q_d, err, tau,
-        F, f, omega, z_d, cos_xy,
+    sw: Switches = (
+        acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, z_d, cos_xy,
     )  # fmt: skip
-    return nxt, sig
+    return nxt, sw
 
 
 @jit
-def write_row(out: Array, t: float, w: Vec3, q: Quat, z: float, z_dot: float, sig: Signals) -> None:
+def command(
+    p: Params, gamma_a: float, gamma_mu: float, gamma_R: float, q_r: Quat, q_j: Quat,
+    z_d: float, cos_xy: float, w: Vec3, q: Quat, z: float, z_dot: float,
+) -> Command:  # fmt: skip
+    """What one tick commands from its switches and sample: ``(q_d, err, tau, F, f, omega)``
+    by (32)-(34), (37), (8), (42), (47)."""
+    short = p[L.P_SHORT_BLEND] != 0.0
+    q_d = blend_references(q_r, q_j, gamma_R, short)  # (32)
+    q_e = qmul(qconj(q_d), q)
+    if short:
+        q_e = qpositive(q_e)
+    err = axis_angle(q_e)  # 2 ln(q_d* (x) q)
+    tau = attitude_torque(p, gamma_a, err, w)  # (37)
+    F = thrust(p, z, z_d, z_dot, cos_xy)  # (8)
+    f = mix(p, tau, F)  # (42)
+    omega = motor_speeds(f, gamma_mu, p[L.P_KF])  # (47)
+    return q_d, err, tau, F, f, omega
+
+
+@jit
+def tick(
+    p: Params, st: State, t: float, a: Vec3, w: Vec3, q: Quat, z: float, z_dot: float,
+    q_usr: Quat, z_usr: float,
+) -> tuple[State, Switches, Command]:  # fmt: skip
+    """One controller tick (inputs as :func:`advance`'s): ``(next state, switches, command)``."""
+    nxt, sw = advance(p, st, t, a, w, q, z, z_dot, q_usr, z_usr)
+    _, gamma_a, gamma_mu, _, _, gamma_R, q_r, q_j, z_d, cos_xy = sw
+    cmd = command(p, gamma_a, gamma_mu, gamma_R, q_r, q_j, z_d, cos_xy, w, q, z, z_dot)
+    return nxt, sw, cmd
+
+
+@jit
+def write_row(
+    out: Array, t: float, w: Vec3, q: Quat, z: float, z_dot: float, sw: Switches, cmd: Command
+) -> None:
     """One tick's full Trace row into ``out`` (``N_COLS``, ``TRACE_COLUMNS`` order)."""
-    acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R = sig[:6]
-    q_r, q_j, q_d, err, tau, F, f, omega, z_d, cos_xy = sig[6:]
+    acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, z_d, cos_xy = sw
+    q_d, err, tau, F, f, omega = cmd
     out[L.C_T] = t
     out[L.C_ACC_NORM] = acc_norm
     out[L.C_GAMMA_A] = gamma_a
@@ -247,12 +276,12 @@ def step_kernel(
     wz: float, q: Quat, z: float, z_dot: float, q_usr: Quat, z_usr: float, out: Array,
 ) -> None:  # fmt: skip
     """:func:`tick` on arrays: advance the state array ``s`` to time ``t`` [s] and fill the
-    Trace row ``out`` (``N_COLS``); inputs as :func:`tick`'s."""
+    Trace row ``out`` (``N_COLS``); inputs as :func:`advance`'s."""
     w = (wx, wy, wz)
-    nxt, sig = tick(p, state_tuple(s), t, (ax, ay, az), w, q, z, z_dot, q_usr, z_usr)
+    nxt, sw, cmd = tick(p, state_tuple(s), t, (ax, ay, az), w, q, z, z_dot, q_usr, z_usr)
     for k in range(L.N_STATE):
         s[k] = nxt[k]
-    write_row(out, t, w, q, z, z_dot, sig)
+    write_row(out, t, w, q, z, z_dot, sw, cmd)
 
 
 @jit
@@ -269,12 +298,12 @@ def run_kernel(
     z_usr: Array,
     out: Array,
 ) -> None:
-    """:func:`tick` over ``N`` samples; ``out`` is ``(N_RUN, N)``: :data:`RUN_COLUMNS`,
-    each into its own contiguous column."""
+    """:func:`advance` over ``N`` samples from state ``s`` (updated); ``out`` is
+    ``(N_RUN, N)``: :data:`RUN_COLUMNS`, each into its own contiguous column."""
     pt = params_tuple(p)
     st = state_tuple(s)
     for i in range(t.shape[0]):
-        st, sig = tick(
+        st, sw = advance(
             pt,
             st,
             t[i],
@@ -286,38 +315,51 @@ def run_kernel(
             (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
             z_usr[i],
         )
-        acc_norm, gamma_a, gamma_mu, _, _, gamma_R, _, _, q_d, err, tau, F, f, omega, z_d, _ = sig
-        out[0, i] = acc_norm  # RUN_COLUMNS order
-        out[1, i] = gamma_a
-        out[2, i] = gamma_mu
-        out[3, i] = gamma_R
-        for k in range(4):
-            out[4 + k, i] = q_d[k]
-            out[15 + k, i] = f[k]
-            out[19 + k, i] = omega[k]
-        for k in range(3):
-            out[8 + k, i] = err[k]
-            out[11 + k, i] = tau[k]
-        out[14, i] = F
-        out[23, i] = z_d
+        out[0, i] = sw[2]  # gamma_mu
+        out[1, i] = sw[5]  # gamma_R
+        out[2, i] = sw[8]  # z_d
     for k in range(L.N_STATE):
         s[k] = st[k]
 
 
 @jit
-def derive_kernel(p: Array, gyro: Array, q: Array, q_usr: Array, out: Array) -> None:
-    """:data:`DERIVED_COLUMNS` of ``N`` samples into ``out`` ``(N_DERIVED, N)``, by
-    :func:`stateless_part`, the very function each tick calls."""
+def derive_kernel(
+    group: int, p: Array, acc: Array, gyro: Array, q: Array, z: Array, z_dot: Array,
+    q_usr: Array, run: Array, out: Array,
+) -> None:  # fmt: skip
+    """The columns of :data:`DERIVED_GROUPS` ``[group]`` of ``N`` samples into ``out``
+    ``(len(group), N)``, from the inputs and ``run`` (:func:`run_kernel`'s ``(N_RUN, N)``),
+    by the very functions each tick calls."""
+    pt = params_tuple(p)
     for i in range(q.shape[0]):
-        cos_xy, q_r, q_j, g_th, g_om = stateless_part(
-            p,
-            (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
-            (gyro[i, 0], gyro[i, 1], gyro[i, 2]),
-            (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
+        a = (acc[i, 0], acc[i, 1], acc[i, 2])
+        acc_norm = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+        gamma_a = free_fall_switch(acc_norm, pt[L.P_ALPHA_A], pt[L.P_BETA_A])  # (35)
+        if group == 0:
+            out[0, i] = acc_norm
+            out[1, i] = gamma_a
+            continue
+        qi = (q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+        w = (gyro[i, 0], gyro[i, 1], gyro[i, 2])
+        q_usr_i = (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3])
+        cos_xy, q_r, q_j, g_th, g_om = stateless_part(pt, qi, w, q_usr_i)
+        if group == 1:
+            out[0, i] = g_th
+            out[1, i] = g_om
+            for k in range(4):
+                out[2 + k, i] = q_r[k]
+                out[6 + k, i] = q_j[k]
+            out[10, i] = cos_xy
+            continue
+        gamma_mu, gamma_R, z_d = run[0, i], run[1, i], run[2, i]
+        q_d, err, tau, F, f, omega = command(
+            pt, gamma_a, gamma_mu, gamma_R, q_r, q_j, z_d, cos_xy, w, qi, z[i], z_dot[i]
         )
-        out[0, i] = g_th
-        out[1, i] = g_om
         for k in range(4):
-            out[2 + k, i] = q_r[k]
-            out[6 + k, i] = q_j[k]
-        out[10, i] = cos_xy
+            out[k, i] = q_d[k]
+            out[11 + k, i] = f[k]
+            out[15 + k, i] = omega[k]
+        for k in range(3):
+            out[4 + k, i] = err[k]
+            out[7 + k, i] = tau[k]
+        out[10, i] = F

@@ -85,7 +85,7 @@ def test_from_array_and_run_give_the_same_trace(inputs: ControllerInputs) -> Non
 def test_run_into_a_reused_buffer(inputs: ControllerInputs) -> None:
     buf = np.full((N_RUN, len(inputs)), np.nan)
     trace = DeploymentController().run(inputs, out=buf)
-    assert np.shares_memory(trace["omega_1"], buf)
+    assert np.shares_memory(trace["gamma_R"], buf) and np.shares_memory(trace["z_d"], buf)
     np.testing.assert_array_equal(trace["F"], DeploymentController().run(inputs)["F"])
     with pytest.raises(InputError, match="shape"):
         DeploymentController().run(inputs, out=np.empty((len(inputs), len(TRACE_COLUMNS))))
