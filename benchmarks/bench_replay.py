@@ -161,6 +161,12 @@ def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None
     from flightlog.report.sources import replay_run
     from flightlog.report.views import write_views
 
+    if stage in ("figures", "views"):
+        # bokeh imported here, untimed, as the previous tree's flightlog.report did: since
+        # the interactive page's writer imports it itself (off the command's serial path),
+        # every call's forked writer would otherwise import it again, which a fresh command
+        # does once (its cost is in the command row)
+        import flightlog.report.interactive  # noqa: F401
     if stage == "replay":
         return _cpu_noted(stage, lambda: replay(log)), None
     result = _replayed(log)
