@@ -21,7 +21,7 @@ decodes them the generic way.  Rows are those of the generic extractors in
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,13 +154,8 @@ def _layout(a: npt.NDArray[np.uint8], encoding: str, block: int) -> tuple[I64, I
     return sec * 1_000_000_000 + nsec, off, fits
 
 
-def decode_batch(payloads: list[bytes], fast: FastDecode) -> tuple[I64, F64, B]:
-    """Decode a batch of standard payloads of ``fast.block``'s type.
-
-    Parameters
-    ----------
-    payloads : n raw messages.
-    fast : the message block and the payload encoding.
+def decode_matrix(a: npt.NDArray[np.uint8], fast: FastDecode) -> tuple[I64, F64, B]:
+    """Decode ``n`` standard payloads of one length ``L``, the rows of ``a`` (``(n, L)``).
 
     Returns
     -------
@@ -170,23 +165,47 @@ def decode_batch(payloads: list[bytes], fast: FastDecode) -> tuple[I64, F64, B]:
     """
     block = fast.block
     nbytes = 8 * block.n_doubles
-    n = len(payloads)
+    n, length = a.shape
+    st, off, fits = _layout(a, fast.encoding, nbytes)
+    # a row fits when its float block ends the payload: it starts at length - nbytes
+    if fits.all():
+        d = np.ascontiguousarray(a[:, length - nbytes :]).view("<f8")
+        return st, block.to_rows(d), fits
     stamps = np.zeros(n, np.int64)
     rows = np.full((n, block.width), np.nan)
-    ok = np.zeros(n, bool)
+    if fits.any():
+        d = np.ascontiguousarray(a[fits, length - nbytes :]).view("<f8")
+        rows[fits] = block.to_rows(d)
+        stamps[fits] = st[fits]
+    return stamps, rows, fits
+
+
+def decode_batch(payloads: Sequence[bytes], fast: FastDecode) -> tuple[I64, F64, B]:
+    """Decode a batch of standard payloads of ``fast.block``'s type (any lengths).
+
+    Parameters
+    ----------
+    payloads : n raw messages.
+    fast : the message block and the payload encoding.
+
+    Returns
+    -------
+    ``(stamp_ns, rows, ok)`` as :func:`decode_matrix`, in the order of ``payloads``.
+    """
+    n = len(payloads)
     lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
     uniq = np.unique(lengths)
+    if len(uniq) == 1:
+        a = np.frombuffer(b"".join(payloads), np.uint8).reshape(n, int(uniq[0]))
+        return decode_matrix(a, fast)
+    stamps = np.zeros(n, np.int64)
+    rows = np.full((n, fast.block.width), np.nan)
+    ok = np.zeros(n, bool)
     for length in uniq:
-        idx = np.flatnonzero(lengths == length) if len(uniq) > 1 else np.arange(n)
-        blob = b"".join(payloads) if len(uniq) == 1 else b"".join([payloads[i] for i in idx])
+        idx = np.flatnonzero(lengths == length)
+        blob = b"".join([payloads[i] for i in idx])
         a = np.frombuffer(blob, np.uint8).reshape(len(idx), int(length))
-        st, off, fits = _layout(a, fast.encoding, nbytes)
-        for o in np.unique(off[fits]):
-            sel = fits & (off == o)
-            d = np.ascontiguousarray(a[sel, o : o + nbytes]).view("<f8")
-            rows[idx[sel]] = block.to_rows(d)
-            stamps[idx[sel]] = st[sel]
-            ok[idx[sel]] = True
+        stamps[idx], rows[idx], ok[idx] = decode_matrix(a, fast)
     return stamps, rows, ok
 
 
@@ -196,7 +215,9 @@ class Batcher:
     ``emit(log_ns, stamp_ns, rows)`` receives decoded blocks in arrival order;
     payloads that do not fit the fixed layout are decoded one by one by
     ``fallback(payload) -> (stamp_ns, row)`` (the generic path) in their place, or
-    dropped when it returns None (undecodable).
+    dropped when it returns None (undecodable).  Payloads come one at a time
+    (:meth:`add`, also the batcher's call) or as blocks of equal-length payloads
+    (:meth:`add_block`, from the MCAP scan's runs).
     """
 
     def __init__(
@@ -212,6 +233,8 @@ class Batcher:
         self._batch = batch
         self._t: list[int] = []
         self._d: list[bytes] = []
+        self._blocks: list[tuple[I64, npt.NDArray[np.uint8]]] = []
+        self._queued = 0  # rows in ``_blocks``
         self.on_first: Callable[[bytes], None] | None = None
         """Called once with the first payload (e.g. to read its frame_id), then dropped."""
 
@@ -222,22 +245,59 @@ class Batcher:
         if len(self._t) >= self._batch:
             self.flush()
 
+    __call__ = add
+
+    def add_block(self, log_ns: I64, payloads: npt.NDArray[np.uint8]) -> None:
+        """Queue ``k`` messages of one length: ``(k,)`` log times [ns], ``(k, length)`` bytes
+        (a view; kept until decoded)."""
+        if self._t:  # single messages queued before: keep the order
+            self.flush()
+        self._blocks.append((log_ns, payloads))
+        self._queued += len(log_ns)
+        if self._queued >= self._batch:
+            self._flush_blocks()
+
     def flush(self) -> None:
         """Decode everything queued."""
+        self._flush_blocks()
         if not self._t:
             return
         if self.on_first is not None:
             self.on_first(bytes(self._d[0]))
             self.on_first = None
         t = np.asarray(self._t, dtype=np.int64)
-        stamps, rows, ok = decode_batch(self._d, self.fast)
+        self._finish(t, self._d, *decode_batch(self._d, self.fast))
+        self._t.clear()
+        self._d.clear()
+
+    def _flush_blocks(self) -> None:
+        """Decode the queued blocks, one matrix per run of blocks of equal length."""
+        blocks, self._blocks, self._queued = self._blocks, [], 0
+        if blocks and self.on_first is not None:
+            self.on_first(blocks[0][1][0].tobytes())
+            self.on_first = None
+        i = 0
+        while i < len(blocks):
+            j = i + 1
+            width = blocks[i][1].shape[1]
+            while j < len(blocks) and blocks[j][1].shape[1] == width:
+                j += 1
+            part = blocks[i:j]
+            a = part[0][1] if len(part) == 1 else np.concatenate([b for _, b in part])
+            t = part[0][0] if len(part) == 1 else np.concatenate([t for t, _ in part])
+            self._finish(t, a, *decode_matrix(a, self.fast))
+            i = j
+
+    def _finish(
+        self, t: I64, payloads: Sequence[bytes] | npt.NDArray[np.uint8], stamps: I64, rows: F64, ok: B
+    ) -> None:
+        """Fall back for the rows that did not fit, then emit."""
         if not ok.all():
             for i in np.flatnonzero(~ok):
-                decoded = self._fallback(bytes(self._d[i]))
+                p = payloads[i]
+                decoded = self._fallback(p.tobytes() if isinstance(p, np.ndarray) else bytes(p))
                 if decoded is not None:
                     stamps[i], rows[i] = decoded
                     ok[i] = True
             t, stamps, rows = t[ok], stamps[ok], rows[ok]
         self._emit(t, stamps, rows)
-        self._t.clear()
-        self._d.clear()

@@ -25,8 +25,10 @@ import struct
 import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, Any
 
+import numpy as np
+import numpy.typing as npt
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.records import Channel, Metadata, Schema, Statistics
@@ -52,7 +54,13 @@ _MSG = struct.Struct("<HIQ")  # channel_id, sequence, log_time (publish_time fol
 _LEN = struct.Struct("<Q")
 
 Handler = Callable[[int, bytes], None]
-"""Receives ``(log_time_ns, payload)`` of one message on a channel."""
+"""Receives ``(log_time_ns, payload)`` of one message on a channel.  A handler with an
+``add_block(log_ns, payloads)`` method (``(k,)`` int64, ``(k, length)`` uint8) receives a
+run of equal-length messages in one call instead."""
+RUN_MIN = 8
+"""Fewest equal-length message records dispatched as one run (:meth:`McapScan._run`)."""
+RUN_BACKOFF = 64
+"""Records walked one by one after a failed run before another is tried (mixed chunks)."""
 
 
 @dataclass
@@ -105,6 +113,18 @@ class ScanReport:
     def messages(self) -> int:
         """Messages read (all channels)."""
         return sum(c.messages for c in self.channels.values())
+
+
+@dataclass(frozen=True, slots=True)
+class _Run:
+    """``k`` message records of ``stride`` bytes from byte ``pos`` of ``data``; ``sel``:
+    those of one channel (None: all)."""
+
+    data: bytes
+    pos: int
+    stride: int
+    k: int
+    sel: npt.NDArray[np.bool_] | None
 
 
 def _stream(data: bytes) -> ReadDataStream:
@@ -168,10 +188,15 @@ class McapScan:
     def _records(self, data: bytes, report: ScanReport) -> tuple[int, int, int | None]:
         """Dispatch the records in ``data`` (chunk content): (bytes walked, messages, last
         log time).  The walk stops at a record that cannot be one (a length past the end,
-        an opcode a chunk cannot hold, a message too short for its header)."""
+        an opcode a chunk cannot hold, a message too short for its header).
+
+        Runs of at least :data:`RUN_MIN` message records of one length (an IMU channel's
+        chunk) are dispatched by :meth:`_run` in one numpy pass; the rest record by record.
+        """
         pos, n, count, last = 0, len(data), 0, None
         handlers, counts, bad_time = self.handlers, report.channels, report.bad_time
         unpack_len, unpack_msg = _LEN.unpack_from, _MSG.unpack_from
+        walk = 0  # records to walk one by one before a run is tried again
         while pos + 9 <= n:
             op = data[pos]
             end = pos + 9 + unpack_len(data, pos + 1)[0]
@@ -180,6 +205,15 @@ class McapScan:
             if op == OP_MESSAGE:
                 if end < pos + 31:
                     break
+                if walk <= 0 and n - pos >= RUN_MIN * (end - pos):
+                    k, got, t = self._run(data, pos, end - pos, report)
+                    if k:
+                        pos += k * (end - pos)
+                        count += got
+                        last = t if t is not None else last
+                        continue
+                    walk = RUN_BACKOFF
+                walk -= 1
                 cid, seq, log_ns = unpack_msg(data, pos + 9)
                 if log_ns > NS_MAX:
                     bad_time[cid] = bad_time.get(cid, 0) + 1
@@ -202,6 +236,84 @@ class McapScan:
                 self._schema_or_channel(op, data[pos + 9 : end], report)
             pos = end
         return pos, count, last
+
+    def _run(
+        self, data: bytes, pos: int, stride: int, report: ScanReport
+    ) -> tuple[int, int, int | None]:
+        """The run of message records of ``stride`` bytes each starting at ``pos``, dispatched
+        at once: (records in the run, 0 when shorter than :data:`RUN_MIN`; messages; last log
+        time).  Does what the record-by-record walk does, in the same order per channel.
+
+        Why: the walk costs about 1.5 us per message in Python, the run about 0.05 us (an IMU
+        MCAP of 200k messages: ``benchmarks/bench_import.py``).
+        """
+        kmax = (len(data) - pos) // stride
+
+        def field(dtype: str, at: int, k: int) -> npt.NDArray[Any]:
+            return np.ndarray((k,), dtype, data, pos + at, (stride,))
+
+        good = (field("u1", 0, kmax) == OP_MESSAGE) & (field("<u8", 1, kmax) == stride - 9)
+        k = kmax if good.all() else int(np.argmin(good))
+        if k < RUN_MIN:
+            return 0, 0, None
+        cid, seq, log = field("<u2", 9, k), field("<u4", 11, k), field("<u8", 15, k)
+        bad = log > NS_MAX
+        if bad.any():
+            for c, m in zip(*np.unique(cid[bad], return_counts=True), strict=True):
+                report.bad_time[int(c)] = report.bad_time.get(int(c), 0) + int(m)
+        ok = ~bad
+        first = int(cid[0])
+        if (cid == first).all():
+            channels: list[tuple[int, npt.NDArray[np.bool_] | None]] = [
+                (first, None if not bad.any() else ok)
+            ]
+        else:  # in order of first appearance, as the walk creates them
+            ids, at = np.unique(cid, return_index=True)
+            channels = [(int(c), ok & (cid == c)) for c in ids[np.argsort(at)]]
+        got, last = 0, None
+        for c, sel in channels:
+            ts = log.astype(np.int64) if sel is None else log[sel].astype(np.int64)
+            if len(ts):
+                got += len(ts)
+                run = _Run(data, pos, stride, k, sel)
+                self._dispatch(run, c, ts, seq if sel is None else seq[sel], report)
+        if got:
+            last = int(log[ok][-1]) if bad.any() else int(log[-1])
+        return k, got, last
+
+    def _dispatch(
+        self,
+        run: _Run,
+        cid: int,
+        log_ns: npt.NDArray[np.int64],
+        seq: npt.NDArray[np.uint32],
+        report: ScanReport,
+    ) -> None:
+        """One channel's messages of a run: counts, sequence gaps, then its handler."""
+        c = report.channels.get(cid)
+        if c is None:
+            c = report.channels[cid] = ChannelCount(first_ns=int(log_ns[0]))
+        c.messages += len(log_ns)
+        c.last_ns = int(log_ns[-1])
+        s = seq.astype(np.int64)
+        prev = np.empty_like(s)
+        prev[0], prev[1:] = c.last_seq, s[:-1]
+        gap = (s != 0) & (prev != 0) & (s > prev + 1)
+        if gap.any():
+            c.seq_gaps += int((s - prev - 1)[gap].sum())
+        c.last_seq = int(s[-1])
+        h = self.handlers.get(cid)
+        if h is None:
+            return
+        block = getattr(h, "add_block", None)
+        data, pos, stride, sel = run.data, run.pos, run.stride, run.sel
+        if block is not None:  # payloads as a (messages, bytes) view of the chunk
+            rows = np.ndarray((run.k, stride - 31), "u1", data, pos + 31, (stride, 1))
+            block(log_ns, rows if sel is None else rows[sel])
+            return
+        starts = pos + stride * (np.arange(run.k) if sel is None else np.flatnonzero(sel))
+        for t, at in zip(log_ns.tolist(), starts.tolist(), strict=True):
+            h(t, data[at + 31 : at + stride])
 
     def _chunk(self, body: bytes, offset: int, report: ScanReport, complete: bool) -> None:
         """Decompress and dispatch one chunk record body (``complete`` False: a cut-off prefix)."""

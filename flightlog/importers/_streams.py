@@ -229,7 +229,7 @@ def raw_handler(
                     sink.frame_id = ""
 
             batcher.on_first = first
-        return batcher.add
+        return batcher  # callable per message, and ``add_block`` for the MCAP scan's runs
 
     def handle(log_ns: int, data: bytes) -> None:
         try:
