@@ -28,6 +28,12 @@ the *output* -- about 104 B per IMU message of preallocated arrays while
 reading, plus the 48-56 B per message frames built from them -- not with the
 file.
 
+Previous vs now (issue 16): the ``flightlog`` rows are also measured on a baseline
+revision in its own process (:mod:`_baseline`; ``--baseline REV``, default the
+merge-base with main; ``none`` to skip), on the same files, repeats interleaved, and
+printed side by side before the tables against the stock libraries (``--no-peers``
+leaves those out: they take minutes).
+
 Run: ``.venv/bin/python benchmarks/bench_import.py`` (``--skip-big`` for speed only).
 """
 
@@ -41,13 +47,17 @@ import tempfile
 import time
 from pathlib import Path
 
+import _baseline as B
 import _harness as H
-import numpy as np
 
-from flightlog.importers import ImportOptions, get_importer, open_log
-from flightlog.types import FlightLog, LogMetadata, make_stream
-from flightlog.writers.mcap import McapWriter
-from flightlog.writers.rosbag import Ros2BagWriter
+B.use_code_root()  # this tree, or the baseline's export inside its child process
+
+import numpy as np  # noqa: E402
+
+from flightlog.importers import ImportOptions, get_importer, open_log  # noqa: E402
+from flightlog.types import FlightLog, LogMetadata, make_stream  # noqa: E402
+from flightlog.writers.mcap import McapWriter  # noqa: E402
+from flightlog.writers.rosbag import Ros2BagWriter  # noqa: E402
 
 START_NS = 1_700_000_000_000_000_000
 OPTS = ImportOptions(progress=False)
@@ -172,40 +182,63 @@ def generic_decode(path: Path) -> int:
         mcap_mod.raw_handler, bag_mod.raw_handler = orig, orig
 
 
-def speed(n: int, repeat: int, warmup: int) -> list[tuple[str, list[H.Timing]]]:
+def write_files(d: Path, n: int) -> dict[str, Path]:
+    """The three speed files of ``n`` IMU messages in ``d``: label -> path."""
+    log = imu_log(n)
+    return {
+        "MCAP (zstd)": McapWriter().write(log, d / "imu.mcap"),
+        "ROS 2 sqlite3": Ros2BagWriter("sqlite3").write(log, d / "imu_sqlite3"),
+        "ROS 2 mcap storage": Ros2BagWriter("mcap").write(log, d / "imu_ros2mcap"),
+    }
+
+
+def case_import(path: str, full: bool, n: int) -> tuple[object, float]:
+    """A :mod:`_baseline` case: ``open_log`` (``full``) or the importer alone on ``path``."""
+    p = Path(path)
+    return (lambda: ours(p, full)), float(n)
+
+
+def previous_vs_now(
+    files: dict[str, Path], n: int, base: B.Baseline | None, repeat: int, warmup: int
+) -> None:
+    """The ``flightlog`` rows on the baseline revision and on this tree, side by side."""
+    for label, path in files.items():
+        for what, full in (("open_log", True), ("importer only", False)):
+            name = f"{label}, {what}"
+            kw = {"path": str(path), "full": full, "n": n}
+            rows = B.compare([(name, case_import, kw)], base, repeat=repeat, warmup=warmup,
+                             unit="msgs")  # fmt: skip
+            H.print_comparison(rows[name], baseline="previous", title=f"\n{name}")
+
+
+def speed(
+    files: dict[str, Path], n: int, repeat: int, warmup: int
+) -> list[tuple[str, list[H.Timing]]]:
     """Per file, every reader of it timed with the same warm-up and repeats."""
     out = []
-    with tempfile.TemporaryDirectory(prefix="bench_import.") as tmp:
-        d = Path(tmp)
-        log = imu_log(n)
-        files = {
-            "MCAP (zstd)": McapWriter().write(log, d / "imu.mcap"),
-            "ROS 2 sqlite3": Ros2BagWriter("sqlite3").write(log, d / "imu_sqlite3"),
-            "ROS 2 mcap storage": Ros2BagWriter("mcap").write(log, d / "imu_ros2mcap"),
-        }
-        for label, path in files.items():
-            if label == "MCAP (zstd)":
-                stock = same_output_mcap
-                bare = H.Contender("bare mcap + mcap_ros2", lambda p=path: bare_mcap(p))
-                same = "same output: mcap + rosbags"
-            else:
-                stock = same_output_rosbags
-                bare = H.Contender("bare rosbags AnyReader", lambda p=path: bare_rosbags(p))
-                same = "same output: rosbags"
-            check_same_output(path, stock)
-            contenders = [
-                H.Contender("flightlog open_log", lambda p=path: ours(p)),
-                H.Contender("flightlog importer only", lambda p=path: ours(p, full=False)),
-                H.Contender("flightlog, generic decode", lambda p=path: generic_decode(p)),
-                bare,
-                H.Contender(same, lambda p=path, f=stock: f(p)),
-            ]
-            for c in contenders:  # every reader reads every message
-                got = c.fn()
-                count = len(got[0]) if isinstance(got, tuple) else got
-                assert count == n, (label, c.name, count)
-            contenders = [H.Contender(c.name, c.fn, n, "msgs") for c in contenders]
-            out.append((label, H.compare(contenders, repeat=repeat, warmup=warmup)))
+    for label, path in files.items():
+        if label == "MCAP (zstd)":
+            stock = same_output_mcap
+            bare = H.Contender("bare mcap + mcap_ros2", lambda p=path: bare_mcap(p))
+            same = "same output: mcap + rosbags"
+        else:
+            stock = same_output_rosbags
+            bare = H.Contender("bare rosbags AnyReader", lambda p=path: bare_rosbags(p))
+            same = "same output: rosbags"
+        check_same_output(path, stock)
+        contenders = [
+            H.Contender("flightlog open_log", lambda p=path: ours(p)),
+            H.Contender("flightlog importer only", lambda p=path: ours(p, full=False)),
+            H.Contender("flightlog, generic decode", lambda p=path: generic_decode(p)),
+            bare,
+            H.Contender(same, lambda p=path, f=stock: f(p)),
+        ]
+        for c in contenders:  # every reader reads every message
+            got = c.fn()
+            count = len(got[0]) if isinstance(got, tuple) else got
+            assert count == n, (label, c.name, count)
+        contenders = [H.Contender(c.name, c.fn, n, "msgs") for c in contenders]
+        out.append((label, H.compare(contenders, repeat=repeat, warmup=warmup)))
     return out
 
 
@@ -306,6 +339,8 @@ def main() -> None:
     ap.add_argument("--big-gb", type=float, default=1.0)
     ap.add_argument("--big-dir", type=Path, default=Path("/tmp/flightlog_bench"))
     ap.add_argument("--skip-big", action="store_true")
+    ap.add_argument("--no-peers", action="store_true", help="skip the stock-library tables")
+    B.add_argument(ap)
     ap.add_argument("--measure", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.measure is not None:
@@ -321,9 +356,16 @@ def run(args: argparse.Namespace) -> None:
         f"IMU import speed, {args.messages:,} messages per file, median of {args.repeat} "
         f"runs after {args.warmup} warm-up, readers interleaved"
     )
-    rows = speed(args.messages, args.repeat, args.warmup)
-    for label, timings in rows:
-        H.print_comparison(timings, title=f"\n{label}")
+    base = B.start(args, "bench_import")
+    with tempfile.TemporaryDirectory(prefix="bench_import.") as tmp:
+        files = write_files(Path(tmp), args.messages)
+        previous_vs_now(files, args.messages, base, args.repeat, args.warmup)
+        if base is not None:
+            base.close()
+        if not args.no_peers:
+            print("\nflightlog against the stock libraries (this tree)")
+            for label, timings in speed(files, args.messages, args.repeat, args.warmup):
+                H.print_comparison(timings, title=f"\n{label}")
     if args.skip_big:
         return
     print("\nPeak memory, importer alone, one fresh process per file (MB)")

@@ -166,7 +166,7 @@ def decode_matrix(a: npt.NDArray[np.uint8], fast: FastDecode) -> tuple[I64, F64,
     block = fast.block
     nbytes = 8 * block.n_doubles
     n, length = a.shape
-    st, off, fits = _layout(a, fast.encoding, nbytes)
+    st, _, fits = _layout(a, fast.encoding, nbytes)
     # a row fits when its float block ends the payload: it starts at length - nbytes
     if fits.all():
         d = np.ascontiguousarray(a[:, length - nbytes :]).view("<f8")
@@ -289,7 +289,12 @@ class Batcher:
             i = j
 
     def _finish(
-        self, t: I64, payloads: Sequence[bytes] | npt.NDArray[np.uint8], stamps: I64, rows: F64, ok: B
+        self,
+        t: I64,
+        payloads: Sequence[bytes] | npt.NDArray[np.uint8],
+        stamps: I64,
+        rows: F64,
+        ok: B,
     ) -> None:
         """Fall back for the rows that did not fit, then emit."""
         if not ok.all():

@@ -91,9 +91,11 @@ def windows(imu: pd.DataFrame, window: float = WINDOW) -> Windows:
     t = imu["t"].to_numpy(dtype=np.float64)
     acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
     gyro = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
+    bins = np.floor((t - t[0]) / window).astype(np.int64) if len(t) else np.zeros(0, np.int64)
+    if len(bins) and not np.isnan(acc).any() and (np.diff(bins) >= 0).all():
+        return _sorted_windows(bins, acc, gyro)
     frame = pd.DataFrame(acc, columns=["x", "y", "z"])
     frame["g"] = gyro
-    bins = np.floor((t - t[0]) / window).astype(np.int64) if len(t) else np.zeros(0, np.int64)
     frame["bin"] = bins
     grouped = frame.groupby("bin")
     stats = grouped[["x", "y", "z"]].agg(["mean", "std"])
@@ -102,6 +104,29 @@ def windows(imu: pd.DataFrame, window: float = WINDOW) -> Windows:
     spread = pd.concat([stats[(c, "std")] for c in "xyz"], axis=1).max(axis=1)
     steady = (count >= 5) & (spread < ACC_STEADY * norm)
     return Windows(bins, steady, grouped["g"].max())
+
+
+def _sorted_windows(bins: npt.NDArray[np.int64], acc: FloatArray, gyro: FloatArray) -> Windows:
+    """:func:`windows` for time-ordered samples without NaN accelerations: each window a
+    contiguous segment, reduced by numpy instead of a pandas group-by.
+
+    Why: 20 ms of a 200k-sample IMU's import went to the group-by (``bench_import.py``);
+    this takes about 4.  Mean and standard deviation are the same to rounding (pandas
+    sums with compensation), so only a window at its threshold to the last bit could
+    be judged differently.
+    """
+    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+    count = np.diff(np.r_[starts, len(bins)])
+    mean = np.add.reduceat(acc, starts, axis=0) / count[:, None]
+    dev = acc - np.repeat(mean, count, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        std = np.sqrt(np.add.reduceat(dev * dev, starts, axis=0) / (count - 1)[:, None])
+    std[count < 2] = np.nan
+    norm = np.sqrt(mean[:, 0] ** 2 + mean[:, 1] ** 2 + mean[:, 2] ** 2)
+    spread = np.fmax(np.fmax(std[:, 0], std[:, 1]), std[:, 2])  # NaN only if all are
+    index = pd.Index(bins[starts], name="bin")
+    steady = pd.Series((count >= 5) & (spread < ACC_STEADY * norm), index=index)
+    return Windows(bins, steady, pd.Series(np.fmax.reduceat(gyro, starts), index=index))
 
 
 def still_mask(
@@ -239,9 +264,7 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
     still = win.mask() if win is not None else np.zeros(0, dtype=bool)
     t = imu["t"].to_numpy(dtype=np.float64)[still]
     acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)[still]
-    res.still_seconds = (
-        float(len(np.unique(np.floor((t - float(imu["t"].iloc[0])) / WINDOW)))) * WINDOW
-    )
+    res.still_seconds = _still_windows(win, still, t, float(imu["t"].iloc[0])) * WINDOW
     if len(t) > MAX_SAMPLES:
         keep = slice(None, None, len(t) // MAX_SAMPLES + 1)
         t, acc = t[keep], acc[keep]
@@ -254,6 +277,17 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
         _check_vertical(log, res, t, acc)
     _check_gyro(log, res, win)
     return res
+
+
+def _still_windows(
+    win: Windows | None, still: npt.NDArray[np.bool_], t: FloatArray, t0: float
+) -> float:
+    """How many windows hold still samples (``t``: their times [s]; ``t0``: the first)."""
+    if win is not None and len(t):
+        b = win.bins[still]  # the windows of the still samples, floor((t - t0) / WINDOW)
+        if (b[1:] >= b[:-1]).all():  # time-ordered: count the changes, no sort
+            return float(1 + np.count_nonzero(b[1:] != b[:-1]))
+    return float(len(np.unique(np.floor((t - t0) / WINDOW))))
 
 
 def check_log(log: FlightLog) -> GravityCheck:
