@@ -16,9 +16,11 @@ from __future__ import annotations
 import shutil
 import sqlite3
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from itertools import islice
 from pathlib import Path
+from typing import Any
 
 from flightlog.importers._inventory import TopicStats
 
@@ -82,3 +84,63 @@ def sqlite_topics(bag: Path) -> dict[str, TopicStats]:
             else:
                 out[s.topic] = s
     return out
+
+
+Batch = tuple[Any, list[int], tuple[bytes, ...]]
+"""One connection's messages of a fetch: (connection, log times [ns], raw payloads)."""
+FETCH = 8192
+"""Rows fetched from sqlite3 per batch (a few MB of payloads in flight)."""
+
+
+def sqlite_batches(reader: Any, wanted: Sequence[Any]) -> Iterator[Batch] | None:
+    """The messages of ``wanted`` (rosbags connections of an open ``AnyReader``) in batches,
+    straight from the bag's sqlite3 storage: the rows rosbags' ``messages()`` yields, in
+    its order (per storage file, by timestamp), without a Python generator per message.
+
+    None when the bag is not a single ROS 2 bag in uncompressed sqlite3 storage (the
+    caller uses rosbags' own loop then).
+
+    Why: rosbags' loop (a query joined with ``topics``, a heap merge, a tuple per message)
+    costs about 3 us per message, the batches about 0.7 (``benchmarks/bench_import.py``).
+    """
+    if len(getattr(reader, "readers", ())) != 1:
+        return None
+    bag = reader.readers[0]
+    storages = getattr(getattr(bag, "storage", None), "storages", None)
+    meta = getattr(getattr(bag, "storage", None), "metadata", None)
+    if not storages or meta is None or meta.compression_mode not in (None, "", "none"):
+        return None
+    if not all(type(s).__name__ == "Sqlite3Reader" and s.dbconn is not None for s in storages):
+        return None
+    return _batches(storages, wanted)
+
+
+def _batches(storages: Sequence[Any], wanted: Sequence[Any]) -> Iterator[Batch]:
+    for storage in storages:
+        connmap = {}
+        for x in storage.connections:  # as rosbags' DirectoryReader.messages matches them
+            for y in wanted:
+                same = y.topic == x.topic and y.msgtype == x.msgtype and y.ext == x.ext
+                if same and (not x.digest or not y.digest or y.digest == x.digest):
+                    connmap[x.id] = y
+                    break
+        if not connmap:
+            continue
+        ids = sorted(connmap)
+        where = f"WHERE topic_id IN ({','.join('?' * len(ids))}) ORDER BY timestamp"
+        if len(ids) == 1:  # one connection: no topic column to split by
+            cur = storage.dbconn.execute(f"SELECT timestamp, data FROM messages {where}", ids)
+            while rows := list(islice(cur, FETCH)):
+                yield connmap[ids[0]], [r[0] for r in rows], tuple([r[1] for r in rows])
+            continue
+        cur = storage.dbconn.execute(f"SELECT topic_id, timestamp, data FROM messages {where}", ids)
+        while rows := list(islice(cur, FETCH)):
+            by: dict[int, tuple[list[int], list[bytes]]] = {}
+            for cid, t, d in rows:
+                entry = by.get(cid)
+                if entry is None:
+                    entry = by[cid] = ([], [])
+                entry[0].append(t)
+                entry[1].append(d)
+            for cid, (times_c, data_c) in by.items():
+                yield connmap[cid], times_c, tuple(data_c)

@@ -23,6 +23,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from flightlog import provenance
 from flightlog.errors import FlightlogError, LogFormatError
 from flightlog.importers import ImportOptions
@@ -31,7 +33,7 @@ from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._limits import capacity_hint, embedded_roles, shortfall
 from flightlog.importers._ros import kind_of
-from flightlog.importers._ros2_storage import readable_bag, sqlite_topics
+from flightlog.importers._ros2_storage import Batch, readable_bag, sqlite_batches, sqlite_topics
 from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.importers._tf import StaticTransforms, is_tf_static
@@ -125,8 +127,12 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
         total = sum(c.msgcount for c in wanted)
         read: dict[int, int] = {}
         if wanted:  # connections=[] would mean "no filter": every message of the bag
+            batches = sqlite_batches(reader, wanted) if fmt == "ros2bag" else None
             with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
-                read = _pump(reader.messages(connections=wanted), handlers, bar.advance)
+                if batches is not None:
+                    read = _pump_batches(batches, handlers, bar.advance)
+                else:
+                    read = _pump(reader.messages(connections=wanted), handlers, bar.advance)
         wiring.finish()
         inventory = _inventory(reader, path, set(handlers))
         declared = _declared(wanted)
@@ -236,6 +242,29 @@ def _pump(
         if n & 4095 == 0:
             advance(4096)
     advance(n & 4095)
+    return read
+
+
+def _pump_batches(
+    batches: Iterable[Batch],
+    handlers: dict[int, Callable[[int, bytes], None]],
+    advance: Callable[[float], None],
+) -> dict[int, int]:
+    """:func:`_pump` for batches of one connection's messages: a batch of equal-length
+    payloads goes to a batched decoder as one ``(k, length)`` matrix."""
+    read = dict.fromkeys(handlers, 0)
+    for conn, times, data in batches:
+        h, k = handlers[conn.id], len(times)
+        block = getattr(h, "add_block", None)
+        lengths = np.fromiter(map(len, data), np.int64, k) if block is not None else None
+        if block is not None and lengths is not None and lengths.min() == lengths.max():
+            rows = np.frombuffer(b"".join(data), np.uint8).reshape(k, int(lengths[0]))
+            block(np.array(times, np.int64), rows)
+        else:
+            for t, d in zip(times, data, strict=True):
+                h(t, d)
+        read[conn.id] += k
+        advance(k)
     return read
 
 
