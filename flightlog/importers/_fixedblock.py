@@ -203,7 +203,7 @@ def decode_batch(payloads: Sequence[bytes], fast: FastDecode) -> tuple[I64, F64,
     ok = np.zeros(n, bool)
     for length in uniq:
         idx = np.flatnonzero(lengths == length)
-        blob = b"".join([payloads[i] for i in idx])
+        blob = b"".join([payloads[i] for i in idx.tolist()])
         a = np.frombuffer(blob, np.uint8).reshape(len(idx), int(length))
         stamps[idx], rows[idx], ok[idx] = decode_matrix(a, fast)
     return stamps, rows, ok
@@ -298,7 +298,7 @@ class Batcher:
     ) -> None:
         """Fall back for the rows that did not fit, then emit."""
         if not ok.all():
-            for i in np.flatnonzero(~ok):
+            for i in np.flatnonzero(~ok).tolist():
                 p = payloads[i]
                 decoded = self._fallback(p.tobytes() if isinstance(p, np.ndarray) else bytes(p))
                 if decoded is not None:

@@ -140,14 +140,14 @@ def test_written_file_imports_as_with_the_generic_decoder(
     """Our writers' files: the fast path is taken for both streams and changes nothing."""
     path = writer.write(small_log(), tmp_path / name)
     batched: Counter[str] = Counter()
-    real = fixedblock.decode_batch
+    real = fixedblock.decode_matrix  # what every batch (lists of payloads, blocks) goes through
 
-    def spy(payloads: list[bytes], fast: FastDecode) -> Any:
+    def spy(payloads: Any, fast: FastDecode) -> Any:
         out = real(payloads, fast)
         batched[fast.block.kind] += int(out[2].sum())
         return out
 
-    monkeypatch.setattr(fixedblock, "decode_batch", spy)
+    monkeypatch.setattr(fixedblock, "decode_matrix", spy)
     fast = open_log(path, OPTS)
     assert batched == {"imu": len(fast["imu"]), "quat": len(fast["attitude"])}
     monkeypatch.undo()
