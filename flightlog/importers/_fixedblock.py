@@ -168,8 +168,9 @@ def decode_matrix(a: npt.NDArray[np.uint8], fast: FastDecode) -> tuple[I64, F64,
     n, length = a.shape
     st, _, fits = _layout(a, fast.encoding, nbytes)
     # a row fits when its float block ends the payload: it starts at length - nbytes
-    if fits.all():
-        d = np.ascontiguousarray(a[:, length - nbytes :]).view("<f8")
+    if fits.all():  # the float block read in place (rows contiguous): no copy of the payloads
+        tail = a[:, length - nbytes :]
+        d = tail.view("<f8") if a.strides[1] == 1 else np.ascontiguousarray(tail).view("<f8")
         return st, block.to_rows(d), fits
     stamps = np.zeros(n, np.int64)
     rows = np.full((n, block.width), np.nan)

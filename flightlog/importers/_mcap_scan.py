@@ -257,29 +257,27 @@ class McapScan:
         if k < RUN_MIN:
             return 0, 0, None
         cid, seq, log = field("<u2", 9, k), field("<u4", 11, k), field("<u8", 15, k)
+        first = int(cid[0])
+        any_bad = int(log.max()) > NS_MAX
+        if not any_bad and cid.min() == cid.max():  # one channel, every time valid: as is
+            self._dispatch(
+                _Run(data, pos, stride, k, None), first, log.astype(np.int64), seq, report
+            )
+            return k, k, int(log[-1])
         bad = log > NS_MAX
-        if bad.any():
+        if any_bad:
             for c, m in zip(*np.unique(cid[bad], return_counts=True), strict=True):
                 report.bad_time[int(c)] = report.bad_time.get(int(c), 0) + int(m)
         ok = ~bad
-        first = int(cid[0])
-        if (cid == first).all():
-            channels: list[tuple[int, npt.NDArray[np.bool_] | None]] = [
-                (first, None if not bad.any() else ok)
-            ]
-        else:  # in order of first appearance, as the walk creates them
-            ids, at = np.unique(cid, return_index=True)
-            channels = [(int(c), ok & (cid == c)) for c in ids[np.argsort(at)]]
-        got, last = 0, None
-        for c, sel in channels:
-            ts = log.astype(np.int64) if sel is None else log[sel].astype(np.int64)
+        ids, at = np.unique(cid, return_index=True)
+        got = 0
+        for c in ids[np.argsort(at)]:  # in order of first appearance, as the walk creates them
+            sel = ok & (cid == c)
+            ts = log[sel].astype(np.int64)
             if len(ts):
                 got += len(ts)
-                run = _Run(data, pos, stride, k, sel)
-                self._dispatch(run, c, ts, seq if sel is None else seq[sel], report)
-        if got:
-            last = int(log[ok][-1]) if bad.any() else int(log[-1])
-        return k, got, last
+                self._dispatch(_Run(data, pos, stride, k, sel), int(c), ts, seq[sel], report)
+        return k, got, (int(log[ok][-1]) if got else None)
 
     def _dispatch(
         self,
@@ -296,11 +294,16 @@ class McapScan:
         c.messages += len(log_ns)
         c.last_ns = int(log_ns[-1])
         s = seq.astype(np.int64)
-        prev = np.empty_like(s)
-        prev[0], prev[1:] = c.last_seq, s[:-1]
-        gap = (s != 0) & (prev != 0) & (s > prev + 1)
-        if gap.any():
-            c.seq_gaps += int((s - prev - 1)[gap].sum())
+        s0 = int(s[0])
+        if (np.diff(s) == 1).all():  # consecutive: a gap can only be before the first
+            if s0 and c.last_seq and s0 > c.last_seq + 1:
+                c.seq_gaps += s0 - c.last_seq - 1
+        else:
+            prev = np.empty_like(s)
+            prev[0], prev[1:] = c.last_seq, s[:-1]
+            gap = (s != 0) & (prev != 0) & (s > prev + 1)
+            if gap.any():
+                c.seq_gaps += int((s - prev - 1)[gap].sum())
         c.last_seq = int(s[-1])
         h = self.handlers.get(cid)
         if h is None:

@@ -9,6 +9,8 @@ read in full: the bag itself, or a temporary copy whose write-ahead log has
 been checkpointed into the database (the input is never opened for writing).
 :func:`sqlite_topics` counts each topic's messages and their time span from
 the ``messages`` table, for ``flightlog info``.
+Importing, :func:`sqlite_batches` fetches an open bag's messages from its storage
+in batches of rows, in the order rosbags' reader yields them.
 """
 
 from __future__ import annotations

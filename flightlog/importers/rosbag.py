@@ -6,14 +6,9 @@ older ROS 2 bags without definitions are read with the Humble typestore.
 Standard ``sensor_msgs/Imu`` and ``geometry_msgs/QuaternionStamped``
 connections (checked by the connection's MD5 / RIHS01 hash) are decoded in
 batches by :mod:`._fixedblock`; everything else is deserialized by rosbags and
-shares the extractors of :mod:`._ros` with MCAP.
-
-from flightlog import provenance
-from flightlog.errors import LogFormatError
-from flightlog.importers import ImportOptions
-from flightlog.importers._assemble import Plan, build_log, make_plan
-from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
-from flightlog.importers._inventory import TopicStats, collect
+shares the extractors of :mod:`._ros` with MCAP.  From an uncompressed ROS 2
+sqlite3 bag the messages are fetched in batches straight from the storage
+(:func:`._ros2_storage.sqlite_batches`, the rows and order rosbags yields).
 """
 
 from __future__ import annotations
