@@ -34,7 +34,12 @@ class Accumulator:
     """Rows of ``width`` float64 values with their log time and header stamp [ns].
 
     Stored column by column (one contiguous array per field), so a finished
-    column can become a DataFrame column without a copy.
+    column can become a DataFrame column without a copy.  A column whose values
+    have all been the same (bit for bit) is kept as that one value until one
+    differs: an IMU without orientation has five (its quaternion and the flag
+    saying it has none), 40 of its 104 bytes per message while reading
+    (``benchmarks/bench_import.py``, peak memory); :meth:`arrays` gives it as an
+    array (zeros without touching memory when the value is +0.0).
     """
 
     def __init__(self, width: int, capacity: int = 1024) -> None:
@@ -43,18 +48,33 @@ class Accumulator:
         cap = max(int(capacity), 16)
         self.log_ns = np.empty(cap, np.int64)
         self.stamp_ns = np.empty(cap, np.int64)
-        self.columns = [np.empty(cap, np.float64) for _ in range(width)]
+        self.columns: list[F64 | None] = [None] * width  # None: constant so far
+        self._value = np.zeros(width)  # the value of each constant column (once n > 0)
 
     def reserve(self, total: int) -> None:
         """Make room for ``total`` rows in all (one allocation instead of doublings)."""
         if total > len(self.log_ns):
             self.log_ns = np.resize(self.log_ns, total)
             self.stamp_ns = np.resize(self.stamp_ns, total)
-            self.columns = [np.resize(c, total) for c in self.columns]
+            self.columns = [None if c is None else np.resize(c, total) for c in self.columns]
 
     def _room(self, k: int) -> None:
         if self.n + k > len(self.log_ns):
             self.reserve(max(2 * len(self.log_ns), self.n + k))
+
+    def _store(self, i: int, values: F64) -> None:
+        """Write ``values`` (float64) at rows ``n ...`` of column ``i``."""
+        n, k = self.n, len(values)
+        col = self.columns[i]
+        if col is None:
+            if n == 0:
+                self._value[i] = values[0]
+            same = values.view(np.int64) == self._value[i : i + 1].view(np.int64)
+            if same.all():
+                return
+            col = self.columns[i] = np.empty(len(self.log_ns), np.float64)
+            col[:n] = self._value[i]
+        col[n : n + k] = values
 
     def append(self, log_ns: int, stamp_ns: int, row: Sequence[float]) -> None:
         """Add one row."""
@@ -62,19 +82,33 @@ class Accumulator:
         n = self.n
         self.log_ns[n] = log_ns
         self.stamp_ns[n] = stamp_ns
-        for col, v in zip(self.columns, row, strict=True):
-            col[n] = v
+        values = np.asarray(row, np.float64)
+        if len(values) != self.width:
+            raise ValueError(f"a row of {len(values)} values, not {self.width}")
+        for i in range(self.width):
+            self._store(i, values[i : i + 1])
         self.n += 1
 
     def extend(self, log_ns: I64, stamp_ns: I64, rows: F64) -> None:
         """Add a block of rows (shapes (k,), (k,), (k, width))."""
         k, n = len(log_ns), self.n
+        if k == 0:
+            return
         self._room(k)
         self.log_ns[n : n + k] = log_ns
         self.stamp_ns[n : n + k] = stamp_ns
-        for i, col in enumerate(self.columns):
-            col[n : n + k] = rows[:, i]
+        for i in range(self.width):
+            self._store(i, np.asarray(rows[:, i], np.float64))
         self.n += k
+
+    def _column(self, i: int) -> F64:
+        col = self.columns[i]
+        if col is not None:
+            return col
+        value = self._value[i : i + 1]
+        if value.view(np.int64)[0] == 0:  # +0.0: fresh zero pages, not resident until written
+            return np.zeros(self.n)
+        return np.full(self.n, value[0])
 
     def arrays(self) -> tuple[I64, I64, list[F64]]:
         """``(log_ns, stamp_ns, columns)`` of the rows added so far.
@@ -85,8 +119,8 @@ class Accumulator:
         n = self.n
         if len(self.log_ns) > n + n // 4:
             self.log_ns, self.stamp_ns = self.log_ns[:n].copy(), self.stamp_ns[:n].copy()
-            self.columns = [c[:n].copy() for c in self.columns]
-        return self.log_ns[:n], self.stamp_ns[:n], [c[:n] for c in self.columns]
+            self.columns = [None if c is None else c[:n].copy() for c in self.columns]
+        return self.log_ns[:n], self.stamp_ns[:n], [self._column(i)[:n] for i in range(self.width)]
 
 
 class TopicSink:
