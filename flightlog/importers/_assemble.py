@@ -190,8 +190,11 @@ def bursts(rf: RoleFrame) -> tuple[float, float] | None:
     ds = np.diff(stamps)
     if np.mean(ds > 0) < 0.95:
         return None
-    step_log = float(np.median(np.diff(rf.log_ns))) * 1e-9
-    step_stamp = float(np.median(ds)) * 1e-9
+    # one difference array at a time, each its own median's scratch: 16 B per sample less
+    # at the import's peak than two of them and a copy (``benchmarks/bench_import.py``)
+    step_stamp = float(np.median(ds, overwrite_input=True)) * 1e-9
+    del ds
+    step_log = float(np.median(np.diff(rf.log_ns), overwrite_input=True)) * 1e-9
     if step_stamp > 0 and step_log < BURST_RATIO * step_stamp:
         return step_log, step_stamp
     return None
@@ -217,6 +220,21 @@ def _time_source(frames: list[RoleFrame], plan: Plan, meta: LogMetadata) -> str:
             "(--time-source log keeps the receive times)"
         )
     return "header"
+
+
+_NO_TIMES = np.zeros(0, np.int64)
+_SLICE = 1 << 20
+
+
+def _seconds_since(t: np.ndarray, start: int) -> np.ndarray:
+    """``(t - start) * 1e-9`` [s] of times ``t`` [ns]: the difference in integer ns first (no
+    precision lost to the epoch), a million rows at a time (no full-length int64 temporary:
+    8 B per sample less at the import's peak, ``benchmarks/bench_import.py``)."""
+    rel = np.empty(len(t), np.float64)
+    for a in range(0, len(t), _SLICE):
+        rel[a : a + _SLICE] = t[a : a + _SLICE] - start
+    rel *= 1e-9
+    return rel
 
 
 def _time_base(rf: RoleFrame, source: str, warn: list[str]) -> np.ndarray:
@@ -292,11 +310,14 @@ def build_log(
     for sink in sinks.values():
         sink.release()  # the frames hold copies; peak memory is values + frames, not more
     meta.time_source = _time_source(frames, plan, meta)
-    times = [_time_base(rf, meta.time_source, meta.warnings) for rf in frames]
+    times = []
+    for rf in frames:  # once a frame's times are taken, its other stamps go (peak memory)
+        times.append(_time_base(rf, meta.time_source, meta.warnings))
+        rf.log_ns = rf.stamp_ns = _NO_TIMES
     start = min(int(t.min()) for t in times if len(t))
     log = FlightLog(metadata=meta)
     for rf, t in zip(frames, times, strict=True):
-        backwards = int(np.sum(np.diff(t) < 0))
+        backwards = int(np.count_nonzero(t[1:] < t[:-1]))
         df = rf.frame
         if backwards:
             order = np.argsort(t, kind="stable")
@@ -305,8 +326,7 @@ def build_log(
                 f"{rf.role}: {backwards} sample(s) of {rf.topic} were out "
                 "of time order and were sorted"
             )
-        rel = (t - start).astype(np.float64)  # integer ns first: no precision lost to the epoch
-        rel *= 1e-9
+        rel = _seconds_since(t, start)
         df.insert(0, "t", rel)
         log.streams[rf.role] = df
         meta.topic_map[rf.role] = rf.source
