@@ -230,8 +230,9 @@ def _pump(
     returns the messages read per connection id."""
     n = 0
     read = dict.fromkeys(handlers, 0)
+    calls = {cid: getattr(h, "add", h) for cid, h in handlers.items()}  # a batcher's bound add
     for conn, t, raw in messages:
-        handlers[conn.id](t, raw)
+        calls[conn.id](t, raw)
         read[conn.id] += 1
         n += 1
         if n & 4095 == 0:
