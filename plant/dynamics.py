@@ -41,8 +41,23 @@ MODE_MOTORS_ONLY = 1  # held by the hand or resting: only the rotors evolve
 
 
 @jit
-def body_wrench(pp: Array, x: Array) -> tuple[Vec3, Vec3]:
-    """Rotor and drag force in body axes [N] and rotor torque [N m] at state ``x``."""
+def _v(x: Array) -> Vec3:
+    return (x[X.X_V], x[X.X_V + 1], x[X.X_V + 2])
+
+
+@jit
+def _q(x: Array) -> Quat:
+    return (x[X.X_Q], x[X.X_Q + 1], x[X.X_Q + 2], x[X.X_Q + 3])
+
+
+@jit
+def _m(x: Array) -> Motors:
+    return (x[X.X_M], x[X.X_M + 1], x[X.X_M + 2], x[X.X_M + 3])
+
+
+@jit
+def wrench(pp: Array, v: Vec3, q: Quat, m: Motors) -> tuple[Vec3, Vec3]:
+    """:func:`body_wrench` of velocity ``v``, attitude ``q`` and rotor speeds ``m`` (scalars)."""
     fx = 0.0
     fy = 0.0
     fz = 0.0
@@ -52,18 +67,23 @@ def body_wrench(pp: Array, x: Array) -> tuple[Vec3, Vec3]:
     kf = pp[X.PP_KF]
     ctau = pp[X.PP_CTAU]
     for i in range(4):
-        w = x[X.X_M + i]
+        w = m[i]
         f = kf * w * abs(w)  # f = k_f w^2 (sign kept if a rotor ever ran backwards)
         fz += f
         tx += pp[X.PP_MXY + 2 * i + 1] * f  # y_i f_i
         ty -= pp[X.PP_MXY + 2 * i] * f  # -x_i f_i
         tz -= pp[X.PP_SPIN + i] * ctau * f  # yaw reaction
-    q = (x[X.X_Q], x[X.X_Q + 1], x[X.X_Q + 2], x[X.X_Q + 3])
-    vb = rotate(qconj(q), (x[X.X_V], x[X.X_V + 1], x[X.X_V + 2]))
+    vb = rotate(qconj(q), v)
     fx -= pp[X.PP_DRAG] * vb[0]
     fy -= pp[X.PP_DRAG + 1] * vb[1]
     fz -= pp[X.PP_DRAG + 2] * vb[2]
     return (fx, fy, fz), (tx, ty, tz)
+
+
+@jit
+def body_wrench(pp: Array, x: Array) -> tuple[Vec3, Vec3]:
+    """Rotor and drag force in body axes [N] and rotor torque [N m] at state ``x``."""
+    return wrench(pp, _v(x), _q(x), _m(x))
 
 
 @jit
@@ -75,74 +95,155 @@ def specific_force(pp: Array, x: Array) -> Vec3:
 
 
 @jit
-def derivative(pp: Array, x: Array, cmd: Motors, mode: int, out: Array) -> None:
-    """``out = x_dot`` under rotor speed commands ``cmd`` [rad/s] (already gated and clamped).
+def _flight_derivative(pp: Array, v: Vec3, q: Quat, w: Vec3, m: Motors, cmd: Motors,
+                       wr: tuple[Vec3, Vec3]) -> tuple[Vec3, Vec3, Quat, Vec3, Motors]:  # fmt: skip
+    """``x_dot`` in flight as ``(p_dot, v_dot, q_dot, Omega_dot, w_dot)``; ``wr`` the wrench at x.
 
-    ``mode`` :data:`MODE_MOTORS_ONLY` leaves the rigid body still (its derivative
-    is 0): the hand or the ground holds it.
+    Commands ``cmd`` [rad/s] are already gated and clamped.
     """
     inv_tau = pp[X.PP_INV_TAU_M]
-    for i in range(4):
-        out[X.X_M + i] = (cmd[i] - x[X.X_M + i]) * inv_tau  # rotor lag
-    if mode == MODE_MOTORS_ONLY:
-        for i in range(X.X_M):
-            out[i] = 0.0
-        return
-    f, tau = body_wrench(pp, x)
+    dm = (
+        (cmd[0] - m[0]) * inv_tau,  # rotor lag
+        (cmd[1] - m[1]) * inv_tau,
+        (cmd[2] - m[2]) * inv_tau,
+        (cmd[3] - m[3]) * inv_tau,
+    )
+    f, tau = wr
     inv_m = pp[X.PP_INV_MASS]
-    q: Quat = (x[X.X_Q], x[X.X_Q + 1], x[X.X_Q + 2], x[X.X_Q + 3])
     fw = rotate(q, f)
-    for k in range(3):
-        out[X.X_P + k] = x[X.X_V + k]
-        out[X.X_V + k] = fw[k] * inv_m
-    out[X.X_V + 2] -= pp[X.PP_G]
-    wx, wy, wz = x[X.X_W], x[X.X_W + 1], x[X.X_W + 2]
+    dv = (fw[0] * inv_m, fw[1] * inv_m, fw[2] * inv_m - pp[X.PP_G])
+    wx, wy, wz = w
     qd = qmul(q, (0.0, wx, wy, wz))
-    for k in range(4):
-        out[X.X_Q + k] = 0.5 * qd[k]  # (4)
+    dq = (0.5 * qd[0], 0.5 * qd[1], 0.5 * qd[2], 0.5 * qd[3])  # (4)
     jx, jy, jz = pp[X.PP_J], pp[X.PP_J + 1], pp[X.PP_J + 2]
     hx, hy, hz = jx * wx, jy * wy, jz * wz
     ix, iy, iz = pp[X.PP_INV_J], pp[X.PP_INV_J + 1], pp[X.PP_INV_J + 2]
-    out[X.X_W] = (tau[0] - (wy * hz - wz * hy)) * ix  # (4): J W_dot = tau - W x J W
-    out[X.X_W + 1] = (tau[1] - (wz * hx - wx * hz)) * iy
-    out[X.X_W + 2] = (tau[2] - (wx * hy - wy * hx)) * iz
+    dw = (
+        (tau[0] - (wy * hz - wz * hy)) * ix,  # (4): J W_dot = tau - W x J W
+        (tau[1] - (wz * hx - wx * hz)) * iy,
+        (tau[2] - (wx * hy - wy * hx)) * iz,
+    )
+    return v, dv, dq, dw, dm
+
+
+@jit
+def _rotor_derivative(pp: Array, m: Motors, cmd: Motors) -> Motors:
+    inv_tau = pp[X.PP_INV_TAU_M]
+    return (
+        (cmd[0] - m[0]) * inv_tau,
+        (cmd[1] - m[1]) * inv_tau,
+        (cmd[2] - m[2]) * inv_tau,
+        (cmd[3] - m[3]) * inv_tau,
+    )
+
+
+@jit
+def _ax3(x: Vec3, h: float, k: Vec3) -> Vec3:
+    return (x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2])
+
+
+@jit
+def _ax4(x: Quat, h: float, k: Quat) -> Quat:
+    return (x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3])
+
+
+@jit
+def _rk3(x: Vec3, h6: float, k1: Vec3, k2: Vec3, k3: Vec3, k4: Vec3) -> Vec3:
+    return (
+        x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+    )
+
+
+@jit
+def _rk4w(x: Quat, h6: float, k1: Quat, k2: Quat, k3: Quat, k4: Quat) -> Quat:
+    return (
+        x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+        x[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+    )
 
 
 @jit
 def scratch() -> Work:
-    """Scratch space for :func:`rk4_step`: five ``(N_X,)`` arrays (no views: no refcounting)."""
+    """Scratch space kept for callers of the former array RK4 (:func:`rk4_step` needs none now)."""
     return (np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X))
+
+
+@jit
+def rk4_flight(pp: Array, x: Array, cmd: Motors, dt: float, wr1: tuple[Vec3, Vec3]) -> None:
+    """:func:`rk4_step` in :data:`MODE_FLIGHT`, given the wrench ``wr1`` at ``x`` (its first stage).
+
+    The state lives in registers (tuples) through the four stages and is stored
+    once: the array version re-read every stage from memory it could not prove
+    unaliased (x, k1..k4, tmp), 310 ns of the closed loop's 540 ns a step in
+    bench_sim (this one about 130 ns).  The arithmetic is the array version's,
+    operation for operation (bit-identical); ``wr1`` lets the closed loop reuse the
+    wrench it computed for the accelerometer at the same state.
+    """
+    p = (x[X.X_P], x[X.X_P + 1], x[X.X_P + 2])
+    v = _v(x)
+    q = _q(x)
+    w = (x[X.X_W], x[X.X_W + 1], x[X.X_W + 2])
+    m = _m(x)
+    h2 = 0.5 * dt
+    p1, v1, q1, w1, m1 = _flight_derivative(pp, v, q, w, m, cmd, wr1)
+    sv, sq, sm = _ax3(v, h2, v1), _ax4(q, h2, q1), _ax4(m, h2, m1)
+    sw = _ax3(w, h2, w1)
+    p2, v2, q2, w2, m2 = _flight_derivative(pp, sv, sq, sw, sm, cmd, wrench(pp, sv, sq, sm))
+    sv, sq, sm = _ax3(v, h2, v2), _ax4(q, h2, q2), _ax4(m, h2, m2)
+    sw = _ax3(w, h2, w2)
+    p3, v3, q3, w3, m3 = _flight_derivative(pp, sv, sq, sw, sm, cmd, wrench(pp, sv, sq, sm))
+    sv, sq, sm = _ax3(v, dt, v3), _ax4(q, dt, q3), _ax4(m, dt, m3)
+    sw = _ax3(w, dt, w3)
+    p4, v4, q4, w4, m4 = _flight_derivative(pp, sv, sq, sw, sm, cmd, wrench(pp, sv, sq, sm))
+    h6 = dt / 6.0
+    pn = _rk3(p, h6, p1, p2, p3, p4)
+    vn = _rk3(v, h6, v1, v2, v3, v4)
+    qn = _rk4w(q, h6, q1, q2, q3, q4)
+    wn = _rk3(w, h6, w1, w2, w3, w4)
+    mn = _rk4w(m, h6, m1, m2, m3, m4)
+    q2n = qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2
+    s = 1.0 / math.sqrt(q2n)
+    for k in range(3):
+        x[X.X_P + k] = pn[k]
+        x[X.X_V + k] = vn[k]
+        x[X.X_W + k] = wn[k]
+    for k in range(4):
+        x[X.X_Q + k] = qn[k] * s
+        x[X.X_M + k] = mn[k]
+
+
+@jit
+def rk4_rotors(pp: Array, x: Array, cmd: Motors, dt: float) -> None:
+    """:func:`rk4_step` in :data:`MODE_MOTORS_ONLY`: the rotor entries alone (the body is held)."""
+    m = _m(x)
+    h2 = 0.5 * dt
+    m1 = _rotor_derivative(pp, m, cmd)
+    m2 = _rotor_derivative(pp, _ax4(m, h2, m1), cmd)
+    m3 = _rotor_derivative(pp, _ax4(m, h2, m2), cmd)
+    m4 = _rotor_derivative(pp, _ax4(m, dt, m3), cmd)
+    mn = _rk4w(m, dt / 6.0, m1, m2, m3, m4)
+    for k in range(4):
+        x[X.X_M + k] = mn[k]
 
 
 @jit
 def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Work) -> None:
     """Advance ``x`` in place by ``dt`` [s] (classical RK4, commands held); renormalise ``q``.
 
-    ``work`` is scratch space from :func:`scratch`.  In :data:`MODE_MOTORS_ONLY`
-    the rigid body's derivative is zero, so only the rotor entries are
-    integrated (the same arithmetic on them; the body entries would only add 0).
+    Model (the module docstring): ``x_dot`` under rotor speed commands ``cmd``
+    [rad/s] (already gated and clamped).  :data:`MODE_MOTORS_ONLY` leaves the
+    rigid body still (its derivative is 0: the hand or the ground holds it), so
+    only the rotor entries are integrated (the same arithmetic on them).
+    ``work`` (from :func:`scratch`) is no longer used: the stages live in registers.
     """
-    k1, k2, k3, k4, tmp = work
-    n = X.N_X
-    lo = X.X_M if mode == MODE_MOTORS_ONLY else 0  # derivative() then reads only the rotors
-    derivative(pp, x, cmd, mode, k1)
-    for i in range(lo, n):
-        tmp[i] = x[i] + 0.5 * dt * k1[i]
-    derivative(pp, tmp, cmd, mode, k2)
-    for i in range(lo, n):
-        tmp[i] = x[i] + 0.5 * dt * k2[i]
-    derivative(pp, tmp, cmd, mode, k3)
-    for i in range(lo, n):
-        tmp[i] = x[i] + dt * k3[i]
-    derivative(pp, tmp, cmd, mode, k4)
-    h6 = dt / 6.0
-    for i in range(lo, n):
-        x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    if mode == MODE_FLIGHT:
-        q2 = x[X.X_Q] ** 2 + x[X.X_Q + 1] ** 2 + x[X.X_Q + 2] ** 2 + x[X.X_Q + 3] ** 2
-        qn = 1.0 / math.sqrt(q2)
-        for k in range(4):
-            x[X.X_Q + k] *= qn
+    if mode == MODE_MOTORS_ONLY:
+        rk4_rotors(pp, x, cmd, dt)
+    else:
+        rk4_flight(pp, x, cmd, dt, body_wrench(pp, x))
 
 
 @jit
@@ -170,12 +271,14 @@ def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Moto
     if not off and math.isnan(esc[0]):
         for i in range(4):
             esc[i] = t
-    out = [0.0, 0.0, 0.0, 0.0]
-    for i in range(4):
-        c = cmd[i]
-        if not math.isnan(esc[i]) and t >= esc[i] + pp[X.PP_ESC]:
-            out[i] = min(max(c, 0.0), wmax)
-    return (out[0], out[1], out[2], out[3])
+    # four locals, not a list: a list is a heap allocation every physics step (70 ns of the
+    # closed loop's step in bench_sim)
+    t_on = pp[X.PP_ESC]
+    g0 = min(max(cmd[0], 0.0), wmax) if not math.isnan(esc[0]) and t >= esc[0] + t_on else 0.0
+    g1 = min(max(cmd[1], 0.0), wmax) if not math.isnan(esc[1]) and t >= esc[1] + t_on else 0.0
+    g2 = min(max(cmd[2], 0.0), wmax) if not math.isnan(esc[2]) and t >= esc[2] + t_on else 0.0
+    g3 = min(max(cmd[3], 0.0), wmax) if not math.isnan(esc[3]) and t >= esc[3] + t_on else 0.0
+    return (g0, g1, g2, g3)
 
 
 @parallel_jit

@@ -31,12 +31,10 @@ from controller.kernel import new_state, step_kernel
 from controller.quaternion import Quat, qconj, qmul, rotate, rotation_angle
 from plant import layout as X
 from plant.dynamics import (
-    MODE_FLIGHT,
-    MODE_MOTORS_ONLY,
+    body_wrench,
     gate_motors,
-    rk4_step,
-    scratch,
-    specific_force,
+    rk4_flight,
+    rk4_rotors,
 )
 from plant.ground import lifts_off, resting_specific_force, touchdown
 from plant.hand import N_H, hand_specific_force, hand_state, pilot_reference, release_time
@@ -209,14 +207,19 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
     t_fix = 0.0
     s = new_state()
     x = np.zeros(X.N_X)
-    work = scratch()
     hs = np.zeros(N_H)
     esc = np.full(5, np.nan)
     esc[4] = 0.0
     kf = np.empty(N_KF)
     ctr = np.zeros(1, dtype=np.uint64)
     acc_err = np.zeros(2)
-    sf_sum = np.zeros(4)  # specific force summed over the IMU period, and the count
+    # specific force summed over the IMU period, and the count (locals, not an array)
+    sf_s0, sf_s1, sf_s2, sf_n = 0.0, 0.0, 0.0, 0.0
+    # k % n_imu, k % n_alt, k % n_ctrl as counters: three integer divisions a step were
+    # about 40 ns of the closed loop's step in bench_sim
+    i_imu, i_alt, i_ctrl = 0, 0, 0
+    zero_wr = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    wr = zero_wr
     bias = draw_bias(sc, seed, ctr)
     t_rel = release_time(sc)
     from_log = sc[X.SC_FROM_LOG] != 0.0
@@ -256,25 +259,30 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
                 _hold(x, hs)
                 sf = hand_specific_force(hs)
         elif phase == X.PHASE_FLIGHT:
-            sf = specific_force(pp, x)
+            # the wrench at this state is also the RK4's first stage below (x is not
+            # changed in between): computed once, bit-identical (specific_force's arithmetic)
+            wr = body_wrench(pp, x)
+            inv_m = pp[X.PP_INV_MASS]
+            sf = (wr[0][0] * inv_m, wr[0][1] * inv_m, wr[0][2] * inv_m)
         else:
             sf = resting_specific_force(pp, x)
         q_true = _quat(x, X.X_Q)
-        for i in range(3):
-            sf_sum[i] += sf[i]
-        sf_sum[3] += 1.0
-        if k % n_imu == 0:  # the IMU's anti-aliasing: the mean over its sample period
-            sf_mean = (sf_sum[0] / sf_sum[3], sf_sum[1] / sf_sum[3], sf_sum[2] / sf_sum[3])
+        sf_s0 += sf[0]
+        sf_s1 += sf[1]
+        sf_s2 += sf[2]
+        sf_n += 1.0
+        if i_imu == 0:  # the IMU's anti-aliasing: the mean over its sample period
+            sf_mean = (sf_s0 / sf_n, sf_s1 / sf_n, sf_s2 / sf_n)
             w_now = (x[X.X_W], x[X.X_W + 1], x[X.X_W + 2])
             acc, gyro = sample_imu(pp, sc, sf_mean, w_now, bias, seed, ctr)
-            sf_sum[:] = 0.0
-        if k % n_alt == 0:
+            sf_s0, sf_s1, sf_s2, sf_n = 0.0, 0.0, 0.0, 0.0
+        if i_alt == 0:
             r = sonar_range(pp, x[X.X_P + 2], q_true)
             if not math.isnan(r):
                 r += sc[X.SC_ALT_NOISE] * draw(seed, ctr)
             sonar = r
             new_alt = True
-        if k % n_ctrl == 0:
+        if i_ctrl == 0:
             row = rows[tick] if record else rowbuf
             q_est = estimate_attitude(sc, q_true, seed, ctr)
             if from_log and not released and tick < ov.shape[0]:
@@ -312,18 +320,27 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
             tick += 1
         if k == n_steps:
             break
+        i_imu = 0 if i_imu + 1 == n_imu else i_imu + 1  # (k + 1) % n_imu
+        i_alt = 0 if i_alt + 1 == n_alt else i_alt + 1
+        i_ctrl = 0 if i_ctrl + 1 == n_ctrl else i_ctrl + 1
         g = gate_motors(pp, esc, t, dt, cmd)
         if math.isnan(out[O.O_T_THRUST]) and (g[0] > 0.0 or g[1] > 0.0 or g[2] > 0.0 or g[3] > 0.0):
             out[O.O_T_THRUST] = t
-        rk4_step(pp, x, g, dt, MODE_FLIGHT if phase == X.PHASE_FLIGHT else MODE_MOTORS_ONLY, work)
+        if released and phase == X.PHASE_FLIGHT:
+            rk4_flight(pp, x, g, dt, wr)  # wr: computed above at this x
+        elif phase == X.PHASE_FLIGHT:
+            rk4_flight(pp, x, g, dt, body_wrench(pp, x))
+        else:
+            rk4_rotors(pp, x, g, dt)
         if phase == X.PHASE_FLIGHT:
             v_before = (x[X.X_V], x[X.X_V + 1], x[X.X_V + 2])
             ph, speed = touchdown(sc, x)
             if ph != X.PHASE_FLIGHT:
                 # the ground's impulse as the accelerometer integrates it: -v / dt in one step
                 imp = rotate(qconj(_quat(x, X.X_Q)), v_before)
-                for i in range(3):
-                    sf_sum[i] -= imp[i] / dt
+                sf_s0 -= imp[0] / dt
+                sf_s1 -= imp[1] / dt
+                sf_s2 -= imp[2] / dt
                 if math.isnan(out[O.O_T_CONTACT]):
                     out[O.O_T_CONTACT] = t + dt
                     out[O.O_IMPACT_SPEED] = speed
@@ -332,7 +349,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
                 phase = ph
         elif phase == X.PHASE_GROUND and released and lifts_off(pp, x):
             phase = X.PHASE_FLIGHT
-        reason = _diverged(pp, x) if (k + 1) % n_ctrl == 0 else O.REASON_NONE  # per tick
+        reason = _diverged(pp, x) if i_ctrl == 0 else O.REASON_NONE  # per tick
         if reason != O.REASON_NONE:
             out[O.O_DIVERGED] = 1.0
             out[O.O_REASON] = reason
