@@ -31,6 +31,7 @@ import numpy.typing as npt
 from controller.jit import jit, parallel_jit
 from controller.quaternion import Quat, Vec3, qconj, qmul, rotate
 from plant import layout as X
+from plant.leaf import leaf_jit
 
 Array = npt.NDArray[np.float64]
 Motors = tuple[float, float, float, float]
@@ -55,7 +56,7 @@ def _m(x: Array) -> Motors:
     return (x[X.X_M], x[X.X_M + 1], x[X.X_M + 2], x[X.X_M + 3])
 
 
-@jit
+@leaf_jit
 def wrench(pp: Array, v: Vec3, q: Quat, m: Motors) -> tuple[Vec3, Vec3]:
     """:func:`body_wrench` of velocity ``v``, attitude ``q`` and rotor speeds ``m`` (scalars)."""
     fx = 0.0
@@ -80,7 +81,7 @@ def wrench(pp: Array, v: Vec3, q: Quat, m: Motors) -> tuple[Vec3, Vec3]:
     return (fx, fy, fz), (tx, ty, tz)
 
 
-@jit
+@leaf_jit
 def body_wrench(pp: Array, x: Array) -> tuple[Vec3, Vec3]:
     """Rotor and drag force in body axes [N] and rotor torque [N m] at state ``x``."""
     return wrench(pp, _v(x), _q(x), _m(x))
@@ -172,7 +173,7 @@ def scratch() -> Work:
     return (np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X))
 
 
-@jit
+@leaf_jit
 def rk4_flight(pp: Array, x: Array, cmd: Motors, dt: float, wr1: tuple[Vec3, Vec3]) -> None:
     """:func:`rk4_step` in :data:`MODE_FLIGHT`, given the wrench ``wr1`` at ``x`` (its first stage).
 
@@ -216,7 +217,7 @@ def rk4_flight(pp: Array, x: Array, cmd: Motors, dt: float, wr1: tuple[Vec3, Vec
         x[X.X_M + k] = mn[k]
 
 
-@jit
+@leaf_jit
 def rk4_rotors(pp: Array, x: Array, cmd: Motors, dt: float) -> None:
     """:func:`rk4_step` in :data:`MODE_MOTORS_ONLY`: the rotor entries alone (the body is held)."""
     m = _m(x)
@@ -246,7 +247,7 @@ def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Work)
         rk4_flight(pp, x, cmd, dt, body_wrench(pp, x))
 
 
-@jit
+@leaf_jit
 def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Motors:
     """Rotor speed commands after the ESCs: clamped to ``[0, w_max]``, zero while starting.
 

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from controller.jit import jit
 from controller.quaternion import Quat, Vec3, qconj, qnormalize, rotate
 from plant import layout as X
+from plant.leaf import leaf_jit
 
 Array = npt.NDArray[np.float64]
 
@@ -30,7 +31,7 @@ def _quat(x: Array) -> Quat:
     return (x[X.X_Q], x[X.X_Q + 1], x[X.X_Q + 2], x[X.X_Q + 3])
 
 
-@jit
+@leaf_jit
 def touchdown(sc: Array, x: Array) -> tuple[int, float]:
     """After a flight step: ``(phase, impact speed [m/s])``; phase stays FLIGHT above ground.
 
@@ -56,13 +57,13 @@ def touchdown(sc: Array, x: Array) -> tuple[int, float]:
     return X.PHASE_GROUND, speed
 
 
-@jit
+@leaf_jit
 def resting_specific_force(pp: Array, x: Array) -> Vec3:
     """The accelerometer of a vehicle held still (ground or crashed): ``q* (x) g e3 (x) q``."""
     return rotate(qconj(_quat(x)), (0.0, 0.0, pp[X.PP_G]))
 
 
-@jit
+@leaf_jit
 def lifts_off(pp: Array, x: Array) -> bool:
     """True when the rotors' vertical thrust exceeds the weight (a level vehicle at rest)."""
     f = 0.0

@@ -38,6 +38,7 @@ from plant.dynamics import (
 )
 from plant.ground import lifts_off, resting_specific_force, touchdown
 from plant.hand import N_H, hand_specific_force, hand_state, pilot_reference, release_time
+from plant.leaf import leaf_jit
 from plant.sensors import (
     KF_Z,
     KF_ZD,
@@ -88,7 +89,7 @@ def _init_outcome(out: Array, t_rel: float) -> None:
     out[O.O_T_RELEASE] = t_rel
 
 
-@jit
+@leaf_jit
 def _tick_outcome(out: Array, sc: Array, row: Array, x: Array, t: float, phase: int,
                   released: bool, acc_err: Array) -> None:  # fmt: skip
     """Update the running outcome after one controller tick."""
@@ -127,7 +128,7 @@ def _tick_outcome(out: Array, sc: Array, row: Array, x: Array, t: float, phase: 
         out[O.O_T_LANDED] = t
 
 
-@jit
+@leaf_jit
 def _record(rec: Array, x: Array, phase: int, acc: tuple[float, float, float], q_usr: Quat,
             z_usr: float, sonar: float, sf: tuple[float, float, float]) -> None:  # fmt: skip
     for i in range(X.X_M + 4):
@@ -142,7 +143,7 @@ def _record(rec: Array, x: Array, phase: int, acc: tuple[float, float, float], q
     rec[R_SONAR] = sonar
 
 
-@jit
+@leaf_jit
 def _diverged(pp: Array, x: Array) -> int:
     for i in range(X.N_X):
         if not math.isfinite(x[i]):
@@ -155,7 +156,7 @@ def _diverged(pp: Array, x: Array) -> int:
     return O.REASON_NONE
 
 
-@jit
+@leaf_jit
 def _hold(x: Array, hs: Array) -> None:
     """Put the rigid body where the hand has it (p, v, q, Omega; rotors untouched)."""
     for k in range(3):
