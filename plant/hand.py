@@ -48,6 +48,7 @@ from controller.quaternion import (
     rotate,
 )
 from plant import layout as X
+from plant.leaf import leaf_jit
 
 Array = npt.NDArray[np.float64]
 
@@ -116,7 +117,7 @@ def _jolt(sc: Array, t: float, out: Array) -> None:
     out[H_A] += a * math.cos(w)
 
 
-@jit
+@leaf_jit
 def hand_state(sc: Array, t: float, out: Array) -> int:
     """Fill ``out (N_H,)`` with the hand's p, v, a, q, Omega at ``t``; return the phase."""
     for i in range(N_H):
