@@ -25,4 +25,6 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def leaf_jit(fn: F) -> F:
     """Compile ``fn`` like :func:`controller.jit.jit`, without numba's reference counting."""
-    return cast(F, numba.njit(cache=CACHE.enabled, error_model="numpy", _nrt=False)(fn))
+    # ``_nrt`` is a target option numba's type stubs do not list
+    options: dict[str, Any] = {"cache": CACHE.enabled, "error_model": "numpy", "_nrt": False}
+    return cast(F, numba.njit(**options)(fn))

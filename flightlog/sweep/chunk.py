@@ -199,11 +199,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     # spent ~0.3 s of its ~1 s Python set-up in Series indexing (cProfile, issue 16)
     rows = cast(list[dict[str, Any]], draws.to_dict("records"))
     SC0 = [_scenario(base, row, spec.duration, spec.lift) for row in rows]
-    rel = [release_state(s.pack(Airframe())) for s in SC0]
-    draws["release_tilt"] = [r[0] for r in rel]
-    draws["release_speed"] = [r[1] for r in rel]
-    draws["attitude_class"] = attitude_class(draws["release_tilt"])
-    draws["gps"] = draws["gps"] > 0.5
+    packed = []
     for contender in spec.contenders:
         params = contender.params
         P, PP, SC, CP = [], [], [], []
@@ -216,6 +212,18 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
                 CP.append(paper_vector())
             else:
                 CP.append(contender.strategy.pack(bool(row["gps"]), spec.gps))
+        packed.append((P, PP, SC, CP))
+    # the hand's entries of a packed scenario do not depend on the airframe (only the
+    # sensor and controller steps do): the release state is read from the first
+    # contender's vectors instead of packing every scenario once more (a fifth of a
+    # chunk's Python set-up, issue 16)
+    rel = [release_state(sc) for sc in packed[0][2]] if packed else [
+        release_state(s.pack(Airframe())) for s in SC0]  # fmt: skip
+    draws["release_tilt"] = [r[0] for r in rel]
+    draws["release_speed"] = [r[1] for r in rel]
+    draws["attitude_class"] = attitude_class(draws["release_tilt"])
+    draws["gps"] = draws["gps"] > 0.5
+    for contender, (P, PP, SC, CP) in zip(spec.contenders, packed, strict=True):
         out = np.full((len(draws), O.N_OUT), np.nan)
         run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out, np.stack(CP))
         frame = draws.copy()
