@@ -7,15 +7,20 @@ compiled loop.  Integrals use the actual time step between ticks (right-hand
 rectangle rule: the sample at ``t_k`` weighs ``t_k - t_(k-1)``; the first tick
 weighs 0).
 
+The tick is two functions: :func:`advance` (the switches, the integrals and latches
+of the state, the altitude reference) and :func:`command` (what follows from them
+and the sample: the blended reference, the attitude error, torque, thrust, mixer and
+rotor speeds).  :func:`tick` is the two in order; :func:`step_kernel` is it on arrays.
+
 What :func:`run_kernel` stores (issue 16: the Trace of an hour at 1 kHz is 1.3 GB
 of fresh memory when every column is written per tick, and the first touch of
-that memory costs more than the controller): only the :data:`RUN_COLUMNS`, the
-signals that depend on the controller's state, one contiguous column each.  The
-inputs it copies into a Trace row (``t``, ``q``, ``gyro``, ``z``, ``z_dot``) are
-the inputs themselves, and the signals that depend on one sample's inputs only
-(:data:`DERIVED_COLUMNS`: the handover conditions, ``q_r``, ``q_j``, ``cos_xy``)
-are computed by :func:`derive_kernel` when a reader first asks for them, through
-the same :func:`stateless_part` the tick calls, so they are the same bits.
+that memory costs more than the controller): only :func:`advance`, and only the
+:data:`RUN_COLUMNS`, the three signals that depend on the controller's state, one
+contiguous column each.  The inputs a Trace row copies (``t``, ``q``, ``gyro``,
+``z``, ``z_dot``) are the inputs themselves, and every other signal depends on one
+sample's inputs and those three only: :func:`derive_kernel` computes them (in the
+groups of :data:`DERIVED_GROUPS`) when a reader first asks for one, through the very
+:func:`stateless_part` and :func:`command` the tick calls, so they are the same bits.
 """
 
 from __future__ import annotations
@@ -24,11 +29,12 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from controller import layout as L
 from controller.events import MIN_FREE_FALL
 from controller.jit import jit
-from controller.laws import altitude_reference, attitude_torque, mix, motor_speeds, thrust
+from controller.laws import Params, altitude_reference, attitude_torque, mix, motor_speeds, thrust
 from controller.quaternion import Quat, Vec3, axis_angle, qconj, qmul, qpositive, rotation_angle
 from controller.reference import blend_references, recovery_parts, user_reference
 from controller.switches import (
@@ -40,37 +46,58 @@ from controller.switches import (
 
 Array = npt.NDArray[np.float64]
 
-RUN_COLUMNS: tuple[str, ...] = (
-    "acc_norm", "gamma_a", "gamma_mu", "gamma_R",
-    "q_d_w", "q_d_x", "q_d_y", "q_d_z", "err_x", "err_y", "err_z",
-    "tau_x", "tau_y", "tau_z", "F", "f_1", "f_2", "f_3", "f_4",
-    "omega_1", "omega_2", "omega_3", "omega_4", "z_d",
-)  # fmt: skip
-"""Trace columns :func:`run_kernel` writes, in its output's row order (``acc_norm`` and
-``gamma_a`` depend on one sample only, but event detection reads them at once)."""
-RUN_INDEX = np.array([L.TRACE_COLUMNS.index(c) for c in RUN_COLUMNS], dtype=np.int64)
-""":data:`RUN_COLUMNS` as indices into a Trace row (a compile-time constant for numba)."""
+RUN_COLUMNS: tuple[str, ...] = ("gamma_mu", "gamma_R", "z_d")
+"""Trace columns :func:`run_kernel` writes, in its output's row order: those that depend on
+the controller's state (the integrals of (46) and (40), the latch of (49))."""
 N_RUN = len(RUN_COLUMNS)
 
-DERIVED_COLUMNS: tuple[str, ...] = (
+SWITCH_COLUMNS: tuple[str, ...] = ("acc_norm", "gamma_a")
+STATELESS_COLUMNS: tuple[str, ...] = (
     "gamma_theta", "gamma_Omega", "q_r_w", "q_r_x", "q_r_y", "q_r_z",
     "q_j_w", "q_j_x", "q_j_y", "q_j_z", "cos_xy",
 )  # fmt: skip
-"""Trace columns that depend on one sample's ``q``, ``gyro`` and ``q_usr`` only, in the
-row order of :func:`derive_kernel`'s output."""
+COMMAND_COLUMNS: tuple[str, ...] = (
+    "q_d_w", "q_d_x", "q_d_y", "q_d_z", "err_x", "err_y", "err_z",
+    "tau_x", "tau_y", "tau_z", "F", "f_1", "f_2", "f_3", "f_4",
+    "omega_1", "omega_2", "omega_3", "omega_4",
+)  # fmt: skip
+DERIVED_GROUPS: tuple[tuple[str, ...], ...] = (SWITCH_COLUMNS, STATELESS_COLUMNS, COMMAND_COLUMNS)
+"""Trace columns computed on first read, by group (:func:`derive_kernel`'s ``group``): the
+accelerometer's switch (35) and norm; what (5), (28)-(31), (38), (39) make of one sample's
+attitude and rate; and :func:`command`'s outputs."""
+DERIVED_COLUMNS: tuple[str, ...] = SWITCH_COLUMNS + STATELESS_COLUMNS + COMMAND_COLUMNS
 N_DERIVED = len(DERIVED_COLUMNS)
+
+
+State = tuple[float, float, float, float, float, float, float, float, float, float]
+"""The controller state as a value (:data:`~controller.layout.N_STATE` floats, ``S_*`` order)."""
+Motors = tuple[float, float, float, float]
+Switches = tuple[float, float, float, float, float, float, Quat, Quat, float, float]
+"""What :func:`advance` computes: ``(acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega,
+gamma_R, q_r, q_j, z_d, cos_xy)``."""
+Command = tuple[Quat, Vec3, Vec3, float, Motors, Motors]
+"""What :func:`command` computes: ``(q_d, err, tau, F, f, omega)``."""
+
+
+_N_STATE = L.N_STATE  # plain globals: numba needs the lengths of to_fixed_tuple as literals
+_N_PARAMS = L.N_PARAMS
+
+
+@jit
+def cleared(st: State) -> State:
+    """``st`` with every integral and latch cleared (a new deployment, section VI); the clock
+    and the reset count are kept."""
+    return (
+        st[L.S_STARTED], st[L.S_T_PREV], 0.0, 0.0, np.nan, np.nan, 0.0, 0.0, st[L.S_RESETS], -1.0,
+    )  # fmt: skip
 
 
 @jit
 def reset_state(s: Array) -> None:
-    """Clear every integral and latch (a new deployment, section VI); keep the clock."""
-    s[L.S_I_MU] = 0.0
-    s[L.S_I_R] = 0.0
-    s[L.S_TZ0] = np.nan
-    s[L.S_Z0] = np.nan
-    s[L.S_FF_SEEN] = 0.0
-    s[L.S_FF_T] = -1.0
-    s[L.S_LAND_T] = 0.0
+    """Clear every integral and latch of the state array ``s`` in place; keep the clock."""
+    st = cleared(state_tuple(s))
+    for k in range(L.N_STATE):
+        s[k] = st[k]
 
 
 @jit
@@ -82,8 +109,20 @@ def new_state() -> Array:
 
 
 @jit
+def state_tuple(s: Array) -> State:
+    """The state array as a value."""
+    return to_fixed_tuple(s, _N_STATE)  # type: ignore[call-arg, no-any-return]  # a numba intrinsic
+
+
+@jit
+def params_tuple(p: Array) -> tuple[float, ...]:
+    """The parameter array as a value."""
+    return to_fixed_tuple(p, _N_PARAMS)  # type: ignore[call-arg, no-any-return]  # a numba intrinsic
+
+
+@jit
 def stateless_part(
-    p: Array, q: Quat, w: Vec3, q_usr: Quat
+    p: Params, q: Quat, w: Vec3, q_usr: Quat
 ) -> tuple[float, Quat, Quat, float, float]:
     """What one tick computes from its own sample alone: ``(cos_xy, q_r, q_j, gamma_theta,
     gamma_Omega)`` by (5), (28)-(31), (38), (39)."""
@@ -99,42 +138,29 @@ def stateless_part(
 
 
 @jit
-def step_kernel(
-    p: Array,
-    s: Array,
-    t: float,
-    ax: float,
-    ay: float,
-    az: float,
-    wx: float,
-    wy: float,
-    wz: float,
-    q: Quat,
-    z: float,
-    z_dot: float,
-    q_usr: Quat,
-    z_usr: float,
-    out: Array,
-) -> None:
-    """Advance the controller state ``s`` to time ``t`` [s] and fill Trace row ``out``.
+def advance(
+    p: Params, st: State, t: float, a: Vec3, w: Vec3, q: Quat, z: float, z_dot: float,
+    q_usr: Quat, z_usr: float,
+) -> tuple[State, Switches]:  # fmt: skip
+    """The state part of one tick at time ``t`` [s] from state ``st``: ``(next state,
+    switches)``, by (35), (38)-(40), (46), (49)-(51) and the landing reset.
 
     Inputs: specific force ``a`` [m/s^2] and body rate ``w`` [rad/s] (body FLU),
     unit attitude ``q`` (body to world ENU), altitude ``z`` and ``z_dot`` [m, m/s]
     (NaN when not measured), pilot attitude ``q_usr`` and altitude ``z_usr`` [m].
+
+    Written on values: no array goes in or out, so the compiled loops around it pay
+    no reference counting (issue 16: the atomic increments and decrements of the arrays
+    a tick used to take were a quarter of the open-loop replay's time).
     """
-    if s[L.S_STARTED] == 0.0:
-        dt = 0.0
-        s[L.S_STARTED] = 1.0
-    else:
-        dt = t - s[L.S_T_PREV]
-    s[L.S_T_PREV] = t
-    w = (wx, wy, wz)
+    started, t_prev, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t = st
+    dt = t - t_prev if started != 0.0 else 0.0
 
     # switches on the accelerometer: (35), (46)
-    acc_norm = math.sqrt(ax * ax + ay * ay + az * az)
+    acc_norm = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     gamma_a = free_fall_switch(acc_norm, p[L.P_ALPHA_A], p[L.P_BETA_A])  # (35)
-    s[L.S_I_MU] += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
-    gamma_mu = saturating_integral(s[L.S_I_MU], p[L.P_ZETA_MU])  # (46)
+    i_mu += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
+    gamma_mu = saturating_integral(i_mu, p[L.P_ZETA_MU])  # (46)
 
     # references (28)-(31) and the handover conditions (38), (39)
     cos_xy, q_r, q_j, gamma_theta, gamma_Omega = stateless_part(p, q, w, q_usr)
@@ -146,16 +172,47 @@ def step_kernel(
         # (first to last low tick, as the events define one): a one-sample dip at an
         # impact or a catch does not open the gate
         if gamma_mu >= 0.5 and gamma_a < 0.5:
-            s[L.S_FF_T] = 0.0 if s[L.S_FF_T] < 0.0 else s[L.S_FF_T] + dt
-            if s[L.S_FF_T] >= MIN_FREE_FALL - 1e-9:
-                s[L.S_FF_SEEN] = 1.0
+            ff_t = 0.0 if ff_t < 0.0 else ff_t + dt
+            if ff_t >= MIN_FREE_FALL - 1e-9:
+                ff_seen = 1.0
         else:
-            s[L.S_FF_T] = -1.0
-        gate = s[L.S_FF_SEEN]
-    s[L.S_I_R] += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
-    gamma_R = saturating_integral(s[L.S_I_R], p[L.P_BETA_R])  # (40)
+            ff_t = -1.0
+        gate = ff_seen
+    i_r += gamma_mu * gamma_theta * gamma_Omega * gate * dt  # (40), gamma_mu gate: SPEC
+    gamma_R = saturating_integral(i_r, p[L.P_BETA_R])  # (40)
 
-    # blended reference and attitude error: (32)-(34), (37)
+    # altitude: (49)-(51)
+    if math.isnan(t_z0) and gamma_R >= 0.5:  # (49)
+        t_z0 = t
+        z_meas = p[L.P_ZMIN] if math.isnan(z) else z
+        z0 = max(z_meas, max(p[L.P_ZMIN], z_usr))  # (50)
+    z_d = altitude_reference(t, t_z0, z0, p[L.P_VZR], z_usr)  # (51)
+
+    # reset after landing (section VI): deployed, pilot asks for the ground, vehicle on it
+    landed = (
+        not math.isnan(t_z0)
+        and z_usr <= p[L.P_Z_LAND]
+        and not math.isnan(z)
+        and z <= p[L.P_Z_LAND]
+        and (math.isnan(z_dot) or abs(z_dot) <= p[L.P_V_LAND])
+    )
+    land_t = land_t + dt if landed else 0.0
+    nxt: State = (1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t)
+    if land_t >= p[L.P_T_LAND]:
+        nxt = cleared((1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets + 1.0, ff_t))
+    sw: Switches = (
+        acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, z_d, cos_xy,
+    )  # fmt: skip
+    return nxt, sw
+
+
+@jit
+def command(
+    p: Params, gamma_a: float, gamma_mu: float, gamma_R: float, q_r: Quat, q_j: Quat,
+    z_d: float, cos_xy: float, w: Vec3, q: Quat, z: float, z_dot: float,
+) -> Command:  # fmt: skip
+    """What one tick commands from its switches and sample: ``(q_d, err, tau, F, f, omega)``
+    by (32)-(34), (37), (8), (42), (47)."""
     short = p[L.P_SHORT_BLEND] != 0.0
     q_d = blend_references(q_r, q_j, gamma_R, short)  # (32)
     q_e = qmul(qconj(q_d), q)
@@ -163,18 +220,31 @@ def step_kernel(
         q_e = qpositive(q_e)
     err = axis_angle(q_e)  # 2 ln(q_d* (x) q)
     tau = attitude_torque(p, gamma_a, err, w)  # (37)
-
-    # altitude: (49)-(51), (8)
-    if math.isnan(s[L.S_TZ0]) and gamma_R >= 0.5:  # (49)
-        s[L.S_TZ0] = t
-        z_meas = p[L.P_ZMIN] if math.isnan(z) else z
-        s[L.S_Z0] = max(z_meas, max(p[L.P_ZMIN], z_usr))  # (50)
-    z_d = altitude_reference(t, s[L.S_TZ0], s[L.S_Z0], p[L.P_VZR], z_usr)  # (51)
     F = thrust(p, z, z_d, z_dot, cos_xy)  # (8)
-
     f = mix(p, tau, F)  # (42)
     omega = motor_speeds(f, gamma_mu, p[L.P_KF])  # (47)
+    return q_d, err, tau, F, f, omega
 
+
+@jit
+def tick(
+    p: Params, st: State, t: float, a: Vec3, w: Vec3, q: Quat, z: float, z_dot: float,
+    q_usr: Quat, z_usr: float,
+) -> tuple[State, Switches, Command]:  # fmt: skip
+    """One controller tick (inputs as :func:`advance`'s): ``(next state, switches, command)``."""
+    nxt, sw = advance(p, st, t, a, w, q, z, z_dot, q_usr, z_usr)
+    _, gamma_a, gamma_mu, _, _, gamma_R, q_r, q_j, z_d, cos_xy = sw
+    cmd = command(p, gamma_a, gamma_mu, gamma_R, q_r, q_j, z_d, cos_xy, w, q, z, z_dot)
+    return nxt, sw, cmd
+
+
+@jit
+def write_row(
+    out: Array, t: float, w: Vec3, q: Quat, z: float, z_dot: float, sw: Switches, cmd: Command
+) -> None:
+    """One tick's full Trace row into ``out`` (``N_COLS``, ``TRACE_COLUMNS`` order)."""
+    acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, z_d, cos_xy = sw
+    q_d, err, tau, F, f, omega = cmd
     out[L.C_T] = t
     out[L.C_ACC_NORM] = acc_norm
     out[L.C_GAMMA_A] = gamma_a
@@ -199,18 +269,19 @@ def step_kernel(
     out[L.C_COS] = cos_xy
     out[L.C_ZDOT] = z_dot
 
-    # reset after landing (section VI): deployed, pilot asks for the ground, vehicle on it
-    landed = (
-        not math.isnan(s[L.S_TZ0])
-        and z_usr <= p[L.P_Z_LAND]
-        and not math.isnan(z)
-        and z <= p[L.P_Z_LAND]
-        and (math.isnan(z_dot) or abs(z_dot) <= p[L.P_V_LAND])
-    )
-    s[L.S_LAND_T] = s[L.S_LAND_T] + dt if landed else 0.0
-    if s[L.S_LAND_T] >= p[L.P_T_LAND]:
-        reset_state(s)
-        s[L.S_RESETS] += 1.0
+
+@jit
+def step_kernel(
+    p: Array, s: Array, t: float, ax: float, ay: float, az: float, wx: float, wy: float,
+    wz: float, q: Quat, z: float, z_dot: float, q_usr: Quat, z_usr: float, out: Array,
+) -> None:  # fmt: skip
+    """:func:`tick` on arrays: advance the state array ``s`` to time ``t`` [s] and fill the
+    Trace row ``out`` (``N_COLS``); inputs as :func:`advance`'s."""
+    w = (wx, wy, wz)
+    nxt, sw, cmd = tick(p, state_tuple(s), t, (ax, ay, az), w, q, z, z_dot, q_usr, z_usr)
+    for k in range(L.N_STATE):
+        s[k] = nxt[k]
+    write_row(out, t, w, q, z, z_dot, sw, cmd)
 
 
 @jit
@@ -227,48 +298,68 @@ def run_kernel(
     z_usr: Array,
     out: Array,
 ) -> None:
-    """:func:`step_kernel` over ``N`` samples; ``out`` is ``(N_RUN, N)``: :data:`RUN_COLUMNS`.
-
-    Each tick's row goes to a small buffer that stays in the first-level cache; only
-    the :data:`RUN_COLUMNS` of it are stored, each into its own contiguous column.
-    """
-    row = np.empty(L.N_COLS)
+    """:func:`advance` over ``N`` samples from state ``s`` (updated); ``out`` is
+    ``(N_RUN, N)``: :data:`RUN_COLUMNS`, each into its own contiguous column."""
+    pt = params_tuple(p)
+    st = state_tuple(s)
     for i in range(t.shape[0]):
-        step_kernel(
-            p,
-            s,
+        st, sw = advance(
+            pt,
+            st,
             t[i],
-            acc[i, 0],
-            acc[i, 1],
-            acc[i, 2],
-            gyro[i, 0],
-            gyro[i, 1],
-            gyro[i, 2],
+            (acc[i, 0], acc[i, 1], acc[i, 2]),
+            (gyro[i, 0], gyro[i, 1], gyro[i, 2]),
             (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
             z[i],
             z_dot[i],
             (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
             z_usr[i],
-            row,
         )
-        for k in range(N_RUN):
-            out[k, i] = row[RUN_INDEX[k]]
+        out[0, i] = sw[2]  # gamma_mu
+        out[1, i] = sw[5]  # gamma_R
+        out[2, i] = sw[8]  # z_d
+    for k in range(L.N_STATE):
+        s[k] = st[k]
 
 
 @jit
-def derive_kernel(p: Array, gyro: Array, q: Array, q_usr: Array, out: Array) -> None:
-    """:data:`DERIVED_COLUMNS` of ``N`` samples into ``out`` ``(N_DERIVED, N)``, by
-    :func:`stateless_part`, the very function each tick calls."""
+def derive_kernel(
+    group: int, p: Array, acc: Array, gyro: Array, q: Array, z: Array, z_dot: Array,
+    q_usr: Array, run: Array, out: Array,
+) -> None:  # fmt: skip
+    """The columns of :data:`DERIVED_GROUPS` ``[group]`` of ``N`` samples into ``out``
+    ``(len(group), N)``, from the inputs and ``run`` (:func:`run_kernel`'s ``(N_RUN, N)``),
+    by the very functions each tick calls."""
+    pt = params_tuple(p)
     for i in range(q.shape[0]):
-        cos_xy, q_r, q_j, g_th, g_om = stateless_part(
-            p,
-            (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
-            (gyro[i, 0], gyro[i, 1], gyro[i, 2]),
-            (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3]),
+        a = (acc[i, 0], acc[i, 1], acc[i, 2])
+        acc_norm = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+        gamma_a = free_fall_switch(acc_norm, pt[L.P_ALPHA_A], pt[L.P_BETA_A])  # (35)
+        if group == 0:
+            out[0, i] = acc_norm
+            out[1, i] = gamma_a
+            continue
+        qi = (q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+        w = (gyro[i, 0], gyro[i, 1], gyro[i, 2])
+        q_usr_i = (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3])
+        cos_xy, q_r, q_j, g_th, g_om = stateless_part(pt, qi, w, q_usr_i)
+        if group == 1:
+            out[0, i] = g_th
+            out[1, i] = g_om
+            for k in range(4):
+                out[2 + k, i] = q_r[k]
+                out[6 + k, i] = q_j[k]
+            out[10, i] = cos_xy
+            continue
+        gamma_mu, gamma_R, z_d = run[0, i], run[1, i], run[2, i]
+        q_d, err, tau, F, f, omega = command(
+            pt, gamma_a, gamma_mu, gamma_R, q_r, q_j, z_d, cos_xy, w, qi, z[i], z_dot[i]
         )
-        out[0, i] = g_th
-        out[1, i] = g_om
         for k in range(4):
-            out[2 + k, i] = q_r[k]
-            out[6 + k, i] = q_j[k]
-        out[10, i] = cos_xy
+            out[k, i] = q_d[k]
+            out[11 + k, i] = f[k]
+            out[15 + k, i] = omega[k]
+        for k in range(3):
+            out[4 + k, i] = err[k]
+            out[7 + k, i] = tau[k]
+        out[10, i] = F
