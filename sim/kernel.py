@@ -27,7 +27,8 @@ import numpy.typing as npt
 
 from controller import layout as L
 from controller.jit import jit, parallel_jit
-from controller.kernel import new_state, step_kernel
+from controller.kernel import new_state, params_tuple, state_tuple, write_row
+from controller.kernel import tick as controller_tick
 from controller.quaternion import Quat, qconj, qmul, rotate, rotation_angle
 from plant import layout as X
 from plant.dynamics import (
@@ -207,6 +208,8 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
     gctr = np.full(1, GPS_STREAM, dtype=np.uint64)
     t_fix = 0.0
     s = new_state()
+    st = state_tuple(s)
+    pt = params_tuple(p)
     x = np.zeros(X.N_X)
     hs = np.zeros(N_H)
     esc = np.full(5, np.nan)
@@ -303,8 +306,12 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
                 z_in, zd_in = kf[KF_Z], kf[KF_ZD]
             q_usr, z_usr = pilot_reference(sc, t)
             if kind == C.KIND_PAPER:
-                step_kernel(p, s, t, a_in[0], a_in[1], a_in[2], g_in[0], g_in[1], g_in[2],
-                            q_in, z_in, zd_in, q_usr, z_usr, row)  # fmt: skip
+                # step_kernel's tick on values (its state a local tuple), then its row: no
+                # array in or out of the tick, so no reference counts per tick
+                st, sw, ccmd = controller_tick(
+                    pt, st, t, a_in, g_in, q_in, z_in, zd_in, q_usr, z_usr
+                )
+                write_row(row, t, g_in, q_in, z_in, zd_in, sw, ccmd)
             else:
                 new_fix = gps_on and t >= t_fix - 1e-9
                 if new_fix:
@@ -358,7 +365,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
         if not record and phase == X.PHASE_CRASHED:
             break
     out[O.O_N_TICKS] = tick
-    out[O.O_RESETS] = s[L.S_RESETS]
+    out[O.O_RESETS] = st[L.S_RESETS]  # a contender leaves the state as it started
     if acc_err[1] > 0.0:
         out[O.O_SETTLED_ERR] = acc_err[0] / acc_err[1]
     return tick
