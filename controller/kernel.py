@@ -61,10 +61,11 @@ COMMAND_COLUMNS: tuple[str, ...] = (
     "tau_x", "tau_y", "tau_z", "F", "f_1", "f_2", "f_3", "f_4",
     "omega_1", "omega_2", "omega_3", "omega_4",
 )  # fmt: skip
-DERIVED_GROUPS: tuple[tuple[str, ...], ...] = (SWITCH_COLUMNS, STATELESS_COLUMNS, COMMAND_COLUMNS)
+DERIVED_GROUPS: tuple[tuple[str, ...], ...] = (SWITCH_COLUMNS, STATELESS_COLUMNS + COMMAND_COLUMNS)
 """Trace columns computed on first read, by group (:func:`derive_kernel`'s ``group``): the
-accelerometer's switch (35) and norm; what (5), (28)-(31), (38), (39) make of one sample's
-attitude and rate; and :func:`command`'s outputs."""
+accelerometer's switch (35) and norm (what event detection reads first); then what (5),
+(28)-(31), (38), (39) make of one sample's attitude and rate together with
+:func:`command`'s outputs, which need them (one pass: a report reads them all)."""
 DERIVED_COLUMNS: tuple[str, ...] = SWITCH_COLUMNS + STATELESS_COLUMNS + COMMAND_COLUMNS
 N_DERIVED = len(DERIVED_COLUMNS)
 
@@ -343,23 +344,21 @@ def derive_kernel(
         w = (gyro[i, 0], gyro[i, 1], gyro[i, 2])
         q_usr_i = (q_usr[i, 0], q_usr[i, 1], q_usr[i, 2], q_usr[i, 3])
         cos_xy, q_r, q_j, g_th, g_om = stateless_part(pt, qi, w, q_usr_i)
-        if group == 1:
-            out[0, i] = g_th
-            out[1, i] = g_om
-            for k in range(4):
-                out[2 + k, i] = q_r[k]
-                out[6 + k, i] = q_j[k]
-            out[10, i] = cos_xy
-            continue
+        for k in range(4):
+            out[2 + k, i] = q_r[k]
+            out[6 + k, i] = q_j[k]
+        out[0, i] = g_th
+        out[1, i] = g_om
+        out[10, i] = cos_xy
         gamma_mu, gamma_R, z_d = run[0, i], run[1, i], run[2, i]
         q_d, err, tau, F, f, omega = command(
             pt, gamma_a, gamma_mu, gamma_R, q_r, q_j, z_d, cos_xy, w, qi, z[i], z_dot[i]
         )
         for k in range(4):
-            out[k, i] = q_d[k]
-            out[11 + k, i] = f[k]
-            out[15 + k, i] = omega[k]
+            out[11 + k, i] = q_d[k]
+            out[22 + k, i] = f[k]
+            out[26 + k, i] = omega[k]
         for k in range(3):
-            out[4 + k, i] = err[k]
-            out[7 + k, i] = tau[k]
-        out[10, i] = F
+            out[15 + k, i] = err[k]
+            out[18 + k, i] = tau[k]
+        out[21, i] = F
