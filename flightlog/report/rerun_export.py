@@ -30,7 +30,6 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import Trace
-from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path
 from flightlog.report.context import Trajectory
 from flightlog.report.decimate import envelope
@@ -156,20 +155,6 @@ def _events(rec: Any, rr: Any, trace: Trace) -> None:
     )
 
 
-RRD_TRAILER = b"RRF2FOOT"
-"""What a finished ``.rrd`` ends with (then a 4-byte version): rerun writes it last."""
-
-
-def _complete(path: Path) -> bool:
-    """True when the file ends with rerun's trailer (every write before it succeeded)."""
-    with path.open("rb") as fh:
-        size = fh.seek(0, 2)
-        if size < len(RRD_TRAILER) + 4:
-            return False
-        fh.seek(size - len(RRD_TRAILER) - 4)
-        return fh.read(len(RRD_TRAILER)) == RRD_TRAILER
-
-
 def export_rerun(
     trace: Trace,
     path: str | Path,
@@ -194,12 +179,9 @@ def export_rerun(
     rec_id = str(trace.metadata.get("source_sha256") or "flightlog")
     with atomic_path(out) as tmp:
         rec = rr.RecordingStream("flightlog", recording_id=rec_id, send_properties=False)
-        # rerun's file sink, not its in-memory binary stream: that grows one buffer by
-        # reallocation and copying, a third of the export for a 200 MB recording
-        # (bench_replay.py's rerun stage, 10 min at 1 kHz: 2.8 -> 2.2 s CPU).  Opening the
-        # file fails here, in this process; a write that fails later (a full disk) is
-        # only logged by rerun's thread, so the file's trailer is checked below.
-        rec.save(tmp)
+        # recorded in memory and written here, so a full disk or a read-only folder is an
+        # OSError of this process (one line naming the file), not a log line of rerun's thread
+        stream = rec.binary_stream()  # type: ignore[misc]
         with rec:
             time_col = rr.TimeColumn(TIMELINE, duration=t)
             _static_scene(rec, rr, trace, trajectory)
@@ -217,8 +199,6 @@ def export_rerun(
                     columns=rr.Scalars.columns(scalars=values),
                 )
             _events(rec, rr, trace)
-        rec.flush()
+        tmp.write_bytes(stream.read(flush=True) or b"")
         rec.disconnect()
-        if not _complete(tmp):
-            raise OutputError(out, "rerun did not finish writing the recording (a full disk?)")
     return out

@@ -95,22 +95,3 @@ def test_a_failed_export_leaves_no_file(
     with pytest.raises(RuntimeError, match="interrupted"):
         export_rerun(trace, tmp_path / "run.rrd")
     assert list(tmp_path.iterdir()) == []
-
-
-def test_a_recording_cut_short_is_not_published(
-    tmp_path: Path, trace: Trace, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """rerun's file sink logs a failed write (a full disk) on its own thread: the missing
-    trailer is what tells; the export then fails naming the file, and publishes nothing."""
-    from flightlog.errors import OutputError
-    from flightlog.report import rerun_export
-
-    good = export_rerun(trace, tmp_path / "good.rrd")
-    assert rerun_export._complete(good)
-    cut = tmp_path / "cut.rrd"
-    cut.write_bytes(good.read_bytes()[:-100])
-    assert not rerun_export._complete(cut)
-    monkeypatch.setattr(rerun_export, "_complete", lambda _: False)
-    with pytest.raises(OutputError, match=r"run\.rrd"):
-        export_rerun(trace, tmp_path / "sub" / "run.rrd")
-    assert list((tmp_path / "sub").iterdir()) == []
