@@ -70,7 +70,7 @@ DERIVED_COLUMNS: tuple[str, ...] = SWITCH_COLUMNS + STATELESS_COLUMNS + COMMAND_
 N_DERIVED = len(DERIVED_COLUMNS)
 
 
-State = tuple[float, float, float, float, float, float, float, float, float, float]
+State = tuple[float, float, float, float, float, float, float, float, float, float, float]
 """The controller state as a value (:data:`~controller.layout.N_STATE` floats, ``S_*`` order)."""
 Motors = tuple[float, float, float, float]
 Switches = tuple[float, float, float, float, float, float, Quat, Quat, float, float]
@@ -86,10 +86,11 @@ _N_PARAMS = L.N_PARAMS
 
 @jit
 def cleared(st: State) -> State:
-    """``st`` with every integral and latch cleared (a new deployment, section VI); the clock
-    and the reset count are kept."""
+    """``st`` with every integral and latch cleared (a new deployment, section VI); the clock,
+    the reset count and the re-arm timer of (46) are kept."""
     return (
         st[L.S_STARTED], st[L.S_T_PREV], 0.0, 0.0, np.nan, np.nan, 0.0, 0.0, st[L.S_RESETS], -1.0,
+        st[L.S_REARM],
     )  # fmt: skip
 
 
@@ -105,6 +106,7 @@ def reset_state(s: Array) -> None:
 def new_state() -> Array:
     """A controller state waiting on the ground (``t_0`` is its first tick)."""
     s = np.zeros(L.N_STATE)
+    s[L.S_REARM] = -1.0  # armed: t_0 of (46) is the first tick
     reset_state(s)
     return s
 
@@ -154,13 +156,21 @@ def advance(
     no reference counting (issue 16: the atomic increments and decrements of the arrays
     a tick used to take were a quarter of the open-loop replay's time).
     """
-    started, t_prev, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t = st
+    started, t_prev, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t, rearm = st
     dt = t - t_prev if started != 0.0 else 0.0
 
     # switches on the accelerometer: (35), (46)
     acc_norm = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     gamma_a = free_fall_switch(acc_norm, p[L.P_ALPHA_A], p[L.P_BETA_A])  # (35)
-    i_mu += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
+    if rearm >= 0.0:
+        # after a landing reset, (46)'s t_0 ("when the quadrotor starts waiting to be
+        # launched") is when the vehicle has rested t_land below the launch threshold: the
+        # touchdown's own spikes are not integrated, so the motors stay off on the ground
+        rearm = rearm + dt if acc_norm < p[L.P_ALPHA_MU] else 0.0
+        if rearm >= p[L.P_T_LAND]:
+            rearm = -1.0
+    else:
+        i_mu += launch_integrand(acc_norm, p[L.P_ALPHA_MU], p[L.P_BETA_MU]) * dt  # (46)
     gamma_mu = saturating_integral(i_mu, p[L.P_ZETA_MU])  # (46)
 
     # references (28)-(31) and the handover conditions (38), (39)
@@ -198,9 +208,9 @@ def advance(
         and (math.isnan(z_dot) or abs(z_dot) <= p[L.P_V_LAND])
     )
     land_t = land_t + dt if landed else 0.0
-    nxt: State = (1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t)
-    if land_t >= p[L.P_T_LAND]:
-        nxt = cleared((1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets + 1.0, ff_t))
+    nxt: State = (1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets, ff_t, rearm)
+    if land_t >= p[L.P_T_LAND]:  # the reset; (46) waits to be re-armed (rearm = 0)
+        nxt = cleared((1.0, t, i_mu, i_r, t_z0, z0, ff_seen, land_t, resets + 1.0, ff_t, 0.0))
     sw: Switches = (
         acc_norm, gamma_a, gamma_mu, gamma_theta, gamma_Omega, gamma_R, q_r, q_j, z_d, cos_xy,
     )  # fmt: skip

@@ -60,7 +60,8 @@ S_FF_SEEN = 6  # 'gated-handover' variant: a free fall was seen after launch
 S_LAND_T = 7  # time spent landed (reset after landing, section VI)
 S_RESETS = 8  # number of resets so far
 S_FF_T = 9  # gated variants: how long the current free fall has lasted [s] (-1: none)
-N_STATE = 10
+S_REARM = 10  # after a landing reset: how long the vehicle has been still [s] (-1: (46) armed)
+N_STATE = 11
 
 # ---- Trace columns -----------------------------------------------------------
 TRACE_COLUMNS: tuple[str, ...] = (
