@@ -74,26 +74,30 @@ def paper_test_2() -> Scenario:
 
     P: the paper; C: our choice, and why.  The paper gives no times for this
     test: the timeline is test 1's (C), grabbed at 4 s, pushed at 6.9 s, released
-    at 7.3 s, landed from 14.8 s.
+    at 7.3 s, landed from 14.8 s.  What the table of ``flightlog simulate
+    paper-test-2`` calls a *result* is measured after the release on the plant's
+    truth, so the tumble below happens in the air, not in the hand.
 
     * held tilted 20 deg about the body diagonal (C: a start far from level);
     * spun up over the last ``spin_time = 0.8`` s before the release to ``spin =
-      (13, -6, 12)`` rad/s, 1070 deg/s, inside the gyro's 2000 deg/s (P: "launched
-      while rotating multiple times over all of its three axes, passing through
-      vertical inclinations, and even pointing its propellers downwards at some
-      times"; C: the rates that give, before the recovery, roll beyond 140 deg
-      twice (P: "reaching almost 150 deg in multiple occasions", Fig. 21), pitch
-      to 85 deg (P: "approaching vertical poses of 90 deg several times", Fig. 22),
-      3.6 yaw turns (P: "the vehicle also spins three times", Fig. 20) and the
-      thrust axis 119 deg from the vertical, propellers pointing down);
-    * pushed 0.4 s at up to ``push_acc = 36`` m/s^2 towards (0.3, 0, 1) from a
-      ``release_height`` of 2.0 m (C: 7 m/s upwards, an apex of 4.2 m: a tumble
-      that takes 2.7 s to recover from needs that much height; P: "at the end,
-      the proposed algorithm successfully recovers the quadrotor").
+      (24, 0, 13)`` rad/s, 1560 deg/s, inside the gyro's 2000 deg/s per axis (P:
+      "launched while rotating multiple times over all of its three axes, passing
+      through vertical inclinations, and even pointing its propellers downwards at
+      some times"; C: the rates whose free tumble, with the motors still starting,
+      tips the thrust axis 137 deg from the vertical after the release, 0.35 s of
+      it past 90 deg, propellers down, and turns the vehicle twice about the
+      vertical before the handover; P: roll "almost 150 deg in multiple occasions",
+      Fig. 21, "spins three times", Fig. 20: we found no throw that the Table I
+      loop recovers with more of both, see the README);
+    * pushed 0.4 s at up to ``push_acc = 40`` m/s^2 towards (0.3, 0, 1) from a
+      ``release_height`` of 2.0 m (C: about 7.8 m/s upwards: a tumble that takes
+      2.6 s to recover from needs that height; P: "at the end, the proposed
+      algorithm successfully recovers the quadrotor").
 
-    With the default controller (seed 0): launch 7.00 s, free fall 7.305-8.015
-    s, gamma_R >= 0.5 at 10.015 s, no ground contact until the landing (reset
-    17.085 s, contact 17.12 s).
+    With the default controller (seed 0): launch 7.00 s, free fall 7.305-8.03 s,
+    gamma_R >= 0.5 at 9.885 s, no ground contact until the landing.  The throw
+    survives spin +-5 %, release height +-0.1 m, ESC start-up +-0.05 s, rotor lag
+    12.5-17.5 ms and torque scaling +-20 % (``tests/sim/test_paper_timeline.py``).
     """
     return Scenario(
         name="paper-test-2",
@@ -105,9 +109,9 @@ def paper_test_2() -> Scenario:
             hold_attitude=tilted(20.0),
             t_push=6.9,
             push_duration=0.4,
-            push_acc=36.0,
+            push_acc=40.0,
             push_direction=(0.3, 0.0, 1.0),
-            spin=(13.0, -6.0, 12.0),
+            spin=(24.0, 0.0, 13.0),
             spin_time=0.8,
             release_height=2.0,
         ),

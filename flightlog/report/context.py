@@ -44,11 +44,14 @@ class Trajectory:
     t : ``(N,)`` time [s], on the Trace's clock.
     position : ``(N, 3)`` position in the world frame (ENU) [m].
     attitude : ``(N, 4)`` attitude quaternions, scalar first, body to world.
+    rotor : ``(N, 4)`` the plant's actual rotor speeds [rad/s] (after the ESC start-up and
+        the rotor lag), None when the run has none (a replayed real log).
     """
 
     t: FloatArray
     position: FloatArray
     attitude: FloatArray
+    rotor: FloatArray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -65,7 +68,11 @@ class Trajectory:
         if any(c not in truth.columns for c in need) or len(truth) == 0:
             return None
         arr = truth[need].to_numpy(dtype=np.float64)
-        return cls(arr[:, 0].copy(), arr[:, 1:4].copy(), arr[:, 4:8].copy())
+        rotors = [f"rotor_{i}" for i in range(1, 5)]
+        rotor = None
+        if all(c in truth.columns for c in rotors):
+            rotor = truth[rotors].to_numpy(dtype=np.float64)
+        return cls(arr[:, 0].copy(), arr[:, 1:4].copy(), arr[:, 4:8].copy(), rotor)
 
     def at(self, t: FloatArray) -> FloatArray:
         """Position ``(len(t), 3)`` [m] at times ``t``, linearly interpolated."""
