@@ -9,6 +9,7 @@ asked.  The log records the controller that flew it (:mod:`flightlog.provenance`
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import warnings
@@ -22,6 +23,7 @@ from cli.common import (
     trace_output,
 )
 from controller.errors import FlightlogWarning
+from flightlog import sensitivity
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, check_input, check_outputs
 from flightlog.report import Run, Trajectory, paper_check
@@ -85,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         write_trace(result.trace, args.trace)
     run = Run(scenario.name, result.trace, Trajectory.from_truth(result.plant_frame()))
     rows = paper_check.check(run.trace, run.trajectory)
+    trials = sensitivity.of_trace(result.trace) if rows else None
     report = write_views(run, args.report, force=args.force)["report"] if args.report else None
     summary = {
         "scenario": scenario.name,
@@ -96,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
         "outcome": result.outcome.to_dict(),
         "events": result.trace.events.to_dict(),
         "paper_check": [paper_check.row_dict(r) for r in rows or []],
+        "sensitivity": [dataclasses.asdict(t) for t in trials or []],
         "report": str(report) if report else None,
         "writer_notes": notes,
     }
@@ -109,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
         verdict = "all within" if not missed else f"{missed} of {len(rows)} outside"
         print(f"\nthe paper against this run ({verdict} tolerance):")
         print(paper_check.text_table(rows))
+    if trials:
+        print("\nthe same throw with other hardware (* in force; time from free fall to handover):")
+        print("\n".join(sensitivity.summary_lines(trials)))
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
     if written:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from flightlog import sensitivity
 from flightlog.outcome import UNKNOWN_GROUND
 from flightlog.report import paper_check
 from flightlog.report.context import ReportContext, Run
@@ -154,7 +155,8 @@ def _metrics(ctx: ReportContext, metrics: Sequence[Sequence[Metric]]) -> str:
 
 
 def _paper(ctx: ReportContext) -> str:
-    """The paper-vs-run table of each run that flew one of the paper's two throws."""
+    """The paper-vs-run table of each run that flew one of the paper's two throws, with the
+    kind of each row (input or result) and, for a closed-loop run, the hardware sensitivity."""
     parts = []
     for run in ctx.runs:
         rows = paper_check.check(run.trace, run.trajectory)
@@ -164,14 +166,28 @@ def _paper(ctx: ReportContext) -> str:
         body = "".join(
             f"<tr><td>{_e(r.claim.quantity)}</td><td>{_e(r.claim.paper)}</td>"
             f"<td>{_e(r.claim.source)}</td><td>{_e(r.claim.tolerance)}</td>"
-            f"<td>{_e(r.run)}</td><td>{_e(r.verdict)}</td></tr>"
+            f"<td>{_e(r.claim.kind)}</td><td>{_e(r.run)}</td><td>{_e(r.verdict)}</td></tr>"
             for r in rows
         )
         head = (
             "<tr><th>quantity</th><th>paper</th><th>source</th><th>held to</th>"
-            "<th>this run</th><th>within</th></tr>"
+            "<th>kind</th><th>this run</th><th>within</th></tr>"
         )
-        parts.append(f"{title}<table>{head}{body}</table>")
+        note = (
+            "<p>An <i>input</i> row is set by the scenario or the airframe (a match shows the "
+            "script, not the dynamics); a <i>result</i> row is produced by the closed loop, "
+            "flight claims measured from the release to the handover on the plant's truth.</p>"
+        )
+        parts.append(f"{title}{note}<table>{head}{body}</table>")
+        trials = sensitivity.of_trace(run.trace)
+        if trials:
+            items = "".join(f"<li>{_e(line)}</li>" for line in sensitivity.summary_lines(trials))
+            parts.append(
+                "<h3>Hardware sensitivity</h3><p>The same throw (same seed) re-flown with one "
+                "input moved (* the value in force; times from the end of the free fall to "
+                "the handover):</p>"
+                f"<ul>{items}</ul>"
+            )
     return "".join(parts)
 
 
