@@ -6,7 +6,10 @@
 * :func:`rates_error`: gyro body rates and the attitude error
   ``2 ln(q_d* (x) q)`` that drives (37), in degrees (per second).
 * :func:`actuation`: torque (37) [N m], thrust (8) [N] with its limits, rotor
-  thrusts (42) [N] with 0 and ``f_max``, motor speeds (47) [rad/s].
+  thrusts (42) [N] with 0 and ``f_max`` (shaded where a rotor command sits at one of
+  them while the motors are on: saturated), motor speeds: the command of (47) dashed
+  and, for a simulated run, the plant's actual rotor speed solid, so the ESC start-up
+  (command up, rotor at 0) and the rotor lag show.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from controller import Trace
 from controller.params import Airframe, G, Recovery
@@ -37,6 +41,7 @@ _LIMIT = "#7f7f7f"
 _GROUND = "#8c6d31"
 _TRUTH = "#c7c7c7"
 _NORM = "#000000"
+_SATURATED = "#d62728"
 DEG = 180.0 / np.pi
 FloatArray = npt.NDArray[np.float64]
 
@@ -209,31 +214,62 @@ def limits(trace: Trace) -> dict[str, float]:
         "F_min": float(rec.get("F_min_weight", d_rec.F_min_weight)) * mass * G,
         "F_max": float(rec.get("F_max_fraction", d_rec.F_max_fraction)) * 4.0 * f_max,
         "f_max": f_max,
+        "k_f": float(af.get("k_f", d_af.k_f)),
         "weight": mass * G,
     }
 
 
+def saturated(trace: Trace, f_max: float) -> npt.NDArray[np.bool_]:
+    """Ticks where a rotor command of (42) sits at 0 or ``f_max`` while gamma_mu >= 0.5."""
+    f = np.stack([trace[f"f_{i}"] for i in range(1, 5)], axis=1)
+    at = (f <= 1e-9) | (f >= f_max * (1.0 - 1e-9))
+    return np.asarray(at.any(axis=1) & (trace["gamma_mu"] >= 0.5))
+
+
+def actual_rotor(ctx: ReportContext, k: int) -> FloatArray | None:
+    """Run ``k``'s true rotor speeds on its Trace ticks ``(N, 4)`` [rad/s], None if unknown."""
+    traj = ctx.runs[k].trajectory
+    if traj is None or traj.rotor is None or len(traj.t) < 2:
+        return None
+    t = ctx.runs[k].trace.time
+    cols = [np.interp(t, traj.t, traj.rotor[:, i], left=np.nan, right=np.nan) for i in range(4)]
+    return np.stack(cols, axis=1)
+
+
 def actuation(ctx: ReportContext) -> Figure:
-    """Torque, total thrust, rotor thrusts and motor speeds."""
+    """Torque, total thrust, rotor thrusts (saturation shaded) and motor speeds (commanded
+    dashed, actual solid)."""
     fig = Figure(figsize=(10.0, 9.4), layout="constrained")
     tau_ax, F_ax, f_ax, w_ax = fig.subplots(4, 1, sharex=True)
+    lim = limits(ctx.runs[0].trace)
+    has_actual = False
     for k in range(len(ctx.runs)):
         for c in "xyz":
             ctx.line(tau_ax, k, f"tau_{c}", colour=COMPONENT[c], label=f"τ_{c}", lw=1.0)
         ctx.line(F_ax, k, "F", colour=SIGNAL["F"], label="F total thrust (8)", lw=1.2)
+        actual = actual_rotor(ctx, k)
+        has_actual = has_actual or actual is not None
         for i in range(4):
             lw = MOTOR_WIDTHS[i]
             ctx.line(f_ax, k, f"f_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
-            ctx.line(w_ax, k, f"omega_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}", lw=lw)
-    lim = limits(ctx.runs[0].trace)
+            ctx.line(w_ax, k, f"omega_{i + 1}", colour=MOTOR[i], label=f"motor {i + 1}",
+                     lw=lw * 0.8, desired=actual is not None)  # fmt: skip
+            if actual is not None:
+                ctx.line(w_ax, k, actual[:, i], colour=MOTOR[i], label=None, lw=lw)
+    tr0 = ctx.runs[0].trace
+    f_ax.fill_between(tr0.time, 0.0, 1.0, where=saturated(tr0, lim["f_max"]), color=_SATURATED,
+                      alpha=0.12, lw=0, transform=f_ax.get_xaxis_transform())  # fmt: skip
     dashes = (0, (4, 3))
     for y in (lim["F_min"], lim["F_max"]):
         F_ax.axhline(y, color=_LIMIT, lw=0.9, ls=dashes)
     for y in (0.0, lim["f_max"]):
         f_ax.axhline(y, color=_LIMIT, lw=0.9, ls=dashes)
+    w_max = float(np.sqrt(lim["f_max"] / lim["k_f"]))
+    w_ax.axhline(w_max, color=_LIMIT, lw=0.9, ls=dashes)
     limit = Line2D([], [], color=_LIMIT, lw=0.9, ls=dashes)
     limit_text = (
-        f"limits F_min {lim['F_min']:.2f}, F_max {lim['F_max']:.2f}, f_max {lim['f_max']:.2f} N"
+        f"limits F_min {lim['F_min']:.2f}, F_max {lim['F_max']:.2f}, f_max {lim['f_max']:.2f} N, "
+        f"ω_max {w_max:.0f} rad/s"
     )
     F_ax.set_ylim(bottom=0.0, top=lim["F_max"] * 1.15)
     f_ax.set_ylim(-0.05 * lim["f_max"], lim["f_max"] * 1.18)
@@ -241,7 +277,7 @@ def actuation(ctx: ReportContext) -> Figure:
     F_ax.set_ylabel("thrust F [N]")
     f_ax.set_ylabel("rotor thrust f_i [N]")
     w_ax.set_ylabel("motor speed ω_i [rad/s]")
-    w_ax.set_ylim(bottom=0.0)
+    w_ax.set_ylim(bottom=0.0, top=w_max * 1.12)
     ctx.decorate([tau_ax, F_ax, f_ax, w_ax], letters_on=[tau_ax])
     motors = [
         Line2D([], [], color=MOTOR[i], lw=MOTOR_WIDTHS[i], label=name)
@@ -251,8 +287,14 @@ def actuation(ctx: ReportContext) -> Figure:
         _xyz("τ_x, τ_y, τ_z torque (37)"),
         Line2D([], [], color=SIGNAL["F"], lw=1.2, label="F total thrust (8)"),
         MultiHandle((limit,), limit_text),
+        Patch(color=_SATURATED, alpha=0.25, label="a rotor command saturated (0 or f_max)"),
         *motors,
     ]
+    if has_actual:
+        signals += [
+            Line2D([], [], color=_NORM, lw=0.9, ls=(0, (4, 2)), label="ω_i commanded (47)"),
+            Line2D([], [], color=_NORM, lw=1.3, label="ω_i actual rotor (ESC start-up, lag)"),
+        ]
     legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 3)
     return fig
 
