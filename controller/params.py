@@ -241,17 +241,36 @@ def ardrone2() -> Airframe:
       (7.0 s) and the free fall ends when their thrust passes m alpha_a, at 8.1 s
       in Fig. 6; 1.0 s (plus the rotor lag) puts it at 8.02 s in paper-test-1.
       SPEC asks for this calibration; the earlier 0.5 s ended it at 7.63 s.
-    * ``tau_motor = 0.015`` s, not Li's 0.03 s.  With Table I the attitude loop's
-      damping is set by the rotor lag alone: stable only while tau <
-      (K_d1 + 2 K_d2 / pi) / (2 K_p / pi) = 38 ms, whatever the torque unit or the
-      inertia.  At 30 ms it rings at 6.5 Hz with a damping ratio of 0.008 (the
-      linearised loop and the closed loop agree, ``tests/sim/test_attitude_damping.py``),
-      which keeps |Omega| above gamma_Omega's 45 deg/s for seconds: it delays the
-      handover of paper-test-1 to 10.9 s and crashes paper-test-2.  The paper's
-      vehicle handed over 0.4 s after its free fall and tracked smoothly after
-      (Figs. 6, 12), so its loop was well damped; 15 ms gives a damping ratio of
-      0.21.  ``dataclasses.replace(ardrone2(), tau_motor=0.03)`` reproduces the
-      ringing.
+    * ``tau_motor = 0.015`` s, an *effective* rotor lag, half the published one.
+      Published: about 0.03 s (Li 2014's motor model); paparazzi's AR.Drone 2 INDI
+      airframe (``conf/airframes/tudelft/ardrone2_indi.xml``,
+      ``STABILIZATION_INDI_ACT_DYN_P/Q/R = 0.06``) applies its first-order actuator
+      model ``u_act += ACT_DYN (u_in - u_act)`` once per periodic step
+      (``sw/airborne/firmwares/rotorcraft/stabilization/stabilization_indi_simple.c``,
+      "first order actuator dynamics") at ``PERIODIC_FREQUENCY ?= 512`` Hz
+      (``conf/firmwares/rotorcraft.makefile``): tau = -1 / (512 ln 0.94) = 31.6 ms.
+      Why we depart: with Table I the small-error roll loop behind a first-order
+      lag is stable only while tau < k_d / k_p = (K_d1 + 2 K_d2 / pi) / (2 K_p / pi)
+      = 38.4 ms (Routh-Hurwitz on ``J tau s^3 + J s^2 + S k_d s + S k_p``), and at
+      30 ms it rings at 6.5 Hz with a damping ratio of 0.008 (with the 200 Hz hold;
+      0.06 without), ``tests/sim/test_attitude_damping.py``.  We looked for what
+      made the authors' loop well damped (it handed over 0.4 s after the free fall,
+      Fig. 6) and found no reading that does: (a) the actuator scaling cancels from
+      the bound, and no torque scale from x0.05 to x2 lifts the damping at 30 ms
+      above 0.07; (b) FL-AIR's actuator path is static: ``X4X8Multiplex_impl.cpp``
+      ``Set`` sends ``trim + sqrtf(u)`` per motor, ``Bldc_impl.cpp`` ``UpdateFrom``
+      ``power * Sat(value)``, ``ArDrone2Bldc_impl.cpp`` ``SetMotors`` a 9-bit value
+      (``MAX_VALUE 0x1ff``) to the motor boards by paparazzi's protocol: no inner
+      rate or speed loop that could add phase lead; (c) the AR.Drone's motor
+      boards run open loop on that value, which is what the 30 ms measures; (d)
+      the rotors' own rate damping (the paper's "passive trim of the angular
+      speed"), about 0.009 N m s/rad by momentum theory, lifts the damping at 30
+      ms to 0.06 only.  So the project keeps 15 ms (damping 0.21), says so as an
+      *input* in the paper table, and shows the sensitivity in the open
+      (:mod:`flightlog.sensitivity`): with the published 30 ms, paper-test-1 is
+      recovered 2.9 s after its free fall instead of 0.7 s, paper-test-2 crashes
+      from 20 ms on, and nothing recovers past the 38.4 ms bound.
+      ``dataclasses.replace(ardrone2(), tau_motor=0.03)`` flies the published lag.
 
     Our estimates: the linear drag and the 30 deg sonar cone.
     """

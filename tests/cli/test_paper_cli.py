@@ -19,18 +19,25 @@ def test_simulate_with_no_options_prints_the_paper_table(
     assert main(["simulate", "paper-test-1"]) == 0
     out = capsys.readouterr().out
     assert "variant paper-errata-gated" in out
-    assert "the paper against this run (all within tolerance)" in out
+    assert "the paper against this run (" in out
     assert "free fall ends (gamma_a)" in out and "VII.A" in out
+    assert "input: ESC start-up fitted to Fig. 6" in out  # inputs say they are inputs
+    assert "rotor lag: " in out and "nearest value not recovered" in out  # the sensitivity
     assert "log written" not in out  # no --out: nothing written
 
 
-def test_simulate_json_carries_every_row_within_tolerance(
+def test_simulate_json_marks_inputs_and_measures_the_tumble_in_the_air(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     assert main(["simulate", "paper-test-2", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    rows = summary["paper_check"]
-    assert [r["ok"] for r in rows if r["ok"] is not None] == [True] * 6
+    rows = {r["quantity"]: r for r in summary["paper_check"]}
+    assert all(r["kind"] == "result" or r["kind"].startswith("input") for r in rows.values())
+    tipped = rows["tipped over in flight"]
+    assert tipped["kind"] == "result" and tipped["ok"] is True
+    assert rows["motors still after the landing reset"]["ok"] is True
+    lags = [t for t in summary["sensitivity"] if t["quantity"] == "rotor lag"]
+    assert any(t["nominal"] for t in lags) and any(not t["recovered"] for t in lags)
     assert summary["params_digest"] and summary["out"] is None
 
 
