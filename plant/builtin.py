@@ -84,7 +84,8 @@ def paper_test_2() -> Scenario:
       "launched while rotating multiple times over all of its three axes, passing
       through vertical inclinations, and even pointing its propellers downwards at
       some times"; C: the rates whose free tumble, with the motors still starting,
-      tips the thrust axis 137 deg from the vertical after the release, 0.35 s of
+      tips the thrust axis 137 deg from the vertical after the release (the hand's
+      spin-up tips it as far before, which the table does not count), 0.35 s of
       it past 90 deg, propellers down, and turns the vehicle twice about the
       vertical before the handover; P: roll "almost 150 deg in multiple occasions",
       Fig. 21, "spins three times", Fig. 20: we found no throw that the Table I
