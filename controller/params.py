@@ -363,9 +363,11 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
   0.5 before the first launch without the gate (test.ulg 4.18 s vs 6.59 s, ansfl
   path 1 0.60 s vs 1.13 s, path 7 0.25 s vs 1.23 s), never with it, and the
   AR.Drone's real drop at 21.4 s meets gamma_R = 1 without it, 0 with it; after
-  paper-test-1's landing the touchdown knock hands over a second time on the
-  ground without the gate.  The shortest-arc treatment is what recovers throws:
-  16.2 % of the envelope with (31)-(34) as printed, 63.8 % with it.
+  paper-test-1's landing the touchdown knock handed over a second time on the
+  ground without the gate (since the re-arm of (46) after a landing reset, issue
+  21, the knock no longer raises gamma_mu, so neither variant does).  The
+  shortest-arc treatment is what recovers throws: 16.2 % of the envelope with
+  (31)-(34) as printed, 63.8 % with it.
 * ``paper-errata`` (old name ``short-blend``): the shortest-arc treatment only.
 * ``gated-handover``: the gate only, (31)-(34) as printed.
 * ``paper``: every formula literally as printed, kept as an ablation.  Its
