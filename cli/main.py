@@ -26,7 +26,9 @@ from controller.errors import FlightlogError, FlightlogWarning
 from controller.jit import set_compile_listener
 from flightlog.progress import CompileNotice
 
-COMMANDS = ("info", "replay", "convert", "simulate", "report", "compare", "golden", "sweep")
+COMMANDS = (
+    "info", "replay", "convert", "simulate", "report", "compare", "golden", "sweep", "tune",
+)  # fmt: skip
 
 
 def _version() -> str:
