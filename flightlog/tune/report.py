@@ -41,7 +41,8 @@ CAPTIONS = {
     "breaks a constraint), the best feasible share so far, and the starting controller's share "
     "on the same throws.",
     "importance": "Which parameters mattered: PED-ANOVA importance (how differently each "
-    "parameter is distributed among the best 10 % of trials than among all), normalised to 1.",
+    "parameter is distributed among the best 10 % of trials than among all), normalised to 1; "
+    "from a few dozen trials a rough ranking, not a measurement.",
     "regimes": "Validation throws: share 'recovered and flew on' per release attitude (tilt "
     "of the body z axis from up), spin and speed at release (and ESC start-up when drawn), "
     "for both controllers on the same throws; whiskers: 95 % Wilson intervals.",

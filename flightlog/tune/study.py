@@ -264,6 +264,8 @@ class TrialProgress:
 
 def _best_text(study: Any, label: str, base: Metrics) -> str:
     b = best_trial(study)
+    if not completed_trials(study):
+        return f"{label} {100 * base.share:.1f} % on the tuning throws"
     if b is None:
         return f"no feasible trial yet ({label} {100 * base.share:.1f} %)"
     m = Metrics.from_dict(b.user_attrs["metrics"])
