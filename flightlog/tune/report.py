@@ -255,6 +255,14 @@ def verdict(result: TuneResult) -> str:
     return result.paired.verdict()
 
 
+def _losses_text(n_lost: int, n: int, label: str) -> str:
+    if n_lost == 0:
+        return (f"None: {TUNED_LABEL} recovers every one of the {n} validation throws that "
+                f"{html.escape(label)} recovers.")  # fmt: skip
+    return (f"{n_lost} of {n} validation throws (all in losses.csv). Each command flies the "
+            "throw with both controllers and writes their figure reports.")  # fmt: skip
+
+
 def _figure_block(name: str, fig: Any, out: Path) -> str:
     import matplotlib.pyplot as plt
 
@@ -329,8 +337,7 @@ flew on' (ties: lower median recovery time, then less altitude lost)
 <h2>Parameters</h2>{tab(params_table(result))}
 <p>tuned.toml holds the tuned controller (replay, simulate, compare and sweep take it as it is).</p>
 <h2>Throws {TUNED_LABEL} loses that {html.escape(result.label)} recovers</h2>
-<p>{len(lost)} of {pair.n} validation throws (all in losses.csv). Each command flies the throw
-with both controllers and writes their figure reports.</p>{tab(shown) if len(shown) else ""}
+<p>{_losses_text(len(lost), pair.n, result.label)}</p>{tab(shown) if len(shown) else ""}
 <h2>Figures</h2>{blocks}
 </body></html>"""
     path = out / "index.html"

@@ -251,3 +251,20 @@ def test_outputs_never_destroy_the_inputs(
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("flightlog tune: error:"), err
     assert f.read_text().startswith("\nseed = 3")
+
+
+def test_paired_counts_and_losses_of_a_known_table() -> None:
+    from flightlog.tune.validate import losses, paired
+
+    ok, crash = RECOVERED, "crashed before recovery"
+    # throws 0-3: both, tuned only, base only, neither; throw 4: base only again
+    a = [ok, ok, crash, crash, crash]
+    b = [ok, crash, ok, crash, ok]
+    rows = [{"throw": i, "contender": c, "outcome": o, "seed": 9.0}
+            for i, (x, y) in enumerate(zip(a, b, strict=True))
+            for c, o in (("tuned", x), ("Table I", y))]  # fmt: skip
+    table = pd.DataFrame(rows)
+    p = paired(table, "tuned", "Table I")
+    assert (p.both, p.only_tuned, p.only_base, p.neither) == (1, 1, 2, 1)
+    assert p.margin == pytest.approx(-1 / 5)
+    assert list(losses(table, "tuned", "Table I")["throw"]) == [2, 4]
