@@ -268,3 +268,19 @@ def test_paired_counts_and_losses_of_a_known_table() -> None:
     assert (p.both, p.only_tuned, p.only_base, p.neither) == (1, 1, 2, 1)
     assert p.margin == pytest.approx(-1 / 5)
     assert list(losses(table, "tuned", "Table I")["throw"]) == [2, 4]
+
+
+def test_validation_can_draw_from_another_sweep_file(tmp_path: Path) -> None:
+    other = tmp_path / "other.toml"
+    other.write_text(SWEEP.replace("seed = 3", "seed = 21").replace("[1.5, 2.5]", "[2.8, 3.0]"))
+    f = tune_file(tmp_path, 1)
+    f.write_text(f.read_text().replace("throws = 12", "throws = 12\nsweep = 'other.toml'"))
+    _, tune = load_tune(f)
+    assert (tune.validation_seed, tune.validation_sweep) == (21, other.resolve())
+    res = run_tune(f, tmp_path / "a", "inline", show_progress=False)
+    heights = res.validation["release_height"]
+    assert heights.between(2.8, 3.0).all() and set(res.validation["seed"]) == {21.0}
+    # its own seed equal to the tuning throws' is refused as well
+    other.write_text(SWEEP.replace("[1.5, 2.5]", "[2.8, 3.0]"))
+    with pytest.raises(ParameterError, match="tuning throws' seed"):
+        load_tune(f)
