@@ -29,15 +29,19 @@ SWEEP = """
 seed = 3
 throws = 16
 chunk = 8
-duration = 3.0
+duration = 5.0
 [attitude]
 mode = "uniform"
 [spin]
 x = [-4, 4]
 y = [-4, 4]
 z = [-6, 6]
+[push]
+acceleration = [25, 35]
+duration = [0.3, 0.4]
+elevation = [60, 90]
 [release]
-height = [1.5, 2.5]
+height = [1.8, 3.0]
 """
 
 TUNE = """
@@ -272,7 +276,7 @@ def test_paired_counts_and_losses_of_a_known_table() -> None:
 
 def test_validation_can_draw_from_another_sweep_file(tmp_path: Path) -> None:
     other = tmp_path / "other.toml"
-    other.write_text(SWEEP.replace("seed = 3", "seed = 21").replace("[1.5, 2.5]", "[2.8, 3.0]"))
+    other.write_text(SWEEP.replace("seed = 3", "seed = 21").replace("[1.8, 3.0]", "[2.8, 3.0]"))
     f = tune_file(tmp_path, 1)
     f.write_text(f.read_text().replace("throws = 12", "throws = 12\nsweep = 'other.toml'"))
     _, tune = load_tune(f)
@@ -281,6 +285,6 @@ def test_validation_can_draw_from_another_sweep_file(tmp_path: Path) -> None:
     heights = res.validation["release_height"]
     assert heights.between(2.8, 3.0).all() and set(res.validation["seed"]) == {21.0}
     # its own seed equal to the tuning throws' is refused as well
-    other.write_text(SWEEP.replace("[1.5, 2.5]", "[2.8, 3.0]"))
+    other.write_text(SWEEP.replace("[1.8, 3.0]", "[2.8, 3.0]"))
     with pytest.raises(ParameterError, match="tuning throws' seed"):
         load_tune(f)
