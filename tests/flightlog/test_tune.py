@@ -177,6 +177,20 @@ def test_report_states_the_margin_and_the_replay_commands(tmp_path: Path) -> Non
     )
     for throw in res.lost["throw"].head(3):
         assert f"--replay {throw} " in page
+    inter = (tmp_path / "a" / "report" / "interactive.html").read_text()
+    assert (
+        'id="trials"' in inter and "Bokeh" in inter and "http" not in inter.split("<body>")[1][:200]
+    )
+    rows = inter.split('id="trials"')[1].split("</table>")[0].count("<tr")
+    assert rows == len(res.study.trials) + 1  # a row per trial, and the heading
+
+
+def test_a_local_cluster_flies_the_same_study(tmp_path: Path) -> None:
+    a = run_tune(tune_file(tmp_path, 3), tmp_path / "a", "inline", show_progress=False)
+    b = run_tune(tune_file(tmp_path, 3, name="b.toml"), tmp_path / "b", None, workers=2,
+                 show_progress=False)  # fmt: skip
+    pd.testing.assert_frame_equal(a.study.trials, b.study.trials)
+    pd.testing.assert_frame_equal(a.validation, b.validation)
 
 
 BAD = [
