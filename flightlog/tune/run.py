@@ -16,6 +16,7 @@ Output directory layout::
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from flightlog.fileio import atomic_path
+from flightlog.sweep.spec import SweepSpec
 from flightlog.tune.objective import Metrics, metrics
 from flightlog.tune.output import TUNED_LABEL, provenance, write_params, write_sweeps
 from flightlog.tune.spec import TuneSpec, load_tune
@@ -66,6 +68,18 @@ def _share_text(k: int, n: int, lo: float, hi: float) -> str:
     return f"{100 * k / n:.1f} % [{100 * lo:.1f}-{100 * hi:.1f}] ({k}/{n})"
 
 
+def _say_estimate(sweep: SweepSpec, tune: TuneSpec, slots: int) -> None:
+    """One line on stderr when the study will take more than a minute (at SIM_RATE)."""
+    from flightlog.sweep.feasible import SIM_RATE
+
+    vehicle_s = (tune.trials + 1) * sweep.throws * sweep.duration
+    vehicle_s += 2 * tune.validation_throws * sweep.duration
+    seconds = vehicle_s / (SIM_RATE * slots)
+    if seconds > 60:
+        print(f"tune: about {seconds / 60:.0f} min on {slots} worker(s) at {SIM_RATE:g} "
+              "simulated s/s each (rough)", file=sys.stderr)  # fmt: skip
+
+
 def run_tune(
     tune_file: Path,
     out: Path,
@@ -81,6 +95,8 @@ def run_tune(
     t0 = time.perf_counter()
     sweep, tune = load_tune(tune_file)
     with flyer(scheduler, workers) as (fly, slots):
+        if show_progress:
+            _say_estimate(sweep, tune, slots)
         res = run_study(sweep, tune, out, fly, slots, resume, force, show_progress)
         write_params(out / "baseline.toml", res.base, [f"flightlog tune: {res.label}, the "
                      "controller the search started from"])  # fmt: skip

@@ -141,7 +141,7 @@ class TuneSpec:
                 cur = v
             changes[p.group][p.field] = cur
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # an F_min warning is given once, by load_tune
+            warnings.simplefilter("ignore")  # F_min below m alpha_a: the throws judge it
             return base.replace(
                 gains=dataclasses.replace(base.gains, **changes["gains"]),
                 recovery=dataclasses.replace(base.recovery, **changes["recovery"]),
