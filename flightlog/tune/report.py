@@ -11,6 +11,8 @@ figures as inline PNG and saved beside it as PNG and SVG, success meaning
   parameter among the top 10 % of trials differs from its distribution over all);
 * ``regimes``: the validation throws' success per release attitude, spin, speed
   (and the ESC start-up, when the sweep draws one), both controllers, Wilson whiskers;
+* ``envelope``: the sweep report's recovery envelope (spin against release height) of the
+  validation throws, a panel per controller;
 * ``slices``: each parameter against the share, every trial;
 * tables: the verdict, the validation (Wilson per controller, the paired margin with
   its Newcombe interval), the tuning throws, the parameters, and the validation throws
@@ -30,7 +32,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flightlog.sweep.report import wilson
+from flightlog.sweep.report import CAPTIONS as SWEEP_CAPTIONS
+from flightlog.sweep.report import envelope_figure, wilson
 from flightlog.tune.interactive import write_interactive
 from flightlog.tune.objective import Metrics
 from flightlog.tune.output import LOSSES_SHOWN, TUNED_LABEL, replay_command
@@ -46,6 +49,10 @@ CAPTIONS = {
     "regimes": "Validation throws: share 'recovered and flew on' per release attitude (tilt "
     "of the body z axis from up), spin and speed at release (and ESC start-up when drawn), "
     "for both controllers on the same throws; whiskers: 95 % Wilson intervals.",
+    "envelope": "Validation throws: "
+    + SWEEP_CAPTIONS["envelope"][0].lower()
+    + SWEEP_CAPTIONS["envelope"][1:]
+    + " One panel per controller (the sweep report's figure).",
     "slices": "Each searched parameter against the trial's share on the tuning throws "
     "(colour: trial number; the star is the best trial).",
 }
@@ -285,6 +292,7 @@ def write_report(result: TuneResult, out: Path) -> Path:
     figures = {
         "convergence": convergence_figure(res.trials, res.baseline, result.label),
         "regimes": regime_figure(result.validation),
+        "envelope": envelope_figure(result.validation),
         "importance": importance_figure(imp),
         "slices": slice_figure(
             res.trials, names, {p.name: p.log for p in tune.params}, res.best_number
