@@ -71,28 +71,34 @@ CRASHED = "crashed before recovery"
 NOT_RECOVERED = "not recovered, no crash"
 NO_LAUNCH = "no launch detected"
 DIVERGED = "diverged"
-CATEGORIES = (RECOVERED, RECOVERED_CRASHED, CRASHED, NOT_RECOVERED, NO_LAUNCH, DIVERGED)
-"""Exclusive outcome categories, best first.  A throw is the first that applies of:
-diverged (the simulation stopped: NaN, spin past the gyro, fly-away); no launch detected
-(the motors never started); recovered, then crashed (gamma_R >= 0.5 after the release,
-then a touchdown faster than the ground's crash speed or too tilted); recovered and flew
-on; crashed before recovery; not recovered, no crash (still tumbling or falling at the
-end, or a soft touchdown without a handover)."""
+NOT_APPLICABLE = "not applicable"
+CATEGORIES = (
+    RECOVERED, RECOVERED_CRASHED, CRASHED, NOT_RECOVERED, NO_LAUNCH, DIVERGED, NOT_APPLICABLE
+)  # fmt: skip
+"""Exclusive outcome categories, best first. A throw is the first that applies of: not
+applicable (the strategy cannot fly it at all: ArduPilot's Throw mode cannot be armed
+without a position, :func:`sim.contenders.applicable`; neither success nor failure, left out
+of the success shares); diverged (the simulation stopped: NaN, spin past the gyro,
+fly-away); no launch detected (the motors never started); recovered, then crashed (gamma_R
+>= 0.5 after the release, then a touchdown faster than the ground's crash speed or too
+tilted); recovered and flew on; crashed before recovery; not recovered, no crash (still
+tumbling or falling at the end, or a soft touchdown without a handover)."""
 
 
 def classify(
-    recovered: Any, crashed: Any, diverged: Any, launched: Any
+    recovered: Any, crashed: Any, diverged: Any, launched: Any, applicable: Any = True
 ) -> npt.NDArray[np.str_] | str:
     """The :data:`CATEGORIES` entry of each throw (bool scalars or ``(N,)`` arrays).
 
     The one definition behind every outcome percentage; contender-agnostic: it
-    needs only whether a launch was detected, a recovery reached, a crash or a
-    divergence happened.
+    needs only whether the strategy could fly the throw at all, a launch was
+    detected, a recovery reached, a crash or a divergence happened.
     """
     rec, cr, dv, la = (np.asarray(x, dtype=bool) for x in (recovered, crashed, diverged, launched))
+    ap = np.broadcast_to(np.asarray(applicable, dtype=bool), rec.shape)
     out = np.select(
-        [dv, ~la, rec & cr, rec, cr],
-        [DIVERGED, NO_LAUNCH, RECOVERED_CRASHED, RECOVERED, CRASHED],
+        [~ap, dv, ~la, rec & cr, rec, cr],
+        [NOT_APPLICABLE, DIVERGED, NO_LAUNCH, RECOVERED_CRASHED, RECOVERED, CRASHED],
         default=NOT_RECOVERED,
     )
     return str(out) if out.ndim == 0 else out
@@ -201,6 +207,8 @@ class Outcome:
     resets : landing resets of the controller (section VI).
     max_rate : largest true |Omega| after the release [rad/s].
     t_end : time of the last tick (earlier than the duration if it diverged).
+    applicable : whether the strategy could fly the throw at all
+        (:func:`sim.contenders.applicable`; the simulation runs either way).
     """
 
     recovered: bool
@@ -224,6 +232,7 @@ class Outcome:
     resets: int
     max_rate: float
     t_end: float
+    applicable: bool = True
 
     @classmethod
     def from_vector(cls, o: FloatArray) -> Outcome:
@@ -255,7 +264,8 @@ class Outcome:
     @property
     def category(self) -> str:
         """This throw's entry in :data:`CATEGORIES` (see :func:`classify`)."""
-        return str(classify(self.recovered, self.crashed, self.diverged, self.t_launch is not None))
+        launched = self.t_launch is not None
+        return str(classify(self.recovered, self.crashed, self.diverged, launched, self.applicable))
 
     def ground(self, t: FloatArray | None = None, phase: FloatArray | None = None) -> GroundContact:
         """What the ground did, for :meth:`controller.Trace.with_ground`.

@@ -23,7 +23,7 @@ controller believes about it).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -193,7 +193,11 @@ def simulate(
         meta.update(contender=strategy_mapping(contender), gps=gps, mode="closed-loop")
     res = _result(rows, rec, out, meta, scenario, params, seed, plant)
     if contender is not None:
+        from sim.contenders import applicable
+
         res.contender, res.gps, res.nav = contender, gps, crec
+        if cp is not None and not applicable(cp):
+            res.outcome = replace(res.outcome, applicable=False)
     return res
 
 

@@ -47,7 +47,7 @@ import pandas as pd
 from controller import Airframe
 from flightlog.sweep.spec import SweepSpec, draw_chunk
 from sim import outcome as O
-from sim.contenders import paper_vector
+from sim.contenders import applicable, paper_vector
 
 ATTITUDE_CLASSES = ("upright", "sideways", "inverted")
 """Release attitude classes by tilt: below 60 deg, 60-120 deg, above 120 deg."""
@@ -59,6 +59,7 @@ test that a dead worker costs only its chunk."""
 
 OUTCOME_COLUMNS = (
     "outcome",
+    "applicable",
     "launched",
     "recovered",
     "time_to_recover",
@@ -76,7 +77,9 @@ OUTCOME_COLUMNS = (
     "max_rate",
 )
 """Outcome columns of a sweep table; ``outcome`` is the :data:`sim.outcome.CATEGORIES` entry
-(:func:`sim.outcome.classify` of ``launched``, ``recovered``, ``crashed``, ``diverged``)."""
+(:func:`sim.outcome.classify` of ``launched``, ``recovered``, ``crashed``, ``diverged`` and
+``applicable``: whether the strategy can fly the throw at all,
+:func:`sim.contenders.applicable`)."""
 
 
 def _maybe_die(k: int) -> None:
@@ -138,14 +141,17 @@ def _airframe(base: Airframe, row: dict[str, Any]) -> Airframe:
     )
 
 
-def outcome_columns(vectors: np.ndarray) -> dict[str, Any]:
-    """Outcome vectors ``(N, N_OUT)`` as table columns."""
+def outcome_columns(vectors: np.ndarray, flyable: Any = True) -> dict[str, Any]:
+    """Outcome vectors ``(N, N_OUT)`` as table columns; ``flyable``: whether the strategy
+    can fly each throw at all (:func:`sim.contenders.applicable`), per row or one bool."""
     v = vectors
     ff = v[:, O.O_FF_END] - v[:, O.O_FF_START]
     launched = np.isfinite(v[:, O.O_T_LAUNCH])
     recovered, crashed, diverged = (v[:, i] > 0 for i in (O.O_RECOVERED, O.O_CRASHED, O.O_DIVERGED))
+    ap = np.broadcast_to(np.asarray(flyable, dtype=bool), launched.shape).copy()
     return {
-        "outcome": O.classify(recovered, crashed, diverged, launched),
+        "outcome": O.classify(recovered, crashed, diverged, launched, ap),
+        "applicable": ap,
         "launched": launched,
         "recovered": recovered,
         "time_to_recover": v[:, O.O_T_RECOVERY],
@@ -231,7 +237,8 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         frame.insert(
             2, "strategy", "paper" if contender.strategy is None else contender.strategy.name
         )
-        for name, col in outcome_columns(out).items():
+        ok = [applicable(cp) for cp in CP]
+        for name, col in outcome_columns(out, ok).items():
             frame[name] = col
         frames.append(frame)
     table = pd.concat(frames, ignore_index=True)
@@ -268,5 +275,7 @@ def fly_throw(spec: SweepSpec, index: int) -> list[tuple[str, Any]]:
                       params, spec.seed, airframe)  # fmt: skip
         if c.strategy is not None:
             res.contender, res.gps, res.nav = c.strategy, gps, crec
+            if cp is not None and not applicable(cp):
+                res.outcome = dataclasses.replace(res.outcome, applicable=False)
         out.append((c.label, res))
     return out

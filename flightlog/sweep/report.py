@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sim.outcome import CATEGORIES, RECOVERED, RECOVERED_CRASHED, classify
+from sim.outcome import CATEGORIES, NOT_APPLICABLE, RECOVERED, RECOVERED_CRASHED, classify
 
 SUCCESS = RECOVERED
 """The category the envelope and the success rate count."""
@@ -42,6 +42,7 @@ COLOURS = {
     "not recovered, no crash": "#e9c46a",
     "no launch detected": "#8d99ae",
     "diverged": "#495057",
+    "not applicable": "#dee2e6",
 }
 """Bar colour of each outcome category."""
 assert tuple(COLOURS) == CATEGORIES
@@ -51,12 +52,14 @@ def categories(table: pd.DataFrame) -> pd.Series:
     """The outcome category of every row: the table's ``outcome`` column, or classified.
 
     Tables written before the column existed are classified from their
-    ``recovered``, ``crashed``, ``diverged`` (and ``launched``, else assumed) columns.
+    ``recovered``, ``crashed``, ``diverged`` (and ``launched``, ``applicable``, else
+    assumed) columns.
     """
     if "outcome" in table:
         return table["outcome"].astype(str)
     launched = table["launched"] if "launched" in table else np.ones(len(table), dtype=bool)
-    cats = classify(table["recovered"], table["crashed"], table["diverged"], launched)
+    flies = table["applicable"] if "applicable" in table else np.ones(len(table), dtype=bool)
+    cats = classify(table["recovered"], table["crashed"], table["diverged"], launched, flies)
     return pd.Series(np.asarray(cats), index=table.index, name="outcome")
 
 
@@ -79,20 +82,23 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 def summary_table(table: pd.DataFrame) -> pd.DataFrame:
     """One row per contender: the share of each outcome category (they add up to 100 %),
-    the success share's 95 % interval, and recovery and impact statistics."""
+    the success share of the throws it can fly (not "not applicable") with its 95 %
+    interval, and recovery and impact statistics."""
     table = _with_categories(table)
     rows = []
     for label, g in table.groupby("contender", sort=False):
         n = len(g)
         cat = g["outcome"]
         k = int((cat == SUCCESS).sum())
-        lo, hi = wilson(k, n)
+        n_app = int((cat != NOT_APPLICABLE).sum())
+        lo, hi = wilson(k, n_app)
         rec = g[cat.isin([RECOVERED, RECOVERED_CRASHED])]
         row: dict[str, object] = {"contender": label, "throws": n}
         row.update({f"{c} [%]": 100.0 * float((cat == c).mean()) for c in CATEGORIES})
         row.update(
             {
-                f"95% CI {SUCCESS} [%]": f"{100 * lo:.1f}-{100 * hi:.1f}",
+                f"{SUCCESS} of applicable [%]": 100.0 * k / n_app if n_app else math.nan,
+                f"95% CI {SUCCESS} [%]": f"{100 * lo:.1f}-{100 * hi:.1f}" if n_app else "-",
                 "median recovery [s]": rec["time_to_recover"].median(),
                 "p90 recovery [s]": rec["time_to_recover"].quantile(0.9),
                 "median altitude lost [m]": rec["altitude_lost"].median(),
@@ -141,7 +147,9 @@ def envelope_figure(table: pd.DataFrame, bins: int = 8):  # type: ignore[no-unty
                             f"{100 * rate[i, j]:.0f}\nn={int(total[i, j])}",
                             ha="center", va="center", fontsize=7,
                         )  # fmt: skip
-        ax.set_title(f"{label}: {100 * ok[g.index].mean():.1f} % {SUCCESS}")
+        flies = g["outcome"] != NOT_APPLICABLE
+        share = 100 * ok[g.index][flies].mean() if flies.any() else math.nan
+        ax.set_title(f"{label}: {share:.1f} % {SUCCESS} (of {int(flies.sum())} applicable)")
         ax.set_xlabel("spin magnitude at release [rad/s]")
         ax.set_ylabel("release height [m]")
     assert im is not None
@@ -215,8 +223,11 @@ CAPTIONS = {
 """Caption of each sweep figure."""
 
 DEFINITIONS = (
+    ("not applicable", "the strategy cannot fly the throw at all (ArduPilot's Throw mode "
+     "cannot be armed without a position, ModeThrow::requires_GPS()); left "
+     "out of that contender's success shares: neither a success nor a failure"),
     ("diverged", "the simulation stopped: NaN state, body rate past the gyro's range, or a "
-     "fly-away (counted first, whatever else happened)"),
+     "fly-away (counted next, whatever else happened)"),
     ("no launch detected", "gamma_mu never reached 0.5: the motors never started"),
     ("recovered, then crashed", "gamma_R reached 0.5 after the release, then the vehicle hit "
      "the ground faster than the crash speed or too tilted"),

@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from flightlog.sweep.chunk import ATTITUDE_CLASSES
-from sim.outcome import RECOVERED
+from sim.outcome import NOT_APPLICABLE, RECOVERED
 
 SUCCESS = RECOVERED
 
@@ -72,15 +72,21 @@ def has_regimes(table: pd.DataFrame) -> bool:
 
 
 def success_by(table: pd.DataFrame, labels: pd.Series) -> pd.DataFrame:
-    """Per (regime value, contender): ``k``, ``n``, ``rate``, ``lo``, ``hi`` (95 % Wilson)."""
+    """Per (regime value, contender): ``k``, ``n``, ``rate``, ``lo``, ``hi`` (95 % Wilson).
+
+    ``n`` counts the throws the contender can fly: "not applicable" ones (ArduPilot
+    without a position) are neither successes nor failures (``n = 0``: no rate).
+    """
     from flightlog.sweep.report import categories, wilson
 
-    ok = categories(table) == SUCCESS
+    cats = categories(table)
+    ok = cats == SUCCESS
+    flies = cats != NOT_APPLICABLE
     rows = []
     keys = pd.DataFrame({"regime": labels.to_numpy(), "contender": table["contender"].to_numpy()})
     for (value, label), g in keys.groupby(["regime", "contender"], sort=False):
         idx = table.index[g.index]
-        k, n = int(ok[idx].sum()), len(idx)
+        k, n = int(ok[idx].sum()), int(flies[idx].sum())
         lo, hi = wilson(k, n)
         rows.append({"regime": value, "contender": label, "k": k, "n": n,
                      "rate": k / n if n else math.nan, "lo": lo, "hi": hi})  # fmt: skip
@@ -116,6 +122,9 @@ def regime_table(table: pd.DataFrame) -> pd.DataFrame:
                     row[label] = "-"
                     continue
                 r = x.iloc[0]
+                if r["n"] == 0:
+                    row[label] = "not applicable"
+                    continue
                 ci = f"[{100 * r['lo']:.0f}-{100 * r['hi']:.0f}]"
                 row[label] = f"{100 * r['rate']:.0f} % {ci} (n={r['n']})"
             row["wins"] = _winner(c)

@@ -142,13 +142,27 @@ def rate_torque(p: Array, cp: Array, cs: Array, w_sp: Vec3, w: Vec3, dt: float,
 
 @jit
 def vertical_accel(cp: Array, cs: Array, z_t: float, z: float, vz: float, vz_ff: float,
-                   dt: float) -> float:  # fmt: skip
-    """Vertical acceleration set-point [m/s^2] of the height loop (P position, PI speed)."""
+                   dt: float, a_lo: float, a_hi: float) -> float:  # fmt: skip
+    """Vertical acceleration set-point [m/s^2] of the height loop (P position, PI speed).
+
+    ``a_lo``, ``a_hi``: the accelerations the collective's limits allow [m/s^2].  With
+    ``CP_AZ_CLAMP`` the output is also clamped to ``CP_AZ_MAX``; without it the loop is
+    limited by the thrust alone, as both firmwares' velocity loops are (ArduPilot
+    ``AC_PosControl::update_U_controller``, PX4 ``PositionControl::_velocityControl``,
+    cited in :mod:`.ardupilot` and :mod:`.px4`).  The integrator is clamped to
+    ``CP_VZ_IMAX`` and frozen while the output sits on a thrust limit and the error
+    pushes further (PX4's vertical anti-windup; ArduPilot's motor-limit flags).
+    """
     vz_sp = min(max(cp[C.CP_Z_P] * (z_t - z) + vz_ff, -cp[C.CP_VZ_DN]), cp[C.CP_VZ_UP])
     e = vz_sp - vz
-    amax = cp[C.CP_AZ_MAX]
-    cs[C.CS_I_VZ] = min(max(cs[C.CS_I_VZ] + cp[C.CP_VZ_I] * e * dt, -amax), amax)
-    return float(min(max(cp[C.CP_VZ_P] * e + cs[C.CS_I_VZ], -amax), amax))
+    lo, hi = a_lo, a_hi
+    if cp[C.CP_AZ_CLAMP] != 0.0:
+        lo, hi = max(lo, -cp[C.CP_AZ_MAX]), min(hi, cp[C.CP_AZ_MAX])
+    raw = cp[C.CP_VZ_P] * e + cs[C.CS_I_VZ]
+    if not ((raw >= hi and e > 0.0) or (raw <= lo and e < 0.0)):
+        imax = cp[C.CP_VZ_IMAX]
+        cs[C.CS_I_VZ] = min(max(cs[C.CS_I_VZ] + cp[C.CP_VZ_I] * e * dt, -imax), imax)
+    return float(min(max(cp[C.CP_VZ_P] * e + cs[C.CS_I_VZ], lo), hi))
 
 
 @jit

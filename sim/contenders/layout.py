@@ -36,8 +36,8 @@ CP_VXY_I = 30  # [1/s^2]
 CP_VXY_MAX = 31  # [m/s]
 CP_TILT_MAX = 32  # [rad]
 CP_THR_MIN = 33  # minimum collective in flight, fraction of 4 f_max
-CP_SPIN_MIN = 34  # collective while the motors spool, fraction of 4 f_max
-CP_SPIN_ARM = 35  # collective of "armed, spinning slowly", fraction of 4 f_max
+CP_SPIN_MIN = 34  # MOT_SPIN_MIN: actuator output where thrust starts [0-1]
+CP_SPIN_ARM = 35  # MOT_SPIN_ARM: actuator output when armed and spinning [0-1]
 CP_SPOOL_TIME = 36  # [s]
 CP_HIGH_SPEED = 37  # throw speed threshold [m/s]
 CP_VERT_SPEED = 38  # climb (or descent) speed threshold [m/s]
@@ -49,7 +49,13 @@ CP_NEWER = 43  # 1: the 2026 behaviour (ArduPilot)
 CP_SPEED_AND = 44  # 1: speed AND free fall (documented), 0: OR (the source)
 CP_UPRIGHT_THR = 45  # collective while uprighting, fraction of 4 f_max
 CP_V_LAND = 46  # landing descent speed [m/s]
-N_CP = 47
+CP_IDLE_THRUST = 47  # thrust at MOT_SPIN_MIN, fraction of a rotor's f_max (below: quadratic)
+CP_VZ_IMAX = 48  # vertical-speed integrator limit [m/s^2]
+CP_AZ_CLAMP = 49  # 1: the vertical loop's output clamped to CP_AZ_MAX; 0: thrust-limited
+CP_THR_MAX = 50  # maximum collective in flight, fraction of 4 f_max (PX4 MPC_THR_MAX)
+CP_THR_XY_MARG = 51  # horizontal thrust kept when the vertical saturates (PX4 MPC_THR_XY_MARG)
+CP_HOLD_Z = 52  # [m/s] below this vertical speed the altitude is locked (PX4 MPC_HOLD_MAX_Z)
+N_CP = 53
 
 # ---- state ---------------------------------------------------------------------
 CS_STAGE = 0
@@ -71,7 +77,15 @@ CS_LAND_T = 22  # time spent landed [s]
 CS_Z_HOLD = 23  # 1: altitude locked (PX4 position mode)
 CS_NAV = 24  # 2 x 5 values: horizontal filter (x, vx, P11, P12, P22), then y
 N_NAV = 5
-N_CS = CS_NAV + 2 * N_NAV
+CS_SPIN_UP = CS_NAV + 2 * N_NAV  # ArduPilot's _spin_up_ratio (AP_MotorsMulticopter)
+CS_SPOOL = CS_SPIN_UP + 1  # ArduPilot's spool state (SPOOL_* below)
+N_CS = CS_SPOOL + 1
+
+# ---- ArduPilot spool states (AP_Motors::SpoolState) ------------------------------
+SPOOL_SHUT_DOWN = 0
+SPOOL_GROUND_IDLE = 1
+SPOOL_SPOOLING_UP = 2
+SPOOL_THROTTLE_UNLIMITED = 3
 
 # ---- stages ----------------------------------------------------------------------
 ST_WAITING = 1  # ArduPilot Throw_Detecting; PX4 ARMED (motors locked)

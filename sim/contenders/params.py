@@ -58,7 +58,9 @@ class Cascade:
         [1/s, 1/s^2, -].  rate_max : body-rate limit [rad/s].  rate_imax : rate
         integrator limit [rad/s^2].  yaw_weight : weight of the heading error.
     z_p, vz_p, vz_i : height loop [1/s, 1/s, 1/s^2]; vz_up, vz_dn : speed limits [m/s];
-        az_max : vertical acceleration limit [m/s^2].
+        vz_imax : its integrator limit [m/s^2]; az_max : vertical acceleration limit
+        [m/s^2], on the loop's output only with ``az_clamp`` (else the collective's
+        limits bound it, as in both firmwares).
     xy_p, vxy_p, vxy_i, vxy_max : position loop; tilt_max : tilt limit [rad].
     """
 
@@ -74,7 +76,9 @@ class Cascade:
     vz_i: float = 1.0
     vz_up: float = 2.5
     vz_dn: float = 2.5
+    vz_imax: float = 10.0
     az_max: float = 7.5
+    az_clamp: bool = False
     xy_p: float = 1.0
     vxy_p: float = 2.0
     vxy_i: float = 1.0
@@ -85,7 +89,10 @@ class Cascade:
 ARDUPILOT_CASCADE = Cascade()
 """ArduPilot's defaults where SI (ATC_ANG_*_P 4.5, PSC_POSZ_P 1, PSC_VELZ_P 5, PSC_POSXY_P 1,
 PSC_VELXY_P 2, PSC_VELXY_I 1, ANGLE_MAX 30 deg, BRAKE_MODE_SPEED_Z 2.5 m/s and
-BRAKE_MODE_DECEL_RATE 7.5 m/s^2, the limits Throw mode sets); rate loops ours."""
+BRAKE_MODE_DECEL_RATE 7.5 m/s^2, the limits Throw mode sets, ``mode_throw.cpp`` 22-28;
+the velocity integrator's POSCONTROL_VEL_Z_IMAX 1000 cm/s^2, ``AC_PosControl.cpp`` 15);
+the acceleration limit shapes the velocity target only, the velocity loop's output
+is thrust-limited (``AC_PosControl.cpp`` 1079-1104); rate loops ours."""
 
 PX4_CASCADE = Cascade(
     angle_p=(6.5, 6.5, 2.8),
@@ -96,6 +103,7 @@ PX4_CASCADE = Cascade(
     vz_i=2.0,
     vz_up=3.0,
     vz_dn=1.5,
+    vz_imax=9.81,
     az_max=4.0,
     xy_p=0.95,
     vxy_p=1.8,
@@ -107,7 +115,9 @@ PX4_CASCADE = Cascade(
 MC_YAWRATE_MAX 200 deg/s, MC_YAW_WEIGHT 0.4, MPC_Z_P 1, MPC_Z_VEL_P_ACC 4,
 MPC_Z_VEL_I_ACC 2, MPC_Z_VEL_MAX_UP 3, MPC_Z_VEL_MAX_DN 1.5, MPC_ACC_UP_MAX 4,
 MPC_XY_P 0.95, MPC_XY_VEL_P_ACC 1.8, MPC_XY_VEL_I_ACC 0.4, MPC_VEL_MANUAL 10,
-MPC_TILTMAX_AIR 45 deg); rate loops ours."""
+MPC_TILTMAX_AIR 45 deg); the vertical integrator within 1 g and no acceleration clamp:
+``PositionControl::_velocityControl`` limits by thrust (PositionControl.cpp 140-170;
+MPC_ACC_UP_MAX shapes the sticks' trajectory, which is at rest here); rate loops ours."""
 
 
 def _cascade(cp: FloatArray, c: Cascade) -> None:
@@ -119,6 +129,7 @@ def _cascade(cp: FloatArray, c: Cascade) -> None:
     cp[C.CP_RATE_IMAX], cp[C.CP_YAW_W] = c.rate_imax, c.yaw_weight
     cp[C.CP_Z_P], cp[C.CP_VZ_P], cp[C.CP_VZ_I] = c.z_p, c.vz_p, c.vz_i
     cp[C.CP_VZ_UP], cp[C.CP_VZ_DN], cp[C.CP_AZ_MAX] = c.vz_up, c.vz_dn, c.az_max
+    cp[C.CP_VZ_IMAX], cp[C.CP_AZ_CLAMP] = c.vz_imax, 1.0 if c.az_clamp else 0.0
     cp[C.CP_XY_P], cp[C.CP_VXY_P], cp[C.CP_VXY_I] = c.xy_p, c.vxy_p, c.vxy_i
     cp[C.CP_VXY_MAX], cp[C.CP_TILT_MAX] = c.vxy_max, c.tilt_max
 
@@ -143,11 +154,13 @@ class ArduPilotThrow:
     THROW_MOT_START : 0 motors stopped while waiting, 1 spinning slowly (MOT_SPIN_ARM).
     THROW_ALT_ACSND, THROW_ALT_DCSND : height gained (upward) or lost (drop) in the
         height-stabilise stage [m].
-    MOT_SPOOL_TIME : [s] each of the two spool-up ramps.  MOT_SPIN_MIN, MOT_SPIN_ARM :
-        throttle while spooling, and armed-and-spinning [fraction].
-    setting : ``"classic"`` (ArduPilot 4.x) or ``"2026"`` (PR #32475).
-    speed_gate : ``"documented"`` (speed and free fall, as the user documentation
-        says) or ``"source"`` (free fall or speed, as the code has it).
+    MOT_SPOOL_TIME : [s] the ground-idle ramp from stopped to MOT_SPIN_MIN (and the
+        spool-up's step).  MOT_SPIN_MIN, MOT_SPIN_ARM : actuator outputs where the
+        thrust starts, and armed-and-spinning [0-1].
+    setting : ``"classic"`` (ArduPilot master) or ``"2026"`` (pull request #32475,
+        still open upstream).
+    speed_gate : ``"source"`` (free fall or speed, ``mode_throw.cpp`` 295, the
+        default) or ``"documented"`` (speed and free fall, as the wiki says).
     cascade : the loops' gains.
     """
 
@@ -159,7 +172,7 @@ class ArduPilotThrow:
     MOT_SPIN_MIN: float = 0.15
     MOT_SPIN_ARM: float = 0.10
     setting: str = "classic"
-    speed_gate: str = "documented"
+    speed_gate: str = "source"
     cascade: Cascade = field(default_factory=lambda: ARDUPILOT_CASCADE)
 
     name = "ardupilot-throw"
@@ -167,6 +180,9 @@ class ArduPilotThrow:
     """[m/s] fixed in ArduPilot (not a parameter)."""
     THROW_VERTICAL_SPEED = 0.5
     """[m/s] fixed in ArduPilot."""
+    IDLE_THRUST = 0.01
+    """Thrust of a rotor at MOT_SPIN_MIN, fraction of its maximum: ours
+    (:func:`sim.contenders.ardupilot.idle_thrust`); the firmware's curve says 0 there."""
 
     def __post_init__(self) -> None:
         if self.THROW_TYPE not in (0, 1):
@@ -179,6 +195,10 @@ class ArduPilotThrow:
             raise ParameterError("speed_gate", f"'documented' or 'source', got {self.speed_gate!r}")
         if self.MOT_SPOOL_TIME < 0:
             raise ParameterError("MOT_SPOOL_TIME", "must be >= 0")
+        if not 0.0 < self.MOT_SPIN_MIN <= 0.3:  # AP_MotorsMulticopter.cpp 801-803
+            raise ParameterError("MOT_SPIN_MIN", f"must be in (0, 0.3], got {self.MOT_SPIN_MIN!r}")
+        if not 0.0 <= self.MOT_SPIN_ARM <= self.MOT_SPIN_MIN:  # ibid. 805
+            raise ParameterError("MOT_SPIN_ARM", "must be in [0, MOT_SPIN_MIN]")
 
     def pack(self, gps_on: bool = True, gps: Gps | None = None) -> FloatArray:
         """The contender vector ``(N_CP,)``."""
@@ -192,6 +212,7 @@ class ArduPilotThrow:
         cp[C.CP_NEWER] = 1.0 if self.setting == "2026" else 0.0
         cp[C.CP_SPEED_AND] = 1.0 if self.speed_gate == "documented" else 0.0
         cp[C.CP_UPRIGHT_THR] = 0.5
+        cp[C.CP_IDLE_THRUST] = self.IDLE_THRUST
         return cp
 
 
@@ -202,12 +223,17 @@ class Px4Throw:
     Attributes
     ----------
     COM_THROW_SPEED : [m/s] speed above which a throw is detected.
-    MPC_THR_MIN : minimum collective thrust in flight [fraction].
+    MPC_THR_MIN, MPC_THR_MAX : collective thrust limits in flight [fraction].
+    MPC_THR_XY_MARG : horizontal thrust kept when the vertical saturates [fraction].
+    MPC_HOLD_MAX_Z : [m/s] below this vertical speed the altitude is locked.
     cascade : the loops' gains.
     """
 
     COM_THROW_SPEED: float = 5.0
     MPC_THR_MIN: float = 0.12
+    MPC_THR_MAX: float = 1.0
+    MPC_THR_XY_MARG: float = 0.3
+    MPC_HOLD_MAX_Z: float = 0.6
     cascade: Cascade = field(default_factory=lambda: PX4_CASCADE)
 
     name = "px4-throw"
@@ -215,6 +241,8 @@ class Px4Throw:
     def __post_init__(self) -> None:
         if self.COM_THROW_SPEED < 0:
             raise ParameterError("COM_THROW_SPEED", "must be >= 0")
+        if not 0.0 <= self.MPC_THR_MIN < self.MPC_THR_MAX <= 1.0:
+            raise ParameterError("MPC_THR_MIN", "need 0 <= MPC_THR_MIN < MPC_THR_MAX <= 1")
 
     def pack(self, gps_on: bool = True, gps: Gps | None = None) -> FloatArray:
         """The contender vector ``(N_CP,)``."""
@@ -222,6 +250,9 @@ class Px4Throw:
         _cascade(cp, self.cascade)
         cp[C.CP_HIGH_SPEED] = self.COM_THROW_SPEED
         cp[C.CP_THR_MIN] = self.MPC_THR_MIN
+        cp[C.CP_THR_MAX] = self.MPC_THR_MAX
+        cp[C.CP_THR_XY_MARG] = self.MPC_THR_XY_MARG
+        cp[C.CP_HOLD_Z] = self.MPC_HOLD_MAX_Z
         return cp
 
 
@@ -245,6 +276,20 @@ def strategy_from(
 def strategy_mapping(s: Strategy) -> dict[str, Any]:
     """Every parameter of ``s``, TOML-ready, with its name."""
     return {"contender": s.name, **to_mapping(s)}
+
+
+def applicable(cp: FloatArray) -> bool:
+    """Whether the strategy of contender vector ``cp`` can fly this throw at all.
+
+    ArduPilot's Throw mode cannot be entered or armed without a position
+    (``ModeThrow::requires_GPS()``, ArduCopter ``mode.h`` 1793, ``mode.cpp`` 304-309):
+    its throws without GPS are "not applicable" (:data:`sim.outcome.NOT_APPLICABLE`),
+    except drops in the 2026 setting (PR #32475's GPS-free drops).  PX4 flies without a
+    position in Altitude mode, the paper's controller needs none: always applicable.
+    """
+    if int(cp[C.CP_KIND]) != C.KIND_ARDUPILOT or cp[C.CP_GPS] != 0.0:
+        return True
+    return bool(cp[C.CP_NEWER] != 0.0 and cp[C.CP_THROW_TYPE] != 0.0)
 
 
 def paper_vector() -> FloatArray:

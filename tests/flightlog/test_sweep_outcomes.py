@@ -19,7 +19,7 @@ from flightlog.sweep.report import (
     summary_table,
 )
 from flightlog.sweep.spec import parse_spec
-from sim.outcome import classify
+from sim.outcome import NOT_APPLICABLE, classify
 
 SWEEP = """
 seed = 3
@@ -50,6 +50,7 @@ def fake_table(n: int = 400, seed: int = 1) -> pd.DataFrame:
         "crashed": rng.random(n) < 0.3,
         "diverged": rng.random(n) < 0.05,
         "launched": rng.random(n) < 0.95,
+        "applicable": rng.random(n) < 0.9,
         "spin_norm": rng.uniform(0, 12, n),
         "release_height": rng.uniform(0.5, 3.0, n),
         "time_to_recover": rng.uniform(0.5, 3.0, n),
@@ -72,7 +73,8 @@ def test_categories_add_up_and_agree_across_table_bars_and_heat_map(source: str)
     if source == "sweep":
         table = run_chunk(parse_spec(tomllib.loads(SWEEP)), 0)
         # the table's own column is the one classification of its facts
-        again = classify(table["recovered"], table["crashed"], table["diverged"], table["launched"])
+        again = classify(table["recovered"], table["crashed"], table["diverged"], table["launched"],
+                         table["applicable"])  # fmt: skip
         assert list(table["outcome"]) == list(again)
     else:
         table = fake_table()
@@ -98,16 +100,21 @@ def test_categories_add_up_and_agree_across_table_bars_and_heat_map(source: str)
         assert total == pytest.approx(100.0)
         for k in CATEGORIES:
             assert widths[(k, y)] == pytest.approx(shares[k])
-    # the heat map's title counts the same success category
+    # the heat map's title counts the same success category, of the applicable throws
     fig = envelope_figure(table)
     for ax, (contender, shares) in zip(fig.axes, expected.items(), strict=False):
-        assert ax.get_title() == f"{contender}: {shares[SUCCESS]:.1f} % {SUCCESS}"
+        n = int((table["contender"] == contender).sum())
+        n_app = round(n * (1 - shares[NOT_APPLICABLE] / 100))
+        share = shares[SUCCESS] * n / n_app
+        assert ax.get_title() == f"{contender}: {share:.1f} % {SUCCESS} (of {n_app} applicable)"
+        assert summary.loc[contender, f"{SUCCESS} of applicable [%]"] == pytest.approx(share)
 
 
 def test_an_old_table_without_the_outcome_column_is_classified_the_same() -> None:
     table = fake_table()
     table["outcome"] = classify(
-        table["recovered"], table["crashed"], table["diverged"], table["launched"]
-    )
+        table["recovered"], table["crashed"], table["diverged"], table["launched"],
+        table["applicable"],
+    )  # fmt: skip
     old = table.drop(columns=["outcome"])
     pd.testing.assert_frame_equal(summary_table(old), summary_table(table))

@@ -64,9 +64,13 @@ def test_every_contender_flies_the_same_throws(table: pd.DataFrame) -> None:
     for col in ("release_height", "release_speed", "gps", "attitude_class", "spin_norm"):
         assert per[col].apply(lambda s: tuple(s)).nunique() == 1, col
     assert set(table["attitude_class"]) <= {"upright", "sideways", "inverted"}
-    # GPS only matters to the throw modes: ArduPilot never starts without it
+    # GPS only matters to the throw modes: ArduPilot never starts without it, and its mode
+    # cannot be armed then (requires_GPS()): those throws are "not applicable", PX4's are not
     ap = table[table["contender"] == "ardupilot-throw"]
     assert not ap.loc[~ap["gps"], "launched"].any()
+    assert (ap.loc[~ap["gps"], "outcome"] == "not applicable").all()
+    assert (ap.loc[ap["gps"], "outcome"] != "not applicable").all()
+    assert (table.loc[table["contender"] != "ardupilot-throw", "outcome"] != "not applicable").all()
 
 
 def test_regime_shares_are_recounts_with_wilson_intervals(table: pd.DataFrame) -> None:
@@ -74,12 +78,16 @@ def test_regime_shares_are_recounts_with_wilson_intervals(table: pd.DataFrame) -
     for _, c in cells.iterrows():
         g = table[(table["attitude_class"] == c["regime"]) & (table["contender"] == c["contender"])]
         k = int((g["outcome"] == "recovered and flew on").sum())
-        assert (c["k"], c["n"]) == (k, len(g))
-        assert (c["lo"], c["hi"]) == pytest.approx(wilson(k, len(g)))
+        n = int((g["outcome"] != "not applicable").sum())  # neither success nor failure
+        assert (c["k"], c["n"]) == (k, n)
+        if n:
+            assert (c["lo"], c["hi"]) == pytest.approx(wilson(k, n))
     wins = regime_table(table)
     assert set(wins["regime"]) == {"release attitude", "GPS fixes", "release speed",
                                    "spin at release"}  # fmt: skip
     assert wins["wins"].str.len().gt(0).all()
+    no_gps = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "no GPS")].iloc[0]
+    assert no_gps["ardupilot-throw"] == "not applicable"
 
 
 def test_rescues_are_throws_the_paper_loses_and_a_throw_mode_flies(table: pd.DataFrame) -> None:

@@ -1,8 +1,13 @@
 """Throw-mode contenders: state machines on constructed inputs, closed-loop throws, estimator.
 
-Thresholds are the projects' documented ones (ArduPilot's Throw Mode page and
-THROW_* parameters, PX4's throw-launch guide and COM_THROW_SPEED); the estimator
-is checked against the closed form of a double integrator.
+Each firmware rule is pinned to its source: ArduPilot master ``2a929aeaf4``
+(``ArduCopter/mode_throw.cpp`` = MT, ``libraries/AP_Motors/AP_MotorsMulticopter.cpp``
+= MM, ``AP_MotorsMatrix.cpp`` = MX, ``AP_Motors_Thrust_Linearization.cpp`` = TL,
+``AC_PosControl`` = PC) and PX4-Autopilot ``44013e351c``
+(``MulticopterThrowLaunch.cpp`` = TLP, ``PositionControl.cpp`` = PXC,
+``FlightTaskManualAltitude.cpp`` = MA, ``mode_requirements.cpp`` = MR); the numbers
+the tests expect are read off those lines, not off this code.  The estimator is
+checked against the closed form of a double integrator.
 """
 
 from __future__ import annotations
@@ -16,13 +21,20 @@ import pytest
 from controller import ardrone2
 from plant.builtin import paper_test_1
 from plant.scenario import Scenario
+from sim import outcome as O
 from sim import simulate, simulate_batch
-from sim.contenders import ArduPilotThrow, Px4Throw
+from sim.contenders import ArduPilotThrow, Px4Throw, applicable
 from sim.contenders import layout as C
-from sim.contenders.ardupilot import height_done, throw_detected, uprighting_done
+from sim.contenders.ardupilot import (
+    height_done,
+    idle_thrust,
+    spool_step,
+    throw_detected,
+    uprighting_done,
+)
 from sim.contenders.control import heading, mix_attitude_first, tilt_error
 from sim.contenders.estimator import nav_fix, nav_predict, nav_state
-from sim.contenders.px4 import px4_launch_state
+from sim.contenders.px4 import px4_launch_state, px4_thrust
 from sim.contenders.tick import contender_state
 
 G = 9.81
@@ -55,17 +67,31 @@ def test_ardupilot_detects_a_throw_after_a_2_5_m_s_drop_in_vertical_speed() -> N
     assert 2.5 / G < t <= 2.5 / G + 0.006
 
 
-def test_ardupilot_needs_5_m_s_and_a_climb() -> None:
-    cp = ArduPilotThrow().pack()
-    assert _detect_sequence(cp, (3.0, 0.0, 3.9)) is None  # 4.92 m/s: below the 5 m/s speed
-    assert _detect_sequence(cp, (3.0, 0.0, 4.1)) is not None  # 5.08 m/s
-    assert _detect_sequence(cp, (6.0, 0.0, 0.3)) is None  # fast, but not climbing 0.5 m/s
-    # the source's reading (free fall OR speed): a slow throw in free fall is detected
-    src = ArduPilotThrow(speed_gate="source").pack()
-    assert _detect_sequence(src, (3.0, 0.0, 3.9)) is not None
+def test_ardupilot_detection_is_the_sources_or_and_the_wikis_and_an_option() -> None:
+    """MT 295: ``(free_falling || high_speed) && changing_height && no_throw_action``."""
+    src = ArduPilotThrow().pack()  # the default is the source's reading
+    assert _detect_sequence(src, (3.0, 0.0, 3.9)) is not None  # 4.92 m/s, in free fall
+    assert _detect_sequence(src, (6.0, 0.0, 0.3)) is None  # climbing below 0.5 m/s (MT 273)
+    # a 0.6 m/s toss in free fall: the candidate at 0.6 m/s is confirmed 0.255 s later
+    assert _detect_sequence(src, (0.0, 0.0, 0.6)) is not None
+    assert _detect_sequence(src, (0.0, 0.0, 0.4)) is None  # never climbing 0.5 m/s
+    # the wiki's AND (speed and free fall), an option
+    doc = ArduPilotThrow(speed_gate="documented").pack()
+    assert _detect_sequence(doc, (3.0, 0.0, 3.9)) is None  # 4.92 m/s: below the 5 m/s (MT 266)
+    assert _detect_sequence(doc, (3.0, 0.0, 4.1)) is not None  # 5.08 m/s
+    # fast but not in free fall (0.4 g of world-vertical specific force, MT 277): the OR
+    # still detects it on speed, the AND does not
+    half = (0.0, 0.0, 0.4 * G)
+    for cp, seen in ((src, True), (doc, False)):
+        cs = _state()
+        vs = [(4.0, 0.0, 4.0 - 0.6 * G * k * 0.005) for k in range(200)]
+        hits = [throw_detected(cp, cs, k * 0.005, half, ZERO, LEVEL, G, v, True)
+                for k, v in enumerate(vs)]  # fmt: skip
+        assert any(hits) == seen
 
 
-def test_ardupilot_needs_a_position_and_free_fall() -> None:
+def test_ardupilot_needs_a_position_and_a_release() -> None:
+    """MT 258-260 (HORIZ_POS_ABS) and MT 280 (body specific force below 1 g)."""
     cp = ArduPilotThrow().pack()
     assert _detect_sequence(cp, (4.0, 0.0, 4.0), nav_ok=False) is None  # "requires GPS"
     cs = _state()
@@ -104,8 +130,97 @@ def test_ardupilot_stage_exits() -> None:
     cs[C.CS_TARGET + 2] = 5.0
     assert height_done(classic, cs, 0.1, 4.6, -3.0)  # within 0.5 m
     assert not height_done(classic, cs, 0.1, 4.4, 0.0)
+    assert height_done(classic, cs, 0.1, 6.0, 0.0)  # above it: the error is signed (MT 321)
     assert not height_done(newer, cs, 0.1, 4.6, -3.0)  # and slower than 0.5 m/s ...
     assert height_done(newer, cs, 2.1, 4.6, -3.0)  # ... or 2 s in the stage
+
+
+def _spool_ticks(cp: np.ndarray, dt: float, waiting: float) -> int:
+    """Ticks from the throw's detection to THROTTLE_UNLIMITED, after ``waiting`` s armed."""
+    cs = _state()
+    wait = C.SPOOL_GROUND_IDLE if cp[C.CP_MOT_START] != 0.0 else C.SPOOL_SHUT_DOWN
+    for _ in range(round(waiting / dt)):
+        spool_step(cp, cs, dt, wait)
+    n = 0
+    while spool_step(cp, cs, dt, C.SPOOL_THROTTLE_UNLIMITED) != C.SPOOL_THROTTLE_UNLIMITED:
+        n += 1
+        assert n < 10_000
+    return n + 1
+
+
+@pytest.mark.parametrize("dt", [0.0025, 0.005])
+def test_ardupilot_spool_up_as_output_logic(dt: float) -> None:
+    """Throw_Wait_Throttle_Unlimited ends at THROTTLE_UNLIMITED (MT 61-62).  Read off
+    output_logic: SHUT_DOWN -> GROUND_IDLE takes a tick (MM 547-549); the ratio rises by
+    dt / MOT_SPOOL_TIME to 1 (MM 582-593); SPOOLING_UP passes at once with the throttle at
+    0 (MM 630-635): 0.5 s and 2 ticks from stop; from MOT_SPIN_ARM (ratio 0.1 / 0.15,
+    MM 595-604) (1 - 2/3) 0.5 = 0.167 s and 1 tick.  Not the two full ramps (1.0 s,
+    0.67 s) of the user documentation's reading."""
+    # (one tick either way: the ratio's float sum may fall a hair short of 1, as in the firmware)
+    stop = _spool_ticks(ArduPilotThrow().pack(), dt, 1.0)
+    assert abs(stop - (round(0.5 / dt) + 2)) <= 1
+    assert abs(stop * dt - 0.5) <= 2 * dt + 1e-12
+    arm = _spool_ticks(ArduPilotThrow(THROW_MOT_START=1).pack(), dt, 1.0)
+    assert abs(arm * dt - 0.5 / 3) <= 2 * dt + 1e-12
+    # the ground-idle ratio after arming, spinning: MOT_SPIN_ARM / MOT_SPIN_MIN (MM 601-603)
+    cs = _state()
+    cp = ArduPilotThrow(THROW_MOT_START=1).pack()
+    for _ in range(400):
+        spool_step(cp, cs, dt, C.SPOOL_GROUND_IDLE)
+    assert cs[C.CS_SPOOL] == C.SPOOL_GROUND_IDLE
+    assert cs[C.CS_SPIN_UP] == pytest.approx(0.10 / 0.15)
+    # MOT_SPOOL_TIME below 0.05 s is raised to 0.05 s (MM 533-536)
+    fast = _spool_ticks(ArduPilotThrow(MOT_SPOOL_TIME=0.0).pack(), dt, 1.0)
+    assert abs(fast - (round(0.05 / dt) + 2)) <= 1
+
+
+def test_ardupilot_idle_thrust_is_near_zero() -> None:
+    """The thrust curve starts at MOT_SPIN_MIN (TL 104-108: zero thrust demand is the
+    actuator output MOT_SPIN_MIN): at and below it the rotors give almost nothing."""
+    cp = ArduPilotThrow().pack()
+    assert idle_thrust(cp, 0.0) == 0.0
+    assert idle_thrust(cp, 0.15) == pytest.approx(0.01)
+    assert idle_thrust(cp, 0.10) == pytest.approx(0.01 * (0.10 / 0.15) ** 2)
+    assert idle_thrust(cp, 0.10) < 0.005  # not the old linear 10 % of full thrust
+    assert idle_thrust(cp, 0.5) == pytest.approx(0.01)  # only defined up to MOT_SPIN_MIN
+
+
+def test_not_applicable_without_a_position() -> None:
+    """ModeThrow::requires_GPS() is true (mode.h 1793): Copter::set_mode refuses Throw mode
+    without a position (mode.cpp 304-309).  PX4 arms in Altitude mode, which needs only an
+    altitude (MR 65-69), so it flies every throw."""
+    assert not applicable(ArduPilotThrow().pack(gps_on=False))
+    assert not applicable(ArduPilotThrow(THROW_MOT_START=1).pack(gps_on=False))
+    assert applicable(ArduPilotThrow().pack(gps_on=True))
+    assert applicable(ArduPilotThrow(setting="2026", THROW_TYPE=1).pack(gps_on=False))
+    assert applicable(Px4Throw().pack(gps_on=False))
+    cats = O.classify([False, True], [False, False], [False, False], [False, True],
+                      [False, True])  # fmt: skip
+    assert list(cats) == [O.NOT_APPLICABLE, O.RECOVERED]
+
+
+def test_px4_vertical_control_is_thrust_limited() -> None:
+    """PXC 140-222: the velocity loop's acceleration is not clamped (MPC_ACC_UP_MAX = 4 m/s^2
+    shapes only the sticks' trajectory); the collective lies in [MPC_THR_MIN, MPC_THR_MAX]
+    of full thrust, vertical first with MPC_THR_XY_MARG kept for the horizontal."""
+    from controller import layout as L
+    from controller.params import ControllerParams
+
+    p = ControllerParams().pack()
+    m, g, fmax = p[L.P_MASS], p[L.P_G], p[L.P_FMAX]
+    cp = Px4Throw().pack()
+    t_d, f = px4_thrust(p, cp, 0.0, 0.0, 8.0)  # 8 m/s^2 up: more than MPC_ACC_UP_MAX
+    assert t_d == pytest.approx((0.0, 0.0, 1.0))
+    assert f == pytest.approx(min(m * (g + 8.0), fmax))
+    _, f = px4_thrust(p, cp, 0.0, 0.0, 50.0)
+    assert f == pytest.approx(fmax)  # MPC_THR_MAX = 1
+    _, f = px4_thrust(p, cp, 0.0, 0.0, -g)
+    assert f == pytest.approx(0.12 * fmax)  # MPC_THR_MIN (PXC 220)
+    # saturated with a horizontal demand: vertical gets sqrt(1 - 0.3^2) of the maximum
+    t_d, f = px4_thrust(p, cp, 5.0, 0.0, 50.0)
+    assert f == pytest.approx(fmax)
+    assert f * t_d[2] == pytest.approx(fmax * math.sqrt(1.0 - 0.3**2))
+    assert f * t_d[0] == pytest.approx(0.3 * fmax)
 
 
 def test_px4_states() -> None:
@@ -115,6 +230,11 @@ def test_px4_states() -> None:
     assert px4_launch_state(cp, cs, 0.1, (3.0, 0.0, 4.1)) == C.ST_SPOOL  # 5.08 m/s: detected
     assert px4_launch_state(cp, cs, 0.2, (3.0, 0.0, 0.01)) == C.ST_SPOOL  # still climbing
     assert px4_launch_state(cp, cs, 0.3, (3.0, 0.0, -0.01)) == C.ST_UPRIGHT  # falling: motors
+    # TLP 67: COM_THROW_SPEED is the threshold, strictly longer than it
+    slow = Px4Throw(COM_THROW_SPEED=3.0).pack()
+    cs = _state()
+    assert px4_launch_state(slow, cs, 0.0, (0.0, 0.0, 2.99)) == C.ST_WAITING
+    assert px4_launch_state(slow, cs, 0.1, (0.0, 0.0, 3.01)) == C.ST_SPOOL
 
 
 def test_shortest_tilt_error_and_heading() -> None:
@@ -172,10 +292,14 @@ def _throw(speed: float, height: float = 2.5, duration: float = 9.0) -> Scenario
     )
 
 
-GENTLE = [ArduPilotThrow(), ArduPilotThrow(setting="2026"), Px4Throw()]
+GENTLE = [ArduPilotThrow(), ArduPilotThrow(THROW_MOT_START=1), ArduPilotThrow(setting="2026"),
+          Px4Throw()]  # fmt: skip
 
 
-@pytest.mark.parametrize("contender", GENTLE, ids=["ardupilot", "ardupilot-2026", "px4"])
+GENTLE_IDS = ["ardupilot", "ardupilot-spinning", "ardupilot-2026", "px4"]
+
+
+@pytest.mark.parametrize("contender", GENTLE, ids=GENTLE_IDS)
 def test_each_contender_recovers_a_gentle_throw(contender: ArduPilotThrow | Px4Throw) -> None:
     # quick ESCs: the ardrone2's 1.0 s start-up (calibrated to the paper's Fig. 6) would let
     # PX4, which starts the motors at the apex, fall 5 m first; this test is about the
@@ -190,11 +314,21 @@ def test_each_contender_recovers_a_gentle_throw(contender: ArduPilotThrow | Px4T
     # holding: level, slow, near where it stopped, at the end
     end = r.plant_frame().iloc[-1]
     assert abs(end["vz"]) < 0.3 and math.hypot(end["vx"], end["vy"]) < 0.5
+    if isinstance(contender, ArduPilotThrow):
+        # in the closed loop too, the spool stage lasts MOT_SPOOL_TIME from stop, a third of it
+        # from MOT_SPIN_ARM (MM 582-604), and a few ticks
+        t = {s: t for t, s, _ in reversed(r.stage_changes())}
+        want = 0.5 if contender.THROW_MOT_START == 0 else 0.5 / 3
+        assert abs(t[C.ST_UPRIGHT] - t[C.ST_SPOOL] - want) <= 0.0151
 
 
-def test_ardupilot_no_throw_detected_below_5_m_s() -> None:
-    """A 4 m/s throw from 1.5 m: the motors stay off and it falls (ArduPilot's documentation)."""
+def test_ardupilot_slow_throw_detected_by_the_source_not_by_the_wiki() -> None:
+    """A 4 m/s throw from 1.5 m: the source's OR (MT 295) sees the free fall and starts the
+    motors; the wiki's AND (5 m/s *and* free fall) leaves them off and it falls."""
     r = simulate(_throw(4.0, height=1.5), contender=ArduPilotThrow(), gps=True)
+    assert r.outcome.t_launch is not None
+    doc = ArduPilotThrow(speed_gate="documented")
+    r = simulate(_throw(4.0, height=1.5), contender=doc, gps=True)
     assert r.outcome.category == "no launch detected", r.outcome.summary()
     assert r.outcome.t_thrust is None
 
@@ -212,9 +346,10 @@ def test_px4_no_throw_detected_below_5_m_s() -> None:
     assert r.outcome.t_launch is not None and r.outcome.t_launch >= t_detect
 
 
-def test_ardupilot_without_gps_never_starts() -> None:
+def test_ardupilot_without_gps_never_starts_and_is_not_applicable() -> None:
     r = simulate(_throw(7.5, height=3.0), contender=ArduPilotThrow(), gps=False)
-    assert r.outcome.category == "no launch detected"
+    assert r.outcome.t_launch is None  # no position: no throw detected (MT 258-260)
+    assert r.outcome.category == "not applicable"  # and the mode cannot be armed (mode.h 1793)
 
 
 def test_contender_outcome_is_the_same_alone_or_in_a_batch() -> None:

@@ -35,7 +35,7 @@ def test_classify_follows_the_documented_order(
 
 
 def test_every_combination_has_exactly_one_category_and_arrays_agree_with_scalars() -> None:
-    combos = list(itertools.product([False, True], repeat=4))
+    combos = list(itertools.product([False, True], repeat=5))
     cols = [np.array(c) for c in zip(*combos, strict=True)]
     cats = O.classify(*cols)
     assert list(cats) == [O.classify(*c) for c in combos]
