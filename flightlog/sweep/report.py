@@ -318,9 +318,17 @@ def _shootout_html(table: pd.DataFrame, sweep_file: str | Path | None) -> str:
     res = shootout.rescues(table)
     parts = [
         "<h2>Who wins where</h2><p>Share of throws '" + html.escape(SUCCESS) + "' with its 95 % "
-        "Wilson interval and the group's throw count; <i>wins</i> names the best, alone only "
-        "when its interval clears every other contender's.</p>",
+        "Wilson interval and the group's throw count (of the throws the contender can fly: "
+        "'not applicable' ones are neither successes nor failures); <i>wins</i> names the "
+        "best, alone only when its interval clears every other contender's, within each cell "
+        "(a label 'X @ CELL').</p>",
         wins.to_html(index=False, na_rep="-"),
+        "<h3>Headline: success [%] per GPS setting and release attitude</h3>",
+        shootout.headline(table).to_html(na_rep="-"),
+        f"<p>{html.escape(shootout.WHY)}</p>",
+        "<h3>Where the contenders still depart from their firmware</h3><ul>",
+        "".join(f"<li>{html.escape(d)}</li>" for d in shootout.DEPARTURES),
+        "</ul>",
     ]
     if not res.empty:
         n_throws = table["throw"].nunique()

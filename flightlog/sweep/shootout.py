@@ -105,9 +105,21 @@ def _winner(cells: pd.DataFrame) -> str:
     return " ~ ".join(names) + " (intervals overlap)"
 
 
+CELL_MARK = " @ "
+"""A label ``"px4-throw @ esc 0.15 s"`` puts a contender in cell ``"esc 0.15 s"``: the shipped
+shoot-out flies every strategy under two ESC start-ups, and who wins is decided within a cell."""
+
+
+def cell_of(label: str) -> str:
+    """The cell a contender label names after :data:`CELL_MARK` ("" when none)."""
+    return label.split(CELL_MARK, 1)[1] if CELL_MARK in label else ""
+
+
 def regime_table(table: pd.DataFrame) -> pd.DataFrame:
-    """One row per regime value: each contender's success ``%`` [95 % CI] (n), and who wins."""
+    """One row per regime value: each contender's success ``%`` [95 % CI] (n), and who wins
+    (within each cell of :func:`cell_of`, a ``wins`` column per cell)."""
     contenders = list(dict.fromkeys(table["contender"]))
+    cells_of = list(dict.fromkeys(cell_of(str(c)) for c in contenders))
     rows = []
     for title, labeller, order in REGIMES.values():
         cells = success_by(table, labeller(table))
@@ -127,9 +139,36 @@ def regime_table(table: pd.DataFrame) -> pd.DataFrame:
                     continue
                 ci = f"[{100 * r['lo']:.0f}-{100 * r['hi']:.0f}]"
                 row[label] = f"{100 * r['rate']:.0f} % {ci} (n={r['n']})"
-            row["wins"] = _winner(c)
+            for cell in cells_of:
+                mine = c[[cell_of(str(n)) == cell for n in c["contender"]]]
+                row[f"wins ({cell})" if cell else "wins"] = _winner(mine)
             rows.append(row)
     return pd.DataFrame(rows)
+
+
+def headline(table: pd.DataFrame) -> pd.DataFrame:
+    """Success share [%] of each contender per (GPS, release attitude): the headline table.
+
+    Rows: contender; columns: ``GPS upright`` ... ``no GPS inverted`` and ``all``; each
+    share counts the throws the contender can fly ("not applicable" left out, shown as
+    "n/a").
+    """
+    from flightlog.sweep.report import categories
+
+    cats = categories(table)
+    t = table.assign(_ok=cats == SUCCESS, _flies=cats != NOT_APPLICABLE, _gps=_gps(table))
+    out: dict[str, dict[str, str]] = {}
+    for label, g in t.groupby("contender", sort=False):
+        row: dict[str, str] = {}
+        for gps in ("GPS", "no GPS"):
+            for att in ATTITUDE_CLASSES:
+                h = g[(g["_gps"] == gps) & (g["attitude_class"].astype(str) == att)]
+                n = int(h["_flies"].sum())
+                row[f"{gps} {att}"] = f"{100 * h['_ok'].sum() / n:.1f}" if n else "n/a"
+        n = int(g["_flies"].sum())
+        row["all"] = f"{100 * g['_ok'].sum() / n:.1f}" if n else "n/a"
+        out[str(label)] = row
+    return pd.DataFrame(out).T.rename_axis("contender")
 
 
 def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
@@ -189,6 +228,44 @@ def rescues(table: pd.DataFrame) -> pd.DataFrame:
     out.insert(1, "succeeded", winners.loc[lost])
     out.index.name = "throw"
     return out.reset_index()
+
+
+DEPARTURES = (
+    "ArduPilot (master 2a929aeaf4, sim.contenders.ardupilot): the loop runs at 200 Hz, not "
+    "400 Hz (the spool stage's length within 5 ms); the thrust curve MOT_THST_EXPO is taken "
+    "as calibrated, so in flight the commanded thrust is the thrust, and a rotor at "
+    "MOT_SPIN_MIN gives 1 % of full thrust (the firmware's curve says 0); the height loop's "
+    "position part is a P, not AC_PosControl's square-root controller; THROW_ALT_MIN/MAX "
+    "and THROW_NEXTMODE are not modelled; the rate loops are tuned for this airframe, not "
+    "ArduPilot's defaults.  The '2026' setting models pull request #32475, still open "
+    "upstream, from its description (its drop confirmation, spool-up abort and EKF source "
+    "switching are not modelled).",
+    "PX4 (main 44013e351c, sim.contenders.px4): the altitude is locked where the vehicle "
+    "first slows below MPC_HOLD_MAX_Z after the release; the firmware's flight task already "
+    "runs while the vehicle is held and may have locked it in the hand.  The stick "
+    "trajectory (MPC_POS_MODE 4) is at rest and not modelled, the hover thrust is known, "
+    "the horizontal lock uses 0.3 m/s, and the rate loops are ours.  Without GPS it flies "
+    "Altitude mode (Position mode needs a position to be armed).",
+    "Both: the ESC start-up is the plant's, one value per cell (a params file per entry) "
+    "rather than drawn per throw; GPS fixes are white noise at 5 Hz, no latency.",
+)
+"""Where the contenders still depart from their firmware (stated in the shoot-out report)."""
+
+WHY = (
+    "Why the ranking changes with the ESC: the paper's controller and ArduPilot enable the "
+    "motors at the launch or right after it (ArduPilot confirms a throw about 0.25 s after "
+    "the release and spools for 0.5 s from stop, 0.17 s from MOT_SPIN_ARM), while PX4 "
+    "releases its motors only once the vehicle falls, past the apex.  With the AR.Drone's "
+    "1.0 s start-up every strategy waits for the ESCs, and PX4, starting last and lowest, "
+    "has the least height left; with a 0.15 s ESC the start-up is shorter than each "
+    "strategy's own logic, and what decides is the logic: ArduPilot's 0.5 s spool from stop "
+    "(THROW_MOT_START = 0) costs it low releases, spinning in the hand (1) does not; PX4's "
+    "wait for the apex costs height but its thrust-limited loop brakes hard.  Without GPS "
+    "ArduPilot's Throw mode cannot be armed (not applicable); PX4 flies Altitude mode.  "
+    "Tumbling releases favour the paper's controller, which rights the vehicle from any "
+    "attitude as soon as thrust exists; both throw modes detect on speed and fall first."
+)
+"""The mechanisms behind the shoot-out's ranking (the report's reading of its table)."""
 
 
 def replay_command(sweep_file: str | Path | None, throw: int) -> str:

@@ -322,6 +322,22 @@ def test_each_contender_recovers_a_gentle_throw(contender: ArduPilotThrow | Px4T
         assert abs(t[C.ST_UPRIGHT] - t[C.ST_SPOOL] - want) <= 0.0151
 
 
+FIRMWARES = [ArduPilotThrow(), ArduPilotThrow(THROW_MOT_START=1), Px4Throw()]
+
+
+@pytest.mark.parametrize("contender", FIRMWARES, ids=["ardupilot-0", "ardupilot-1", "px4"])
+def test_documented_throws_with_a_modern_esc_are_recovered(
+    contender: ArduPilotThrow | Px4Throw,
+) -> None:
+    """Throws as the firmwares document them (upright, 5-8 m/s up, about 2 m high, GPS)
+    with a 0.15 s ESC: each firmware recovers them, as it does in the field (PX4's guide:
+    "throwing it to around 2 m altitude and 2 m away should suffice")."""
+    quick = dataclasses.replace(ardrone2(), esc_startup=0.15)
+    for v, h in ((5.5, 1.6), (6.5, 1.9), (7.5, 2.2)):
+        r = simulate(_throw(v, height=h), contender=contender, gps=True, plant_airframe=quick)
+        assert r.outcome.category == "recovered and flew on", (v, h, r.outcome.summary())
+
+
 def test_ardupilot_slow_throw_detected_by_the_source_not_by_the_wiki() -> None:
     """A 4 m/s throw from 1.5 m: the source's OR (MT 295) sees the free fall and starts the
     motors; the wiki's AND (5 m/s *and* free fall) leaves them off and it falls."""
