@@ -158,7 +158,8 @@ def headline(table: pd.DataFrame) -> pd.DataFrame:
     cats = categories(table)
     t = table.assign(_ok=cats == SUCCESS, _flies=cats != NOT_APPLICABLE, _gps=_gps(table))
     out: dict[str, dict[str, str]] = {}
-    for label, g in t.groupby("contender", sort=False):
+    for label in dict.fromkeys(t["contender"]):
+        g = t[t["contender"] == label]
         row: dict[str, str] = {}
         for gps in ("GPS", "no GPS"):
             for att in ATTITUDE_CLASSES:
@@ -252,18 +253,18 @@ DEPARTURES = (
 """Where the contenders still depart from their firmware (stated in the shoot-out report)."""
 
 WHY = (
-    "Why the ranking changes with the ESC: the paper's controller and ArduPilot enable the "
-    "motors at the launch or right after it (ArduPilot confirms a throw about 0.25 s after "
-    "the release and spools for 0.5 s from stop, 0.17 s from MOT_SPIN_ARM), while PX4 "
-    "releases its motors only once the vehicle falls, past the apex.  With the AR.Drone's "
-    "1.0 s start-up every strategy waits for the ESCs, and PX4, starting last and lowest, "
-    "has the least height left; with a 0.15 s ESC the start-up is shorter than each "
-    "strategy's own logic, and what decides is the logic: ArduPilot's 0.5 s spool from stop "
-    "(THROW_MOT_START = 0) costs it low releases, spinning in the hand (1) does not; PX4's "
-    "wait for the apex costs height but its thrust-limited loop brakes hard.  Without GPS "
-    "ArduPilot's Throw mode cannot be armed (not applicable); PX4 flies Altitude mode.  "
-    "Tumbling releases favour the paper's controller, which rights the vehicle from any "
-    "attitude as soon as thrust exists; both throw modes detect on speed and fall first."
+    "Why the ranking changes with the ESC: the start-up counts from the moment a strategy "
+    "enables its motors.  The paper's controller and the default enable them at the launch "
+    "(in the push), ArduPilot with the motors stopped (THROW_MOT_START = 0) once it has "
+    "confirmed the throw, about 0.25 s after the release, and it then spools for 0.5 s, "
+    "PX4 only once the vehicle falls (past the apex, or, for a throw slower than "
+    "COM_THROW_SPEED, once it falls that fast); ArduPilot with the motors spinning in the "
+    "hand (THROW_MOT_START = 1) has paid the start-up before the throw.  With the "
+    "AR.Drone's 1.0 s start-up every strategy that starts from stop falls for a second or "
+    "more and PX4, starting last, loses nearly everything; with a 0.15 s ESC the "
+    "strategies' own logic decides.  Without GPS ArduPilot's Throw mode cannot be armed "
+    "(not applicable, left out of its shares); PX4 flies those throws in Altitude mode and "
+    "the paper's controller needs no position."
 )
 """The mechanisms behind the shoot-out's ranking (the report's reading of its table)."""
 

@@ -114,3 +114,39 @@ def test_a_sweep_row_replays_exactly(table: pd.DataFrame) -> None:
             assert res.outcome.category == row["outcome"]
             np.testing.assert_equal(res.outcome.impact_speed or np.nan, row["impact_speed"])
             np.testing.assert_equal(res.outcome.time_to_recovery or np.nan, row["time_to_recover"])
+
+
+def test_headline_and_cells_are_recounts() -> None:
+    """The headline's shares count successes over the throws a contender can fly, per GPS
+    setting and attitude; who wins is decided within each "X @ CELL" cell."""
+    from flightlog.sweep.shootout import cell_of, headline
+
+    rows = []
+    for label, ok in (("a @ slow", [1, 0, 0, 0]), ("b @ slow", [1, 1, 0, 0]),
+                      ("a @ fast", [1, 1, 1, 0]), ("b @ fast", [0, 0, 0, 0])):  # fmt: skip
+        for i, good in enumerate(ok):
+            gps = i < 2
+            out = "recovered and flew on" if good else "crashed before recovery"
+            if label.startswith("b") and not gps:
+                out = "not applicable"
+            rows.append({"contender": label, "throw": i, "gps": gps, "outcome": out,
+                         "attitude_class": "upright", "release_speed": 6.0,
+                         "spin_norm": 1.0})  # fmt: skip
+    t = pd.DataFrame(rows)
+    assert cell_of("px4 COM_THROW_SPEED=3 @ esc 0.15 s") == "esc 0.15 s" and cell_of("px4") == ""
+    h = headline(t)
+    assert (
+        h.loc["a @ slow", "GPS upright"] == "50.0" and h.loc["a @ slow", "no GPS upright"] == "0.0"
+    )
+    assert (
+        h.loc["b @ slow", "GPS upright"] == "100.0" and h.loc["b @ slow", "no GPS upright"] == "n/a"
+    )
+    assert h.loc["b @ slow", "all"] == "100.0"  # 2 of the 2 it can fly
+    assert h.loc["a @ fast", "all"] == "75.0"
+    wins = regime_table(t)
+    gps_row = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "GPS")].iloc[0]
+    assert {"wins (slow)", "wins (fast)"} <= set(wins.columns)
+    assert gps_row["wins (fast)"].startswith("a @ fast")
+    assert gps_row["b @ fast"].startswith("0 %")
+    no_gps = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "no GPS")].iloc[0]
+    assert no_gps["b @ slow"] == "not applicable" and no_gps["wins (slow)"] == "a @ slow"
