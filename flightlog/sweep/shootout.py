@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from flightlog.sweep.chunk import ATTITUDE_CLASSES
-from sim.outcome import RECOVERED
+from sim.outcome import NOT_APPLICABLE, RECOVERED
 
 SUCCESS = RECOVERED
 
@@ -72,15 +72,21 @@ def has_regimes(table: pd.DataFrame) -> bool:
 
 
 def success_by(table: pd.DataFrame, labels: pd.Series) -> pd.DataFrame:
-    """Per (regime value, contender): ``k``, ``n``, ``rate``, ``lo``, ``hi`` (95 % Wilson)."""
+    """Per (regime value, contender): ``k``, ``n``, ``rate``, ``lo``, ``hi`` (95 % Wilson).
+
+    ``n`` counts the throws the contender can fly: "not applicable" ones (ArduPilot
+    without a position) are neither successes nor failures (``n = 0``: no rate).
+    """
     from flightlog.sweep.report import categories, wilson
 
-    ok = categories(table) == SUCCESS
+    cats = categories(table)
+    ok = cats == SUCCESS
+    flies = cats != NOT_APPLICABLE
     rows = []
     keys = pd.DataFrame({"regime": labels.to_numpy(), "contender": table["contender"].to_numpy()})
     for (value, label), g in keys.groupby(["regime", "contender"], sort=False):
         idx = table.index[g.index]
-        k, n = int(ok[idx].sum()), len(idx)
+        k, n = int(ok[idx].sum()), int(flies[idx].sum())
         lo, hi = wilson(k, n)
         rows.append({"regime": value, "contender": label, "k": k, "n": n,
                      "rate": k / n if n else math.nan, "lo": lo, "hi": hi})  # fmt: skip
@@ -99,9 +105,21 @@ def _winner(cells: pd.DataFrame) -> str:
     return " ~ ".join(names) + " (intervals overlap)"
 
 
+CELL_MARK = " @ "
+"""A label ``"px4-throw @ esc 0.15 s"`` puts a contender in cell ``"esc 0.15 s"``: the shipped
+shoot-out flies every strategy under two ESC start-ups, and who wins is decided within a cell."""
+
+
+def cell_of(label: str) -> str:
+    """The cell a contender label names after :data:`CELL_MARK` ("" when none)."""
+    return label.split(CELL_MARK, 1)[1] if CELL_MARK in label else ""
+
+
 def regime_table(table: pd.DataFrame) -> pd.DataFrame:
-    """One row per regime value: each contender's success ``%`` [95 % CI] (n), and who wins."""
+    """One row per regime value: each contender's success ``%`` [95 % CI] (n), and who wins
+    (within each cell of :func:`cell_of`, a ``wins`` column per cell)."""
     contenders = list(dict.fromkeys(table["contender"]))
+    cells_of = list(dict.fromkeys(cell_of(str(c)) for c in contenders))
     rows = []
     for title, labeller, order in REGIMES.values():
         cells = success_by(table, labeller(table))
@@ -116,11 +134,42 @@ def regime_table(table: pd.DataFrame) -> pd.DataFrame:
                     row[label] = "-"
                     continue
                 r = x.iloc[0]
+                if r["n"] == 0:
+                    row[label] = "not applicable"
+                    continue
                 ci = f"[{100 * r['lo']:.0f}-{100 * r['hi']:.0f}]"
                 row[label] = f"{100 * r['rate']:.0f} % {ci} (n={r['n']})"
-            row["wins"] = _winner(c)
+            for cell in cells_of:
+                mine = c[[cell_of(str(n)) == cell for n in c["contender"]]]
+                row[f"wins ({cell})" if cell else "wins"] = _winner(mine)
             rows.append(row)
     return pd.DataFrame(rows)
+
+
+def headline(table: pd.DataFrame) -> pd.DataFrame:
+    """Success share [%] of each contender per (GPS, release attitude): the headline table.
+
+    Rows: contender; columns: ``GPS upright`` ... ``no GPS inverted`` and ``all``; each
+    share counts the throws the contender can fly ("not applicable" left out, shown as
+    "n/a").
+    """
+    from flightlog.sweep.report import categories
+
+    cats = categories(table)
+    t = table.assign(_ok=cats == SUCCESS, _flies=cats != NOT_APPLICABLE, _gps=_gps(table))
+    out: dict[str, dict[str, str]] = {}
+    for label in dict.fromkeys(t["contender"]):
+        g = t[t["contender"] == label]
+        row: dict[str, str] = {}
+        for gps in ("GPS", "no GPS"):
+            for att in ATTITUDE_CLASSES:
+                h = g[(g["_gps"] == gps) & (g["attitude_class"].astype(str) == att)]
+                n = int(h["_flies"].sum())
+                row[f"{gps} {att}"] = f"{100 * h['_ok'].sum() / n:.1f}" if n else "n/a"
+        n = int(g["_flies"].sum())
+        row["all"] = f"{100 * g['_ok'].sum() / n:.1f}" if n else "n/a"
+        out[str(label)] = row
+    return pd.DataFrame(out).T.rename_axis("contender")
 
 
 def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
@@ -180,6 +229,44 @@ def rescues(table: pd.DataFrame) -> pd.DataFrame:
     out.insert(1, "succeeded", winners.loc[lost])
     out.index.name = "throw"
     return out.reset_index()
+
+
+DEPARTURES = (
+    "ArduPilot (master 2a929aeaf4, sim.contenders.ardupilot): the loop runs at 200 Hz, not "
+    "400 Hz (the spool stage's length within 5 ms); the thrust curve MOT_THST_EXPO is taken "
+    "as calibrated, so in flight the commanded thrust is the thrust, and a rotor at "
+    "MOT_SPIN_MIN gives 1 % of full thrust (the firmware's curve says 0); the height loop's "
+    "position part is a P, not AC_PosControl's square-root controller; THROW_ALT_MIN/MAX "
+    "and THROW_NEXTMODE are not modelled; the rate loops are tuned for this airframe, not "
+    "ArduPilot's defaults.  The '2026' setting models pull request #32475, still open "
+    "upstream, from its description (its drop confirmation, spool-up abort and EKF source "
+    "switching are not modelled).",
+    "PX4 (main 44013e351c, sim.contenders.px4): the altitude is locked where the vehicle "
+    "first slows below MPC_HOLD_MAX_Z after the release; the firmware's flight task already "
+    "runs while the vehicle is held and may have locked it in the hand.  The stick "
+    "trajectory (MPC_POS_MODE 4) is at rest and not modelled, the hover thrust is known, "
+    "the horizontal lock uses 0.3 m/s, and the rate loops are ours.  Without GPS it flies "
+    "Altitude mode (Position mode needs a position to be armed).",
+    "Both: the ESC start-up is the plant's, one value per cell (a params file per entry) "
+    "rather than drawn per throw; GPS fixes are white noise at 5 Hz, no latency.",
+)
+"""Where the contenders still depart from their firmware (stated in the shoot-out report)."""
+
+WHY = (
+    "Why the ranking changes with the ESC: the start-up counts from the moment a strategy "
+    "enables its motors.  The paper's controller and the default enable them at the launch "
+    "(in the push), ArduPilot with the motors stopped (THROW_MOT_START = 0) once it has "
+    "confirmed the throw, about 0.25 s after the release, and it then spools for 0.5 s, "
+    "PX4 only once the vehicle falls (past the apex, or, for a throw slower than "
+    "COM_THROW_SPEED, once it falls that fast); ArduPilot with the motors spinning in the "
+    "hand (THROW_MOT_START = 1) has paid the start-up before the throw.  With the "
+    "AR.Drone's 1.0 s start-up every strategy that starts from stop falls for a second or "
+    "more and PX4, starting last, loses nearly everything; with a 0.15 s ESC the "
+    "strategies' own logic decides.  Without GPS ArduPilot's Throw mode cannot be armed "
+    "(not applicable, left out of its shares); PX4 flies those throws in Altitude mode and "
+    "the paper's controller needs no position."
+)
+"""The mechanisms behind the shoot-out's ranking (the report's reading of its table)."""
 
 
 def replay_command(sweep_file: str | Path | None, throw: int) -> str:

@@ -64,9 +64,13 @@ def test_every_contender_flies_the_same_throws(table: pd.DataFrame) -> None:
     for col in ("release_height", "release_speed", "gps", "attitude_class", "spin_norm"):
         assert per[col].apply(lambda s: tuple(s)).nunique() == 1, col
     assert set(table["attitude_class"]) <= {"upright", "sideways", "inverted"}
-    # GPS only matters to the throw modes: ArduPilot never starts without it
+    # GPS only matters to the throw modes: ArduPilot never starts without it, and its mode
+    # cannot be armed then (requires_GPS()): those throws are "not applicable", PX4's are not
     ap = table[table["contender"] == "ardupilot-throw"]
     assert not ap.loc[~ap["gps"], "launched"].any()
+    assert (ap.loc[~ap["gps"], "outcome"] == "not applicable").all()
+    assert (ap.loc[ap["gps"], "outcome"] != "not applicable").all()
+    assert (table.loc[table["contender"] != "ardupilot-throw", "outcome"] != "not applicable").all()
 
 
 def test_regime_shares_are_recounts_with_wilson_intervals(table: pd.DataFrame) -> None:
@@ -74,12 +78,16 @@ def test_regime_shares_are_recounts_with_wilson_intervals(table: pd.DataFrame) -
     for _, c in cells.iterrows():
         g = table[(table["attitude_class"] == c["regime"]) & (table["contender"] == c["contender"])]
         k = int((g["outcome"] == "recovered and flew on").sum())
-        assert (c["k"], c["n"]) == (k, len(g))
-        assert (c["lo"], c["hi"]) == pytest.approx(wilson(k, len(g)))
+        n = int((g["outcome"] != "not applicable").sum())  # neither success nor failure
+        assert (c["k"], c["n"]) == (k, n)
+        if n:
+            assert (c["lo"], c["hi"]) == pytest.approx(wilson(k, n))
     wins = regime_table(table)
     assert set(wins["regime"]) == {"release attitude", "GPS fixes", "release speed",
                                    "spin at release"}  # fmt: skip
     assert wins["wins"].str.len().gt(0).all()
+    no_gps = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "no GPS")].iloc[0]
+    assert no_gps["ardupilot-throw"] == "not applicable"
 
 
 def test_rescues_are_throws_the_paper_loses_and_a_throw_mode_flies(table: pd.DataFrame) -> None:
@@ -106,3 +114,39 @@ def test_a_sweep_row_replays_exactly(table: pd.DataFrame) -> None:
             assert res.outcome.category == row["outcome"]
             np.testing.assert_equal(res.outcome.impact_speed or np.nan, row["impact_speed"])
             np.testing.assert_equal(res.outcome.time_to_recovery or np.nan, row["time_to_recover"])
+
+
+def test_headline_and_cells_are_recounts() -> None:
+    """The headline's shares count successes over the throws a contender can fly, per GPS
+    setting and attitude; who wins is decided within each "X @ CELL" cell."""
+    from flightlog.sweep.shootout import cell_of, headline
+
+    rows = []
+    for label, ok in (("a @ slow", [1, 0, 0, 0]), ("b @ slow", [1, 1, 0, 0]),
+                      ("a @ fast", [1, 1, 1, 0]), ("b @ fast", [0, 0, 0, 0])):  # fmt: skip
+        for i, good in enumerate(ok):
+            gps = i < 2
+            out = "recovered and flew on" if good else "crashed before recovery"
+            if label.startswith("b") and not gps:
+                out = "not applicable"
+            rows.append({"contender": label, "throw": i, "gps": gps, "outcome": out,
+                         "attitude_class": "upright", "release_speed": 6.0,
+                         "spin_norm": 1.0})  # fmt: skip
+    t = pd.DataFrame(rows)
+    assert cell_of("px4 COM_THROW_SPEED=3 @ esc 0.15 s") == "esc 0.15 s" and cell_of("px4") == ""
+    h = headline(t)
+    assert (
+        h.loc["a @ slow", "GPS upright"] == "50.0" and h.loc["a @ slow", "no GPS upright"] == "0.0"
+    )
+    assert (
+        h.loc["b @ slow", "GPS upright"] == "100.0" and h.loc["b @ slow", "no GPS upright"] == "n/a"
+    )
+    assert h.loc["b @ slow", "all"] == "100.0"  # 2 of the 2 it can fly
+    assert h.loc["a @ fast", "all"] == "75.0"
+    wins = regime_table(t)
+    gps_row = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "GPS")].iloc[0]
+    assert {"wins (slow)", "wins (fast)"} <= set(wins.columns)
+    assert gps_row["wins (fast)"].startswith("a @ fast")
+    assert gps_row["b @ fast"].startswith("0 %")
+    no_gps = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "no GPS")].iloc[0]
+    assert no_gps["b @ slow"] == "not applicable" and no_gps["wins (slow)"] == "a @ slow"
