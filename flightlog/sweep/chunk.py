@@ -45,7 +45,7 @@ import numpy as np
 import pandas as pd
 
 from controller import Airframe
-from flightlog.sweep.spec import SweepSpec, draw_chunk
+from flightlog.sweep.spec import ABSOLUTE_KEYS, Contender, SweepSpec, draw_chunk
 from sim import outcome as O
 from sim.contenders import paper_vector
 
@@ -129,13 +129,47 @@ def _scenario(base: Any, row: dict[str, Any], duration: float, lift: float = 0.5
 
 
 def _airframe(base: Airframe, row: dict[str, Any]) -> Airframe:
+    def drawn(key: str, own: float) -> float:
+        v = float(row.get(key, math.nan))
+        return own if math.isnan(v) else v
+
+    assert set(ABSOLUTE_KEYS) == {"esc_startup", "tau_motor"}
     return dataclasses.replace(
         base,
         mass=base.mass * row["scale_mass"],
         inertia=tuple(j * row["scale_inertia"] for j in base.inertia),  # type: ignore[arg-type]
         k_f=base.k_f * row["scale_k_f"],
         f_max=base.f_max * row["scale_k_f"],
+        esc_startup=drawn("esc_startup", base.esc_startup),
+        tau_motor=drawn("tau_motor", base.tau_motor),
     )
+
+
+def bound_class(contender: Contender) -> str:
+    """Which :data:`plant.bound.CLASSES` entry bounds ``contender``: ``"idle"`` for a throw
+    mode whose motors spin while it waits (``THROW_MOT_START = 1``), ``"launch"`` otherwise
+    (the paper's controller enables them at its launch detection, the others later)."""
+    s = contender.strategy
+    return "idle" if s is not None and getattr(s, "THROW_MOT_START", 0) == 1 else "launch"
+
+
+def release_bound(sc: np.ndarray, airframe: Airframe, klass: str, crash_speed: float) -> bool:
+    """:func:`plant.bound.recoverable` of packed scenario ``sc`` flown with ``airframe``,
+    for a strategy of class ``klass``: the ESC start-up counts from the push's start
+    (``launch``) or was paid in the hand (``idle``)."""
+    from plant import layout as X
+    from plant.bound import recoverable
+    from plant.hand import H_P, H_Q, H_V, H_W, N_H, hand_state, release_time
+
+    t_rel = release_time(sc)
+    hs = np.zeros(N_H)
+    hand_state(sc, t_rel, hs)
+    t_on = -1e3 if klass == "idle" else sc[X.SC_T_PUSH] + airframe.esc_startup - t_rel
+    ok, _ = recoverable(
+        airframe, hs[H_P + 2], tuple(hs[H_V : H_V + 3]), tuple(hs[H_Q : H_Q + 4]),
+        tuple(hs[H_W : H_W + 3]), t_on, sc[X.SC_DURATION] - t_rel, crash_speed,
+    )  # fmt: skip
+    return ok
 
 
 def outcome_columns(vectors: np.ndarray) -> dict[str, Any]:
@@ -223,6 +257,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     draws["release_speed"] = [r[1] for r in rel]
     draws["attitude_class"] = attitude_class(draws["release_tilt"])
     draws["gps"] = draws["gps"] > 0.5
+    crash = base.ground.crash_speed
     for contender, (P, PP, SC, CP) in zip(spec.contenders, packed, strict=True):
         out = np.full((len(draws), O.N_OUT), np.nan)
         run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out, np.stack(CP))
@@ -231,6 +266,14 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         frame.insert(
             2, "strategy", "paper" if contender.strategy is None else contender.strategy.name
         )
+        airframes = [_airframe(contender.params.airframe, row) for row in rows]
+        frame["esc_startup"] = [a.esc_startup for a in airframes]  # drawn, or the contender's
+        frame["tau_motor"] = [a.tau_motor for a in airframes]
+        klass = bound_class(contender)
+        frame["bound_class"] = klass
+        frame["recoverable"] = [
+            release_bound(sc, a, klass, crash) for sc, a in zip(SC, airframes, strict=True)
+        ]
         for name, col in outcome_columns(out).items():
             frame[name] = col
         frames.append(frame)

@@ -38,6 +38,8 @@ uniformly; a single number fixes the value)::
     mass = 0.05
     inertia = 0.10
     k_f = 0.05
+    esc_startup = [0.1, 1.0]  # absolute [s]: the ESCs' start-up, drawn per throw
+    tau_motor = [0.015, 0.03] # absolute [s]: the rotors' time constant, drawn per throw
 
     [gps]                     # the contenders' GPS receiver (sim.contenders.Gps)
     fraction = 0.5            # share of throws flown with GPS fixes (drawn per throw)
@@ -116,6 +118,14 @@ MAX_CHUNK = 100_000
 """Most throws in one work unit (its drawn and packed parameters live in one worker)."""
 
 SPREAD_KEYS = ("mass", "inertia", "k_f")
+ABSOLUTE_KEYS: dict[str, tuple[float, bool]] = {
+    "esc_startup": (0.0, False),
+    "tau_motor": (0.0, True),
+}
+"""``[airframe]`` keys drawn as values [s], not spreads: (lowest, lowest excluded).  A throw's
+drawn value replaces every contender's airframe value (all fly the same hardware); when a
+sweep does not give one, each contender keeps its own airframe's and the results table says
+which."""
 TOP_KEYS = {
     "seed", "throws", "scenario", "duration", "chunk", "attitude", "airframe", "compare", "gps",
     "lift",
@@ -149,6 +159,7 @@ class SweepSpec:
     attitude_ranges: dict[str, Range] = field(default_factory=dict)
     ranges: dict[str, dict[str, Range]] = field(default_factory=dict)
     spread: dict[str, float] = field(default_factory=dict)
+    airframe_ranges: dict[str, Range] = field(default_factory=dict)
     contenders: tuple[Contender, ...] = ()
     source_text: str = ""
     gps_fraction: float = 1.0
@@ -301,9 +312,20 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
     if not isinstance(spread_t, Mapping):
         raise ParameterError("airframe", "expected a table")
     spread: dict[str, float] = {}
+    airframe_ranges: dict[str, Range] = {}
     for k, v in spread_t.items():
+        if k in ABSOLUTE_KEYS:
+            lo, hi = _range(f"airframe.{k}", v)
+            low, strict = ABSOLUTE_KEYS[k]
+            if lo < low or (strict and lo == low):
+                raise ParameterError(
+                    f"airframe.{k}", f"must be {'>' if strict else '>='} {low:g} s, got {v!r}"
+                )
+            airframe_ranges[k] = (lo, hi)
+            continue
         if k not in SPREAD_KEYS:
-            raise ParameterError(f"airframe.{k}", f"unknown key (known: {', '.join(SPREAD_KEYS)})")
+            known = ", ".join((*SPREAD_KEYS, *ABSOLUTE_KEYS))
+            raise ParameterError(f"airframe.{k}", f"unknown key (known: {known})")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < 1:
             raise ParameterError(
                 f"airframe.{k}", f"expected a relative spread in [0, 1), got {v!r}"
@@ -353,6 +375,7 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
         attitude_ranges=att_ranges,
         ranges=ranges,
         spread=spread,
+        airframe_ranges=airframe_ranges,
         contenders=_contenders(data.get("compare"), base),
         source_text=text or json.dumps(dict(data), sort_keys=True, default=str),
         gps_fraction=float(fraction),
@@ -430,7 +453,14 @@ def draw_throw(spec: SweepSpec, index: int) -> dict[str, float]:
         s = spec.spread.get(k, 0.0)
         row[f"scale_{k}"] = float(1.0 + rng.uniform(-s, s))
     row["spin_norm"] = math.sqrt(row["spin_x"] ** 2 + row["spin_y"] ** 2 + row["spin_z"] ** 2)
-    row["gps"] = float(rng.random() < spec.gps_fraction)  # drawn last: earlier draws unchanged
+    row["gps"] = float(rng.random() < spec.gps_fraction)  # drawn late: earlier draws unchanged
+    for k in ABSOLUTE_KEYS:  # drawn after the gps (earlier draws unchanged); NaN: not drawn
+        u = float(rng.random())
+        if k in spec.airframe_ranges:
+            lo, hi = spec.airframe_ranges[k]
+            row[k] = lo + u * (hi - lo)
+        else:
+            row[k] = math.nan
     return row
 
 
