@@ -80,6 +80,29 @@ Command = tuple[Quat, Vec3, Vec3, float, Motors, Motors]
 """What :func:`command` computes: ``(q_d, err, tau, F, f, omega)``."""
 
 
+GATE_ACC = 0.8 * 9.81
+"""[m/s^2] The handover gate's "under the rotors' minimum thrust" level of the specific force
+(the gated variants, :data:`controller.params.VARIANTS`).
+
+Held in a hand (still, knocked, carried) the accelerometer reads about g, and a knock only
+adds to it; flying free it reads what the rotors push: nothing in the ESC start-up's free
+fall, and about ``F_min / m`` (0.6 g by default) while (8) holds the minimum thrust above
+``z_usr`` before the handover.  Under that thrust a thrown vehicle reads 0.45-0.7 g, so
+gamma_a (35) flickers about 0.5 and a contiguous free fall of MIN_FREE_FALL may never come
+(fast ESCs, motors idling from the hand: issue 20).  The gate therefore counts, with the
+motors on (gamma_mu >= 0.5), the net time the vehicle has been seen free of the hand: a
+free-fall tick (gamma_a < 0.5) adds its dt, a tick below GATE_ACC adds GATE_WEIGHT of it, a
+supported tick takes GATE_WEIGHT of it away (never below 0), and the gate opens at
+MIN_FREE_FALL: after 0.1 s of free fall as before, or after 0.3 s under the minimum thrust.
+A hand's lowering (below 0.8 g, then above g as it stops) does not add up: the AR.Drone
+recording, carried by hand after the knock that latches gamma_mu at 8.56 s, peaks at 0.073
+(0.22 s at 0.58-0.8 g) before its real drop at 21.4 s opens the gate at 21.48 s
+(``sample_logs/sweeps/gate_decision.py`` prints the decision)."""
+
+GATE_WEIGHT = 1.0 / 3.0
+"""What a tick below GATE_ACC (but not in free fall) adds to the handover gate's count, and
+a supported tick takes away, per second (see GATE_ACC)."""
+
 _N_STATE = L.N_STATE  # plain globals: numba needs the lengths of to_fixed_tuple as literals
 _N_PARAMS = L.N_PARAMS
 
@@ -169,11 +192,17 @@ def advance(
     # handover: (40)
     gate = 1.0
     if p[L.P_GATED_HANDOVER] != 0.0:
-        # a free fall counts once gamma_a < 0.5 has lasted MIN_FREE_FALL with the motors on
-        # (first to last low tick, as the events define one): a one-sample dip at an
-        # impact or a catch does not open the gate
-        if gamma_mu >= 0.5 and gamma_a < 0.5:
-            ff_t = 0.0 if ff_t < 0.0 else ff_t + dt
+        # the gate opens once the vehicle has been seen flying free of the hand, with the
+        # motors on: a net MIN_FREE_FALL of free fall, where a tick under the rotors'
+        # minimum thrust counts a third and a supported tick takes a third away (never
+        # below 0), see GATE_ACC
+        if gamma_mu >= 0.5:
+            if gamma_a < 0.5:
+                ff_t = max(ff_t, 0.0) + dt
+            elif acc_norm < GATE_ACC:
+                ff_t = max(ff_t, 0.0) + GATE_WEIGHT * dt
+            else:
+                ff_t = max(ff_t - GATE_WEIGHT * dt, 0.0)
             if ff_t >= MIN_FREE_FALL - 1e-9:
                 ff_seen = 1.0
         else:

@@ -59,7 +59,7 @@ S_Z0 = 5  # z0 of (50)
 S_FF_SEEN = 6  # 'gated-handover' variant: a free fall was seen after launch
 S_LAND_T = 7  # time spent landed (reset after landing, section VI)
 S_RESETS = 8  # number of resets so far
-S_FF_T = 9  # gated variants: how long the current free fall has lasted [s] (-1: none)
+S_FF_T = 9  # gated variants: net time free of the hand since the launch [s] (-1: none)
 N_STATE = 10
 
 # ---- Trace columns -----------------------------------------------------------

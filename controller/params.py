@@ -328,11 +328,18 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
   definition of q_j ensures the shortest rotation is tracked"): ``q_r``, ``q_j``
   and the error quaternion are put in the hemisphere of non-negative scalar part
   before the fractional powers and the log; and the integral of (40) only runs
-  once a free fall has been seen after the launch (gamma_a < 0.5 for at least
-  ``controller.MIN_FREE_FALL`` = 0.1 s while gamma_mu >= 0.5, the free fall of the
-  events), so gamma_R cannot leak in while the hand pushes, while the vehicle is
-  handled, or on the ground after a landing, and a one-sample dip at an impact
-  does not count.  Why the gate is in the default (numbers printed by
+  once the vehicle has been seen free of the hand after the launch (while gamma_mu >=
+  0.5, a net ``controller.MIN_FREE_FALL`` = 0.1 s of free fall, gamma_a < 0.5, where a
+  tick under the rotors' minimum thrust, below ``controller.kernel.GATE_ACC`` = 0.8 g,
+  counts a third and a supported tick takes a third away: 0.1 s of free fall or 0.3 s
+  of flight under thrust; issue 20), so gamma_R cannot leak in while the hand pushes,
+  while the vehicle is handled, or on the ground after a landing, and a one-sample dip
+  at an impact does not count.  Until issue 20 the gate waited for a contiguous 0.1 s
+  of gamma_a < 0.5, which under thrust in the air (fast ESCs, motors running from the
+  hand) fragments: on the 400 throws of ``sample_logs/sweeps/gate.toml`` (ESC start-up
+  0.1-1.0 s, tau_motor 15-30 ms) the ungated ``paper-errata`` recovered 24 in flight
+  that it never handed over on, none now (``sample_logs/sweeps/gate_decision.py``).
+  Why the gate is in the default (numbers printed by
   ``sample_logs/sweeps/variant_decision.py``): on genuine throws it costs nothing
   (the 2000 random upward throws of ``sample_logs/sweeps/variants.toml``: 63.8 %
   recovered without a crash with it, 63.7 % without, one throw apart; median
