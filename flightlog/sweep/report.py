@@ -207,6 +207,9 @@ CAPTIONS = {
     f"('{RECOVERED}' and '{RECOVERED_CRASHED}').",
     "altitude_lost": "Release height minus the lowest true height before the recovery, over the "
     "throws that recovered.",
+    "esc": f"Share of '{SUCCESS}' per contender against the ESC start-up the throw was flown "
+    "with (every contender of a throw flies the same drawn hardware); whiskers: 95 % Wilson "
+    "intervals; dashed: the share of throws the physical bound calls recoverable, per class.",
     "regimes": f"Share of '{SUCCESS}' per contender against the release attitude (tilt of the body "
     "z axis from up: upright < 60 deg < sideways < 120 deg < inverted), the GPS setting, the "
     "release speed and the spin magnitude at release; whiskers: 95 % Wilson intervals; n: "
@@ -241,7 +244,7 @@ def write_report(
     """
     import matplotlib.pyplot as plt
 
-    from flightlog.sweep import shootout
+    from flightlog.sweep import hardware, shootout
 
     out.mkdir(parents=True, exist_ok=True)
     shoot = has_shootout(table)
@@ -255,6 +258,8 @@ def write_report(
     }
     if shoot:
         figures["regimes"] = shootout.regime_figure(table)
+    if hardware.has_esc(table):
+        figures["esc"] = hardware.esc_figure(table)
     blocks = []
     for name, fig in figures.items():
         fig.savefig(out / f"{name}.svg")
@@ -279,6 +284,7 @@ img{{max-width:100%}}</style></head><body>
 <ol>{"".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in DEFINITIONS)}</ol>
 <h2>Side by side</h2>{summary.to_html(index=False, float_format=lambda v: f"{v:.3g}", na_rep="-")}
 {_shootout_html(table, sweep_file) if shoot else ""}
+{hardware.bound_html(table) if hardware.has_bound(table) else ""}
 <h2>Figures</h2>{"".join(blocks)}
 </body></html>"""
     path = out / "index.html"
@@ -286,6 +292,10 @@ img{{max-width:100%}}</style></head><body>
     if shoot:
         shootout.regime_table(table).to_csv(out / "who_wins.csv", index=False)
         shootout.rescues(table).to_csv(out / "rescues.csv", index=False)
+    if hardware.has_esc(table):
+        hardware.esc_table(table).to_csv(out / "esc.csv", index=False)
+    if hardware.has_bound(table):
+        hardware.bound_table(table).to_csv(out / "bound.csv", index=False)
     return path
 
 
