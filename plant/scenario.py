@@ -12,6 +12,9 @@ default (the defaults are ``paper-test-1``)::
     push_direction = [0.3, 0.0, 1.0]
     spin = [0.0, 0.0, 7.0]    # body rate at release [rad/s]
     spin_time = 1.6           # the spin-up starts 1.6 s before the release
+    [airframe]                # the hardware this throw is flown with (omitted or nan:
+    esc_startup = 0.15        # the airframe's): the ESCs' start-up [s]
+    tau_motor = 0.03          # and the rotors' time constant [s]
     [pilot]
     z_usr = 0.5
     t_land = 14.8
@@ -252,6 +255,36 @@ class Ground:
 
 
 @dataclass(frozen=True, slots=True)
+class Hardware:
+    """The motors and ESCs this throw is flown with, over the airframe's (NaN: the airframe's).
+
+    The model (:func:`plant.dynamics.gate_motors`, :mod:`plant.dynamics`): once the motors
+    are enabled the ESCs give no thrust for ``esc_startup`` seconds, then each rotor follows
+    its command with the first-order lag ``tau_motor``; motors already running (enabled in
+    the hand, e.g. a throw mode's spin-when-armed) pay no start-up, and at idle give little
+    thrust (``k_f w^2`` of a slow rotor).
+    """
+
+    esc_startup: float = math.nan
+    tau_motor: float = math.nan
+
+    def __post_init__(self) -> None:
+        if self.esc_startup < 0.0:
+            raise ParameterError("airframe.esc_startup", f"must be >= 0, got {self.esc_startup!r}")
+        if self.tau_motor <= 0.0:
+            raise ParameterError("airframe.tau_motor", f"must be > 0, got {self.tau_motor!r}")
+
+    def apply(self, airframe: Airframe) -> Airframe:
+        """``airframe`` with the values given here."""
+        changes = {
+            k: getattr(self, k)
+            for k in ("esc_startup", "tau_motor")
+            if not math.isnan(getattr(self, k))
+        }
+        return dataclasses.replace(airframe, **changes) if changes else airframe
+
+
+@dataclass(frozen=True, slots=True)
 class SimSettings:
     """Step sizes: fixed-step RK4 at ``physics_rate``, the controller at ``controller_rate``.
 
@@ -269,7 +302,8 @@ class SimSettings:
 
 @dataclass(frozen=True, slots=True)
 class Scenario:
-    """One throw: the hand, the pilot, the sensors, the ground and the step sizes."""
+    """One throw: the hand, the pilot, the sensors, the ground, the step sizes and the hardware
+    (``airframe``: the ESC start-up and rotor lag over the airframe's)."""
 
     name: str = "paper-test-1"
     description: str = ""
@@ -279,6 +313,7 @@ class Scenario:
     sensors: Sensors = field(default_factory=Sensors)
     ground: Ground = field(default_factory=Ground)
     sim: SimSettings = field(default_factory=SimSettings)
+    airframe: Hardware = field(default_factory=Hardware)
 
     def __post_init__(self) -> None:
         if self.duration <= 0.0:
@@ -320,6 +355,9 @@ class Scenario:
         """Every value, TOML-ready (``from_mapping`` reads it back)."""
         out = to_mapping(self)
         out["pilot"]["joystick"] = [to_mapping(k) for k in self.pilot.joystick]
+        given = {k: v for k, v in out.pop("airframe").items() if not math.isnan(v)}
+        if given:  # NaN: the airframe's (TOML files omit the key)
+            out["airframe"] = given
         return out
 
     def to_toml(self, path: str | Path) -> None:

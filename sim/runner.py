@@ -184,6 +184,9 @@ def simulate(
     """
     params = params if params is not None else ControllerParams()
     plant = plant_airframe if plant_airframe is not None else params.airframe
+    plant = scenario.airframe.apply(plant)  # the scenario's [airframe]: its ESCs and rotors
+    if scenario.airframe.apply(params.airframe) is not params.airframe:
+        params = params.replace(airframe=scenario.airframe.apply(params.airframe))
     cp = None if contender is None else contender.pack(gps, gps_receiver)
     rows, rec, crec, out = run_contender(params, plant, scenario.pack(plant), seed, cp=cp)
     meta = _metadata(scenario, params, seed, plant)
@@ -238,7 +241,15 @@ def simulate_batch(
     ps = _broadcast(params if params is not None else ControllerParams(), n)
     air = _broadcast(plant_airframes, n)
     idx = list(indices) if indices is not None else list(range(n))
-    plants = [a if a is not None else p.airframe for a, p in zip(air, ps, strict=True)]
+    plants = [
+        s.airframe.apply(a if a is not None else p.airframe)
+        for a, p, s in zip(air, ps, scs, strict=True)
+    ]
+    ps = [
+        p if s.airframe.apply(p.airframe) is p.airframe
+        else p.replace(airframe=s.airframe.apply(p.airframe))
+        for p, s in zip(ps, scs, strict=True)
+    ]  # fmt: skip
     P = np.stack([p.pack() for p in ps])
     PP = np.stack([pack_airframe(a) for a in plants])
     SC = np.stack([s.pack(a) for s, a in zip(scs, plants, strict=True)])

@@ -238,7 +238,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         params = contender.params
         P, PP, SC, CP = [], [], [], []
         for row, scenario in zip(rows, SC0, strict=True):
-            airframe = _airframe(params.airframe, row)
+            airframe = _airframe(base.airframe.apply(params.airframe), row)
             P.append(params.replace(airframe=airframe).pack())
             PP.append(pack_airframe(airframe))
             SC.append(scenario.pack(airframe))
@@ -266,7 +266,8 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         frame.insert(
             2, "strategy", "paper" if contender.strategy is None else contender.strategy.name
         )
-        airframes = [_airframe(contender.params.airframe, row) for row in rows]
+        airframes = [_airframe(base.airframe.apply(contender.params.airframe), row)
+                     for row in rows]  # fmt: skip
         frame["esc_startup"] = [a.esc_startup for a in airframes]  # drawn, or the contender's
         frame["tau_motor"] = [a.tau_motor for a in airframes]
         klass = bound_class(contender)
@@ -300,8 +301,9 @@ def fly_throw(spec: SweepSpec, index: int) -> list[tuple[str, Any]]:
     row = draw_throw(spec, index)
     scenario = _scenario(load_scenario(spec.scenario), row, spec.duration, spec.lift)
     out = []
+    base = load_scenario(spec.scenario)
     for c in spec.contenders:
-        airframe = _airframe(c.params.airframe, row)
+        airframe = _airframe(base.airframe.apply(c.params.airframe), row)
         params = c.params.replace(airframe=airframe)
         gps = bool(row["gps"] > 0.5)
         cp = None if c.strategy is None else c.strategy.pack(gps, spec.gps)

@@ -203,3 +203,24 @@ def test_airframe_fields_reach_the_plant() -> None:
     pp = pack_airframe(air)
     assert pp[X.PP_MASS] == 0.5
     assert pp[X.PP_WMAX] == pytest.approx(math.sqrt(2.5 / air.k_f))
+
+
+def test_a_scenarios_airframe_table_sets_the_escs_and_rotors(tmp_path: Path) -> None:
+    from controller.errors import ParameterError as PE
+    from plant.scenario import Scenario as S
+    from sim.runner import outcomes, simulate_batch
+
+    p = tmp_path / "fast.toml"
+    p.write_text("[airframe]\nesc_startup = 0.15\ntau_motor = 0.03\n")
+    fast = S.from_toml(p)
+    assert (fast.airframe.esc_startup, fast.airframe.tau_motor) == (0.15, 0.03)
+    fast.to_toml(tmp_path / "back.toml")
+    assert S.from_toml(tmp_path / "back.toml") == fast  # the name is written too
+    assert "airframe" not in S().to_mapping()  # omitted: the airframe's own values
+    for text in ("esc_startup = -0.1", "tau_motor = 0.0", "esc = 1"):
+        (tmp_path / "bad.toml").write_text(f"[airframe]\n{text}\n")
+        with pytest.raises(PE, match="airframe"):
+            S.from_toml(tmp_path / "bad.toml")
+    # flown: the motors are enabled at the same instant, the thrust comes 0.85 s sooner
+    slow, quick = outcomes(simulate_batch([S(), fast], seed=0))
+    assert slow.t_thrust - quick.t_thrust == pytest.approx(1.0 - 0.15, abs=2e-3)
