@@ -25,6 +25,13 @@ Mapping of the drawn parameters onto the scenario (documented choices):
   move later by the extra lift time;
 * the airframe's mass, inertia and thrust coefficient are scaled by the drawn
   factors; ``f_max`` scales with ``k_f`` (same rotor speed limit);
+* the ESCs' start-up and the rotors' time constant (``esc_startup``, ``tau_motor`` [s]) are
+  the drawn values of ``[airframe] esc_startup`` / ``tau_motor`` for every contender of a
+  throw (the same hardware), else the base scenario's ``[airframe]``, else each contender's
+  airframe's; the columns say which value each row flew;
+* ``recoverable`` is :func:`plant.bound.recoverable` of the row's release, hardware and
+  run length for the contender's ``bound_class`` (:func:`bound_class`): whether any
+  controller could have avoided a crash, from physics alone;
 * a throw-mode contender (:mod:`sim.contenders`) gets GPS fixes on the throws
   whose drawn ``gps`` is 1 (``[gps] fraction``); the paper's controller uses none;
 * ``release_tilt`` is the angle [deg] between the body z axis and up at the
