@@ -162,8 +162,9 @@ def bound_class(contender: Contender) -> str:
 
 def release_bound(sc: np.ndarray, airframe: Airframe, klass: str, crash_speed: float) -> bool:
     """:func:`plant.bound.recoverable` of packed scenario ``sc`` flown with ``airframe``,
-    for a strategy of class ``klass``: the ESC start-up counts from the push's start
-    (``launch``) or was paid in the hand (``idle``)."""
+    for a strategy of class ``klass``: the ESC start-up counts from the push's start, or a
+    knock's in the hand if the scenario has one (``launch``), or was paid in the hand
+    (``idle``)."""
     from plant import layout as X
     from plant.bound import recoverable
     from plant.hand import H_P, H_Q, H_V, H_W, N_H, hand_state, release_time
@@ -171,7 +172,10 @@ def release_bound(sc: np.ndarray, airframe: Airframe, klass: str, crash_speed: f
     t_rel = release_time(sc)
     hs = np.zeros(N_H)
     hand_state(sc, t_rel, hs)
-    t_on = -1e3 if klass == "idle" else sc[X.SC_T_PUSH] + airframe.esc_startup - t_rel
+    t_enable = sc[X.SC_T_PUSH]  # no launch can be detected before the push ...
+    if sc[X.SC_JOLT_ACC] > 0.0:  # ... unless a knock in the hand comes first
+        t_enable = min(t_enable, sc[X.SC_JOLT_T])
+    t_on = -1e3 if klass == "idle" else t_enable + airframe.esc_startup - t_rel
     ok, _ = recoverable(
         airframe, hs[H_P + 2], tuple(hs[H_V : H_V + 3]), tuple(hs[H_Q : H_Q + 4]),
         tuple(hs[H_W : H_W + 3]), t_on, sc[X.SC_DURATION] - t_rel, crash_speed,
