@@ -123,3 +123,24 @@ def test_esc_startup_a_scalar_a_range_and_bad_values(tmp_path: Path) -> None:
     ):
         with pytest.raises(ParameterError, match=words):
             load_spec(_spec(tmp_path, text))
+
+
+def test_the_report_shows_the_esc_figure_and_the_bound(table: pd.DataFrame, tmp_path: Path) -> None:
+    from flightlog.sweep.hardware import bound_table, esc_table, tightness
+    from flightlog.sweep.report import write_report
+
+    page = write_report(table, tmp_path / "r").read_text()
+    assert 'alt="esc"' in page and "Against the physical bound" in page
+    assert (tmp_path / "r" / "esc.csv").exists() and (tmp_path / "r" / "bound.csv").exists()
+    b = bound_table(table).set_index("contender")
+    assert (b["won where the bound says no"] == 0).all()
+    ok = (table["recovered"] & ~table["crashed"]).groupby(table["contender"]).mean()
+    assert np.allclose(b["success [%]"], 100 * ok[b.index])
+    # every throw in exactly one ESC bin per contender
+    e = esc_table(table)
+    assert (e.groupby("contender")["throws"].sum() == table["throw"].nunique()).all()
+    assert 0.0 <= tightness(table)["launch"] <= 1.0
+    # a table without the columns (written before them) gets neither
+    old = table.drop(columns=["esc_startup", "recoverable", "bound_class"])
+    page = write_report(old, tmp_path / "old").read_text()
+    assert 'alt="esc"' not in page and "physical bound" not in page
