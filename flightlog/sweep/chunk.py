@@ -25,6 +25,13 @@ Mapping of the drawn parameters onto the scenario (documented choices):
   move later by the extra lift time;
 * the airframe's mass, inertia and thrust coefficient are scaled by the drawn
   factors; ``f_max`` scales with ``k_f`` (same rotor speed limit);
+* the ESCs' start-up and the rotors' time constant (``esc_startup``, ``tau_motor`` [s]) are
+  the drawn values of ``[airframe] esc_startup`` / ``tau_motor`` for every contender of a
+  throw (the same hardware), else the base scenario's ``[airframe]``, else each contender's
+  airframe's; the columns say which value each row flew;
+* ``recoverable`` is :func:`plant.bound.recoverable` of the row's release, hardware and
+  run length for the contender's ``bound_class`` (:func:`bound_class`): whether any
+  controller could have avoided a crash, from physics alone;
 * a throw-mode contender (:mod:`sim.contenders`) gets GPS fixes on the throws
   whose drawn ``gps`` is 1 (``[gps] fraction``); the paper's controller uses none;
 * ``release_tilt`` is the angle [deg] between the body z axis and up at the
@@ -45,7 +52,7 @@ import numpy as np
 import pandas as pd
 
 from controller import Airframe
-from flightlog.sweep.spec import SweepSpec, draw_chunk
+from flightlog.sweep.spec import ABSOLUTE_KEYS, Contender, SweepSpec, draw_chunk
 from sim import outcome as O
 from sim.contenders import applicable, paper_vector
 
@@ -132,13 +139,51 @@ def _scenario(base: Any, row: dict[str, Any], duration: float, lift: float = 0.5
 
 
 def _airframe(base: Airframe, row: dict[str, Any]) -> Airframe:
+    def drawn(key: str, own: float) -> float:
+        v = float(row.get(key, math.nan))
+        return own if math.isnan(v) else v
+
+    assert set(ABSOLUTE_KEYS) == {"esc_startup", "tau_motor"}
     return dataclasses.replace(
         base,
         mass=base.mass * row["scale_mass"],
         inertia=tuple(j * row["scale_inertia"] for j in base.inertia),  # type: ignore[arg-type]
         k_f=base.k_f * row["scale_k_f"],
         f_max=base.f_max * row["scale_k_f"],
+        esc_startup=drawn("esc_startup", base.esc_startup),
+        tau_motor=drawn("tau_motor", base.tau_motor),
     )
+
+
+def bound_class(contender: Contender) -> str:
+    """Which :data:`plant.bound.CLASSES` entry bounds ``contender``: ``"idle"`` for a throw
+    mode whose motors spin while it waits (``THROW_MOT_START = 1``), ``"launch"`` otherwise
+    (the paper's controller enables them at its launch detection, the others later)."""
+    s = contender.strategy
+    return "idle" if s is not None and getattr(s, "THROW_MOT_START", 0) == 1 else "launch"
+
+
+def release_bound(sc: np.ndarray, airframe: Airframe, klass: str, crash_speed: float) -> bool:
+    """:func:`plant.bound.recoverable` of packed scenario ``sc`` flown with ``airframe``,
+    for a strategy of class ``klass``: the ESC start-up counts from the push's start, or a
+    knock's in the hand if the scenario has one (``launch``), or was paid in the hand
+    (``idle``)."""
+    from plant import layout as X
+    from plant.bound import recoverable
+    from plant.hand import H_P, H_Q, H_V, H_W, N_H, hand_state, release_time
+
+    t_rel = release_time(sc)
+    hs = np.zeros(N_H)
+    hand_state(sc, t_rel, hs)
+    t_enable = sc[X.SC_T_PUSH]  # no launch can be detected before the push ...
+    if sc[X.SC_JOLT_ACC] > 0.0:  # ... unless a knock in the hand comes first
+        t_enable = min(t_enable, sc[X.SC_JOLT_T])
+    t_on = -1e3 if klass == "idle" else t_enable + airframe.esc_startup - t_rel
+    ok, _ = recoverable(
+        airframe, hs[H_P + 2], tuple(hs[H_V : H_V + 3]), tuple(hs[H_Q : H_Q + 4]),
+        tuple(hs[H_W : H_W + 3]), t_on, sc[X.SC_DURATION] - t_rel, crash_speed,
+    )  # fmt: skip
+    return ok
 
 
 def outcome_columns(vectors: np.ndarray, flyable: Any = True) -> dict[str, Any]:
@@ -210,7 +255,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         params = contender.params
         P, PP, SC, CP = [], [], [], []
         for row, scenario in zip(rows, SC0, strict=True):
-            airframe = _airframe(params.airframe, row)
+            airframe = _airframe(base.airframe.apply(params.airframe), row)
             P.append(params.replace(airframe=airframe).pack())
             PP.append(pack_airframe(airframe))
             SC.append(scenario.pack(airframe))
@@ -229,6 +274,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     draws["release_speed"] = [r[1] for r in rel]
     draws["attitude_class"] = attitude_class(draws["release_tilt"])
     draws["gps"] = draws["gps"] > 0.5
+    crash = base.ground.crash_speed
     for contender, (P, PP, SC, CP) in zip(spec.contenders, packed, strict=True):
         out = np.full((len(draws), O.N_OUT), np.nan)
         run_batch(np.stack(P), np.stack(PP), np.stack(SC), seeds, out, np.stack(CP))
@@ -237,6 +283,15 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         frame.insert(
             2, "strategy", "paper" if contender.strategy is None else contender.strategy.name
         )
+        airframes = [_airframe(base.airframe.apply(contender.params.airframe), row)
+                     for row in rows]  # fmt: skip
+        frame["esc_startup"] = [a.esc_startup for a in airframes]  # drawn, or the contender's
+        frame["tau_motor"] = [a.tau_motor for a in airframes]
+        klass = bound_class(contender)
+        frame["bound_class"] = klass
+        frame["recoverable"] = [
+            release_bound(sc, a, klass, crash) for sc, a in zip(SC, airframes, strict=True)
+        ]
         ok = [applicable(cp) for cp in CP]
         for name, col in outcome_columns(out, ok).items():
             frame[name] = col
@@ -264,8 +319,9 @@ def fly_throw(spec: SweepSpec, index: int) -> list[tuple[str, Any]]:
     row = draw_throw(spec, index)
     scenario = _scenario(load_scenario(spec.scenario), row, spec.duration, spec.lift)
     out = []
+    base = load_scenario(spec.scenario)
     for c in spec.contenders:
-        airframe = _airframe(c.params.airframe, row)
+        airframe = _airframe(base.airframe.apply(c.params.airframe), row)
         params = c.params.replace(airframe=airframe)
         gps = bool(row["gps"] > 0.5)
         cp = None if c.strategy is None else c.strategy.pack(gps, spec.gps)
