@@ -42,7 +42,7 @@ from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._limits import InflateBudget, capacity_hint, embedded_roles
 from flightlog.importers._mcap_loss import describe_loss
 from flightlog.importers._mcap_scan import MAGIC, ChannelCount, Handler, McapScan, read_summary
-from flightlog.importers._ros import kind_of, normalize_type, wrap_json
+from flightlog.importers._ros import TRACE_PREFIX, kind_of, normalize_type, wrap_json
 from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.importers._tf import StaticTransforms, is_tf_static
@@ -152,6 +152,8 @@ class _Reader:
         """Decide how (and whether) to decode a channel."""
         msgtype = schema.name if schema is not None else ch.metadata.get("type", "")
         self.types.setdefault(ch.topic, msgtype)
+        if ch.topic.startswith(TRACE_PREFIX):  # a Trace beside its log: not a stream
+            return None
         if is_tf_static(ch.topic, msgtype) or is_log(msgtype):
             try:
                 dec = decoder_for(ch.message_encoding, schema)
@@ -201,13 +203,21 @@ class McapImporter:
         with path.open("rb") as fh:
             return fh.read(8) == MAGIC
 
-    def read(self, path: Path, options: ImportOptions, zstd_messages: bool = False) -> FlightLog:
+    def read(
+        self,
+        path: Path,
+        options: ImportOptions,
+        zstd_messages: bool = False,
+        embedded: dict[str, str] | None = None,
+    ) -> FlightLog:
         """Read every decodable channel, recovering what is intact in a damaged file.
 
         ``zstd_messages``: every payload is zstd-compressed (the storage file of a ROS 2
-        bag written with message compression, read without rosbags).
+        bag written with message compression, read without rosbags).  ``embedded``: a
+        writer's role -> topic map found outside the file (a ROS 2 bag's ``custom_data``).
         """
         plan = make_plan(path, options)
+        plan.embedded.update(embedded or {})
         reader = _Reader(path, plan, zstd_messages)
         reader.expected, chunks = summary_counts(path)
         size = path.stat().st_size

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from flightlog.importers._assemble import Plan, build_log, make_plan
 from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._limits import capacity_hint, embedded_roles, shortfall
-from flightlog.importers._ros import kind_of
+from flightlog.importers._ros import TRACE_PREFIX, kind_of
 from flightlog.importers._ros2_storage import Batch, readable_bag, sqlite_batches, sqlite_topics
 from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
@@ -63,6 +64,8 @@ class Wiring:
     ) -> Callable[[int, bytes], None] | None:
         """The handler for a connection's raw messages, None to skip the connection."""
         self.types.setdefault(topic, msgtype)
+        if topic.startswith(TRACE_PREFIX):  # a Trace beside its log: not a stream
+            return None
         if is_tf_static(topic, msgtype):
             handle: Callable[[int, bytes], None] = self.statics.handler(decode)
             return handle
@@ -304,6 +307,9 @@ class RosbagImporter:
         try:
             if self.version == 1:
                 return _read_any(bag, self.name, plan, options.progress, bag)
+            storage = mcap_storage(bag)
+            if storage is not None:
+                return _read_mcap_storage(bag, storage, options)
             with readable_bag(bag) as (readable, note):
                 log = _read_any(readable, self.name, plan, options.progress, bag)
             if note:
@@ -331,6 +337,82 @@ def _reason(err: BaseException) -> str:
     if isinstance(err, KeyError) or not text:
         return f"{type(err).__name__} {text}".strip()
     return text
+
+
+@dataclass(frozen=True)
+class McapStorage:
+    """A ROS 2 bag whose one storage file is MCAP, as its ``metadata.yaml`` declares it."""
+
+    file: Path
+    zstd_messages: bool
+    """rosbag2 "message" compression (each payload a zstd frame)."""
+    declared: dict[str, int]
+    """topic -> ``message_count`` of ``topics_with_message_count``."""
+
+
+def mcap_storage(bag: Path) -> McapStorage | None:
+    """The fast path's plan for ``bag``: one ``.mcap`` storage file of CDR messages,
+    uncompressed or message-compressed with zstd; None for anything else (sqlite3, split
+    bags, file compression, another serialization), which rosbags reads."""
+    from ruamel.yaml import YAML
+    from ruamel.yaml.error import YAMLError
+
+    try:
+        info = YAML(typ="safe").load((bag / "metadata.yaml").read_text(errors="replace"))
+        info = info["rosbag2_bagfile_information"]
+        files = [str(f) for f in info.get("relative_file_paths") or []]
+        mode = str(info.get("compression_mode") or "").strip().lower()
+        fmt = str(info.get("compression_format") or "").strip().lower()
+        topics = info.get("topics_with_message_count") or []
+        declared: dict[str, int] = {}
+        for row in topics:
+            meta = row["topic_metadata"]
+            if str(meta.get("serialization_format", "cdr")) != "cdr":
+                return None
+            name = str(meta["name"])
+            declared[name] = declared.get(name, 0) + int(row.get("message_count") or 0)
+    except (OSError, YAMLError, KeyError, TypeError, AttributeError, ValueError):
+        return None
+    if str(info.get("storage_identifier", "")).lower() != "mcap" or len(files) != 1:
+        return None
+    if mode not in ("", "none") and not (mode == "message" and fmt == "zstd"):
+        return None
+    file = bag / files[0]
+    if file.suffix != ".mcap" or not file.is_file():
+        return None
+    with file.open("rb") as fh:
+        if fh.read(8) != b"\x89MCAP0\r\n":
+            return None
+    return McapStorage(file, mode == "message", declared)
+
+
+def _read_mcap_storage(bag: Path, storage: McapStorage, options: ImportOptions) -> FlightLog:
+    """A ROS 2 bag in mcap storage through the MCAP importer (its fixed-block fast path,
+    about three times rosbags' speed), with the bag's own checks: the role map and
+    provenance of ``custom_data``, and ``metadata.yaml``'s counts against those read."""
+    from flightlog.importers.mcap import IMPORTER as MCAP
+
+    custom = _custom_data(bag)
+    warnings: list[str] = []
+    roles = (
+        embedded_roles(custom["flightlog.roles"], "the bag's custom metadata", warnings)
+        if "flightlog.roles" in custom
+        else {}
+    )
+    log = MCAP.read(storage.file, options, zstd_messages=storage.zstd_messages, embedded=roles)
+    log.metadata.source, log.metadata.format = str(bag), "ros2bag"
+    log.metadata.warnings.extend(warnings)
+    log.metadata.extra.pop("mcap", None)
+    table = log.metadata.extra.get("topics") or {}
+    got = {t: int(row.get("messages") or 0) for t, row in table.items()}
+    short = shortfall(got, storage.declared, "metadata.yaml", _bag_bytes(bag))
+    if short is not None:
+        log.metadata.warnings.insert(0, short.text())
+        log.metadata.extra["lost"] = short.numbers()
+    prov = provenance.decode(custom[PROVENANCE_KEY]) if PROVENANCE_KEY in custom else None
+    if prov is not None:
+        log.metadata.extra[provenance.KEY] = prov
+    return log
 
 
 def _recover_mcap_storage(bag: Path, storage: Path, options: ImportOptions, why: str) -> FlightLog:

@@ -247,8 +247,9 @@ def test_scan_reads_forward_only(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("compression", ["none", "zstd"])
 def test_truncated_ros2_bag_in_mcap_storage(tmp_path: Path, compression: str) -> None:
-    """rosbags cannot open it; its storage file goes through the recovering MCAP reader
-    (which inflates zstd-compressed messages when the bag's metadata says so)."""
+    """Its storage file goes through the recovering MCAP reader (the mcap-storage fast
+    path, which inflates zstd-compressed messages when the bag's metadata says so), and
+    ``metadata.yaml``'s counts name what was lost."""
     from flightlog.writers.rosbag import Ros2BagWriter
 
     log = throw_log()
@@ -257,7 +258,7 @@ def test_truncated_ros2_bag_in_mcap_storage(tmp_path: Path, compression: str) ->
     storage.write_bytes(storage.read_bytes()[: storage.stat().st_size * 2 // 3])
     got = open_log(bag, OPTS)
     assert got.metadata.format == "ros2bag" and got.metadata.source == str(bag)
-    assert got.metadata.warnings[0].startswith("rosbags could not open the bag (")
+    assert "fewer than metadata.yaml declares were read" in got.metadata.warnings[0]
     assert got.metadata.warnings[1].startswith("truncated MCAP")
     n = len(got["imu"])
     assert 0 < n < len(log["imu"])
