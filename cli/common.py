@@ -125,11 +125,14 @@ def checked_inputs(args: argparse.Namespace, logs: Sequence[Path] = ()) -> list[
 
 
 def trace_output(path: Path | None, flag: str, force: bool) -> list[Output]:
-    """A Trace output (``.csv`` with its ``.json`` sidecar, or ``.parquet``), if asked for."""
+    """A Trace output (``.csv`` with its ``.json`` sidecar, ``.parquet`` or ``.mcap``), if
+    asked for."""
     if path is None:
         return []
     sidecars = (path.with_name(path.name + ".json"),) if path.suffix.lower() == ".csv" else ()
-    return [Output(path, flag, force=force, suffixes=(".csv", ".parquet"), sidecars=sidecars)]
+    return [
+        Output(path, flag, force=force, suffixes=(".csv", ".parquet", ".mcap"), sidecars=sidecars)
+    ]
 
 
 def log_output(path: Path, flag: str, fmt: str, force: bool) -> Output:

@@ -78,7 +78,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--scheduler", help="batch mode: a Dask scheduler address (tcp://HOST:PORT)")
     p.add_argument("--workers", type=int, help="batch mode: local worker processes")
-    p.add_argument("--out", type=Path, help="write the Trace here (.csv or .parquet)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="write the Trace here (.csv, .parquet, or .mcap: the controller's signals beside "
+        "the log's own topics, for Foxglove/Lichtblick and PlotJuggler)",
+    )
     p.add_argument("--rate", type=float, help="controller rate [Hz] (default: tick on IMU samples)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument(
@@ -149,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_closed_loop(args, params, options)
     result = replay(args.log, params, options, rate=args.rate)
     if args.out is not None:
-        write_trace(result.trace, args.out)
+        write_trace(result.trace, args.out, log=result.log)
     summary = result.summary()
     summary.update(_write_views(args, replay_run(result)))
     _warn(args, summary["warnings"])
@@ -194,7 +199,7 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
     trace = sim.trace
     trace.metadata["source_sha256"] = file_digest(args.log)
     if args.out is not None:
-        write_trace(trace, args.out)
+        write_trace(trace, args.out, log=log)
     t_release = float(trace.metadata.get("t_release_from_log", float("nan")))
     plant = sim.plant_frame()
     trajectory = Trajectory.from_truth(plant[plant["t"] >= t_release])  # the hand: the log's

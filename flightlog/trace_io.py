@@ -1,4 +1,7 @@
-"""Reading and writing Traces: CSV or Parquet, chosen by the file's extension.
+"""Reading and writing Traces: CSV, Parquet or MCAP, chosen by the file's extension.
+
+MCAP (for Foxglove/Lichtblick and PlotJuggler, beside the log's own topics) is
+:mod:`flightlog.trace_mcap`.
 
 CSV: a header with SPEC's column names, one row per tick, written with full
 float64 precision (``%.17g``).  Parquet: the same columns; the Trace's events
@@ -26,8 +29,9 @@ import pandas as pd
 from controller import COLUMN_UNITS, TRACE_COLUMNS, Trace
 from flightlog.errors import FlightlogWarning, LogFormatError
 from flightlog.fileio import atomic_path
+from flightlog.types import FlightLog
 
-SUFFIXES = (".csv", ".parquet")
+SUFFIXES = (".csv", ".parquet", ".mcap")
 CONVERTIBLE = {("deg", "rad"): math.pi / 180.0, ("deg/s", "rad/s"): math.pi / 180.0}
 """(unit in a file, unit of the table) -> factor applied on reading."""
 
@@ -41,9 +45,17 @@ def _sidecar(path: Path) -> Path:
     return path.with_name(path.name + ".json")
 
 
-def write_trace(trace: Trace, path: str | Path) -> Path:
-    """Write ``trace`` to ``path`` (``.csv`` or ``.parquet``), atomically."""
+def write_trace(trace: Trace, path: str | Path, log: FlightLog | None = None) -> Path:
+    """Write ``trace`` to ``path`` (``.csv``, ``.parquet`` or ``.mcap``), atomically.
+
+    ``log``: for ``.mcap``, the log the Trace was replayed from, whose topics go in beside
+    it (:func:`flightlog.trace_mcap.write_trace_mcap`); ignored by the other formats.
+    """
     p = Path(path)
+    if p.suffix.lower() == ".mcap":
+        from flightlog.trace_mcap import write_trace_mcap
+
+        return write_trace_mcap(trace, p, log)
     df = trace.to_frame()
     units = trace_units(list(df.columns))
     meta = {"events": trace.events.to_dict(), "metadata": trace.metadata, "units": units}
@@ -67,7 +79,7 @@ def write_trace(trace: Trace, path: str | Path) -> Path:
             tmp.write_text(json.dumps(meta, indent=1, default=str))
     else:
         raise LogFormatError(
-            p, f"a Trace is written as .csv or .parquet, not {p.suffix or 'no extension'!r}"
+            p, f"a Trace is written as .csv, .parquet or .mcap, not {p.suffix or 'no extension'!r}"
         )
     return p
 
@@ -77,6 +89,10 @@ def read_trace(path: str | Path) -> Trace:
     p = Path(path)
     if not p.is_file():
         raise LogFormatError(p, "no such Trace file")
+    if p.suffix.lower() == ".mcap":
+        from flightlog.trace_mcap import read_trace_mcap
+
+        return read_trace_mcap(p)
     meta: dict[str, Any] = {}
     table: Any = None
     try:

@@ -104,6 +104,11 @@ def normalize_type(name: str) -> str:
     return "/".join(parts)
 
 
+TRACE_PREFIX = "/flightlog/trace/"
+"""Topics of a Trace written beside its log (:mod:`flightlog.trace_mcap`): the
+controller's output, never one of the log's streams, so every importer skips them."""
+
+
 def kind_of(msgtype: str) -> str | None:
     """The kind of a message type (any spelling), None when unsupported."""
     return TYPE_KINDS.get(normalize_type(msgtype))

@@ -144,10 +144,17 @@ def _conv(fn: Callable[[bytes, str], Any], msgtype: str) -> Convert:
     return lambda raw: bytes(fn(raw, msgtype))
 
 
-def carry(log: FlightLog, target: str, taken: set[str], stack: ExitStack) -> Carried:
-    """The other topics of ``log``'s source, as ``target`` (``mcap``, ``ros1``, ``ros2``)
-    writes them; readers stay open in ``stack`` until the write ends."""
-    others = other_topics(log)
+def carry(
+    log: FlightLog,
+    target: str,
+    taken: set[str],
+    stack: ExitStack,
+    topics: dict[str, dict[str, Any]] | None = None,
+) -> Carried:
+    """The other topics of ``log``'s source (or the ``topics`` named), as ``target``
+    (``mcap``, ``ros1``, ``ros2``) writes them; readers stay open in ``stack`` until the
+    write ends."""
+    others = other_topics(log) if topics is None else topics
     out = Carried()
     if not others:
         return out
