@@ -124,7 +124,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         return _fail(args.command, "out of memory")
     except KeyboardInterrupt:
-        print(f"flightlog {args.command}: interrupted", file=sys.stderr)
+        hint = getattr(args, "on_interrupt", None)
+        more = f"; {hint(args)}" if callable(hint) else ""
+        print(f"flightlog {args.command}: interrupted{more}", file=sys.stderr)
         return 130
     finally:
         set_compile_listener(notice)

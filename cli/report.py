@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "parameters and conversions. The directory is written atomically."
         ),
     )
-    p.add_argument("trace", type=Path, help="a Trace file (.csv or .parquet)")
+    p.add_argument("trace", type=Path, help="a Trace file (.csv, .parquet or .mcap)")
     p.add_argument(
         "--out",
         type=Path,

@@ -32,6 +32,25 @@ from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
 from sim import SimResult, simulate
 
+SCENARIO_HELP = """\
+scenario TOML: any subset of the fields; what a file omits keeps the default (the
+defaults are paper-test-1, whose full file is sample_logs/paper-test-1.toml). Top level:
+name, description, duration [s]; tables [hand] (t_grab, t_lift, hold_attitude, t_push,
+push_duration, push_acc [m/s^2], push_direction, push_profile, spin [rad/s], spin_time,
+release_height [m], jolt_*), [pilot] (z_usr [m], q_usr, t_land, [[pilot.joystick]]
+keyframes t, roll, pitch, yaw [rad]), [sensors] (acc_noise, gyro_noise, gyro_bias,
+attitude_noise, altimeter_noise, ...), [ground] (crash_speed, crash_tilt), [sim] (physics_rate,
+controller_rate [Hz]). For example:
+
+    name = "high-spin"
+    duration = 12.0
+    [hand]
+    spin = [0.0, 0.0, 12.0]
+    release_height = 2.5
+
+Unknown keys and wrong types are errors naming the key; an empty file is an error
+(name a built-in to fly the defaults)."""
+
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``simulate`` parser."""
@@ -46,6 +65,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "and records the controller that flew it. Prints the outcome, and for "
             "paper-test-1 and paper-test-2 a table of the paper's numbers against this run."
         ),
+        epilog=SCENARIO_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="built-in scenario name or scenario TOML file")
     p.add_argument("--out", type=Path, help="output log (.mcap, .bag, .csv, dir/); default: none")
@@ -72,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
     fmt = _check_paths(args)
     params = controller_params(args)
     scenario = load_scenario(args.scenario)
+    source = _scenario_provenance(args.scenario)
     if args.from_log is not None:
         from flightlog.importers import open_log
         from flightlog.seeded import simulate_log
@@ -79,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)
     else:
         result = simulate(scenario, params, seed=args.seed)
+    result.trace.metadata.update(source)
     written = _write_log(args, result, fmt) if args.out is not None else None
     notes = written[1] if written else []
     if args.trace is not None:
@@ -145,3 +168,13 @@ def _write_log(args: argparse.Namespace, result: SimResult, fmt: str) -> tuple[P
         warnings.simplefilter("always", FlightlogWarning)
         written = write_log(log, args.out, fmt, force=args.force)
     return written, [str(w.message) for w in caught]
+
+
+def _scenario_provenance(name: str) -> dict[str, str]:
+    """A scenario file's path and SHA-256 for the Trace's metadata ({} for a built-in)."""
+    if name in BUILTIN:
+        return {}
+    from flightlog.replay import file_digest
+
+    path = Path(name)
+    return {"scenario_file": str(path), "scenario_sha256": file_digest(path)}

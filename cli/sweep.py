@@ -54,7 +54,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "write each one's figure report into OUT/LABEL (a throw mode's stage changes drawn "
         "as log events)",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, on_interrupt=_interrupted)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -116,3 +116,10 @@ def _replay(spec: SweepSpec, args: argparse.Namespace) -> int:
         rep = write_figures([run], args.out / slug, force=args.force, title=title)
         print(f"report ({label}): {rep.index}")
     return 0
+
+
+def _interrupted(args: argparse.Namespace) -> str:
+    """Ctrl-C: the finished chunks stay; ``--resume`` continues (printed by cli/main.py)."""
+    from flightlog.sweep.runner import interrupted_hint
+
+    return interrupted_hint(args)

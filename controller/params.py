@@ -382,6 +382,10 @@ def _scaling_from(value: Any, airframe: Airframe) -> ActuatorScaling:
     raise ParameterError("scaling", f"expected one of {SCALINGS} or a table, got {value!r}")
 
 
+_GROUPS = ("gains", "recovery", "airframe")
+"""The parameter groups whose fields :meth:`ControllerParams.replace` takes by name."""
+
+
 @dataclass(frozen=True, slots=True)
 class ControllerParams:
     """Everything the deployment controller needs; the default is the paper's set-up.
@@ -428,10 +432,49 @@ class ControllerParams:
         return self.recovery.F_max_fraction * 4.0 * self.airframe.f_max
 
     def replace(self, **changes: Any) -> ControllerParams:
-        """A copy with some fields changed (``scaling`` re-resolved if the airframe changes)."""
+        """A copy with some fields changed (``scaling`` re-resolved if the airframe changes).
+
+        Besides the five fields (``gains``, ``recovery``, ``airframe``, ``scaling``,
+        ``variant``), a field of one group may be named on its own or as
+        ``"group.field"``: ``params.replace(alpha_mu=15)`` is
+        ``params.replace(gains=dataclasses.replace(params.gains, alpha_mu=15))``.  An
+        unknown name is a :class:`ParameterError` naming the groups and close names.
+        """
+        own = {f.name for f in dataclasses.fields(self)}
+        groups: dict[str, dict[str, Any]] = {}
+        for key in [k for k in changes if k not in own]:
+            group, name = self._group_of(key)
+            groups.setdefault(group, {})[name] = changes.pop(key)
+        for group, values in groups.items():
+            base = changes.get(group, getattr(self, group))
+            changes[group] = dataclasses.replace(base, **values)
         if "airframe" in changes and "scaling" not in changes:
             changes["scaling"] = self.actuator_scaling.name
         return dataclasses.replace(self, **changes)
+
+    def _group_of(self, key: str) -> tuple[str, str]:
+        """``(group, field)`` of a flat or dotted parameter name, or a ParameterError."""
+        import difflib
+
+        names = {g: {f.name for f in dataclasses.fields(getattr(self, g))} for g in _GROUPS}
+        if "." in key:
+            group, _, name = key.partition(".")
+            if group in names and name in names[group]:
+                return group, name
+        holders = [g for g, fields in names.items() if key in fields]
+        if len(holders) == 1:
+            return holders[0], key
+        if len(holders) > 1:
+            raise ParameterError(key, f"in {' and '.join(holders)}: name it as 'group.{key}'")
+        every = [f"{g}.{n}" for g, fields in names.items() for n in sorted(fields)]
+        flat = [n for fields in names.values() for n in fields]
+        close = difflib.get_close_matches(key, flat + every, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise ParameterError(
+            key,
+            "not a field of ControllerParams (gains, recovery, airframe, scaling, variant) "
+            f"nor of its groups {', '.join(_GROUPS)}{hint}",
+        )
 
     def pack(self) -> npt.NDArray[np.float64]:
         """The flat parameter vector of the compiled kernel (:mod:`controller.layout`)."""

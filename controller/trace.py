@@ -212,6 +212,24 @@ class Trace:
 
         return pd.DataFrame({name: self[name] for name in self.columns}, columns=list(self.columns))
 
+    def __repr__(self) -> str:
+        """One line: ticks, span, variant, launch and recovery (not the signals)."""
+        from controller.notebook import short_repr
+
+        return short_repr(self)
+
+    def summary(self) -> str:
+        """Human lines: the source and the events."""
+        from controller.notebook import summary
+
+        return summary(self)
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: events, outcome and a small figure of the switches."""
+        from controller.notebook import to_html
+
+        return to_html(self)
+
     def plot(self) -> Figure:
         """A quick look: switches, attitude error and motor speeds (full reports: flightlog)."""
         import matplotlib.pyplot as plt

@@ -93,15 +93,33 @@ def replay_log(
     log: FlightLog | str | Path,
     params: ControllerParams | None = None,
     rate: float | None = None,
+    *,
+    start: float | str | None = None,
+    end: float | str | None = None,
 ) -> ReplayResult:
-    """Replay a log: an opened :class:`FlightLog`, or the path of one (see :func:`replay`)."""
+    """Replay a log: an opened :class:`FlightLog`, or the path of one (see :func:`replay`).
+
+    ``start``/``end``: replay only that time window, as the CLI's ``--start``/``--end``
+    (seconds from the first sample, Unix seconds, or ISO 8601); an opened log is cropped
+    in a copy, never in place.
+    """
     if isinstance(log, str | Path):
-        return replay(log, params, rate=rate)
+        return replay(log, params, rate=rate, start=start, end=end)
     if not isinstance(log, FlightLog):
         raise TypeError(
             f"replay_log takes a FlightLog or the path of a log (str or Path), "
             f"not {type(log).__name__}"
         )
+    if start is not None or end is not None:
+        import copy
+
+        from flightlog.window import TimeWindow, crop_log
+
+        window = TimeWindow.parse(
+            None if start is None else str(start), None if end is None else str(end)
+        )
+        if window is not None:
+            log = crop_log(copy.deepcopy(log), window)
     inputs, alignment = controller_inputs(log, rate=rate)
     ctl = DeploymentController(params)
     flown = log.metadata.extra.get(provenance.KEY)
@@ -135,8 +153,13 @@ def replay(
     params: ControllerParams | None = None,
     options: ImportOptions | None = None,
     rate: float | None = None,
+    *,
+    start: float | str | None = None,
+    end: float | str | None = None,
 ) -> ReplayResult:
     """Open any supported log and replay it open-loop through the controller.
+
+    ``start``/``end``: the time window (see :func:`flightlog.open_log`).
 
     The file's SHA-256 is computed on a thread while the log is read (hashlib and
     file reads release the GIL): ~0.07 s of a 65 MB log off the replay's path.
@@ -153,7 +176,7 @@ def replay(
     hasher = threading.Thread(target=hash_file, name="flightlog-sha256")
     hasher.start()
     try:
-        log = open_log(p, options)
+        log = open_log(p, options, start=start, end=end)
     finally:
         hasher.join()  # no thread left running: later stages may fork
     sha = digest["sha256"]

@@ -118,6 +118,24 @@ class FlightLog:
     def __contains__(self, role: str) -> bool:
         return role in self.streams and len(self.streams[role]) > 0
 
+    def __repr__(self) -> str:
+        """One line: source, streams with their rates, span (not the DataFrames)."""
+        from flightlog.notebook import short_repr
+
+        return short_repr(self)
+
+    def summary(self) -> str:
+        """Human lines: streams (samples, rate, span, columns), events, warnings."""
+        from flightlog.notebook import summary
+
+        return summary(self)
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: the streams and the events as tables."""
+        from flightlog.notebook import to_html
+
+        return to_html(self)
+
     def __getitem__(self, role: str) -> pd.DataFrame:
         return self.streams[role]
 

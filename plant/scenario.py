@@ -310,6 +310,12 @@ class Scenario:
     def from_toml(cls, path: str | Path) -> Scenario:
         """Load a scenario file (see the module docstring)."""
         data = read_toml(path)
+        if not data:
+            raise ParameterError(
+                str(path),
+                "an empty scenario file: give at least one field (see 'flightlog simulate "
+                "--help'), or name a built-in such as paper-test-1 to fly the defaults",
+            )
         data.setdefault("name", Path(path).stem)
         try:
             return cls.from_mapping(data)

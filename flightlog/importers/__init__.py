@@ -102,15 +102,41 @@ def detect_format(path: Path) -> str:
     )
 
 
+def with_window(
+    options: ImportOptions, start: float | str | None, end: float | str | None
+) -> ImportOptions:
+    """``options`` with the window ``start``..``end`` (unchanged when both are None)."""
+    if start is None and end is None:
+        return options
+    from dataclasses import replace
+
+    from flightlog.window import TimeWindow
+
+    window = TimeWindow.parse(
+        None if start is None else str(start), None if end is None else str(end)
+    )
+    return replace(options, window=window)
+
+
 def open_log(
-    path: str | Path, options: ImportOptions | None = None, fmt: str | None = None
+    path: str | Path,
+    options: ImportOptions | None = None,
+    fmt: str | None = None,
+    *,
+    start: float | str | None = None,
+    end: float | str | None = None,
 ) -> FlightLog:
-    """Read any supported log into a :class:`~flightlog.types.FlightLog`."""
+    """Read any supported log into a :class:`~flightlog.types.FlightLog`.
+
+    ``start``/``end``: keep only that time window, as the CLI's ``--start``/``--end``
+    (seconds from the first sample, Unix seconds, or an ISO 8601 date-time); they
+    replace ``options.window``.
+    """
     p = Path(path)
     name = fmt or detect_format(p)
     if name not in REGISTRY:
         raise LogFormatError(p, f"unknown format {name!r} (known: {', '.join(REGISTRY)})")
-    opts = options or ImportOptions()
+    opts = with_window(options or ImportOptions(), start, end)
     log = get_importer(name).read(p, opts)
     if opts.window is not None:
         from flightlog.window import crop_log

@@ -81,9 +81,31 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+def _input_file(md: Mapping[str, Any]) -> str:
+    """The log replayed, or for a simulated run its scenario and seed."""
+    if md.get("source"):
+        return Path(str(md["source"])).name
+    scenario = md.get("scenario")
+    if isinstance(scenario, Mapping):
+        where = Path(str(md["scenario_file"])).name if md.get("scenario_file") else "built-in"
+        return f"simulated: scenario {scenario.get('name', '?')} ({where}), seed {md.get('seed')}"
+    return "unknown"
+
+
+def _input_sha(md: Mapping[str, Any]) -> str:
+    """The input's SHA-256, the scenario file's for a simulated run."""
+    if md.get("source_sha256"):
+        return str(md["source_sha256"])
+    if md.get("scenario_sha256"):
+        return f"{md['scenario_sha256']} (scenario file)"
+    if isinstance(md.get("scenario"), Mapping):
+        return "none: a built-in scenario (its values are in the Trace's metadata)"
+    return "not recorded"
+
+
 _INPUT_FIELDS = (
-    ("input file", lambda md: Path(str(md.get("source") or "unknown")).name),
-    ("input SHA-256", lambda md: md.get("source_sha256", "not recorded")),
+    ("input file", _input_file),
+    ("input SHA-256", _input_sha),
     ("format", lambda md: md.get("format", "—")),
     ("mode", lambda md: md.get("mode", "—")),
     ("variant", lambda md: md.get("variant", "—")),

@@ -40,6 +40,30 @@ def chunk_path(out: Path, k: int) -> Path:
     return out / "chunks" / f"chunk-{k:05d}.parquet"
 
 
+def _rerun_hint(spec: SweepSpec, out: Path) -> str:
+    """Why ``out`` is refused without ``--resume``/``--force``, and which one to use."""
+    try:
+        same = json.loads((out / "sweep.json").read_text()).get("digest") == spec.digest()
+    except (OSError, ValueError, AttributeError):
+        same = False
+    if same:
+        done = sum(1 for k in range(spec.n_chunks) if chunk_path(out, k).is_file())
+        return (
+            f"holds this same sweep, {done} of {spec.n_chunks} chunk(s) finished: add --resume "
+            "to continue it (--force deletes the finished chunks and starts over)"
+        )
+    return "exists and holds another sweep (--force replaces it; --resume needs the same sweep)"
+
+
+def interrupted_hint(args: object) -> str:
+    """What to tell a user who pressed Ctrl-C during a sweep (cli/main.py prints it)."""
+    out = getattr(args, "out", None)
+    return (
+        f"the finished chunks are kept in {out}; run the same command with --resume to "
+        "continue where it stopped"
+    )
+
+
 def _prepare(spec: SweepSpec, out: Path, resume: bool, force: bool) -> None:
     meta = out / "sweep.json"
     if out.exists() and any(out.iterdir()):
@@ -55,9 +79,7 @@ def _prepare(spec: SweepSpec, out: Path, resume: bool, force: bool) -> None:
                 out, "holds files flightlog did not write; name a new or empty folder"
             )
         if not force:
-            raise OutputError(
-                out, "exists and is not empty (use --resume to continue it, --force to replace)"
-            )
+            raise OutputError(out, _rerun_hint(spec, out))
         shutil.rmtree(out)
     (out / "chunks").mkdir(parents=True, exist_ok=True)
     (out / MARKER).write_text(MARKER_TEXT)
@@ -83,6 +105,35 @@ def _store(out: Path, k: int, df: pd.DataFrame) -> None:
         df.to_parquet(tmp, index=False)
 
 
+class Pace:
+    """The time estimate calibrated on this run: once the first round of chunks (one per
+    worker) has finished, the measured throws per second give the time left, printed
+    once.  The estimate before any work (:func:`check_feasible`) assumes a fixed rate and
+    cannot know the machine's load or the kernels' first compilation."""
+
+    def __init__(self, throws: int, first_round: int, show: bool) -> None:
+        self.left, self.round, self.show = throws, first_round, show
+        self.t0 = time.perf_counter()
+        self.chunks = 0
+        self.said: str | None = None
+
+    def done(self, throws: int) -> str | None:
+        """Count a finished chunk of ``throws``; the line printed (once), or None."""
+        self.left -= throws
+        self.chunks += 1
+        if self.said is not None or self.chunks < self.round or self.left <= 0:
+            return None
+        elapsed = time.perf_counter() - self.t0
+        done = self.chunks and throws  # throws per chunk are equal but for the last one
+        rate = self.chunks * done / elapsed if elapsed > 0 else float("inf")
+        left = self.left / rate if rate > 0 else float("inf")
+        span = f"{left:.0f} s" if left < 120 else f"{left / 60:.0f} min"
+        self.said = f"sweep: measured {rate:.1f} throws/s on this run: about {span} left"
+        if self.show:
+            print(self.said, file=sys.stderr)
+        return self.said
+
+
 def run_sweep(
     spec: SweepSpec,
     out: Path,
@@ -101,16 +152,18 @@ def run_sweep(
     local = 1 if scheduler == "inline" else workers or (None if scheduler else os.cpu_count())
     est = check_feasible(spec, local)  # before anything is written
     if show_progress and est.seconds > 60:
-        print(f"sweep: {est.text()}", file=sys.stderr)
+        print(f"sweep: {est.text()} (a first guess: measured once chunks finish)", file=sys.stderr)
     _prepare(spec, out, resume, force)
     todo = [k for k in range(spec.n_chunks) if not chunk_path(out, k).is_file()]
     done_throws = spec.throws - sum(len(spec.chunk_range(k)) for k in todo)
+    pace = Pace(spec.throws - done_throws, max(1, min(local or 1, len(todo))), show_progress)
     with progress("throws", spec.throws, enabled=show_progress) as bar:
         bar.advance(done_throws)
         if todo and scheduler == "inline":
             for k in todo:
                 _store(out, k, chunk_fn(spec, k))
                 bar.advance(len(spec.chunk_range(k)))
+                pace.done(len(spec.chunk_range(k)))
         elif todo:
             from distributed import as_completed
 
@@ -125,6 +178,7 @@ def run_sweep(
                     k = futures[fut]
                     _store(out, k, fut.result())
                     bar.advance(len(spec.chunk_range(k)))
+                    pace.done(len(spec.chunk_range(k)))
     table = pd.concat(
         [pd.read_parquet(chunk_path(out, k)) for k in range(spec.n_chunks)], ignore_index=True
     )

@@ -120,7 +120,7 @@ def test_resume_continues_an_interrupted_sweep(tmp_path: Path) -> None:
     assert 2 <= len(kept) < 10, "the sweep should have been interrupted part-way"
     assert not (out / "results.parquet").exists()
     spec = load_spec(path)
-    with pytest.raises(OutputError, match="exists and is not empty"):
+    with pytest.raises(OutputError, match=r"holds this same sweep, .* finished: add --resume"):
         run_sweep(spec, out, run_chunk, scheduler="inline")
     table = run_sweep(spec, out, run_chunk, scheduler="inline", resume=True)
     for p, mtime in kept.items():
