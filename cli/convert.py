@@ -21,6 +21,8 @@ from flightlog.writers import REGISTRY, format_for, write_log, written_roles
 from flightlog.writers._carry import other_topics
 
 EPILOG = """\
+IN may also be a saved Trace (.parquet): it is then written as OUT (.mcap for
+Foxglove/PlotJuggler, .csv or .parquet), the Trace alone.
 OUT's format comes from --format or its name: .mcap, .bag, .csv; a name without
 an extension is a ROS 2 bag directory (sqlite3; --format ros2bag-mcap for mcap
 storage).  The canonical streams become flightlog's topics (/imu, /attitude,
@@ -82,6 +84,8 @@ def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``convert``."""
+    if args.input.suffix.lower() == ".parquet" and args.input.is_file():
+        return _convert_trace(args)
     fmt = args.format or format_for(args.output)
     check_output(checked_inputs(args, [args.input]), args.output, fmt, args.force)
     log = open_log(args.input, import_options(args, sys.stderr.isatty()))
@@ -91,3 +95,15 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(summary(log, args.output, fmt)))
     lost = log.metadata.extra.get("lost")
     return 1 if lost and lost.get("messages_lost") != 0 else 0
+
+
+def _convert_trace(args: argparse.Namespace) -> int:
+    """A saved Trace (``.parquet``) to ``.mcap`` (for Foxglove/PlotJuggler), ``.csv`` or
+    ``.parquet``: the Trace alone, without a log (``replay LOG --out x.mcap`` adds one)."""
+    from cli.common import trace_output
+    from flightlog.trace_io import read_trace, write_trace
+
+    check_outputs(trace_output(args.output, "OUT", args.force), checked_inputs(args, [args.input]))
+    write_trace(read_trace(args.input), args.output)
+    print(f"wrote {args.output} (Trace) from {args.input} (Trace)")
+    return 0

@@ -73,7 +73,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--report", type=Path, metavar="DIR", help="write the figure report into DIR")
     p.add_argument("--format", choices=sorted(REGISTRY), help="output format (default: from --out)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    p.add_argument("--trace", type=Path, help="also write the closed-loop Trace (.csv/.parquet)")
+    p.add_argument(
+        "--trace",
+        type=Path,
+        help="also write the closed-loop Trace (.csv/.parquet, or .mcap beside the log's streams)",
+    )
     p.add_argument("--from-log", type=Path, help="seed from a recorded throw: fly from its release")
     p.add_argument("--no-controller-stream", action="store_true",
                    help="leave the controller's outputs out of the log")  # fmt: skip
@@ -104,8 +108,9 @@ def run(args: argparse.Namespace) -> int:
     result.trace.metadata.update(source)
     written = _write_log(args, result, fmt) if args.out is not None else None
     notes = written[1] if written else []
-    if args.trace is not None:
-        write_trace(result.trace, args.trace)
+    if args.trace is not None:  # as .mcap beside the simulated log's streams
+        sim_log = result_to_log(result) if args.trace.suffix.lower() == ".mcap" else None
+        write_trace(result.trace, args.trace, log=sim_log)
     run = Run(scenario.name, result.trace, Trajectory.from_truth(result.plant_frame()))
     rows = paper_check.check(run.trace, run.trajectory)
     report = write_views(run, args.report, force=args.force)["report"] if args.report else None

@@ -142,3 +142,35 @@ def test_a_trace_alone(tmp_path: Path) -> None:
         f"/flightlog/trace/{p}" for p in ("state", "q", "q_r", "q_j", "q_d", "events")
     }
     np.testing.assert_array_equal(read_trace(out).data, trace.data[:, : len(TRACE_COLUMNS)])
+
+
+def test_convert_of_a_trace_to_mcap(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from cli.main import main
+
+    golden = SAMPLES / "paper-test-1.golden.parquet"
+    out = tmp_path / "g.mcap"
+    assert main(["convert", str(golden), str(out)]) == 0
+    assert "(Trace)" in capsys.readouterr().out
+    np.testing.assert_array_equal(
+        read_trace(out).data, read_trace(golden).data[:, : len(TRACE_COLUMNS)]
+    )
+    assert main(["convert", str(golden), str(out)]) == 2  # exists: --force to replace
+
+
+def test_simulate_trace_as_mcap_beside_the_simulated_streams(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from cli.main import main
+
+    out = tmp_path / "sim.mcap"
+    assert main(["simulate", "paper-test-1", "--trace", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    back = read_trace(out)
+    assert len(back) == summary["ticks"]
+    assert back.events.t_launch == summary["events"]["t_launch"]
+    topics = set(raw(out))
+    assert {"/imu", "/attitude", "/flightlog/trace/state"} <= topics
+    log = flightlog.open_log(out)  # the simulated streams, not the trace channels
+    assert "imu" in log and not any(
+        t.startswith("/flightlog/trace") for t in log.metadata.topic_map.values()
+    )
