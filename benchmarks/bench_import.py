@@ -16,6 +16,11 @@ mcap storage) with flightlog's writers in a temporary directory, then read by
   same 10 fields per message (acceleration, rate, orientation) and the log time
   into preallocated numpy arrays; checked once against the importer's arrays.
 
+Issue 24's criterion, ROS 2 mcap storage against plain MCAP (``open_log`` and the importer
+alone, >= 0.9x wanted), is one comparison of the two files, repeats interleaved.  The bag's
+storage file is uncompressed (``ros2 bag record``'s default), the plain MCAP zstd-chunked
+(flightlog's writer's default), so the storage file is read without inflating chunks.
+
 Every reader of one file gets the same warm-up and repeats (:mod:`_harness`,
 median with min and max, repeats interleaved).
 
@@ -211,6 +216,22 @@ def previous_vs_now(
             H.print_comparison(rows[name], baseline="previous", title=f"\n{name}")
 
 
+def storage_vs_plain(files: dict[str, Path], n: int, repeat: int, warmup: int) -> None:
+    """Issue 24's criterion: a ROS 2 bag in mcap storage imports at the speed of a plain
+    MCAP file of the same messages (>= 0.9x), both read in one comparison, repeats
+    interleaved, so the machine's load falls on both alike."""
+    for what, full in (("open_log", True), ("importer only", False)):
+        rows = H.compare(
+            [
+                H.Contender(label, lambda p=files[label], f=full: ours(p, f), n, "msgs")
+                for label in ("MCAP (zstd)", "ROS 2 mcap storage")
+            ],
+            repeat=repeat,
+            warmup=warmup,
+        )
+        H.print_comparison(rows, title=f"\nROS 2 mcap storage against plain MCAP ({what})")
+
+
 def speed(
     files: dict[str, Path], n: int, repeat: int, warmup: int
 ) -> list[tuple[str, list[H.Timing]]]:
@@ -362,6 +383,7 @@ def run(args: argparse.Namespace) -> None:
         previous_vs_now(files, args.messages, base, args.repeat, args.warmup)
         if base is not None:
             base.close()
+        storage_vs_plain(files, args.messages, args.repeat, args.warmup)
         if not args.no_peers:
             print("\nflightlog against the stock libraries (this tree)")
             for label, timings in speed(files, args.messages, args.repeat, args.warmup):
