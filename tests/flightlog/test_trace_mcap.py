@@ -174,3 +174,62 @@ def test_simulate_trace_as_mcap_beside_the_simulated_streams(
     assert "imu" in log and not any(
         t.startswith("/flightlog/trace") for t in log.metadata.topic_map.values()
     )
+
+
+def test_a_json_source_topic_is_copied_and_decodes_as_json(tmp_path: Path) -> None:
+    """A JSON-encoded IMU (Foxglove-style MCAP): copied unchanged beside the trace, read
+    back with ``json.loads`` field by field, and replayed again to the same Trace."""
+    import math
+
+    from mcap.writer import Writer
+
+    t0 = 1_700_000_000 * 10**9
+    src = tmp_path / "json.mcap"
+    sent = []
+    with src.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="", library="test")
+        cid = w.register_channel(
+            "/imu", "json", w.register_schema("sensor_msgs/msg/Imu", "jsonschema", b"{}")
+        )
+        for i in range(600):  # 3 s at 200 Hz: at rest, a push, a free fall, at rest
+            ns = t0 + i * 5 * 10**6
+            az = 25.0 if 300 <= i < 360 else 0.2 if 360 <= i < 440 else 9.81
+            m = {
+                "header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": "b"},
+                "orientation": {
+                    "x": 0.0,
+                    "y": 0.0,
+                    "z": math.sin(0.001 * i),
+                    "w": math.cos(0.001 * i),
+                },
+                "orientation_covariance": [0.0] * 9,
+                "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.002},
+                "angular_velocity_covariance": [0.0] * 9,
+                "linear_acceleration": {"x": 0.0, "y": 0.0, "z": az},
+                "linear_acceleration_covariance": [0.0] * 9,
+            }
+            data = json.dumps(m).encode()
+            sent.append((ns, data))
+            w.add_message(cid, log_time=ns, data=data, publish_time=ns)
+        w.finish()
+    first = flightlog.replay_log(src)
+    assert first.trace.events.t_launch is not None
+    out = write_trace(first.trace, tmp_path / "replay.mcap", log=first.log)
+    assert raw(out)["/imu"] == sent
+    from mcap.reader import make_reader
+
+    with out.open("rb") as fh:
+        got = [
+            (ch.message_encoding, msg.log_time, json.loads(msg.data))
+            for _, ch, msg in make_reader(fh).iter_messages(topics=["/imu"])
+        ]
+    assert [(e, t) for e, t, _ in got] == [("json", ns) for ns, _ in sent]
+    for (_, _, m), (_, data) in zip(got, sent, strict=True):
+        want = json.loads(data)
+        for field in ("linear_acceleration", "angular_velocity", "orientation"):
+            assert m[field] == want[field]
+    state = decoded(out, ["/flightlog/trace/state"])["/flightlog/trace/state"]
+    assert state[0][0] == t0  # the trace on the log's clock
+    again = flightlog.replay_log(out)
+    np.testing.assert_array_equal(again.trace.data, first.trace.data)
