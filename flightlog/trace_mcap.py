@@ -49,6 +49,7 @@ role -> topic map, so the importer picks the same streams again.
 
 from __future__ import annotations
 
+import heapq
 import json
 from collections.abc import Iterator
 from contextlib import ExitStack
@@ -181,12 +182,14 @@ def _event_payloads(trace: Trace, start_ns: int) -> list[tuple[int, bytes]]:
     return out
 
 
-def _trace_messages(trace: Trace) -> tuple[list[tuple[str, str, str, dict[str, str]]], Any]:
+def _trace_messages(
+    trace: Trace, path: Path
+) -> tuple[list[tuple[str, str, str, dict[str, str]]], Any]:
     """Channel specs ``(topic, type, schema text, metadata)`` and a function yielding
     ``(log_ns, channel index, payload)`` of every trace message in time order."""
     t_ns = _stamps(trace)
     if len(t_ns) and int(t_ns[0]) < 0:
-        raise OutputError(Path("."), "the Trace's start time is unknown (before the epoch)")
+        raise OutputError(path, "the Trace's ticks are stamped before the Unix epoch")
     cols = state_columns(trace)
     units = {field_name(c): COLUMN_UNITS.get(c, "") for c in cols}
     specs = [
@@ -251,7 +254,7 @@ def write_trace_mcap(trace: Trace, path: str | Path, log: FlightLog | None = Non
     from flightlog.writers.mcap import _library
 
     p = Path(path)
-    specs, trace_msgs = _trace_messages(trace)
+    specs, trace_msgs = _trace_messages(trace, p)
     with ExitStack() as stack:
         log_part = _log_part(log, p, stack) if log is not None else None
         tmp = stack.enter_context(atomic_path(p))
@@ -272,8 +275,6 @@ def write_trace_mcap(trace: Trace, path: str | Path, log: FlightLog | None = Non
                 sid = w.register_schema(name=sname, encoding=senc, data=sdata)
                 ids.append(w.register_channel(topic, enc, sid))
             streams.append(((tn, ids[base + k], d) for tn, k, d in log_part.messages()))
-        import heapq
-
         seq: dict[int, int] = {}
         for tn, cid, data in heapq.merge(*streams, key=lambda m: m[0]):
             seq[cid] = seq.get(cid, 0) + 1
