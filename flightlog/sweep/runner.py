@@ -114,18 +114,18 @@ class Pace:
     def __init__(self, throws: int, first_round: int, show: bool) -> None:
         self.left, self.round, self.show = throws, first_round, show
         self.t0 = time.perf_counter()
-        self.chunks = 0
+        self.chunks = self.flown = 0
         self.said: str | None = None
 
     def done(self, throws: int) -> str | None:
         """Count a finished chunk of ``throws``; the line printed (once), or None."""
         self.left -= throws
+        self.flown += throws
         self.chunks += 1
         if self.said is not None or self.chunks < self.round or self.left <= 0:
             return None
         elapsed = time.perf_counter() - self.t0
-        done = self.chunks and throws  # throws per chunk are equal but for the last one
-        rate = self.chunks * done / elapsed if elapsed > 0 else float("inf")
+        rate = self.flown / elapsed if elapsed > 0 else float("inf")
         left = self.left / rate if rate > 0 else float("inf")
         span = f"{left:.0f} s" if left < 120 else f"{left / 60:.0f} min"
         self.said = f"sweep: measured {rate:.1f} throws/s on this run: about {span} left"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import html.parser
+import itertools
 import re
 import tomllib
 from pathlib import Path
@@ -190,15 +191,16 @@ def test_ctrl_c_during_a_sweep_says_resume_continues_it(
     assert str(out) in err[-1] and "same command with --resume" in err[-1]
 
 
-def test_the_pace_line_comes_once_after_the_first_round() -> None:
+def test_the_pace_line_comes_once_after_the_first_round(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a fake clock: 20 throws in 4 s is 5 throws/s, so the 20 left take 4 s."""
+    import flightlog.sweep.runner as runner
     from flightlog.sweep.runner import Pace
 
+    clock = itertools.chain([100.0, 104.0], itertools.repeat(110.0))
+    monkeypatch.setattr(runner.time, "perf_counter", lambda: next(clock))
     pace = Pace(throws=40, first_round=2, show=False)
     assert pace.done(10) is None  # one worker's chunk: not yet a round
-    line = pace.done(10)
-    assert line is not None and re.fullmatch(
-        r"sweep: measured [\d.]+ throws/s on this run: about \d+ (s|min) left", line
-    )
+    assert pace.done(10) == "sweep: measured 5.0 throws/s on this run: about 4 s left"
     assert pace.done(10) is None  # said once
 
 
