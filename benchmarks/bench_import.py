@@ -19,7 +19,8 @@ mcap storage) with flightlog's writers in a temporary directory, then read by
 Issue 24's criterion, ROS 2 mcap storage against plain MCAP (``open_log`` and the importer
 alone, >= 0.9x wanted), is one comparison of the two files, repeats interleaved.  The bag's
 storage file is uncompressed (``ros2 bag record``'s default), the plain MCAP zstd-chunked
-(flightlog's writer's default), so the storage file is read without inflating chunks.
+(flightlog's writer's default), so the storage file is read without inflating chunks; an
+uncompressed plain MCAP of the same messages is in that comparison too, like for like.
 
 Every reader of one file gets the same warm-up and repeats (:mod:`_harness`,
 median with min and max, repeats interleaved).
@@ -220,11 +221,14 @@ def storage_vs_plain(files: dict[str, Path], n: int, repeat: int, warmup: int) -
     """Issue 24's criterion: a ROS 2 bag in mcap storage imports at the speed of a plain
     MCAP file of the same messages (>= 0.9x), both read in one comparison, repeats
     interleaved, so the machine's load falls on both alike."""
+    plain = dict(files)
+    d = files["MCAP (zstd)"].parent
+    plain["MCAP (uncompressed)"] = McapWriter(compression="none").write(imu_log(n), d / "u.mcap")
     for what, full in (("open_log", True), ("importer only", False)):
         rows = H.compare(
             [
-                H.Contender(label, lambda p=files[label], f=full: ours(p, f), n, "msgs")
-                for label in ("MCAP (zstd)", "ROS 2 mcap storage")
+                H.Contender(label, lambda p=plain[label], f=full: ours(p, f), n, "msgs")
+                for label in ("MCAP (zstd)", "MCAP (uncompressed)", "ROS 2 mcap storage")
             ],
             repeat=repeat,
             warmup=warmup,
