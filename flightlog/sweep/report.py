@@ -77,7 +77,8 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     d = 1 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, c - h), min(1.0, c + h))
+    # the bounds hold p itself: at k = 0 or k = n, c -/+ h misses 0 or 1 by an ulp
+    return (max(0.0, min(p, c - h)), min(1.0, max(p, c + h)))
 
 
 def summary_table(table: pd.DataFrame) -> pd.DataFrame:

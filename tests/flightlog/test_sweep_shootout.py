@@ -150,3 +150,14 @@ def test_headline_and_cells_are_recounts() -> None:
     assert gps_row["b @ fast"].startswith("0 %")
     no_gps = wins[(wins["regime"] == "GPS fixes") & (wins["value"] == "no GPS")].iloc[0]
     assert no_gps["b @ slow"] == "not applicable" and no_gps["wins (slow)"] == "a @ slow"
+
+
+def test_wilson_intervals_hold_the_share_itself() -> None:
+    # the whiskers of every figure are (share - lo, hi - share): a bound that misses an
+    # all-or-nothing share by an ulp made matplotlib refuse the shoot-out's regime figure
+    for n in range(1, 300):
+        for k in range(n + 1):
+            lo, hi = wilson(k, n)
+            assert 0.0 <= lo <= k / n <= hi <= 1.0, (k, n)
+    lo, hi = wilson(0, 20)
+    assert lo == 0.0 and hi == pytest.approx(0.1611, abs=1e-4)  # Wilson's closed form
