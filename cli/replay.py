@@ -26,12 +26,13 @@ from cli.common import (
 from controller import ControllerParams
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, atomic_path, check_outputs
-from flightlog.outcome import run_outcome
+from flightlog.outcome import OPEN_LOOP_OUTCOME, run_outcome
 from flightlog.replay import file_digest, replay
 from flightlog.report.context import Run, Trajectory
 from flightlog.report.sources import replay_run
 from flightlog.report.views import write_views
 from flightlog.trace_io import write_trace
+from flightlog.verdict import log_verdict
 
 EPILOG = """\
 batch mode: LOG is a directory (searched recursively) or a quoted glob such as
@@ -156,11 +157,15 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
+    verdict = log_verdict(result.trace)
+    if verdict is not None:
+        print(verdict.headline())
     print(
         f"{summary['source']} ({summary['format']}): {summary['samples']} ticks, "
         f"{summary['duration_s']:.2f} s, variant {summary['variant']}, scaling {summary['scaling']}"
     )
-    print(result.trace.events.summary())
+    print(result.trace.events.summary(thrown=verdict is None or verdict.is_throw))
+    print(f"outcome: {OPEN_LOOP_OUTCOME}")
     if args.out is not None:
         print(f"trace written to {args.out}")
     if args.report is not None:

@@ -197,11 +197,14 @@ class Events:
         ground: GroundContact | None = None,
         acc_norm: FloatArray | None = None,
         alpha_mu: float | None = None,
+        gated: bool | None = None,
     ) -> Events:
         """Find the events in the switch signals (``(N,)`` each, on the ticks ``t`` [s]).
 
         ``acc_norm`` [m/s^2] and the launch threshold ``alpha_mu`` [m/s^2], when
-        given, let an anomaly name the acceleration peak that caused it.
+        given, let an anomaly name the acceleration peak that caused it; ``gated``
+        (the variant gates gamma_R on a free fall having been seen; None: not known)
+        keeps an anomaly from claiming what gamma_R can do.
         """
         runs = intervals_below(t, gamma_a)
         long = [(a, b) for a, b in runs if t[b] - t[a] >= MIN_FREE_FALL - TIME_TOL]
@@ -212,7 +215,7 @@ class Events:
         recoveries, early = _split_recoveries(handovers, launches, resets)
         anomalies = [
             *(_early_handover(tr, t, gamma_mu) for tr in early),
-            *_handling(t, (acc_norm, alpha_mu), launches, falls, resets),
+            *_handling(t, (acc_norm, alpha_mu), launches, falls, resets, gated),
             *_falls_out_of_turn(t, long, gamma_mu, gamma_R, launches, handovers),
         ]
         return cls(
@@ -300,10 +303,17 @@ class Events:
         at = f", impact {speed:.2f} m/s" if speed is not None else ""
         return f"CRASHED at {_fmt(t)}{at}, {when} ({g.origin})"
 
-    def summary(self) -> str:
-        """Human lines: crash first, then launch, free falls, recovery, ground, anomalies."""
+    def summary(self, thrown: bool = True) -> str:
+        """Human lines: crash first, then launch, free falls, recovery, ground, anomalies.
+
+        ``thrown`` False (the log is not a throw: a powered flight, handling, a bench
+        test) words the switch events as what the controller *would have* detected:
+        a launch, a free fall and a handover, never a recovery.
+        """
         head = self.headline()
         lines = [head] if head is not None else []
+        if not thrown:
+            return "\n".join([*lines, *self._would_have()])
         lines.append(f"launch (gamma_mu >= 0.5):   {', '.join(map(_fmt, self.launches)) or 'none'}")
         dips = (
             f" ({self.brief_dips} dip(s) shorter than {MIN_FREE_FALL:g} s not counted)"
@@ -331,6 +341,26 @@ class Events:
             lines.append("anomalies:")
             lines += [f"  {a.t:8.3f} s  {a.kind}: {a.text}" for a in self.anomalies]
         return "\n".join(lines)
+
+    def _would_have(self) -> list[str]:
+        """The switch events of a log that is not a throw, as what the controller would do."""
+        falls = ", ".join(f"{a:.3f}-{b:.3f} s" for a, b in self.free_falls[:6]) or "none"
+        if len(self.free_falls) > 6:
+            falls += f", and {len(self.free_falls) - 6} more"
+        launches = ", ".join(map(_fmt, self.launches)) or "never"
+        handovers = ", ".join(map(_fmt, self.recoveries)) or "never"
+        lines = [
+            "the controller, fed this log (not a throw), would have:",
+            f"  detected launch (gamma_mu >= 0.5): {launches}",
+            f"  seen free fall (gamma_a < 0.5):    {falls}",
+            f"  handed over (gamma_R >= 0.5):      {handovers}"
+            + (" (a handover, not a recovery)" if self.recoveries else ""),
+            *self._ground_lines(),
+        ]
+        if self.anomalies:
+            lines.append("anomalies:")
+            lines += [f"  {a.t:8.3f} s  {a.kind}: {a.text}" for a in self.anomalies]
+        return lines
 
     def _ground_lines(self) -> list[str]:
         g = self.ground
@@ -406,8 +436,16 @@ def _handling(
     launches: list[float],
     falls: list[tuple[float, float]],
     resets: list[float],
+    gated: bool | None = None,
 ) -> list[Anomaly]:
     out = []
+    handover = (
+        "gamma_R cannot hand over until a free fall has been seen (gated variant)"
+        if gated
+        else "gamma_R can hand over without a fall (ungated variant)"
+        if gated is False
+        else "whether gamma_R can hand over without a fall depends on the variant's gate"
+    )
     t_end = float(t[-1]) if len(t) else 0.0
     for t_l in launches:
         nxt = next((a for a, _ in falls if a >= t_l), None)
@@ -423,9 +461,8 @@ def _handling(
                 t_l,
                 "launch without a throw",
                 f"gamma_mu reached 0.5{_peak(t, acc, t_l - 0.5, t_l + 0.1)} with no free fall "
-                f"(>= {MIN_FREE_FALL:g} s) within {window:.2f} s: handled, not thrown; "
-                f"gamma_mu stays latched (motors on) and gamma_R can hand over without a "
-                f"fall{later}",
+                f"(>= {MIN_FREE_FALL:g} s) within {window:.2f} s: not a throw; "
+                f"gamma_mu stays latched (motors on) and {handover}{later}",
             )
         )
     return out

@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from controller.events import Anomaly, Events, GroundContact
 from controller.layout import TRACE_COLUMNS
+from controller.params import VARIANT_ALIASES, VARIANTS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -122,6 +123,15 @@ def _gain(metadata: dict[str, Any], name: str) -> float | None:
     return float(value) if isinstance(value, int | float) else None
 
 
+def _gated(metadata: dict[str, Any]) -> bool | None:
+    """Whether the recorded variant gates gamma_R on a free fall (None: not recorded)."""
+    name = metadata.get("variant")
+    if not isinstance(name, str):
+        return None
+    entry = VARIANTS.get(VARIANT_ALIASES.get(name, name))
+    return None if entry is None else bool(entry[1])
+
+
 @dataclass(frozen=True)
 class Trace:
     """Every intermediate signal of a controller run.
@@ -158,6 +168,7 @@ class Trace:
             GroundContact.from_dict(ground) if isinstance(ground, dict) else None,
             store["acc_norm"],
             _gain(meta, "alpha_mu"),
+            _gated(meta),
         )
         extra = meta.get("log_anomalies") or []
         if extra:

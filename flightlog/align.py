@@ -195,7 +195,11 @@ def controller_inputs(
     fr = fr.iloc[first:].reset_index(drop=True)
     have_imu = fr["acc_x"].notna().to_numpy()
     fr = fr[have_imu].reset_index(drop=True)
-    for line in summarise_gaps(al.gaps + stream_gaps("imu", t_imu)):
+    # one definition of a gap everywhere (info, replay, report): the stream's own
+    # timestamps, stream_gaps' limit; the ticks' staleness only decides what goes NaN
+    for line in summarise_gaps(
+        [g for r in roles for g in stream_gaps(r, log[r]["t"].to_numpy(dtype=np.float64))]
+    ):
         log.warn(line)
     if "altitude" in log:
         z = fr["z"].to_numpy(dtype=np.float64).copy()

@@ -18,11 +18,15 @@ at 8.74 s while its gyro reads under 2 rad/s (1.7 deg allowed).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import numpy.typing as npt
 
+from controller import Trace
 from controller.events import Anomaly
 from flightlog.types import FlightLog
+from flightlog.verdict import Verdict, motor_state
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -31,6 +35,10 @@ JUMP_FACTOR = 2.0
 
 JUMP_MARGIN = np.radians(10.0)
 """[rad] Jumps smaller than this are never reported (quantisation, filter corrections)."""
+
+GAP_FACTOR = 5.0
+"""An attitude interval longer than this many median steps is a gap in logging: the turn
+across it is reported as a gap, not as a jump (log171: 16 deg across 2.1 s of no data)."""
 
 SHOWN_JUMPS = 20
 """At most this many attitude jumps are listed (the largest, in time order)."""
@@ -73,8 +81,17 @@ def attitude_jumps(log: FlightLog) -> tuple[Anomaly, ...]:
     bad = np.flatnonzero(np.isfinite(angle) & (angle > JUMP_FACTOR * allowed + JUMP_MARGIN))
     if len(bad) > SHOWN_JUMPS:
         bad = np.sort(bad[np.argsort(-angle[bad])[:SHOWN_JUMPS]])
+    gap = dt > GAP_FACTOR * float(np.median(dt)) if len(dt) else np.zeros(0, dtype=bool)
     return tuple(
         Anomaly(
+            float(t_att[k + 1]),
+            "logging gap",
+            f"no attitude logged for {dt[k]:.3f} s (from {t_att[k]:.3f} s); the attitude "
+            f"differs by {np.degrees(angle[k]):.0f} deg across the gap: a gap in the log, not "
+            "a turn; the controller's q, q_r and error step across it",
+        )
+        if gap[k]
+        else Anomaly(
             float(t_att[k + 1]),
             "attitude jump",
             f"the logged attitude turns {np.degrees(angle[k]):.0f} deg in {dt[k] * 1e3:.0f} ms "
@@ -89,3 +106,45 @@ def attitude_jumps(log: FlightLog) -> tuple[Anomaly, ...]:
 def log_anomalies(log: FlightLog) -> tuple[Anomaly, ...]:
     """Every anomaly this module finds in ``log``, in time order."""
     return tuple(sorted(attitude_jumps(log), key=lambda a: a.t))
+
+
+def explain_anomalies(trace: Trace, log: FlightLog, verdict: Verdict) -> Trace:
+    """``trace`` with the controller's anomalies worded by what the log shows.
+
+    The controller only sees its own switches: it calls a free fall with gamma_mu
+    low "motors off" and a launch with no fall after it "not a throw".  The log
+    may know better: its motor outputs (running during the fall: a fall under
+    power) and its verdict (:func:`flightlog.verdict.judge`).  The worded texts are
+    kept in ``metadata["anomaly_texts"]`` so a saved Trace reads the same.
+    """
+    ev = trace.events
+    motors = motor_state(log)
+    out = []
+    for a in ev.anomalies:
+        text = a.text
+        if a.kind == "fall with motors off" and motors.running(a.t, a.t + 0.1):
+            text = (
+                "a free fall (gamma_a < 0.5) while the log's motor outputs are running: a fall "
+                "under power (the flight's own motors on), not a drop with the motors off; "
+                f"{a.text.split('(')[1].split(')')[0]}: the replayed controller would not have "
+                "started its motors"
+            )
+        elif a.kind == "launch without a throw" and not verdict.is_throw:
+            text = f"{a.text}; the log is a {verdict.kind}, not a throw"
+        out.append(Anomaly(a.t, a.kind, text))
+    meta = dict(trace.metadata)
+    meta["anomaly_texts"] = [x.to_dict() for x in out]
+    return replace(trace, events=replace(ev, anomalies=tuple(out)), metadata=meta)
+
+
+def reworded(trace: Trace) -> Trace:
+    """A Trace read back from a file, with the anomaly texts it was saved with."""
+    saved = trace.metadata.get("anomaly_texts")
+    if not saved:
+        return trace
+    texts = {(round(float(d["t"]), 9), d["kind"]): d["text"] for d in saved}
+    out = tuple(
+        Anomaly(a.t, a.kind, texts.get((round(a.t, 9), a.kind), a.text))
+        for a in trace.events.anomalies
+    )
+    return replace(trace, events=replace(trace.events, anomalies=out))

@@ -21,7 +21,8 @@ import numpy as np
 
 from controller import COLUMN_UNITS
 from flightlog.align import stream_gaps
-from flightlog.types import FlightLog
+from flightlog.types import FlightLog, mean_rate
+from flightlog.verdict import Verdict, judge
 
 SHOWN_GAPS = 10
 """Largest gaps listed in the text views (JSON lists them all)."""
@@ -64,7 +65,7 @@ def stream_info(log: FlightLog, role: str) -> dict[str, Any]:
         dt = np.diff(t)
         med = float(np.median(dt))
         out.update(
-            rate_hz=1.0 / med if med > 0 else None,
+            rate_hz=mean_rate(len(t), float(t[0]), float(t[-1])),
             dt_median_s=med,
             dt_min_s=float(dt.min()),
             dt_max_s=float(dt.max()),
@@ -93,11 +94,18 @@ def topic_list(log: FlightLog) -> list[dict[str, Any]]:
         roles: dict[str, list[str]] = {}
         for role, source in md.topic_map.items():
             roles.setdefault(source.split(".")[0].split("[")[0], []).append(role)
-        return [
-            {"topic": name, "type": kind, "messages": int(n), "decoded": None, "t_first": None,
-             "t_last": None, "rate_hz": None, "roles": roles.get(name, [])}
-            for name, n in sorted(md.extra["messages_by_type"].items())
-        ]  # fmt: skip
+        rows = []
+        for name, n in sorted(md.extra["messages_by_type"].items()):
+            row: dict[str, Any] = {"topic": name, "type": kind, "messages": int(n), "decoded": None,
+                   "t_first": None, "t_last": None, "rate_hz": None,
+                   "roles": roles.get(name, [])}  # fmt: skip
+            used = [r for r in roles.get(name, []) if r in log]
+            if used:  # the span and rate of what was read of it (the stream's)
+                t = log[used[0]]["t"].to_numpy(dtype=np.float64)
+                row.update(decoded=len(t), t_first=float(t[0]), t_last=float(t[-1]),
+                           rate_hz=mean_rate(len(t), float(t[0]), float(t[-1])))  # fmt: skip
+            rows.append(row)
+        return rows
     return [{"topic": name, **row} for name, row in table.items()]
 
 
@@ -127,6 +135,7 @@ def describe(log: FlightLog, with_anomalies: bool = True) -> dict[str, Any]:
     """JSON-ready summary of ``log`` (see the module docstring)."""
     md = log.metadata
     info = {
+        "verdict": judge(log).to_dict(),
         "source": md.source,
         "format": md.format,
         "time_source": md.time_source,
@@ -240,9 +249,18 @@ def _anomaly_lines(info: dict[str, Any]) -> tuple[str, list[str]]:
     return title, lines
 
 
+def _verdict_lines(info: dict[str, Any]) -> list[str]:
+    """The verdict first (:mod:`flightlog.verdict`), then each piece of its evidence."""
+    d = info.get("verdict")
+    if not isinstance(d, dict):
+        return []
+    v = Verdict.from_dict(d)
+    return [f"verdict: {v.kind} ({v.confidence} confidence)", *(f"  - {e}" for e in v.evidence)]
+
+
 def format_text(info: dict[str, Any]) -> str:
     """Plain-text view of :func:`describe`'s output."""
-    lines = [info["source"]]
+    lines = [*_verdict_lines(info), info["source"]]
     lines += [f"  {k:<12}{v}" for k, v in _heading(info)]
     lines.append("streams")
     lines += _table(HEADER, [_row(s) for s in info["streams"]])
@@ -270,6 +288,8 @@ def render_rich(info: dict[str, Any], console: Any) -> None:
     head = Table.grid(padding=(0, 2))
     for k, v in _heading(info):
         head.add_row(f"[bold]{k}", v)
+    for i, line in enumerate(_verdict_lines(info)):
+        console.print(line, style="bold" if i == 0 else None, markup=False, highlight=False)
     console.print(f"[bold]{info['source']}")
     console.print(head)
     table = Table(title="streams", title_justify="left")

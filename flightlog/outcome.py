@@ -32,6 +32,13 @@ UNKNOWN_GROUND = (
 """What the outputs say when no source knows what the ground did."""
 
 
+OPEN_LOOP_OUTCOME = (
+    "the recorded flight's: an open-loop replay feeds the controller the logged sensors, it "
+    "does not fly the vehicle; --closed-loop asks what this controller would have done"
+)
+"""Whose outcome an open-loop replay shows (every summary says it)."""
+
+
 def ground_from_truth(log: FlightLog, t_recovered: float | None) -> GroundContact | None:
     """Contact, impact, crash and landing from the log's ``truth`` stream (None without one)."""
     if "truth" not in log:
@@ -48,7 +55,9 @@ def ground_from_truth(log: FlightLog, t_recovered: float | None) -> GroundContac
 def run_outcome(trace: Trace) -> dict[str, Any]:
     """The outcome of ``trace``: :data:`OUTCOME_FIELDS`, ``recovered``, ``category``, source.
 
-    ``recovered`` is a recovery before any crash; ``category`` is the
+    ``recovered`` is a recovery before any crash, and only of a throw: for a log whose
+    verdict (``metadata["verdict"]``, :mod:`flightlog.verdict`) is not a throw it is
+    False, and the handover time goes to ``t_handover``; ``category`` is the
     :data:`sim.outcome.CATEGORIES` entry when the ground's side is known
     (:func:`sim.outcome.classify`, the sweep's definition), else None;
     ``ground_source`` says where the ground's side comes from and
@@ -63,6 +72,13 @@ def run_outcome(trace: Trace) -> dict[str, Any]:
     t_crash = None if g is None or not g.crashed else (g.t_crash or g.t_contact)
     recovered = t_rec is not None and (t_crash is None or t_rec <= t_crash)
     diverged = bool(trace.metadata.get("diverged", False))
+    verdict = trace.metadata.get("verdict")
+    kind = verdict.get("kind") if isinstance(verdict, dict) else None
+    if kind is not None and kind != "throw":
+        # not a throw (flightlog.verdict): a handover is not a recovery
+        out["t_handover"] = t_rec
+        recovered, t_rec = False, None
+    out["verdict"] = kind
     out["recovered"] = recovered
     out["t_recovered"] = t_rec if recovered else None
     out["category"] = (

@@ -19,10 +19,11 @@ import numpy as np
 from controller import ControllerInputs, ControllerParams, DeploymentController, Trace
 from flightlog import provenance
 from flightlog.align import Alignment, controller_inputs
-from flightlog.anomalies import log_anomalies
+from flightlog.anomalies import explain_anomalies, log_anomalies
 from flightlog.importers import ImportOptions, open_log
-from flightlog.outcome import ground_from_truth, run_outcome
+from flightlog.outcome import OPEN_LOOP_OUTCOME, ground_from_truth, run_outcome
 from flightlog.types import FlightLog
+from flightlog.verdict import judge
 
 
 def file_digest(path: Path) -> str:
@@ -54,8 +55,10 @@ class ReplayResult:
             "format": self.log.metadata.format,
             "samples": len(self.trace),
             "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+            "verdict": self.trace.metadata.get("verdict"),
             "events": self.trace.events.to_dict(),
             "outcome": run_outcome(self.trace),
+            "outcome_of": OPEN_LOOP_OUTCOME,
             "variant": self.trace.metadata.get("variant"),
             "scaling": self.trace.metadata.get("scaling"),
             "warnings": list(self.log.metadata.warnings),
@@ -123,8 +126,11 @@ def replay_log(
             "start_ns": log.metadata.start_ns,
         }
     )
+    verdict = judge(log)
+    trace.metadata["verdict"] = verdict.to_dict()
     trace = trace.with_ground(ground_from_truth(log, trace.events.t_recovered))
     trace = trace.with_log_anomalies(log_anomalies(log))
+    trace = explain_anomalies(trace, log, verdict)
     if "window" in log.metadata.extra:
         trace.metadata["window"] = dict(log.metadata.extra["window"])
     return ReplayResult(trace, log, inputs, alignment, compare_logged(trace, log))

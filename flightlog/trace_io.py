@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from controller import COLUMN_UNITS, TRACE_COLUMNS, Trace
+from flightlog.anomalies import reworded
 from flightlog.errors import FlightlogWarning, LogFormatError
 from flightlog.fileio import atomic_path
 
@@ -106,7 +107,7 @@ def read_trace(path: str | Path) -> Trace:
         raise LogFormatError(p, f"not a Trace: non-numeric values ({err})") from err
     if len(data) == 0:
         raise LogFormatError(p, "not a Trace: no rows")
-    return Trace.from_array(np.ascontiguousarray(data), meta.get("metadata", {}))
+    return reworded(Trace.from_array(np.ascontiguousarray(data), meta.get("metadata", {})))
 
 
 def _declared_units(meta: dict[str, Any], table: Any) -> dict[str, str]:

@@ -155,6 +155,14 @@ class FlightLog:
             self.metadata.start_ns += round(t0 * 1e9)
 
 
+def mean_rate(count: int | None, first: float | None, last: float | None) -> float | None:
+    """[Hz] A stream's or topic's rate, the one definition every table uses: samples
+    after the first over the span, ``(count - 1) / (last - first)``; None when undefined."""
+    if not count or count < 2 or first is None or last is None or not last > first:
+        return None
+    return (count - 1) / (last - first)
+
+
 def make_stream(t: np.ndarray | list[float], **columns: np.ndarray | list[float]) -> pd.DataFrame:
     """A stream DataFrame with ``t`` first, float64 columns."""
     data = {"t": np.asarray(t, dtype=np.float64)}

@@ -16,6 +16,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from flightlog.types import mean_rate
+
 
 @dataclass
 class TopicStats:
@@ -53,9 +55,7 @@ def topic_row(
     """The JSON-ready row of one topic; times in s from the log's ``start_ns``."""
     first = None if s.first_ns is None else (s.first_ns - start_ns) * 1e-9
     last = None if s.last_ns is None else (s.last_ns - start_ns) * 1e-9
-    rate = None
-    if s.count and s.count > 1 and first is not None and last is not None and last > first:
-        rate = (s.count - 1) / (last - first)
+    rate = mean_rate(s.count, first, last)
     return {
         "type": type_name,
         "messages": s.count,

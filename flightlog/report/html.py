@@ -20,10 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flightlog.outcome import UNKNOWN_GROUND
+from flightlog.outcome import OPEN_LOOP_OUTCOME, UNKNOWN_GROUND
 from flightlog.report import paper_check
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.metrics import Metric
+from flightlog.verdict import log_verdict
 
 _CSS = """
 body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;
@@ -116,11 +117,25 @@ def _events(ctx: ReportContext) -> str:
         title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
         ev = run.trace.events
         head = ev.headline()
-        lines = ev.summary().splitlines()
+        verdict = log_verdict(run.trace)
+        lines = ev.summary(thrown=verdict is None or verdict.is_throw).splitlines()
         crash = ""
         if head is not None:  # the crash first, in bold; the rest below
             crash, lines = f"<p class='warn'><b>{_e(head)}</b></p>", lines[1:]
         parts.append(f"{title}{crash}<pre>{_e(chr(10).join(lines))}</pre>{_log_events(run)}")
+    return "".join(parts)
+
+
+def _verdicts(ctx: ReportContext) -> str:
+    """The report's first line: what each run's log shows, and whose outcome is shown."""
+    parts = []
+    for run in ctx.runs:
+        who = f"[{_e(run.label)}] " if ctx.compare else ""
+        v = log_verdict(run.trace)
+        if v is not None:
+            parts.append(f"<p class='verdict'><b>{who}{_e(v.headline())}</b></p>")
+        if run.trace.metadata.get("mode") == "open-loop":
+            parts.append(f"<p class='note'>{who}outcome: {_e(OPEN_LOOP_OUTCOME)}.</p>")
     return "".join(parts)
 
 
@@ -282,7 +297,7 @@ def render_html(
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
-        f"<h1>{_e(title)}</h1>"
+        f"<h1>{_e(title)}</h1>{_verdicts(ctx)}"
         "<p class='note'><a href='interactive.html'>Interactive view</a>: zoom into any figure.</p>"
         f"<h2>Input</h2>{_inputs(ctx)}"
         f"<h2>Events</h2>{_events(ctx)}"

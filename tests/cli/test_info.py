@@ -30,7 +30,8 @@ def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:  # type: igno
 def test_info_text_on_the_bundled_sample(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["info", str(SAMPLE)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith(str(SAMPLE))
+    assert out.startswith("verdict: throw (")  # what the log shows comes first
+    assert f"\n{SAMPLE}\n" in out
     for text in (
         "format      csv",
         "time source log",
