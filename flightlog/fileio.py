@@ -23,8 +23,10 @@ Writing
     into place on success, so an interrupted run never leaves a half-written
     output; the OS's and the libraries' I/O errors (``OSError``, sqlite's
     "database or disk is full") become :class:`~flightlog.errors.OutputError`
-    naming the output.  A run that was killed leaves its temporary behind;
-    the next write of the same output removes such leftovers when the process
+    naming the output.  Each output is claimed by one run at a time
+    (:mod:`flightlog.claims`): a second writer is refused.  A run that was
+    killed leaves its temporary behind; the next write of the same output
+    removes such leftovers when the process
     named in them is gone (:func:`remove_stale_temps`), and nothing else.
 """
 
@@ -41,6 +43,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from flightlog.claims import alive, claim, release
 from flightlog.errors import InputFileError, OutputError
 
 MARKER = ".flightlog"
@@ -252,6 +255,8 @@ def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path]) -> None:
             else:
                 _check_file(out, p, target)
             _check_parent(p)
+    for out in outputs:  # every check passed: claim them (a second writer is refused)
+        claim(out.path, out.flag)
 
 
 def ensure_not_input(out: Path, inputs: list[Path]) -> None:
@@ -277,18 +282,6 @@ def _publish_mode(path: Path, directory: bool) -> None:
     os.chmod(path, (0o777 if directory else 0o666) & ~_umask())
 
 
-def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # someone else's process
-        return True
-    return True
-
-
 def remove_stale_temps(path: Path) -> list[Path]:
     """Remove what killed runs left of ``path``: our temporaries whose process is gone.
 
@@ -302,7 +295,7 @@ def remove_stale_temps(path: Path) -> list[Path]:
         return removed
     for entry in entries:
         m = _TEMP.match(entry.name)
-        if m is None or m["name"] != path.name or _alive(int(m["pid"])):
+        if m is None or m["name"] != path.name or alive(int(m["pid"])):
             continue
         with contextlib.suppress(OSError):
             if entry.is_dir() and not entry.is_symlink():
@@ -355,6 +348,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
             yield tmp_path
             _publish_mode(tmp_path, directory=False)
             os.replace(tmp_path, path)
+            release(path)
         except BaseException:
             with contextlib.suppress(OSError):
                 tmp_path.unlink()
@@ -400,4 +394,7 @@ def atomic_dir(path: Path, force: bool = False) -> Iterator[Path]:
         (inner / MARKER).write_text(MARKER_TEXT)
         yield inner
         _publish_mode(inner, directory=True)
+        if not force and path.is_dir() and any(path.iterdir()):
+            raise OutputError(path, "was written by another run meanwhile; not replaced")
         replace_folder(inner, path)
+        release(path)
