@@ -28,9 +28,11 @@ from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
 from flightlog.fileio import Output, check_outputs
 from flightlog.importers import ImportOptions
+from flightlog.outcome import OPEN_LOOP_OUTCOME, command_differences
 from flightlog.report import Run, unique_labels, write_report
 from flightlog.report.metrics import run_metrics
 from flightlog.report.sources import is_trace_file, load_run
+from flightlog.verdict import log_verdict
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -130,13 +132,28 @@ def run(args: argparse.Namespace) -> int:
     keys = ("outcome", "crashed", "impact_speed", "anomalies", "t_launch", "free_fall_duration",
             "t_recovered", "recovery_after_launch", "max_error", "rotor_saturation")  # fmt: skip
     rows = [(ma, mb) for ma, mb in zip(*metrics, strict=True) if ma.key in keys]
+    for line in _verdict_lines(runs):
+        print(line)
     width = max(len(ma.label) for ma, _ in rows)
     col = max(14, *(len(m.text()) for pair in rows for m in pair), *map(len, labels))
     print(f"{'':{width}}  {labels[0]:>{col}}  {labels[1]:>{col}}")
     for ma, mb in rows:
         print(f"{ma.label:{width}}  {ma.text():>{col}}  {mb.text():>{col}}  {ma.unit}")
+    for line in command_differences(runs[0].trace, runs[1].trace):
+        print(line)
+    print(f"outcome: {OPEN_LOOP_OUTCOME}")
     print(f"comparison written to {result.index}")
     return 0
+
+
+def _verdict_lines(runs: list[Run]) -> list[str]:
+    """Each log's verdict (once when both sides replay the same log)."""
+    seen: dict[str, str] = {}
+    for r in runs:
+        v = log_verdict(r.trace)
+        if v is not None:
+            seen.setdefault(str(r.trace.metadata.get("source_sha256") or r.label), v.headline())
+    return list(dict.fromkeys(seen.values()))
 
 
 OUTCOME_ROWS = (

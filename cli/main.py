@@ -24,6 +24,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from controller.errors import FlightlogError, FlightlogWarning
 from controller.jit import set_compile_listener
+from flightlog.claims import release_all
 from flightlog.progress import CompileNotice
 
 COMMANDS = ("info", "replay", "convert", "simulate", "report", "compare", "golden", "sweep")
@@ -128,6 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     finally:
         set_compile_listener(notice)
+        release_all()  # the outputs this command claimed (flightlog.claims)
     return code
 
 

@@ -116,6 +116,7 @@ def release(path: Path) -> None:
 
 
 @atexit.register
-def _release_all() -> None:
+def release_all() -> None:
+    """Give up every claim this process holds (a command's end; the process's exit)."""
     for target in list(_held):
         release(target)

@@ -348,11 +348,12 @@ def atomic_path(path: Path) -> Iterator[Path]:
             yield tmp_path
             _publish_mode(tmp_path, directory=False)
             os.replace(tmp_path, path)
-            release(path)
         except BaseException:
             with contextlib.suppress(OSError):
                 tmp_path.unlink()
             raise
+        finally:
+            release(path)
 
 
 @contextlib.contextmanager
@@ -388,13 +389,15 @@ def atomic_dir(path: Path, force: bool = False) -> Iterator[Path]:
     wrote it; an empty one is filled; a file is never replaced.
     """
     check_outputs([Output(path, "the output folder", folder=True, force=force)], [])
-    with staging_dir(path) as stage, _as_output_errors(path):
-        inner = stage / path.name
-        inner.mkdir()
-        (inner / MARKER).write_text(MARKER_TEXT)
-        yield inner
-        _publish_mode(inner, directory=True)
-        if not force and path.is_dir() and any(path.iterdir()):
-            raise OutputError(path, "was written by another run meanwhile; not replaced")
-        replace_folder(inner, path)
+    try:
+        with staging_dir(path) as stage, _as_output_errors(path):
+            inner = stage / path.name
+            inner.mkdir()
+            (inner / MARKER).write_text(MARKER_TEXT)
+            yield inner
+            _publish_mode(inner, directory=True)
+            if not force and path.is_dir() and any(path.iterdir()):
+                raise OutputError(path, "was written by another run meanwhile; not replaced")
+            replace_folder(inner, path)
+    finally:
         release(path)

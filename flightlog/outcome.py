@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from controller import GroundContact, Trace
+from controller import COLUMN_UNITS, GroundContact, Trace
 from controller.events import OUTCOME_FIELDS
 from flightlog.types import FlightLog
 from sim.outcome import classify, ground_from_phase
 
-__all__ = ["OUTCOME_FIELDS", "ground_from_truth", "run_outcome"]
+__all__ = ["OUTCOME_FIELDS", "command_differences", "ground_from_truth", "run_outcome"]
 
 UNKNOWN_GROUND = (
     "no record of the vehicle's true state (a real log: an IMU cannot tell a catch from a "
@@ -86,3 +86,20 @@ def run_outcome(trace: Trace) -> dict[str, Any]:
     )
     out["ground_origin"] = UNKNOWN_GROUND if g is None else g.origin
     return out
+
+
+COMMANDS = ("F", "tau_x", "tau_y", "tau_z", "omega_1", "omega_2", "omega_3", "omega_4")
+"""The controller outputs whose difference an open-loop compare prints."""
+
+
+def command_differences(a: Trace, b: Trace) -> list[str]:
+    """What differs between two controllers fed the same log: the largest |a - b| per command."""
+    if len(a) != len(b) or not np.array_equal(a.time, b.time):
+        return ["commands: the two runs tick on different clocks; not compared sample by sample"]
+    parts = []
+    for name in COMMANDS:
+        d = np.abs(a[name] - b[name])
+        if np.isfinite(d).any():
+            i = int(np.nanargmax(d))
+            parts.append(f"{name} {d[i]:.3g} {COLUMN_UNITS.get(name, '')} at {a.time[i]:.3f} s")
+    return ["what the controllers command differently (largest |a - b|): " + "; ".join(parts)]

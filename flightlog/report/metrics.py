@@ -19,6 +19,7 @@ import numpy.typing as npt
 from controller import COLUMN_UNITS, MIN_FREE_FALL, Trace
 from flightlog.outcome import run_outcome
 from flightlog.report.fig_actuation import limits, until_crash
+from flightlog.verdict import log_verdict
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -78,16 +79,20 @@ def outcome_metrics(trace: Trace) -> list[Metric]:
     """What the run came to (:func:`flightlog.outcome.run_outcome`), as table rows."""
     o = run_outcome(trace)
     known = o["ground_source"] is not None
+    recorded = trace.metadata.get("mode") == "open-loop"
+    whose = " (recorded flight)" if recorded else ""
+    origin = f" ({o['ground_origin']})" if known and not recorded else ""
     return [
         Metric(
             "outcome",
-            "outcome" + (f" ({o['ground_origin']})" if known else ""),
+            ("outcome of the recorded flight, not this controller's" if recorded else "outcome")
+            + origin,
             o["category"] if known else "ground contact unknown",
         ),
-        Metric("crashed", "crashed", o["crashed"]),
-        Metric("t_contact", "first ground contact after release", o["t_contact"], "s"),
-        Metric("impact_speed", "impact speed at that contact", o["impact_speed"], "m/s", 2),
-        Metric("t_landed", "landed", o["t_landed"], "s"),
+        Metric("crashed", "crashed" + whose, o["crashed"]),
+        Metric("t_contact", "first ground contact after release" + whose, o["t_contact"], "s"),
+        Metric("impact_speed", "impact speed at that contact" + whose, o["impact_speed"], "m/s", 2),
+        Metric("t_landed", "landed" + whose, o["t_landed"], "s"),
         Metric("resets", "controller resets (after landing)", o["resets"]),
         Metric("anomalies", "anomalies (see Events)", len(trace.events.anomalies)),
     ]
@@ -171,14 +176,16 @@ def run_metrics(trace: Trace) -> list[Metric]:
     dt = np.diff(t)
     fall = first_fall_after(tr, ev.t_launch)
     durations = [b - a for a, b in ev.free_falls]
-    t_rec = ev.t_recovered
+    verdict = log_verdict(tr)
+    thrown = verdict is None or verdict.is_throw
+    t_rec = ev.t_recovered if thrown else None  # a non-throw's handover is no recovery
     rotor_sat, thrust_sat = _saturation(tr)
     z = until_crash(tr, "z")
     t_settle, rate_rms = settling(tr, t_rec)
 
     def since(a: float | None) -> float | None:
         """Time [s] from ``a`` to the first recovery at or after it."""
-        if a is None:
+        if a is None or not thrown:
             return None
         return next((t - a for t in ev.recoveries if t >= a), None)
 
@@ -211,7 +218,13 @@ def run_metrics(trace: Trace) -> list[Metric]:
             "longest_free_fall", "longest free fall", max(durations) if durations else None, "s"
         ),
         Metric("total_free_fall", "total free-fall time", float(sum(durations)), "s"),
-        Metric("recoveries", "recoveries after a launch (c)", len(ev.recoveries)),
+        Metric("recoveries", "recoveries after a launch (c)", len(ev.recoveries))
+        if thrown
+        else Metric(
+            "recoveries",
+            f"handovers γ_R ≥ 0.5 (the log is a {verdict.kind if verdict else '?'}: no recovery)",
+            len(ev.recoveries),
+        ),
         Metric("t_recovered", "first recovery t_recovered", t_rec, "s"),
         Metric("recovery_after_launch", "recovery time after launch", since(ev.t_launch), "s"),
         Metric(
