@@ -276,13 +276,13 @@ def _run_batch(args: argparse.Namespace) -> int:
     if args.json:
         print(table.to_json(orient="records", indent=2))
     else:
-        shown = ["log", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
+        shown = ["log", "verdict", "t_launch", "free_falls", "first_free_fall_s", "t_recovered",
                  "recovery_after_launch_s", "category", "anomalies", "warnings",
                  "error"]  # fmt: skip
+        # a column no log fills (no category of a real log, no error) is left out
+        cols = [c for c in shown if c in table and table[c].notna().any()]
         with pd.option_context("display.width", 200, "display.max_colwidth", 60):
-            print(
-                table[[c for c in shown if c in table]].to_string(index=False, float_format="%.3f")
-            )
+            print(table[cols].to_string(index=False, float_format="%.3f", na_rep="-"))
         print(counts)
         if args.summary is not None:
             print(f"summary written to {args.summary}")

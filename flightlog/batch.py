@@ -108,8 +108,11 @@ def summarise(
         return row
     ev = result.trace.events
     t = result.trace.time
+    out = run_outcome(result.trace)
+    t_rec = out["t_recovered"]  # None for a log that is not a throw (flightlog.verdict)
     row.update(
         {
+            "verdict": out["verdict"],
             "format": result.log.metadata.format,
             "ticks": len(t),
             "duration_s": float(t[-1] - t[0]),
@@ -119,13 +122,11 @@ def summarise(
             "first_free_fall_s": (ev.free_falls[0][1] - ev.free_falls[0][0])
             if ev.free_falls
             else None,
-            "t_recovered": ev.t_recovered,
+            "t_recovered": t_rec,
             "recovery_after_launch_s": (
-                ev.t_recovered - ev.t_launch
-                if ev.t_recovered is not None and ev.t_launch is not None
-                else None
+                t_rec - ev.t_launch if t_rec is not None and ev.t_launch is not None else None
             ),
-            **{k: v for k, v in run_outcome(result.trace).items() if k in BATCH_OUTCOME},
+            **{k: v for k, v in out.items() if k in BATCH_OUTCOME},
             "anomalies": len(ev.anomalies),
             "anomaly_text": " | ".join(f"{a.t:.3f} s {a.kind}" for a in ev.anomalies),
             "warnings": len(result.log.metadata.warnings),
@@ -188,4 +189,16 @@ def replay_many(
                     bar.advance()
     order = {str(p): i for i, p in enumerate(logs)}
     rows.sort(key=lambda r: order[r["log"]])
-    return pd.DataFrame(rows)
+    return integer_columns(pd.DataFrame(rows))
+
+
+COUNTS = ("ticks", "launches", "free_falls", "resets", "anomalies", "warnings")
+"""Batch columns that are counts: integers (a missing count, an unreadable log's, stays empty)."""
+
+
+def integer_columns(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` with its count columns as integers (pandas' nullable ``Int64``)."""
+    for c in COUNTS:
+        if c in table:
+            table[c] = table[c].astype("Int64")
+    return table

@@ -41,13 +41,15 @@ if TYPE_CHECKING:
     from flightlog.replay import ReplayResult
 
 UNREADABLE = "unreadable"
+NOT_A_THROW = "not a throw"
 RECOVERED_UNKNOWN = "recovered (ground unknown)"
 NOT_RECOVERED_UNKNOWN = "not recovered (ground unknown)"
 
-OUTCOMES = (*CATEGORIES, RECOVERED_UNKNOWN, NOT_RECOVERED_UNKNOWN, UNREADABLE)
+OUTCOMES = (*CATEGORIES, RECOVERED_UNKNOWN, NOT_RECOVERED_UNKNOWN, NOT_A_THROW, UNREADABLE)
 """What became of a log's throw: the sweep's exclusive categories (:data:`sim.outcome.CATEGORIES`)
 where the ground's side is known (a simulated log), else recovered or not with the ground
-unknown (a real log: an IMU cannot tell a catch from an impact), or unreadable."""
+unknown (a real log: an IMU cannot tell a catch from an impact), not a throw (the log's
+verdict, :mod:`flightlog.verdict`: a powered flight, handling, ...), or unreadable."""
 
 OUTCOME_COLOURS = {
     RECOVERED: "#2ca02c",
@@ -58,6 +60,7 @@ OUTCOME_COLOURS = {
     DIVERGED: "#000000",
     RECOVERED_UNKNOWN: "#98df8a",
     NOT_RECOVERED_UNKNOWN: "#ff9896",
+    NOT_A_THROW: "#c7c7c7",
     UNREADABLE: "#9467bd",
 }
 
@@ -86,11 +89,17 @@ def report_dirs(logs: Sequence[Path], out: Path) -> dict[Path, Path]:
 
 
 def outcome(
-    t_launch: float | None, recovered: bool, error: str | None, category: str | None = None
+    t_launch: float | None,
+    recovered: bool,
+    error: str | None,
+    category: str | None = None,
+    verdict: str | None = None,
 ) -> str:
     """One of :data:`OUTCOMES`: ``category`` when the ground's side is known."""
     if error:
         return UNREADABLE
+    if verdict is not None and verdict != "throw":
+        return NOT_A_THROW
     if category:
         return category
     if t_launch is None:
@@ -110,15 +119,16 @@ def log_report(result: ReplayResult, directory: Path) -> dict[str, Any]:
     ev = result.trace.events
     fall = first_fall_after(result.trace, ev.t_launch)
     t0 = ev.t_launch
-    rec = None if t0 is None else next((t for t in ev.recoveries if t >= t0), None)
     out = run_outcome(result.trace)
+    thrown = out["verdict"] in (None, "throw")  # a non-throw's handover is no recovery
+    rec = None if t0 is None or not thrown else next((t for t in ev.recoveries if t >= t0), None)
     return {
         "report": directory.name,
         "free_fall_start_s": None if fall is None else fall[0],
         "free_fall_s": None if fall is None else fall[1] - fall[0],
         "recovery_s": rec,
         "recovery_after_s": None if rec is None or t0 is None else rec - t0,
-        "outcome": outcome(t0, bool(out["recovered"]), None, out.get("category")),
+        "outcome": outcome(t0, bool(out["recovered"]), None, out.get("category"), out["verdict"]),
     }
 
 
@@ -155,7 +165,7 @@ def _outcome(r: dict[str, Any]) -> str:
     launch = _num(r.get("t_launch"))
     recovered = _recovery(r)[0] is not None
     return _text(r.get("outcome")) or outcome(
-        launch, recovered, _text(r.get("error")), _text(r.get("category"))
+        launch, recovered, _text(r.get("error")), _text(r.get("category")), _text(r.get("verdict"))
     )
 
 
