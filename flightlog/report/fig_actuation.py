@@ -90,16 +90,15 @@ def until_crash(trace: Trace, name: str) -> FloatArray:
 
 
 def above_ground(trace: Trace, name: str) -> FloatArray:
-    """An estimate (``z`` or ``z_dot``) as drawn: NaN below ground (``z < 0``) and after a crash.
+    """An estimate (``z`` or ``z_dot``) as drawn: every value up to a crash, none after it.
 
     The altitude filter keeps integrating after the vehicle hit the ground (the
-    estimate of a crashed run runs tens of metres underground); it is not drawn
-    where it cannot be true.
+    estimate of a crashed run runs tens of metres underground), so nothing is drawn
+    after a crash; before it, a value below ``z = 0`` is drawn like any other (a real
+    log's zero is its EKF origin or take-off point, not the ground: test.ulg's local
+    position dips to -0.12 m) and the figure marks the band below zero.
     """
-    y = until_crash(trace, name)
-    if name == "z":
-        y[y < 0.0] = np.nan
-    return y
+    return until_crash(trace, name)
 
 
 def altitude_caption(ctx: ReportContext) -> str:
@@ -123,8 +122,27 @@ def altitude_caption(ctx: ReportContext) -> str:
             f"{who}The vehicle crashed at {t_down:.2f} s (d); the estimates are not drawn after "
             f"it, since the filter keeps integrating a vehicle lying on the ground{deep}."
         )
-    parts.append("An estimate below the ground (z < 0) is never drawn.")
+    parts.append(
+        "Every value is drawn; the hatched band is z < 0, below the log's altitude origin "
+        "(its z = 0, which need not be the ground)."
+    )
     return " ".join(parts)
+
+
+def _below_zero(ax: Axes, drawn: list[FloatArray]) -> None:
+    """Axis limits that include every drawn value, and the band below ``z = 0`` marked."""
+    finite = [z[np.isfinite(z)] for z in drawn]
+    low = min((float(z.min()) for z in finite if z.size), default=0.0)
+    high = max((float(z.max()) for z in finite if z.size), default=1.0)
+    pad = 0.05 * max(high - min(low, 0.0), 0.1)
+    bottom = min(low, 0.0) - pad
+    ax.set_ylim(bottom, max(ax.get_ylim()[1], high + pad))
+    ax.axhspan(bottom, 0.0, facecolor="#d9d9d9", alpha=0.35, hatch="//", edgecolor="#bdbdbd",
+               lw=0, zorder=0)  # fmt: skip
+    if low < 0.0:
+        ax.annotate(f"z < 0 (lowest {low:.2f} m)", xy=(0.005, 0.0), xycoords=("axes fraction",
+                    "data"), xytext=(0, -10), textcoords="offset points", fontsize=7,
+                    color="#636363", va="top")  # fmt: skip
 
 
 def altitude(ctx: ReportContext) -> Figure:
@@ -143,12 +161,12 @@ def altitude(ctx: ReportContext) -> Figure:
         ctx.line(bottom, k, above_ground(tr, "z_dot"), colour=SIGNAL["z_dot"],
                  label="ż vertical speed (estimate)", lw=1.3)  # fmt: skip
     top.axhline(0.0, color=_GROUND, lw=1.2)
-    top.set_ylim(bottom=min(-0.05 * (top.get_ylim()[1] or 1.0), -0.05))
+    _below_zero(top, [above_ground(r.trace, "z") for r in ctx.runs])
     top.set_ylabel("altitude [m]")
     bottom.set_ylabel("vertical speed [m/s]")
     bottom.axhline(0.0, color=_LIMIT, lw=0.8)
     ctx.decorate([top, bottom], letters_on=[top])
-    ground = Line2D([], [], color=_GROUND, lw=1.2, label="ground (z = 0)")
+    ground = Line2D([], [], color=_GROUND, lw=1.2, label="z = 0 (the log's altitude origin)")
     _legend(ctx, fig, [top, bottom], ncols=3, extra=[ground])
     return fig
 

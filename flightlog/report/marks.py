@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from controller import Trace
 from flightlog.types import LogEvent
+from flightlog.verdict import log_verdict
 
 SIGNAL_COLOURS = {
     "gamma_mu": "#9467bd",
@@ -116,7 +117,13 @@ def event_marks(trace: Trace, run: int = 0, log_events: Sequence[LogEvent] = ())
     ev = trace.events
     marks = [_mark("launch", t, run, f"launch at {t:.3f} s") for t in ev.launches]
     marks += [_mark("free_fall", a, run, f"free fall {a:.3f}-{b:.3f} s") for a, b in ev.free_falls]
-    marks += [_mark("recovery", t, run, f"recovered at {t:.3f} s") for t in ev.recoveries]
+    verdict = log_verdict(trace)
+    done = (
+        "recovered"
+        if verdict is None or verdict.is_throw
+        else f"handover (not a recovery: the log is a {verdict.kind})"
+    )
+    marks += [_mark("recovery", t, run, f"{done} at {t:.3f} s") for t in ev.recoveries]
     marks += [_mark("reset", t, run, f"reset at {t:.3f} s") for t in ev.resets]
     marks += _ground_marks(trace, run)
     marks += [_mark("anomaly", a.t, run, f"{a.kind}: {a.text}") for a in ev.anomalies]
