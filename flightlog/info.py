@@ -199,10 +199,16 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _largest_gaps(info: dict[str, Any]) -> list[str]:
-    gaps = [(g["duration"], s["role"], g["start"]) for s in info["streams"] for g in s["gaps"]]
-    gaps.sort(reverse=True)
+    """The largest gaps; one gap shared by streams of one message (imu and attitude of a
+    sensor_msgs/Imu) is listed once, naming them all."""
+    roles: dict[tuple[float, float], list[str]] = {}
+    for s in info["streams"]:
+        for g in s["gaps"]:
+            roles.setdefault((g["start"], g["duration"]), []).append(s["role"])
+    gaps = sorted(roles.items(), key=lambda kv: -kv[0][1])
     return [
-        f"{role}: {d:.3f} s without data at t = {t0:.3f} s" for d, role, t0 in gaps[:SHOWN_GAPS]
+        f"{', '.join(who)}: {d:.3f} s without data at t = {t0:.3f} s"
+        for (t0, d), who in gaps[:SHOWN_GAPS]
     ]
 
 
