@@ -20,6 +20,7 @@ controller's launch, free fall and recovery.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from controller import ControllerParams
@@ -44,9 +45,14 @@ STAGE_TEXTS = {
 
 
 def stage_events(result: SimResult) -> list[LogEvent]:
-    """A contender's stage changes as log events: a message per stage (mode THROW first)."""
+    """A contender's stage changes as log events: a message per stage (mode THROW first).
+
+    The list ends at a crash: a vehicle lying on the ground is in no stage, whatever
+    the strategy's state machine still says."""
     out: list[LogEvent] = []
-    changes = result.stage_changes()
+    g = result.trace.events.ground
+    t_end = None if g is None or not g.crashed else (g.t_crash or g.t_contact)
+    changes = [c for c in result.stage_changes() if t_end is None or c[0] <= t_end]
     ardupilot = result.contender is not None and result.contender.name == "ardupilot-throw"
     if ardupilot and changes:
         out.append(LogEvent(changes[0][0], "mode", "THROW", COPTER_THROW))
@@ -80,12 +86,28 @@ def _trajectory(result: SimResult) -> Trajectory:
     )
 
 
+SWITCH_ANOMALIES = frozenset(
+    {"launch without a throw", "handover before launch", "fall after handover",
+     "fall with motors off"}
+)  # fmt: skip
+"""Anomalies of the paper's switches (gamma_mu, gamma_a, gamma_R): a contender has none."""
+
+
 def contender_runs(results: Sequence[tuple[str, SimResult]]) -> list[Run]:
-    """Report runs of closed-loop results, with each contender's stages as log events."""
-    return [
-        Run(label, r.trace, _trajectory(r), tuple(stage_events(r)) if r.contender else ())
-        for label, r in results
-    ]
+    """Report runs of closed-loop results, with each contender's stages as log events.
+
+    A contender's run carries only what applies to it: its stages (to its crash), not
+    the paper's switch anomalies (:data:`SWITCH_ANOMALIES`)."""
+    runs = []
+    for label, r in results:
+        trace = r.trace
+        if r.contender is not None:
+            ev = trace.events
+            kept = tuple(a for a in ev.anomalies if a.kind not in SWITCH_ANOMALIES)
+            trace = replace(trace, events=replace(ev, anomalies=kept))
+        events = tuple(stage_events(r)) if r.contender else ()
+        runs.append(Run(label, trace, _trajectory(r), events))
+    return runs
 
 
 def paper_beside_stages(

@@ -82,12 +82,27 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+def contender_name(md: Mapping[str, Any]) -> str | None:
+    """The throw-mode contender that flew a run (``ardupilot-throw``), None for the paper's."""
+    c = md.get("contender")
+    if isinstance(c, Mapping):
+        return str(c.get("contender") or c.get("name") or "contender")
+    return str(c) if isinstance(c, str) else None
+
+
+def _controller_name(md: Mapping[str, Any]) -> str:
+    name = contender_name(md)
+    if name is not None:
+        return f"contender {name} (not the paper's controller)"
+    return f"variant {md.get('variant', '—')}"
+
+
 _INPUT_FIELDS = (
     ("input file", lambda md: Path(str(md.get("source") or "unknown")).name),
     ("input SHA-256", lambda md: md.get("source_sha256", "not recorded")),
     ("format", lambda md: md.get("format", "—")),
     ("mode", lambda md: md.get("mode", "—")),
-    ("variant", lambda md: md.get("variant", "—")),
+    ("controller", lambda md: _controller_name(md)),
     ("actuator scaling", lambda md: md.get("scaling", "—")),
     ("controller rate", lambda md: "IMU samples" if md.get("rate") is None else f"{md['rate']} Hz"),
     ("Trace file", lambda md: Path(str(md["trace_file"])).name if md.get("trace_file") else "—"),
@@ -172,6 +187,8 @@ def _paper(ctx: ReportContext) -> str:
     """The paper-vs-run table of each run that flew one of the paper's two throws."""
     parts = []
     for run in ctx.runs:
+        if contender_name(run.trace.metadata) is not None:
+            continue  # the paper's claims are about the paper's controller, not a contender's
         rows = paper_check.check(run.trace, run.trajectory)
         if rows is None:
             continue
