@@ -107,7 +107,9 @@ def _tick_outcome(out: Array, sc: Array, row: Array, x: Array, t: float, phase: 
         if g_a < 0.5 and not math.isnan(out[O.O_T_LAUNCH]):
             out[O.O_FF_START] = t
     elif math.isnan(out[O.O_FF_END]) and g_a >= 0.5:
-        out[O.O_FF_END] = t
+        # the last tick with gamma_a < 0.5, the end controller.events gives a free fall
+        # (first to last low tick), so simulate, its report and a sweep print one interval
+        out[O.O_FF_END] = t - sc[X.SC_DT] * sc[X.SC_N_CTRL]
     if out[O.O_RECOVERED] == 0.0 and g_r >= 0.5 and out[O.O_CRASHED] == 0.0:
         out[O.O_RECOVERED] = 1.0
         out[O.O_T_RECOVERY] = t - t_rel

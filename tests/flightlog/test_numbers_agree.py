@@ -131,3 +131,18 @@ def test_numbers_agree_on_real_logs(real_logs: Path, rel: str) -> None:
 @pytest.mark.parametrize("path", SAMPLE_FILES, ids=[p.name for p in SAMPLE_FILES])
 def test_numbers_agree_on_samples(path: Path) -> None:
     _check(path)
+
+
+@pytest.mark.parametrize("name", ["paper_test_1", "paper_test_2"])
+def test_simulate_prints_the_free_fall_its_report_shows(name: str) -> None:
+    """``flightlog simulate`` prints the kernel's outcome; its report the Trace's events: the
+    first free fall after the launch is one interval in both (first to last low tick)."""
+    import plant.builtin as builtin
+    from sim import simulate
+
+    r = simulate(getattr(builtin, name)())
+    ev = r.trace.events
+    first = next((a, b) for a, b in ev.free_falls if ev.t_launch is not None and a >= ev.t_launch)
+    assert r.outcome.free_fall == pytest.approx(first, abs=1e-9)
+    low = r.trace.time[r.trace["gamma_a"] < 0.5]
+    assert first[1] in low  # the end is a tick with gamma_a < 0.5, not the one after
