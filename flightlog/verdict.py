@@ -8,7 +8,7 @@ each line naming where it comes from:
 * **the log's own words**: flight modes (ArduPilot ``MODE``, THROW = 18), logged
   messages (PX4 "Takeoff detected" / "Landing detected", ArduPilot "Throttle armed",
   "Starting height reached"), ArduPilot ``EV`` records (ARMED, NOT_LANDED,
-  LAND_COMPLETE, DISARMED), the simulator's provenance note;
+  LAND_COMPLETE, DISARMED), PX4 ``vehicle_status`` arming, the simulator's provenance note;
 * **motor outputs**, where logged (ArduPilot ``RCOU``, MAVLink ``SERVO_OUTPUT_RAW``:
   the ``controller`` stream's ``u_i``): running (mean above :data:`MOTOR_ON`) or not;
 * **altitude and vertical speed**: a climb of :data:`CLIMB` above the log's ground
@@ -30,7 +30,7 @@ motion -> handling; a still IMU -> bench (static); nothing to judge -> none.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -327,6 +327,19 @@ def _log_words(log: FlightLog) -> tuple[list[str], list[str]]:
     return throw, flight
 
 
+def _arming(log: FlightLog) -> tuple[list[str], bool | None]:
+    """PX4 ``vehicle_status`` arming (the importer's ``extra["arming"]``): evidence lines and
+    whether the vehicle was ever armed (None: not logged)."""
+    changes = log.metadata.extra.get("arming") or []
+    if not changes:
+        return [], None
+    armed = [c for c in changes if c.get("armed")]
+    if not armed:
+        states = sorted({int(c["state"]) for c in changes})
+        return [f"vehicle_status: never armed (arming_state {states})"], False
+    return [f"vehicle_status: armed at {float(armed[0]['t']):.3f} s"], True
+
+
 def _simulated(log: FlightLog) -> list[str]:
     """The log's own word that it comes from a software-in-the-loop simulator."""
     for e in log.events:
@@ -487,8 +500,12 @@ def judge(log: FlightLog) -> Verdict:
         if len(launched) > 1:
             ev.append(f"{len(launched) - 1} more such fall(s)")
         return Verdict("throw", "high" if said_throw else "medium", tuple(ev), f.falls)
-    ev = _simulated(log) + f.signals()
-    return _powered(f, ev) or _unpowered(f, ev)
+    arming, ever_armed = _arming(log)
+    ev = _simulated(log) + arming + f.signals()
+    verdict = _powered(f, ev) or _unpowered(f, ev)
+    if ever_armed is False and verdict.kind in ("handling", "bench", "drop"):
+        verdict = replace(verdict, confidence="high")  # its own word: never armed
+    return verdict
 
 
 def log_verdict(trace: Any) -> Verdict | None:

@@ -91,6 +91,24 @@ def events(ulog: Any, t0: int) -> list[LogEvent]:
     return sorted(out, key=lambda e: e.t)
 
 
+ARMED = 2
+"""``vehicle_status.arming_state`` of an armed vehicle (PX4 ``ARMING_STATE_ARMED``; 0 init,
+1 standby, 2 armed, 3 standby error, 4 shutdown, 5 in-air restore)."""
+
+
+def arming_states(ulog: Any, t0: int) -> list[dict[str, Any]]:
+    """Each change of ``vehicle_status.arming_state``: ``{"t", "state", "armed"}`` (t in s)."""
+    d = next((x for x in ulog.data_list if x.name == "vehicle_status" and x.multi_id == 0), None)
+    if d is None or "arming_state" not in d.data:
+        return []
+    ts, state = d.data["timestamp"], d.data["arming_state"]
+    out: list[dict[str, Any]] = []
+    for t, s in zip(ts, state, strict=True):
+        if not out or int(s) != out[-1]["state"]:
+            out.append({"t": (int(t) - t0) * 1e-6, "state": int(s), "armed": int(s) == ARMED})
+    return out
+
+
 def topic_table(ulog: Any, log: FlightLog, t0: int) -> dict[str, dict[str, Any]]:
     """Every data set of the file: pyulog's count, time span, fields, the roles it feeds."""
     roles: dict[str, list[str]] = {}

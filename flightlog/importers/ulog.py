@@ -59,6 +59,7 @@ import pandas as pd
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions
 from flightlog.importers._ulog_file import (
+    arming_states,
     dataset,
     events,
     topic_table,
@@ -369,6 +370,9 @@ class UlogImporter:
             {k: str(info[k]) for k in ("ver_hw", "ver_sw", "sys_name") if k in info}
         )
         log.events = events(ulog, t0)  # those logged before the first sample keep t < 0
+        arming = arming_states(ulog, t0)
+        if arming:
+            log.metadata.extra["arming"] = arming
         log.metadata.extra["topics"] = topic_table(ulog, log, t0)
         drops = [float(d.duration) for d in ulog.dropouts]
         if drops:

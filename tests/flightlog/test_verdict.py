@@ -175,3 +175,19 @@ def test_samples_are_throws(path: Path) -> None:
     if fall.dv is not None:  # ballistic: the vertical speed fell by about g T
         assert fall.dv == pytest.approx(-G * fall.duration, rel=0.5)
     assert fall.push is not None and fall.push > 1.5 * G
+
+
+@pytest.mark.parametrize(("name", "armed"), [("test.ulg", True), ("sample.ulg", False)])
+def test_px4_arming_is_read_as_pyulog_reads_it(real_logs: Path, name: str, armed: bool) -> None:
+    """vehicle_status.arming_state, read here with pyulog itself: 2 (armed) in test.ulg,
+    0 throughout in sample.ulg (SOURCES.md); the verdict cites it."""
+    from pyulog import ULog
+
+    ulog = ULog(str(real_logs / name), ["vehicle_status"], disable_str_exceptions=False)
+    states = ulog.get_dataset("vehicle_status").data["arming_state"]
+    assert (2 in set(states.tolist())) is armed
+    v = judge(_open(real_logs, name))
+    want = "vehicle_status: armed at" if armed else "vehicle_status: never armed"
+    assert any(e.startswith(want) for e in v.evidence), v.evidence
+    if not armed:
+        assert v.confidence == "high"
