@@ -21,6 +21,7 @@ import numpy as np
 from controller import COLUMN_UNITS, GroundContact, Trace
 from controller.events import OUTCOME_FIELDS
 from flightlog.types import FlightLog
+from flightlog.verdict import CLIMB
 from sim.outcome import classify, ground_from_phase
 
 __all__ = ["OUTCOME_FIELDS", "command_differences", "ground_from_truth", "run_outcome"]
@@ -50,6 +51,52 @@ def ground_from_truth(log: FlightLog, t_recovered: float | None) -> GroundContac
     t, phase, z = (truth[c].to_numpy(dtype=np.float64) for c in ("t", "phase", "z"))
     v = truth[["vx", "vy", "vz"]].to_numpy(dtype=np.float64)
     return ground_from_phase(t, phase, z, v, t_recovered)
+
+
+CRASH_SPEED = 2.0
+"""[m/s] A contact faster than this is a crash (the plant's default ``crash_speed``,
+:class:`plant.scenario.Ground`)."""
+CONTACT_HEIGHT = 0.2
+"""[m] The logged altitude within this of its on-ground level is the ground."""
+
+
+def ground_from_altitude(log: FlightLog, on_ground: float | None) -> GroundContact | None:
+    """First ground contact after a flight, from the log's own altitude (None: not known).
+
+    Only where the log says when the vehicle was still on the ground (an ArduPilot
+    ``EV ARMED``, a PX4 "Takeoff detected": ``on_ground`` [s]): the
+    altitude before that is the ground level; the contact is the first return to
+    within :data:`CONTACT_HEIGHT` of it after a climb of ``flightlog.verdict.CLIMB``;
+    the impact speed is the largest descent rate (``-z_dot``) in the 0.5 s around it.
+    A log that starts in the air (ansfl) gets None: its zero is not the ground.
+    """
+    if on_ground is None or "altitude" not in log or "z_dot" not in log["altitude"]:
+        return None
+    alt = log["altitude"]
+    t, z, v = (alt[c].to_numpy(dtype=np.float64) for c in ("t", "z", "z_dot"))
+    before = np.isfinite(z) & (t <= on_ground)
+    if before.sum() < 2:
+        return None
+    ground = float(np.median(z[before]))
+    up = np.flatnonzero((t > on_ground) & (z > ground + CLIMB))
+    if not len(up):
+        return None
+    down = np.flatnonzero((t > t[up[0]]) & (z <= ground + CONTACT_HEIGHT))
+    if not len(down):
+        return None
+    t_c = float(t[down[0]])
+    near = (t >= t_c - 0.25) & (t <= t_c + 0.25) & np.isfinite(v)
+    speed = float(max(0.0, -np.min(v[near]))) if near.any() else None
+    crashed = speed is not None and speed > CRASH_SPEED
+    return GroundContact(
+        source=f"log's altitude ({log.metadata.topic_map.get('altitude', 'altitude')})",
+        t_contact=t_c,
+        impact_speed=speed,
+        crashed=crashed,
+        t_crash=t_c if crashed else None,
+        landed=not crashed and speed is not None,
+        t_landed=t_c if not crashed and speed is not None else None,
+    )
 
 
 def run_outcome(trace: Trace) -> dict[str, Any]:

@@ -21,9 +21,14 @@ from flightlog import provenance
 from flightlog.align import Alignment, controller_inputs
 from flightlog.anomalies import explain_anomalies, log_anomalies
 from flightlog.importers import ImportOptions, open_log
-from flightlog.outcome import OPEN_LOOP_OUTCOME, ground_from_truth, run_outcome
+from flightlog.outcome import (
+    OPEN_LOOP_OUTCOME,
+    ground_from_altitude,
+    ground_from_truth,
+    run_outcome,
+)
 from flightlog.types import FlightLog
-from flightlog.verdict import judge
+from flightlog.verdict import judge, on_ground_until
 
 
 def file_digest(path: Path) -> str:
@@ -128,7 +133,10 @@ def replay_log(
     )
     verdict = judge(log)
     trace.metadata["verdict"] = verdict.to_dict()
-    trace = trace.with_ground(ground_from_truth(log, trace.events.t_recovered))
+    ground = ground_from_truth(log, trace.events.t_recovered)
+    if ground is None and not verdict.is_throw:  # a flight's landing or crash, from its altitude
+        ground = ground_from_altitude(log, on_ground_until(log))
+    trace = trace.with_ground(ground)
     trace = trace.with_log_anomalies(log_anomalies(log))
     trace = explain_anomalies(trace, log, verdict)
     if "window" in log.metadata.extra:

@@ -508,6 +508,22 @@ def judge(log: FlightLog) -> Verdict:
     return verdict
 
 
+ON_GROUND_WORDS = re.compile(r"takeoff detected|throttle armed", re.IGNORECASE)
+
+
+def on_ground_until(log: FlightLog) -> float | None:
+    """[s] Until when the log says the vehicle was on the ground: its first arming (ArduPilot
+    ``EV ARMED``) or take-off message, if that comes after the log starts; else None."""
+    times = [
+        float(ev.get("t", 0.0))
+        for ev in log.metadata.extra.get("ev") or []
+        if ev.get("name") == "ARMED"
+    ]
+    times += [e.t for e in log.events if e.kind == "message" and ON_GROUND_WORDS.search(e.text)]
+    first = min(times, default=None)
+    return first if first is not None and first > 0.0 else None
+
+
 def log_verdict(trace: Any) -> Verdict | None:
     """The verdict a replay recorded in a Trace's metadata (None: not recorded)."""
     d = getattr(trace, "metadata", {}).get("verdict")

@@ -191,3 +191,27 @@ def test_px4_arming_is_read_as_pyulog_reads_it(real_logs: Path, name: str, armed
     assert any(e.startswith(want) for e in v.evidence), v.evidence
     if not armed:
         assert v.confidence == "high"
+
+
+def test_log171_ground_contact_comes_from_its_altitude(real_logs: Path) -> None:
+    """log171 flies in ACRO up to about 11 m and comes down hard: CTUN.Alt, level before the
+    EV ARMED at 61 s, returns to that level at about 228 s while descending fast.  Its
+    ground contact is that (a crash), not "unknown"; the logs that start in the air
+    (ansfl) or never climb (test.ulg) keep theirs unknown."""
+    from flightlog.outcome import CONTACT_HEIGHT, ground_from_altitude
+    from flightlog.verdict import on_ground_until
+
+    log = _open(real_logs, "ardupilot/dronekit-la-testdata_log171.bin")
+    t_armed = next(e["t"] for e in log.metadata.extra["ev"] if e["name"] == "ARMED")
+    assert on_ground_until(log) == pytest.approx(t_armed)
+    alt = log["altitude"]
+    t, z = alt["t"].to_numpy(), alt["z"].to_numpy()
+    level = float(np.median(z[t <= t_armed]))
+    top = int(np.argmax(z))
+    back = top + int(np.argmax(z[top:] <= level + CONTACT_HEIGHT))  # walking the samples
+    g = ground_from_altitude(log, on_ground_until(log))
+    assert g is not None and g.crashed and g.t_contact == pytest.approx(t[back])
+    assert 227.0 < g.t_contact < 230.0 and g.impact_speed is not None and g.impact_speed > 2.0
+    for rel in ("test.ulg", "ansfl_vertical_path_7/IMU_1.csv"):
+        other = _open(real_logs, rel)
+        assert ground_from_altitude(other, on_ground_until(other)) is None
