@@ -78,8 +78,17 @@ EVENT_KINDS: dict[str, tuple[str, str, str]] = {
 """Letter, colour and legend meaning of every kind of event mark (the paper's a/b/c first)."""
 
 
-def _mark(kind: str, t: float, run: int, label: str = "") -> EventMark:
-    letter, colour, meaning = EVENT_KINDS[kind]
+NOT_A_THROW_MEANINGS = {
+    "launch": "a: launch the controller would detect (γ_μ ≥ 0.5; not a throw)",
+    "free_fall": "b: low g (γ_a < 0.5; not a throw's free fall)",
+    "recovery": "c: handover (γ_R ≥ 0.5; not a recovery)",
+}
+"""The paper's a/b/c as the legend says them for a log that is not a throw."""
+
+
+def _mark(kind: str, t: float, run: int, label: str = "", meaning: str = "") -> EventMark:
+    letter, colour, default = EVENT_KINDS[kind]
+    meaning = meaning or default
     return EventMark(t, letter + RUN_PRIMES[run] if letter else "", colour, meaning, run, kind,
                      label)  # fmt: skip
 
@@ -115,15 +124,25 @@ def event_marks(trace: Trace, run: int = 0, log_events: Sequence[LogEvent] = ())
     landing) and the log's own events (mode changes, messages).
     """
     ev = trace.events
-    marks = [_mark("launch", t, run, f"launch at {t:.3f} s") for t in ev.launches]
-    marks += [_mark("free_fall", a, run, f"free fall {a:.3f}-{b:.3f} s") for a, b in ev.free_falls]
     verdict = log_verdict(trace)
+    thrown = verdict is None or verdict.is_throw
+    say = {} if thrown else NOT_A_THROW_MEANINGS
+    marks = [
+        _mark("launch", t, run, f"launch at {t:.3f} s", say.get("launch", "")) for t in ev.launches
+    ]
+    marks += [
+        _mark("free_fall", a, run, f"free fall {a:.3f}-{b:.3f} s", say.get("free_fall", ""))
+        for a, b in ev.free_falls
+    ]
     done = (
         "recovered"
-        if verdict is None or verdict.is_throw
-        else f"handover (not a recovery: the log is a {verdict.kind})"
+        if thrown or verdict is None
+        else (f"handover (not a recovery: the log is a {verdict.kind})")
     )
-    marks += [_mark("recovery", t, run, f"{done} at {t:.3f} s") for t in ev.recoveries]
+    marks += [
+        _mark("recovery", t, run, f"{done} at {t:.3f} s", say.get("recovery", ""))
+        for t in ev.recoveries
+    ]
     marks += [_mark("reset", t, run, f"reset at {t:.3f} s") for t in ev.resets]
     marks += _ground_marks(trace, run)
     marks += [_mark("anomaly", a.t, run, f"{a.kind}: {a.text}") for a in ev.anomalies]
