@@ -336,7 +336,10 @@ class Events:
         )
         lines += self._ground_lines()
         if self.resets:
-            lines.append(f"reset (after landing):      {', '.join(map(_fmt, self.resets))}")
+            # gamma_mu falling: the controller judged itself landed (its altimeter), which
+            # may come before the true touchdown the ground line dates
+            lines.append(f"controller reset (gamma_mu < 0.5, it judged itself landed): "
+                         f"{', '.join(map(_fmt, self.resets))}")  # fmt: skip
         if self.anomalies:
             lines.append("anomalies:")
             lines += [f"  {a.t:8.3f} s  {a.kind}: {a.text}" for a in self.anomalies]
