@@ -116,9 +116,11 @@ def _rgb(hex_colour: str) -> tuple[float, ...]:
     return tuple(int(hex_colour[i : i + 2], 16) / 255 for i in (1, 3, 5))
 
 
-def test_the_altitude_estimate_is_never_drawn_underground_or_after_the_crash(
+def test_the_altitude_estimate_is_drawn_whole_until_the_crash_and_not_after(
     crash: object,
 ) -> None:
+    """Issue 22: every value up to the crash is drawn, negative ones too, inside the axis
+    (a real log's z = 0 is its origin, not the ground); nothing after the crash."""
     run = closed_loop_run(crash)
     tr = run.trace
     t_crash = crash.outcome.t_contact  # type: ignore[attr-defined]
@@ -128,11 +130,15 @@ def test_the_altitude_estimate_is_never_drawn_underground_or_after_the_crash(
     lines = {ln.get_label(): ln for ln in top.lines}
     est = lines["z altitude (estimate)"]
     x, y = np.asarray(est.get_xdata()), np.asarray(est.get_ydata())
-    assert np.nanmin(y) >= 0.0 and not np.isfinite(y[x > t_crash]).any()
+    assert not np.isfinite(y[x > t_crash]).any()
+    before = tr["z"][tr.time <= t_crash]
+    assert np.nanmin(y) == pytest.approx(np.nanmin(before))  # all of it, below 0 as well
+    assert top.get_ylim()[0] <= min(np.nanmin(y), 0.0)  # and inside the axis
     truth = lines["z true (plant)"]
     assert np.nanmin(np.asarray(truth.get_ydata())) >= 0.0  # the truth stops at the ground
     caption = fig_actuation.altitude_caption(ReportContext((run,)))
     assert "crashed" in caption and "not drawn after it" in caption
+    assert "z < 0" in caption
 
 
 def _flightlog(events: list[LogEvent]) -> FlightLog:
