@@ -227,5 +227,6 @@ def test_plain_text_lists_largest_gaps_first(tmp_path: Path) -> None:
     df.to_csv(csv, index=False)
     text = format_text(describe(open_log(csv)))
     gaps = text.split("largest gaps\n")[1].splitlines()
-    assert gaps[0].startswith("  - imu: 0.520 s without data at t = 0.990 s")
-    assert gaps[2].startswith("  - imu: 0.220 s without data at t = 2.990 s")
+    # imu and attitude come from the same rows: each gap is listed once, naming both
+    assert gaps[0].startswith("  - imu, attitude: 0.520 s without data at t = 0.990 s")
+    assert gaps[1].startswith("  - imu, attitude: 0.220 s without data at t = 2.990 s")
