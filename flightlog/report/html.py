@@ -21,10 +21,11 @@ from pathlib import Path
 from typing import Any
 
 from flightlog import sensitivity
-from flightlog.outcome import UNKNOWN_GROUND
+from flightlog.outcome import OPEN_LOOP_OUTCOME, UNKNOWN_GROUND
 from flightlog.report import paper_check
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.metrics import Metric
+from flightlog.verdict import log_verdict
 
 _CSS = """
 body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;
@@ -104,12 +105,27 @@ def _input_sha(md: Mapping[str, Any]) -> str:
     return "not recorded"
 
 
+def contender_name(md: Mapping[str, Any]) -> str | None:
+    """The throw-mode contender that flew a run (``ardupilot-throw``), None for the paper's."""
+    c = md.get("contender")
+    if isinstance(c, Mapping):
+        return str(c.get("contender") or c.get("name") or "contender")
+    return str(c) if isinstance(c, str) else None
+
+
+def _controller_name(md: Mapping[str, Any]) -> str:
+    name = contender_name(md)
+    if name is not None:
+        return f"contender {name} (not the paper's controller)"
+    return f"variant {md.get('variant', '—')}"
+
+
 _INPUT_FIELDS = (
     ("input file", _input_file),
     ("input SHA-256", _input_sha),
     ("format", lambda md: md.get("format", "—")),
     ("mode", lambda md: md.get("mode", "—")),
-    ("variant", lambda md: md.get("variant", "—")),
+    ("controller", lambda md: _controller_name(md)),
     ("actuator scaling", lambda md: md.get("scaling", "—")),
     ("controller rate", lambda md: "IMU samples" if md.get("rate") is None else f"{md['rate']} Hz"),
     ("Trace file", lambda md: Path(str(md["trace_file"])).name if md.get("trace_file") else "—"),
@@ -139,11 +155,25 @@ def _events(ctx: ReportContext) -> str:
         title = f"<h3>{_e(run.label)}</h3>" if ctx.compare else ""
         ev = run.trace.events
         head = ev.headline()
-        lines = ev.summary().splitlines()
+        verdict = log_verdict(run.trace)
+        lines = ev.summary(thrown=verdict is None or verdict.is_throw).splitlines()
         crash = ""
         if head is not None:  # the crash first, in bold; the rest below
             crash, lines = f"<p class='warn'><b>{_e(head)}</b></p>", lines[1:]
         parts.append(f"{title}{crash}<pre>{_e(chr(10).join(lines))}</pre>{_log_events(run)}")
+    return "".join(parts)
+
+
+def _verdicts(ctx: ReportContext) -> str:
+    """The report's first line: what each run's log shows, and whose outcome is shown."""
+    parts = []
+    for run in ctx.runs:
+        who = f"[{_e(run.label)}] " if ctx.compare else ""
+        v = log_verdict(run.trace)
+        if v is not None:
+            parts.append(f"<p class='verdict'><b>{who}{_e(v.headline())}</b></p>")
+        if run.trace.metadata.get("mode") == "open-loop":
+            parts.append(f"<p class='note'>{who}outcome: {_e(OPEN_LOOP_OUTCOME)}.</p>")
     return "".join(parts)
 
 
@@ -181,6 +211,8 @@ def _paper(ctx: ReportContext) -> str:
     kind of each row (input or result) and, for a closed-loop run, the hardware sensitivity."""
     parts = []
     for run in ctx.runs:
+        if contender_name(run.trace.metadata) is not None:
+            continue  # the paper's claims are about the paper's controller, not a contender's
         rows = paper_check.check(run.trace, run.trajectory)
         if rows is None:
             continue
@@ -320,7 +352,7 @@ def render_html(
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
-        f"<h1>{_e(title)}</h1>"
+        f"<h1>{_e(title)}</h1>{_verdicts(ctx)}"
         "<p class='note'><a href='interactive.html'>Interactive view</a>: zoom into any figure.</p>"
         f"<h2>Input</h2>{_inputs(ctx)}"
         f"<h2>Events</h2>{_events(ctx)}"
