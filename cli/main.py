@@ -26,7 +26,17 @@ from controller.errors import FlightlogError, FlightlogWarning
 from controller.jit import set_compile_listener
 from flightlog.progress import CompileNotice
 
-COMMANDS = ("info", "replay", "convert", "simulate", "report", "compare", "golden", "sweep")
+COMMANDS = (
+    "info",
+    "replay",
+    "convert",
+    "simulate",
+    "report",
+    "compare",
+    "golden",
+    "sweep",
+    "cache",
+)
 
 
 def _version() -> str:

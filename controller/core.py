@@ -66,7 +66,8 @@ def _check_finite(name: str, a: FloatArray) -> None:
     bad = ~np.isfinite(a)
     if bad.any():
         i = int(np.flatnonzero(bad.reshape(len(a), -1).any(axis=1))[0])
-        raise InputError(name, i, f"not finite ({a[i]!r})")
+        values = ", ".join(f"{float(v):g}" for v in np.atleast_1d(a[i]))
+        raise InputError(name, i, f"not finite ({values})")
 
 
 def _unit(name: str, q: FloatArray) -> FloatArray:

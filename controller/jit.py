@@ -21,8 +21,9 @@ directory cannot be created or written, the kernels are compiled in memory for
 the run, and :data:`CACHE` says why (the command line prints it as one warning
 line).  Inside that directory each version of the kernels' sources has its own
 folder (:func:`sources_digest`), so an upgrade or an edit never runs a stale
-kernel.  Set ``NUMBA_DISABLE_JIT=1`` to run everything as plain Python (slow,
-but debuggable).
+kernel; the folders of other versions are pruned past a few
+(:mod:`controller.kernel_cache`, ``flightlog cache info|clean``).  Set
+``NUMBA_DISABLE_JIT=1`` to run everything as plain Python (slow, but debuggable).
 
 First-run notice
 ----------------
@@ -46,6 +47,8 @@ from typing import Any, Protocol, TypeVar, cast
 
 import numba
 from numba.core import event as _event
+
+from controller.kernel_cache import mark_used, prune
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -139,6 +142,8 @@ if CACHE.enabled:
     # numba reads this when a cached function is decorated; every kernel is decorated
     # after this module is imported, so none of them falls back to ``__pycache__``
     numba.config.CACHE_DIR = str(CACHE.path)  # type: ignore[attr-defined]
+    mark_used(CACHE.path)
+    prune(CACHE.path.parent, CACHE.path)  # stale versions' folders, past a few
 
 
 def jit(fn: F) -> F:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from controller.errors import (
@@ -22,6 +24,7 @@ __all__ = [
     "MissingStreamError",
     "OutputError",
     "ParameterError",
+    "naming_log",
     "one_line",
     "show_path",
 ]
@@ -90,3 +93,15 @@ class InputFileError(FlightlogError):
         self.what = what
         self.reason = one_line(reason)
         super().__init__(f"{show_path(path)} ({what}): {self.reason}")
+
+
+@contextmanager
+def naming_log(source: str | Path, doing: str) -> Iterator[None]:
+    """An :class:`InputError` of the numerics (a repeated time, a non-finite sample, no
+    launch to seed from) raised while a log's samples are used becomes a
+    :class:`LogFormatError` naming the log: the controller knows samples, not files, and a
+    user with a batch of logs must be told which one."""
+    try:
+        yield
+    except InputError as err:
+        raise LogFormatError(source or "the log", f"{doing}: {err}") from err

@@ -20,6 +20,7 @@ from controller import ControllerInputs, ControllerParams, DeploymentController,
 from flightlog import provenance
 from flightlog.align import Alignment, controller_inputs
 from flightlog.anomalies import log_anomalies
+from flightlog.errors import naming_log
 from flightlog.importers import ImportOptions, open_log
 from flightlog.outcome import ground_from_truth, run_outcome
 from flightlog.types import FlightLog
@@ -102,13 +103,15 @@ def replay_log(
             f"replay_log takes a FlightLog or the path of a log (str or Path), "
             f"not {type(log).__name__}"
         )
-    inputs, alignment = controller_inputs(log, rate=rate)
+    with naming_log(log.metadata.source, "cannot be replayed"):
+        inputs, alignment = controller_inputs(log, rate=rate)
     ctl = DeploymentController(params)
     flown = log.metadata.extra.get(provenance.KEY)
     note = provenance.mismatch(flown, ctl.params)
     if note is not None:
         log.warn(note)
-    trace = ctl.run(inputs)
+    with naming_log(log.metadata.source, "cannot be replayed"):
+        trace = ctl.run(inputs)
     if flown:
         trace.metadata["flown_by"] = {k: v for k, v in flown.items() if k != "params"}
     trace.metadata.update(

@@ -29,6 +29,7 @@ from controller import ControllerParams, DeploymentController, Trace
 from controller.errors import InputError
 from controller.params import Airframe
 from flightlog.align import controller_inputs
+from flightlog.errors import naming_log
 from flightlog.types import FlightLog
 from plant import layout as X
 from plant.builtin import paper_test_1
@@ -72,9 +73,10 @@ def simulate_log(
     base = scenario if scenario is not None else paper_test_1()
     # not the built-in throw any more: its pilot, sensors and clock, the log's hand
     base = base.replace(name=f"{base.name}, seeded from {Path(log.metadata.source).name}")
-    inputs, _ = controller_inputs(log, rate=base.sim.controller_rate)
-    opened = DeploymentController(params).run(inputs)
-    k_rel = find_release(opened)
+    with naming_log(log.metadata.source, "cannot be flown closed-loop"):
+        inputs, _ = controller_inputs(log, rate=base.sim.controller_rate)
+        opened = DeploymentController(params).run(inputs)
+        k_rel = find_release(opened)
     dt_ctrl = 1.0 / base.sim.controller_rate
     t_rel = k_rel * dt_ctrl
     z = float(inputs.z[k_rel]) if math.isfinite(inputs.z[k_rel]) else release_height

@@ -351,6 +351,74 @@ def salvage(path: Path, plan: Plan, show: bool, why: str = "") -> FlightLog:
     return log
 
 
+@dataclass(frozen=True)
+class RawConnection:
+    """A connection of a damaged bag as its records give it, for a lossless copy."""
+
+    topic: str
+    msgtype: str
+    """rosbags spelling, ``pkg/msg/Type``."""
+    definition: str
+    md5: str
+
+
+@dataclass
+class _RawSalvage(Salvage):
+    """The walk of :func:`salvage`, keeping the raw messages of ``topics`` undecoded."""
+
+    topics: frozenset[str] = frozenset()
+    raw: dict[int, RawConnection] = field(default_factory=dict)
+    kept: list[tuple[int, int, bytes]] = field(default_factory=list)
+
+    def connection(self, fields: dict[str, bytes], data: bytes) -> None:
+        try:
+            cid = _U32.unpack(fields["conn"])[0]
+        except (KeyError, struct.error):
+            return
+        if cid in self.conns:
+            return
+        topic = fields.get("topic", b"?").decode("utf-8", "replace")
+        handler: Callable[[int, bytes], None] | None = None
+        if topic in self.topics:
+            try:
+                info = _fields(data)
+                pkg, _, typ = normalize_type(info["type"].decode()).rpartition("/")
+                definition = info["message_definition"].decode()
+                md5 = info.get("md5sum", b"").decode()
+            except (KeyError, UnicodeDecodeError):
+                pass  # a damaged definition: the import's warning names the topic already
+            else:
+                self.raw[cid] = RawConnection(topic, f"{pkg}/msg/{typ}", definition, md5)
+
+                def handler(t: int, d: bytes, cid: int = cid) -> None:
+                    self.kept.append((t, cid, d))
+
+        self.conns[cid] = _Conn(topic, handler)
+
+
+class _Quiet:
+    def advance(self, n: int) -> None:
+        pass
+
+
+def salvage_raw(
+    path: Path, topics: set[str]
+) -> tuple[dict[int, RawConnection], list[tuple[int, int, bytes]]]:
+    """Every message of ``topics`` that :func:`salvage` recovers from the damaged bag
+    ``path``, undecoded: the connections by id, and ``(log_ns, connection id, payload)``
+    in time order.  ``convert`` carries them where rosbags would stop at the damage."""
+    buf = path.read_bytes()
+    s = _RawSalvage(path, Plan(), InflateBudget(len(buf)), topics=frozenset(topics))
+    _, index_pos = _bag_header(buf)
+    infos = _read_index(buf, index_pos, s) if index_pos and index_pos < len(buf) else None
+    end = index_pos if infos is not None and index_pos else len(buf)
+    stopped = _walk(s, buf, end, [c.pos for c in infos] if infos else [], _Quiet())
+    if stopped < end:
+        _salvage_cut(s, buf, stopped)
+    s.kept.sort(key=lambda m: m[0])
+    return s.raw, s.kept
+
+
 def _salvage_cut(s: Salvage, buf: bytes, pos: int) -> int:
     """Messages recovered from the cut-off record at ``pos`` (0 unless it is a chunk)."""
     if pos + 4 > len(buf):

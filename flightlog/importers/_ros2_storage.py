@@ -15,6 +15,7 @@ in batches of rows, in the order rosbags' reader yields them.
 
 from __future__ import annotations
 
+import json
 import shutil
 import sqlite3
 import tempfile
@@ -24,6 +25,7 @@ from itertools import islice
 from pathlib import Path
 from typing import Any
 
+from flightlog.errors import LogFormatError
 from flightlog.importers._inventory import TopicStats
 
 
@@ -32,9 +34,15 @@ def _wal_files(bag: Path) -> list[Path]:
 
 
 @contextmanager
-def readable_bag(bag: Path) -> Iterator[tuple[Path, str | None]]:
+def readable_bag(bag: Path, storage: Path | None = None) -> Iterator[tuple[Path, str | None]]:
     """``(directory to read, warning or None)``: ``bag`` itself, or a checkpointed copy
-    when its sqlite3 storage has data in a write-ahead log."""
+    when its sqlite3 storage has data in a write-ahead log, or (no ``metadata.yaml``) a
+    temporary folder with the storage files linked and a ``metadata.yaml`` made from their
+    own tables (:func:`storage_metadata`); ``storage``: the one ``.db3`` file the user named."""
+    if not (bag / "metadata.yaml").is_file():
+        with _with_metadata(bag, storage) as found:
+            yield found
+        return
     wal = _wal_files(bag)
     if not wal:
         yield bag, None
@@ -59,6 +67,91 @@ def readable_bag(bag: Path) -> Iterator[tuple[Path, str | None]]:
             f"({names}; the recorder did not close the bag), which rosbags does not read: "
             "read from a checkpointed temporary copy (the input is unchanged)",
         )
+
+
+@contextmanager
+def _with_metadata(bag: Path, storage: Path | None) -> Iterator[tuple[Path, str]]:
+    dbs = [storage] if storage is not None and storage.suffix == ".db3" else []
+    dbs = dbs or sorted(p for p in bag.glob("*.db3") if p.is_file())
+    if not dbs:
+        raise LogFormatError(bag, "a ROS 2 bag without metadata.yaml and without .db3 storage")
+    meta = storage_metadata(dbs)
+    with tempfile.TemporaryDirectory(prefix="flightlog-bag-") as tmp:
+        folder = Path(tmp) / bag.name
+        folder.mkdir()
+        for db in dbs:
+            (folder / db.name).symlink_to(db.resolve())
+        (folder / "metadata.yaml").write_text(json.dumps(meta, indent=1))  # JSON is YAML
+        topics = meta["rosbag2_bagfile_information"]["topics_with_message_count"]
+        yield (
+            folder,
+            f"no metadata.yaml beside {', '.join(db.name for db in dbs)}: its {len(topics)} "
+            "topic(s), types and counts were read from the sqlite3 storage's own tables "
+            "(QoS profiles as stored; 'ros2 bag reindex' writes the file)",
+        )
+
+
+def storage_metadata(dbs: Sequence[Path]) -> dict[str, Any]:
+    """A rosbag2 ``metadata.yaml`` (version 4) for sqlite3 storage files that lost theirs,
+    from their ``topics`` and ``messages`` tables (the tables of rosbag2's sqlite3 storage
+    since Dashing: ``topics(id, name, type, serialization_format, offered_qos_profiles)``,
+    ``messages(id, topic_id, timestamp, data)``), opened ``immutable``."""
+    topics: dict[str, dict[str, Any]] = {}
+    first: int | None = None
+    last: int | None = None
+    for db in dbs:
+        try:
+            con = sqlite3.connect(f"{db.resolve().as_uri()}?immutable=1", uri=True)
+            try:
+                cols = {row[1] for row in con.execute("PRAGMA table_info(topics)")}
+                if not {"id", "name", "type"} <= cols:
+                    raise LogFormatError(
+                        db, "a .db3 file without metadata.yaml and without a ROS 2 topics table"
+                    )
+                fmt = "topics.serialization_format" if "serialization_format" in cols else "'cdr'"
+                qos = "topics.offered_qos_profiles" if "offered_qos_profiles" in cols else "''"
+                rows = con.execute(
+                    f"SELECT topics.name, topics.type, {fmt}, {qos}, COUNT(messages.id), "
+                    "MIN(messages.timestamp), MAX(messages.timestamp) FROM topics "
+                    "LEFT JOIN messages ON messages.topic_id = topics.id GROUP BY topics.id"
+                ).fetchall()
+            finally:
+                con.close()
+        except sqlite3.Error as err:
+            raise LogFormatError(
+                db, f"a .db3 file without metadata.yaml whose tables cannot be read ({err})"
+            ) from err
+        for name, typ, ser, profiles, count, lo, hi in rows:
+            row = topics.setdefault(
+                str(name),
+                {
+                    "topic_metadata": {
+                        "name": str(name),
+                        "type": str(typ),
+                        "serialization_format": str(ser or "cdr"),
+                        "offered_qos_profiles": str(profiles or ""),
+                    },
+                    "message_count": 0,
+                },
+            )
+            row["message_count"] += int(count)
+            if lo is not None:
+                first = int(lo) if first is None else min(first, int(lo))
+                last = int(hi) if last is None else max(last, int(hi))
+    duration = 0 if first is None or last is None else last - first
+    return {
+        "rosbag2_bagfile_information": {
+            "version": 4,
+            "storage_identifier": "sqlite3",
+            "relative_file_paths": [db.name for db in dbs],
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": first or 0},
+            "message_count": sum(r["message_count"] for r in topics.values()),
+            "topics_with_message_count": list(topics.values()),
+            "compression_format": "",
+            "compression_mode": "",
+        }
+    }
 
 
 def sqlite_topics(bag: Path) -> dict[str, TopicStats]:

@@ -131,6 +131,23 @@ class _Map:
             raise self.fail(f"{where}: unknown unit {name!r} (known: {', '.join(UNITS[kind])})")
         return UNITS[kind][name], name
 
+    def number(self, value: Any, where: str) -> float:
+        """A finite number from the map (TOML int or float; not a string, not a boolean)."""
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(f"{where} must be a number of seconds, got {value!r}")
+        if not math.isfinite(value):
+            raise self.fail(f"{where} must be finite, got {value!r}")
+        return float(value)
+
+    def delimiter(self, value: Any, where: str) -> str:
+        """One character that separates fields: pandas reads longer ones as regular expressions."""
+        if not isinstance(value, str) or len(value) != 1 or value in '"\r\n':
+            raise self.fail(
+                f'{where} must be one character such as ",", ";" or "\\t" '
+                f"(not a quote or a line break), got {value!r}"
+            )
+        return value
+
 
 class _Reader:
     """Reads the files a map names (each once) and builds the streams."""
@@ -158,7 +175,7 @@ class _Reader:
             check_input(path, "file named by the map")
             try:
                 df = pd.read_csv(path, sep=delimiter)
-            except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+            except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as err:
                 raise LogFormatError(path, f"not a readable CSV: {err}") from err
             df.columns = [str(c).strip() for c in df.columns]
             self.frames[key] = df
@@ -210,7 +227,8 @@ def _times(
         rel = (raw - first_val).astype(np.float64) * scale
     else:
         rel = (raw.astype(np.float64) - float(first_val)) * scale
-    offset = float(tcfg.get("offset", 0.0))
+    where = f"{role}.time.offset" if "offset" in spec.get("time", {}) else "time.offset"
+    offset = m.number(tcfg.get("offset", 0.0), where)
     if np.issubdtype(raw.dtype, np.integer):
         first_ns = int(first_val) * round(scale * 1e9)  # exact: 1 ns .. 1 s per unit
     else:
@@ -318,7 +336,7 @@ def _stream(reader: _Reader, role: str, spec: Mapping[str, Any]) -> tuple[pd.Dat
     m = reader.map
     spec = m.check(spec, role, STREAM_KEYS[role])
     path = reader.file_of(spec)
-    df = reader.table(path, str(spec.get("delimiter", ",")))
+    df = reader.table(path, m.delimiter(spec.get("delimiter", ","), f"{role}.delimiter"))
     frame = str(spec.get("frame", "ENU")).upper()
     if frame not in FRAMES:
         raise m.fail(f"{role}.frame: unknown frame {frame!r} (ENU, FLU, NED or FRD)")

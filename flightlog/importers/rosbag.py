@@ -282,9 +282,7 @@ class RosbagImporter:
             with path.open("rb") as fh:
                 return fh.read(len(BAG1_MAGIC)) == BAG1_MAGIC
         if path.is_file():
-            return path.name == "metadata.yaml" or (
-                path.suffix == ".db3" and (path.parent / "metadata.yaml").is_file()
-            )
+            return path.name == "metadata.yaml" or (path.suffix == ".db3" and _is_sqlite(path))
         return path.is_dir() and (
             (path / "metadata.yaml").is_file()
             or any(p.suffix in STORAGE_SUFFIXES for p in path.iterdir() if p.is_file())
@@ -294,17 +292,19 @@ class RosbagImporter:
         """Read the bag; translate every rosbags error at this boundary."""
         plan = make_plan(path, options)
         bag = path.parent if path.is_file() and self.version == 2 else path
+        storage = path if path.is_file() and path.suffix == ".db3" else None
         if self.version == 2 and not (bag / "metadata.yaml").is_file():
             files = sorted(p.name for p in bag.iterdir() if p.suffix in STORAGE_SUFFIXES)
-            raise LogFormatError(
-                bag,
-                f"looks like a ROS 2 bag ({', '.join(files) or 'no storage files'}) but has no "
-                "metadata.yaml (regenerate it with 'ros2 bag reindex')",
-            )
+            if storage is None and not any(f.endswith(".db3") for f in files):
+                raise LogFormatError(
+                    bag,
+                    f"looks like a ROS 2 bag ({', '.join(files) or 'no storage files'}) but has "
+                    "no metadata.yaml (regenerate it with 'ros2 bag reindex')",
+                )
         try:
             if self.version == 1:
                 return _read_any(bag, self.name, plan, options.progress, bag)
-            with readable_bag(bag) as (readable, note):
+            with readable_bag(bag, storage) as (readable, note):
                 log = _read_any(readable, self.name, plan, options.progress, bag)
             if note:
                 log.metadata.warnings.insert(0, note)
@@ -323,6 +323,13 @@ class RosbagImporter:
             if len(mcaps) == 1:
                 return _recover_mcap_storage(bag, mcaps[0], options, reason)
             raise LogFormatError(bag, f"unreadable ROS 2 bag: {reason}") from err
+
+
+def _is_sqlite(path: Path) -> bool:
+    """A file that starts with sqlite3's header (a ROS 2 storage file, with or without its
+    ``metadata.yaml``; :meth:`RosbagImporter.read` reads its own tables when it is missing)."""
+    with path.open("rb") as fh:
+        return fh.read(16) == b"SQLite format 3\x00"
 
 
 def _reason(err: BaseException) -> str:

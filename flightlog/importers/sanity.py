@@ -117,9 +117,9 @@ def _sorted_windows(bins: npt.NDArray[np.int64], acc: FloatArray, gyro: FloatArr
     """
     starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
     count = np.diff(np.r_[starts, len(bins)])
-    mean = np.add.reduceat(acc, starts, axis=0) / count[:, None]
-    dev = acc - np.repeat(mean, count, axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):  # an inf sample: a NaN window
+        mean = np.add.reduceat(acc, starts, axis=0) / count[:, None]
+        dev = acc - np.repeat(mean, count, axis=0)
         std = np.sqrt(np.add.reduceat(dev * dev, starts, axis=0) / (count - 1)[:, None])
     std[count < 2] = np.nan
     norm = np.sqrt(mean[:, 0] ** 2 + mean[:, 1] ** 2 + mean[:, 2] ** 2)

@@ -46,9 +46,15 @@ def _prepare(spec: SweepSpec, out: Path, resume: bool, force: bool) -> None:
         if resume:
             if not meta.is_file():
                 raise OutputError(out, "cannot resume: no sweep.json (not a sweep directory)")
-            old = json.loads(meta.read_text())
-            if old.get("digest") != spec.digest():
+            try:
+                old = json.loads(meta.read_bytes())
+            except (ValueError, OSError) as err:  # JSONDecodeError, UnicodeDecodeError
+                raise OutputError(
+                    meta, f"cannot resume: not a readable sweep record ({err}); use --force"
+                ) from err
+            if not isinstance(old, dict) or old.get("digest") != spec.digest():
                 raise OutputError(out, "cannot resume: it holds a different sweep (digest differs)")
+            _check_chunks(spec, out)
             return
         if not flightlog_made(out):
             raise OutputError(
@@ -76,6 +82,23 @@ def _prepare(spec: SweepSpec, out: Path, resume: bool, force: bool) -> None:
                 indent=1,
             )
         )
+
+
+def _check_chunks(spec: SweepSpec, out: Path) -> None:
+    """Every finished chunk of a sweep to resume reads (its Parquet footer), before any work."""
+    import pyarrow.parquet as pq
+
+    for k in range(spec.n_chunks):
+        path = chunk_path(out, k)
+        if not path.is_file():
+            continue
+        try:
+            pq.read_metadata(path)
+        except Exception as err:  # ArrowInvalid, OSError: a file cut short or overwritten
+            reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise OutputError(
+                path, f"cannot resume: a damaged chunk ({reason}); remove it to compute it again"
+            ) from err
 
 
 def _store(out: Path, k: int, df: pd.DataFrame) -> None:

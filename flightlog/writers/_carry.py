@@ -17,8 +17,10 @@ itself:
   the write (:func:`not_carried`).
 
 The copy keeps each message's log time and respects the log's ``--start/--end``
-window.  A source rosbags or the MCAP reader cannot open again (a salvaged,
-truncated file) carries nothing more, and the warning says so.
+window.  A damaged ROS 1 bag's other topics come from the salvage reader's walk
+(:func:`flightlog.importers._bag1_salvage.salvage_raw`: every intact chunk, as the
+import read it).  A source rosbags or the MCAP reader cannot open again (a truncated
+MCAP) carries nothing more, and the warning says so.
 """
 
 from __future__ import annotations
@@ -154,6 +156,8 @@ def carry(log: FlightLog, target: str, taken: set[str], stack: ExitStack) -> Car
     fmt, source = log.metadata.format, Path(log.metadata.source)
     job = _Job(log, others, target, taken, stack)
     try:
+        if fmt == "ros1bag" and log.metadata.extra.get("lost"):
+            return _from_salvage(job, source)
         if fmt in ("ros1bag", "ros2bag"):
             return _from_bag(job, source, fmt)
         if fmt == "mcap":
@@ -211,7 +215,8 @@ def _from_bag(job: _Job, source: Path, fmt: str) -> Carried:
     path = source
     if fmt == "ros2bag":
         path = source.parent if source.is_file() else source
-        path, _ = job.stack.enter_context(readable_bag(path))
+        storage = source if source.is_file() and source.suffix == ".db3" else None
+        path, _ = job.stack.enter_context(readable_bag(path, storage))
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
     reader = job.stack.enter_context(AnyReader([path], default_typestore=default))
     conns = [c for c in reader.connections if c.topic in job.others]
@@ -242,6 +247,35 @@ def _from_bag(job: _Job, source: Path, fmt: str) -> Carried:
         out.count = sum(c.msgcount for c in conns if slot.get(by_id[c.id]) is not None)
     else:
         out.count = sum(1 for _ in messages())
+    return out
+
+
+def _from_salvage(job: _Job, source: Path) -> Carried:
+    """:func:`_from_bag` for a damaged ROS 1 bag: rosbags stops at the damage, so the messages
+    come from the salvage reader's walk (every intact chunk), undecoded."""
+    from flightlog.importers._bag1_salvage import salvage_raw
+
+    conns, kept = salvage_raw(source, set(job.others))
+    raw: list[RawTopic] = []
+    by_id: dict[int, int] = {}
+    for cid, c in conns.items():
+        by_id[cid] = len(raw)
+        raw.append(RawTopic(c.topic, c.msgtype, "ros1", "ros1msg", c.definition.encode(), c.md5))
+    out = Carried()
+    out.topics, index, out.notes = _split(raw, job.target, _Store(), job.taken)
+    slot = {src: k for k, src in enumerate(index)}
+    lo, hi = _window_ns(job.log)
+
+    def messages() -> Iterator[tuple[int, int, bytes]]:
+        for t, cid, data in kept:
+            k = slot.get(by_id[cid])
+            if k is None or (lo is not None and t < lo) or (hi is not None and t > hi):
+                continue
+            tp = out.topics[k]
+            yield t, k, data if tp.convert is None else tp.convert(data)
+
+    out.messages = messages
+    out.count = sum(1 for _ in messages())
     return out
 
 

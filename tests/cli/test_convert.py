@@ -149,9 +149,10 @@ def test_truncated_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
 def test_ros2_bag_without_metadata(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bag = Ros2BagWriter().write(small_log(), tmp_path / "bag2")
     (bag / "metadata.yaml").unlink()
-    code, _, err = run(capsys, bag, tmp_path / "x.mcap")
-    assert code == 2
-    one_error_line(err, str(bag), "has no metadata.yaml")
+    code, out, err = run(capsys, bag, tmp_path / "x.mcap")
+    assert code == 0, err  # read from the storage's own tables (issue 26), with a warning
+    assert "no metadata.yaml beside bag2.db3" in err
+    assert (tmp_path / "x.mcap").is_file() and "wrote" in out
 
 
 @pytest.mark.parametrize(

@@ -621,12 +621,21 @@ def _small_log() -> Any:
 
 
 def test_ros2_dir_without_metadata_yaml(tmp_path: Path) -> None:
+    """sqlite3 storage is read from its own tables (issue 26); mcap storage is refused."""
+    full = open_log(Ros2BagWriter().write(_small_log(), tmp_path / "full"), OPTS)
     bag = Ros2BagWriter().write(_small_log(), tmp_path / "bag")
     (bag / "metadata.yaml").unlink()
+    log = open_log(bag, OPTS)
+    assert {r: len(df) for r, df in log.streams.items()} == {
+        r: len(df) for r, df in full.streams.items()
+    }
+    assert log.metadata.warnings[0].startswith("no metadata.yaml beside bag.db3")
+    mc = Ros2BagWriter("mcap").write(_small_log(), tmp_path / "mc")
+    (mc / "metadata.yaml").unlink()
     with pytest.raises(
-        LogFormatError, match=r"bag: looks like a ROS 2 bag \(bag.db3\) but has no metadata.yaml"
+        LogFormatError, match=r"mc: looks like a ROS 2 bag \(mc.*mcap\) but has no metadata.yaml"
     ):
-        open_log(bag, OPTS)
+        open_log(mc, OPTS)
 
 
 @pytest.mark.parametrize("content", [b"", os.urandom(3000), b"#ROSBAG V2.0\n" + os.urandom(50)])
