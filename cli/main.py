@@ -115,13 +115,14 @@ def _show_warning(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
+    # before the sub-commands are imported: a warning while kernels are decorated is one line
+    warnings.showwarning = _show_warning  # type: ignore[assignment]
+    warnings.simplefilter("default", FlightlogWarning)
     parser = build_parser()
     args = parse_args(parser, argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 1
-    warnings.showwarning = _show_warning  # type: ignore[assignment]
-    warnings.simplefilter("default", FlightlogWarning)
     # rerun's native log lines would be extra, unformatted stderr lines; its errors reach us
     os.environ.setdefault("RUST_LOG", "off")
     notice = set_compile_listener(CompileNotice())
