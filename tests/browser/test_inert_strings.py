@@ -20,6 +20,7 @@ shoot-out), then Chromium opens each one and checks that
 
 from __future__ import annotations
 
+import html
 import json
 import os
 from pathlib import Path
@@ -53,6 +54,8 @@ SWEEP_FILE = f"sweep {SVG}.toml"
 LABELS = [f"mine {IMG}", f"theirs {QUOTE}"]
 
 PAYLOADS = [IMG, QUOTE, SCRIPT, SVG]
+ESCAPED = [html.escape(p)[:14] for p in PAYLOADS]
+"""How each payload's start reads once escaped: text showing it was escaped twice."""
 
 STRINGS = """() => { const out = [];
   (function walk(root) {
@@ -196,10 +199,8 @@ def test_every_payload_is_inert_and_legible(
         text = page.evaluate(STRINGS)
         for s in SHOWN[name]:
             assert s in text, f"{name} does not show {s!r} as written"
-        for p in PAYLOADS:
-            for esc in (p.replace("<", "&lt;"), p.replace('"', "&quot;"), p.replace("&", "&amp;")):
-                if esc != p:
-                    assert esc not in text, f"{name} shows {esc!r}: escaped twice"
+        for mark in ESCAPED:
+            assert mark not in text, f"{name} shows {mark!r}: escaped twice"
         assert "&amp;amp;" not in text and "&amp;lt;" not in text, name
         assert not [e for e in errors if "flPwned" in e], errors
     finally:
@@ -218,3 +219,27 @@ def test_the_report_shows_the_logs_own_messages_as_written(
         page.close()
     missing = [m for m in ROSOUT if m not in seen]
     assert missing == [], f"not shown as written: {missing}"
+
+
+def test_the_checks_catch_a_page_that_runs_or_mangles_a_payload(
+    browser: Any, tmp_path: Path
+) -> None:
+    """Controls: the same checks on pages that paste the payloads raw, or escape them twice,
+    fail (so a pass above means something)."""
+    raw = tmp_path / "raw.html"
+    raw.write_text(
+        f"<!doctype html><html><body><p>{IMG}</p><p>{SVG}</p>"
+        f'<div title="{QUOTE}">q</div><script>var s = "{SCRIPT}";</script></body></html>'
+    )
+    page, _ = open_page(browser, raw)
+    page.wait_for_timeout(200)
+    assert page.evaluate("() => window.flPwned") is not None
+    assert page.evaluate(INJECTED) != []
+    page.close()
+    twice = tmp_path / "twice.html"
+    body = "".join(f"<p>{html.escape(html.escape(p))}</p>" for p in PAYLOADS)
+    twice.write_text(f"<!doctype html><body>{body}</body>")
+    page, _ = open_page(browser, twice)
+    text = page.evaluate(STRINGS)
+    page.close()
+    assert all(mark in text for mark in ESCAPED)
