@@ -13,7 +13,9 @@ and a warning needs a ``deg/s`` vote that no other test contradicts:
   the body turned relative to gravity; the gyro integrated between them must
   predict that change.  Each hypothesis is tried (as given, and x pi/180); a
   pair that tells them apart (errors differ by more than 10 deg, the better
-  fitting within 15 deg) is a vote.  Needs no attitude at all.
+  fitting within 15 deg) is a vote; a deg/s vote also needs the accelerometer
+  to have seen the turn (over 20 deg), since a gyro shrunk 57-fold predicts no
+  turn and so fits every pair that ends as it began.  Needs no attitude at all.
 * **saturation** -- a gyro clipping at its full scale shows a plateau: several
   samples at the same extreme value.  At +-125...4000 deg/s expressed in rad/s
   it votes rad/s; at the same numbers as they stand (250, 2000, ...) deg/s.
@@ -133,7 +135,11 @@ def still_pairs(t: F64, acc: F64, gyro: F64, still: npt.NDArray[np.bool_]) -> tu
     split = np.abs(e_rad - e_deg) > PAIR_SPLIT_DEG
     fits = np.minimum(e_rad, e_deg) < PAIR_FIT_DEG
     use = seen & split & fits
-    return int(np.sum(use & (e_rad < e_deg))), int(np.sum(use & (e_deg < e_rad)))
+    # The deg/s reading shrinks every turn 57-fold, so it "fits" any pair the vehicle
+    # ends as it began (a throw caught level, a log's splice, thrust along body z while
+    # it tumbles): it votes only for a turn the accelerometer itself saw.
+    acc_turned = turns[0] > 2 * PAIR_SPLIT_DEG
+    return int(np.sum(use & (e_rad < e_deg))), int(np.sum(use & acc_turned & (e_deg < e_rad)))
 
 
 def saturation(gyro: F64) -> tuple[str, float] | None:
