@@ -235,6 +235,8 @@ def _mag_payloads(path: Path) -> dict[int, bytes]:
 
         with Reader(path) as r:
             conns = [c for c in r.connections if c.topic == "/mag"]
+            if not conns:  # connections=[] would mean every message
+                return {}
             return {t: bytes(d) for _, t, d in r.messages(connections=conns)}
     from mcap.reader import make_reader
 
