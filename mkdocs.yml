@@ -33,6 +33,11 @@ plugins:
 nav:
   - Home: index.md
   - Tutorial: tutorial.md
+  - Guide:
+      - What you can run: guide/commands.md
+      - What a log shows, the verdict: guide/verdict.md
+      - The throw-mode shoot-out: guide/shootout.md
+      - Tuning the controller: guide/tune.md
   - How-to:
       - Open the replay in Foxglove or PlotJuggler: howto/foxglove-plotjuggler.md
       - MCAP: howto/mcap.md
@@ -44,6 +49,8 @@ nav:
       - Notebooks: howto/notebooks.md
   - Reference:
       - The paper's equations and our readings: reference/equations.md
+      - Readings of the paper, and the paper's tests: reference/readings.md
+      - Layout, conventions and outputs: reference/layout.md
       - Sweep and shoot-out files: reference/sweeps.md
       - Trace as MCAP: reference/trace-mcap.md
       - Python API: reference/api.md

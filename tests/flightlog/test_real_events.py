@@ -146,8 +146,8 @@ def test_info_lists_the_anomalies_with_their_time(real_logs: Path) -> None:
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))  # the default is one of them
-def test_the_readmes_sentence_about_gamma_R_on_the_ground(real_logs: Path, variant: str) -> None:
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+def test_the_documented_sentence_about_gamma_R_on_the_ground(real_logs: Path, variant: str) -> None:
+    readme = (Path(__file__).resolve().parents[2] / "docs/reference/readings.md").read_text()
     assert "`ansfl_vertical_path_1`: 0.5 at 0.60 s,\n  launch at 1.13 s" in readme
     path, options = _logs(real_logs)["ansfl1"]
     trace = replay(path, ControllerParams(variant=variant), options).trace
