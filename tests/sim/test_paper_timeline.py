@@ -260,7 +260,7 @@ def _with_lag(tau: float) -> ControllerParams:
 
 
 def test_where_the_published_motor_lag_leaves_the_paper_tests() -> None:
-    """The sensitivity the documentation (docs/reference/readings.md) and the reports state, on the rotor lag.
+    """The sensitivity docs/reference/readings.md and the reports state, on the rotor lag.
 
     Routh-Hurwitz on the linearised roll loop (``tests/sim/test_attitude_damping.py``):
     with Table I it is unstable for tau > k_d / k_p = 38.4 ms, whatever the actuator
