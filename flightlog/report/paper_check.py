@@ -444,7 +444,11 @@ def measure(trace: Trace, trajectory: Trajectory | None = None) -> Measured:
     m["landing_window"] = 16.5
     m["has_truth"] = trajectory is not None
     m["t_contact"] = None
-    if trajectory is not None and m["ff_start"] is not None:
+    ground = trace.metadata.get("ground")
+    if isinstance(ground, Mapping) and ground.get("t_contact") is not None:
+        # the contact the Events and the outcome report (flightlog.outcome), one number
+        m["t_contact"] = float(ground["t_contact"])
+    elif trajectory is not None and m["ff_start"] is not None:
         touch = (trajectory.t >= m["ff_start"]) & (trajectory.position[:, 2] < CONTACT_HEIGHT)
         m["t_contact"] = _first(trajectory.t, touch)
     _rotor_measures(m, trace)

@@ -87,3 +87,20 @@ def test_actuation_draws_commanded_and_actual_rotor_speed(test_2_run: Run) -> No
     start = (t > 7.1) & (t < 7.9)  # commanded, but the ESCs are still starting
     assert tr["omega_1"][start].max() > 100.0 and np.nanmax(actual[start]) == 0.0
     assert fig_actuation.saturated(tr, 2.0).any()
+
+
+def test_the_paper_tables_contact_is_the_events_contact() -> None:
+    # one computation of each number (issue 22): the table's "first ground contact" is the
+    # contact the Events and the outcome give (the truth stream's phase), not a second
+    # reading of the height; on paper-test-1 the height test said 17.08 s, the Events 17.138 s
+    from pathlib import Path
+
+    import flightlog
+
+    sample = Path(__file__).resolve().parents[2] / "sample_logs" / "paper-test-1.mcap"
+    trace = flightlog.replay_log(sample).trace
+    ground = trace.metadata["ground"]
+    assert ground["source"] == "truth stream" and ground["landed"]
+    m = paper_check.measure(trace)
+    assert m["t_contact"] == ground["t_contact"] == trace.events.ground.t_contact
+    assert m["t_contact"] == pytest.approx(17.138, abs=0.001)
