@@ -86,6 +86,15 @@ NOT_A_THROW_MEANINGS = {
 """The paper's a/b/c as the legend says them for a log that is not a throw."""
 
 
+def event_meaning(kind: str, trace: Trace) -> str:
+    """What a controller event of ``kind`` (launch, free_fall, recovery, ...) means under the
+    log's verdict: the paper's words for a throw, :data:`NOT_A_THROW_MEANINGS` otherwise."""
+    verdict = log_verdict(trace)
+    if verdict is not None and not verdict.is_throw and kind in NOT_A_THROW_MEANINGS:
+        return NOT_A_THROW_MEANINGS[kind]
+    return EVENT_KINDS[kind][2]
+
+
 def _mark(kind: str, t: float, run: int, label: str = "", meaning: str = "") -> EventMark:
     letter, colour, default = EVENT_KINDS[kind]
     meaning = meaning or default

@@ -141,10 +141,12 @@ def _columns(trace: Trace, names: Sequence[str]) -> FloatArray:
 
 
 def _events(rec: Any, rr: Any, trace: Trace) -> None:
+    from flightlog.report.marks import event_meaning  # the legend's words, under the verdict
+
     ev = trace.events
-    items = [(t, "a: tossing detected (γ_μ ≥ 0.5)") for t in ev.launches]
-    items += [(a, f"b: free fall detected (γ_a < 0.5), {b - a:.3f} s") for a, b in ev.free_falls]
-    items += [(t, "c: recovery achieved (γ_R ≥ 0.5)") for t in ev.recoveries]
+    items = [(t, event_meaning("launch", trace)) for t in ev.launches]
+    items += [(a, f"{event_meaning('free_fall', trace)}, {b - a:.3f} s") for a, b in ev.free_falls]
+    items += [(t, event_meaning("recovery", trace)) for t in ev.recoveries]
     if not items:
         return
     items.sort()

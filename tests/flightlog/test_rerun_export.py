@@ -95,3 +95,23 @@ def test_a_failed_export_leaves_no_file(
     with pytest.raises(RuntimeError, match="interrupted"):
         export_rerun(trace, tmp_path / "run.rrd")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_events_of_a_log_that_is_not_a_throw_are_not_called_a_throw(
+    tmp_path: Path, trace: Trace
+) -> None:
+    # issue 22: under a verdict other than "throw" the recording's event texts say what the
+    # controller would have done, as the report's legend does, never "tossing" or "recovery"
+    from dataclasses import replace
+
+    meta = dict(trace.metadata)
+    meta["verdict"] = {**meta["verdict"], "kind": "handling"}
+    handled = replace(trace, metadata=meta)
+    _, batches = _read(export_rerun(handled, tmp_path / "run.rrd"))
+    texts = [t[0] for t in _column(batches["/events"], "TextLog:text")]
+    assert texts and not any("tossing" in t or "recovery achieved" in t for t in texts)
+    assert any(t.startswith("a: launch the controller would detect") for t in texts)
+    _, batches = _read(export_rerun(trace, tmp_path / "thrown.rrd"))
+    assert any(
+        t[0].startswith("a: tossing detected") for t in _column(batches["/events"], "TextLog:text")
+    )
