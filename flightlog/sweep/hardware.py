@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from flightlog.sweep.report import SUCCESS, categories, wilson
+from sim.outcome import NOT_APPLICABLE
 
 ESC_BINS = 6
 """Bins of the ESC start-up axis (equal width over the drawn range)."""
@@ -34,22 +35,38 @@ def _success(table: pd.DataFrame) -> pd.Series:
 
 
 def esc_table(table: pd.DataFrame, bins: int = ESC_BINS) -> pd.DataFrame:
-    """Success share per contender and ESC start-up bin, with 95 % Wilson intervals."""
-    lo, hi = float(table["esc_startup"].min()), float(table["esc_startup"].max())
-    edges = np.linspace(lo, hi if hi > lo else lo + 1e-9, bins + 1)
-    idx = np.clip(np.searchsorted(edges, table["esc_startup"], side="right") - 1, 0, bins - 1)
+    """Success share per contender and ESC start-up, with 95 % Wilson intervals.
+
+    The start-ups are binned (``bins`` of equal width) when drawn, or taken one by one when
+    the table holds no more than ``bins`` values (the shoot-out's cells: 0.15 s and 1.0 s).
+    Success counts the throws a contender can fly ("not applicable" ones, ArduPilot without
+    a position, are left out, as in every other table of the report)."""
+    esc = table["esc_startup"].to_numpy(dtype=float)
+    values = np.unique(esc)
+    if len(values) <= bins:
+        idx = np.searchsorted(values, esc)
+        names = [f"{v:.2f}" for v in values]
+        mids = list(values)
+    else:
+        lo, hi = float(values[0]), float(values[-1])
+        edges = np.linspace(lo, hi, bins + 1)
+        idx = np.clip(np.searchsorted(edges, esc, side="right") - 1, 0, bins - 1)
+        names = [f"{edges[b]:.2f}-{edges[b + 1]:.2f}" for b in range(bins)]
+        mids = [0.5 * (edges[b] + edges[b + 1]) for b in range(bins)]
     ok = _success(table)
+    flies = categories(table) != NOT_APPLICABLE
     rows = []
     for (label, key), g in table.groupby([table["contender"], idx], sort=False):
         b = int(key)  # type: ignore[call-overload]
-        k, n = int(ok[g.index].sum()), len(g)
+        k, n = int(ok[g.index].sum()), int(flies[g.index].sum())
         c_lo, c_hi = wilson(k, n)
         row = {
             "contender": label,
-            "ESC start-up [s]": f"{edges[b]:.2f}-{edges[b + 1]:.2f}",
-            "mid [s]": 0.5 * (edges[b] + edges[b + 1]),
-            "throws": n,
-            "success [%]": 100.0 * k / n,
+            "ESC start-up [s]": names[b],
+            "mid [s]": mids[b],
+            "throws": len(g),
+            "not applicable": len(g) - n,
+            "success [%]": 100.0 * k / n if n else np.nan,
             "ci_lo": 100.0 * c_lo,
             "ci_hi": 100.0 * c_hi,
         }
@@ -59,31 +76,40 @@ def esc_table(table: pd.DataFrame, bins: int = ESC_BINS) -> pd.DataFrame:
     return pd.DataFrame(rows).sort_values(["contender", "mid [s]"], kind="stable")
 
 
+def _strategy(label: str) -> str:
+    """A contender's label without its shoot-out cell (``"default @ esc 1.0 s"``: ``default``),
+    so one line joins a strategy's points across the cells."""
+    return label.split(" @ ")[0]
+
+
 def esc_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
-    """Success against the ESC start-up, one line per contender (95 % whiskers), and the
+    """Success against the ESC start-up, one line per strategy (95 % whiskers), and the
     bound's recoverable share per class dashed."""
     import matplotlib.pyplot as plt
 
-    t = esc_table(table)
+    t = esc_table(table).assign(strategy=lambda d: d["contender"].map(_strategy))
     fig, ax = plt.subplots(figsize=(8, 4.4), layout="constrained")
-    order = list(dict.fromkeys(table["contender"]))
-    for label in order:
-        g = t[t["contender"] == label]
+    order = list(dict.fromkeys(t["strategy"]))
+    colours = plt.get_cmap("tab10" if len(order) <= 10 else "tab20")
+    span = float(t["mid [s]"].max() - t["mid [s]"].min()) or 1.0
+    for j, label in enumerate(order):
+        g = t[t["strategy"] == label].sort_values("mid [s]")
         yerr = np.clip(
             np.vstack([g["success [%]"] - g["ci_lo"], g["ci_hi"] - g["success [%]"]]), 0.0, None
         )
-        ax.errorbar(g["mid [s]"], g["success [%]"], yerr=yerr, marker="o", ms=4, capsize=3,
-                    label=label)  # fmt: skip
+        x = g["mid [s]"] + (j - (len(order) - 1) / 2) * 0.006 * span  # whiskers side by side
+        ax.errorbar(x, g["success [%]"], yerr=yerr, marker="o", ms=4, capsize=3,
+                    color=colours(j), label=label)  # fmt: skip
     if has_bound(table):
         for klass, g in table.groupby("bound_class", sort=False):
             first = g["contender"].iloc[0]
-            b = t[t["contender"] == first]
+            b = t[t["strategy"] == _strategy(first)].sort_values("mid [s]")
             ax.plot(b["mid [s]"], b["recoverable [%]"], ls="--", color="k" if klass == "launch"
                     else "0.5", label=f"physical bound ({klass})")  # fmt: skip
     ax.set_xlabel("ESC start-up [s]")
-    ax.set_ylabel(f"{SUCCESS} [%]")
-    ax.set_ylim(-2, 102)
-    ax.legend(fontsize=8, loc="best")
+    ax.set_ylabel(f"{SUCCESS} [%] of the throws it can fly")
+    ax.set_ylim(-2, 104)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     return fig
 
 

@@ -180,6 +180,7 @@ def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
     fig, axes = plt.subplots(1, len(REGIMES), figsize=(4.2 * len(REGIMES), 4.0),
                              layout="constrained", sharey=True)  # fmt: skip
     width = 0.8 / max(len(contenders), 1)
+    colours = plt.get_cmap("tab10" if len(contenders) <= 10 else "tab20")  # no colour twice
     for ax, (title, labeller, order) in zip(axes, REGIMES.values(), strict=True):
         cells = success_by(table, labeller(table))
         values = [v for v in order if (cells["regime"] == v).any()]
@@ -189,7 +190,7 @@ def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
             rate = 100 * c["rate"].to_numpy(dtype=float)
             err = np.vstack([rate - 100 * c["lo"].to_numpy(dtype=float),
                              100 * c["hi"].to_numpy(dtype=float) - rate])  # fmt: skip
-            ax.bar(x, rate, width, label=label, color=f"C{j}")
+            ax.bar(x, rate, width, label=label, color=colours(j))
             ax.errorbar(x, rate, yerr=err, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
         ns = [int(cells.loc[cells["regime"] == v, "n"].max()) for v in values]
         ticks = [f"{v}\nn={n}" for v, n in zip(values, ns, strict=True)]
@@ -198,7 +199,7 @@ def regime_figure(table: pd.DataFrame):  # type: ignore[no-untyped-def]
         ax.set_ylim(0, 100)
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel(f"{SUCCESS} [%]")
-    fig.legend(*axes[0].get_legend_handles_labels(), ncols=len(contenders),
+    fig.legend(*axes[0].get_legend_handles_labels(), ncols=min(len(contenders), 6),
                loc="outside lower center", frameon=False)  # fmt: skip
     return fig
 
