@@ -313,7 +313,7 @@ def actuation(ctx: ReportContext) -> Figure:
             Line2D([], [], color=_NORM, lw=0.9, ls=(0, (4, 2)), label="ω_i commanded (47)"),
             Line2D([], [], color=_NORM, lw=1.3, label="ω_i actual rotor (ESC start-up, lag)"),
         ]
-    legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 3)
+    legend_above(fig, signals + run_handles(ctx.labels) + event_handles(ctx.marks, ctx.labels), 2)
     return fig
 
 
