@@ -4,7 +4,14 @@
 A log travels between labs, and a report is HTML built from the strings it supplies.
 Here every string a ROS bag can carry holds a payload: the file name, its folder, the IMU
 topic, an extra topic, the IMU's frame id, ``/rosout`` messages (name, text, file,
-function), and a sweep file's name and contender labels.  Each payload would set
+function), and a sweep file's name and contender labels.  Beside the bag, in the same
+folder, a PX4 ULog (``tests/flightlog/ulog_synth.py``) and an ArduPilot DataFlash log
+(``tests/flightlog/dataflash_synth.py``) carry payloads in their file names, their logged
+texts (ULog ``L`` messages, DataFlash ``MSG``; both become the report's events) and their
+parameter names (ULog ``P``, DataFlash ``PARM``).  Parameter names reach no page (the
+report lists the controller's parameters, not the log's), so for them the check is that
+the pages stay inert; DataFlash mode names come from the firmware's table by number,
+not from the log, so they carry no payload.  Each payload would set
 ``window.flPwned`` if it ran: an ``onerror`` image, a ``</script><script>`` break-out, an
 ``<svg onload>``, a quote that ends an attribute and adds ``autofocus onfocus``.  The real
 commands write the pages (``flightlog replay FOLDER/ --report``: each log's report, its
@@ -51,6 +58,12 @@ OTHER_TOPIC = f"/cam{QUOTE}"
 FRAME = f"imu{IMG}"
 ROSOUT = [f"launch {IMG}", f"hand {SCRIPT}", f"gps {QUOTE}", f"mode {SVG}", f"note {AMP}"]
 SWEEP_FILE = f"sweep {SVG}.toml"
+ULOG_FILE = f"px4 {SVG}.ulg"
+ULOG_TEXTS = [f"takeoff {IMG}", f"arm {SCRIPT}", f"ekf {QUOTE}", f"rtl {SVG}", f"note {AMP}"]
+ULOG_PARAMS = {"<svg/onload=window.flPwned=5>": 1.0, "MPC&amp;X": 2.0}  # a ULog key has no space
+BIN_FILE = f"copter {QUOTE}.bin"
+MSG_TEXTS = [f"Throw {IMG}", f"EKF3 {SCRIPT}", f"GPS {QUOTE}", f"PreArm {SVG}", f"note {AMP}"]
+PARM_NAMES = ["<img src=x>", "<b>&amp;</b>"]  # PARM names hold 16 characters
 LABELS = [f"mine {IMG}", f"theirs {QUOTE}"]
 
 PAYLOADS = [IMG, QUOTE, SCRIPT, SVG]
@@ -91,7 +104,8 @@ INJECTED = """() => { const bad = [];
 POKE = """() => { for (const el of document.querySelectorAll('*')) {
     try { el.focus(); } catch (e) {}
     for (const t of ['mouseover', 'mouseenter', 'click']) {
-      if (el.tagName === 'A') continue;
+      // a link would navigate away; a summary's click would fold its details out of sight
+      if (el.tagName === 'A' || (t === 'click' && el.tagName === 'SUMMARY')) continue;
       try { el.dispatchEvent(new MouseEvent(t, {bubbles: true})); } catch (e) {}
     } } return window.flPwned; }"""
 
@@ -143,6 +157,57 @@ def _bag(path: Path) -> Path:
     return path
 
 
+def _ulog(path: Path) -> Path:
+    """A thrown IMU's ULog whose logged texts and parameter names carry payloads."""
+    from pyulog import ULog
+
+    from tests.flightlog.ulog_synth import imu_log
+
+    table = D.canonical_table(rate=200.0)
+    marks = np.linspace(0, len(table) - 1, len(ULOG_TEXTS) + 2).astype(int)[1:-1]
+    imu_log(
+        path,
+        table["t"].to_numpy(),
+        table[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(),
+        table[["acc_x", "acc_y", "acc_z"]].to_numpy(),
+        table[["q_w", "q_x", "q_y", "q_z"]].to_numpy(),
+        ULOG_PARAMS,
+        [(int(i), text) for i, text in zip(marks, ULOG_TEXTS, strict=True)],
+    )
+    u = ULog(str(path))  # the format's own reader sees the payloads as written
+    assert [m.message for m in u.logged_messages] == ULOG_TEXTS
+    assert u.initial_parameters == ULOG_PARAMS
+    return path
+
+
+def _dataflash(path: Path) -> Path:
+    """The synthetic Throw-mode DataFlash log, with payloads in MSG texts and PARM names."""
+    from tests.flightlog.dataflash_synth import Writer, throw_log
+
+    throw_log(path)
+    w = Writer()  # the records below use throw_log's PARM (132) and MSG (133) types
+    w.out, w.types = bytearray(), {"PARM": (132, "QNff"), "MSG": (133, "QZ")}
+    for i, name in enumerate(PARM_NAMES):
+        w.add("PARM", 2000, name, float(i), 0.0)
+    for i, text in enumerate(MSG_TEXTS):
+        assert len(text.encode()) <= 64, text
+        w.add("MSG", 1_200_000 + 500_000 * i, text)
+    with path.open("ab") as f:
+        f.write(bytes(w.out))
+    from flightlog.importers import open_log
+
+    log = open_log(path)  # flightlog reads the payloads as written
+    assert set(PARM_NAMES) <= set(log.metadata.extra["parameters"])
+    assert [e.text for e in log.events if e.text in MSG_TEXTS] == MSG_TEXTS
+    return path
+
+
+def _report_of(reports: list[Path], name: str) -> Path:
+    """The report (folder) whose page names input ``name``."""
+    (hit,) = [r for r in reports if html.escape(name) in (r / "index.html").read_text()]
+    return hit
+
+
 @pytest.fixture(scope="module")
 def browser() -> Any:
     with launch() as context:
@@ -156,11 +221,13 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     folder = root / "logs" / FOLDER
     folder.mkdir(parents=True)
     bag = _bag(folder / FILE)
+    _ulog(folder / ULOG_FILE)
+    _dataflash(folder / BIN_FILE)
     out = root / f"out {SVG}"
     result = run_cli(["replay", str(root / "logs"), "--report", str(out), "--workers", "1"])
     assert result.code == 0, result.stderr
     reports = [p.parent for p in out.rglob("interactive.html")]
-    assert len(reports) == 1, sorted(out.rglob("*.html"))
+    assert len(reports) == 3, sorted(out.rglob("*.html"))
     sweep = root / SWEEP_FILE
     sweep.write_text(
         "throws = 8\nchunk = 8\nduration = 7.5\nlift = 2.0\nseed = 3\n[gps]\nfraction = 0.5\n"
@@ -171,18 +238,27 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     result = run_cli(["sweep", str(sweep), "--out", str(sw), "--workers", "1"], timeout=900)
     assert result.code == 0, result.stderr
     assert bag.is_file()
+    ros, px4, ardu = (_report_of(reports, n) for n in (FILE, ULOG_FILE, BIN_FILE))
     return {
-        "report": reports[0] / "index.html",
-        "interactive page": reports[0] / "interactive.html",
+        "report": ros / "index.html",
+        "interactive page": ros / "interactive.html",
+        "PX4 report": px4 / "index.html",
+        "PX4 interactive page": px4 / "interactive.html",
+        "ArduPilot report": ardu / "index.html",
+        "ArduPilot interactive page": ardu / "interactive.html",
         "batch index": out / "index.html",
         "sweep and shoot-out report": sw / "report" / "index.html",
     }
 
 
 SHOWN = {  # strings each page must show, literally (at least these; more is fine)
-    "report": [FILE, IMU_TOPIC],
+    "report": [FILE, IMU_TOPIC, *ROSOUT],
     "interactive page": [FILE],
-    "batch index": [FILE],
+    "PX4 report": [ULOG_FILE, *ULOG_TEXTS],
+    "PX4 interactive page": [ULOG_FILE],
+    "ArduPilot report": [BIN_FILE, *MSG_TEXTS],
+    "ArduPilot interactive page": [BIN_FILE],
+    "batch index": [FILE, ULOG_FILE, BIN_FILE],
     "sweep and shoot-out report": [SWEEP_FILE.removesuffix(".toml"), *LABELS],
 }
 
@@ -207,17 +283,21 @@ def test_every_payload_is_inert_and_legible(
         page.close()
 
 
+@pytest.mark.parametrize(
+    ("prefix", "texts"), [("", ROSOUT), ("PX4 ", ULOG_TEXTS), ("ArduPilot ", MSG_TEXTS)]
+)
 def test_the_report_shows_the_logs_own_messages_as_written(
-    browser: Any, pages: dict[str, Path]
+    browser: Any, pages: dict[str, Path], prefix: str, texts: list[str]
 ) -> None:
-    """The /rosout texts are the log's events: each shows verbatim somewhere in the report
-    or its interactive page (an ampersand entity stays the five characters typed)."""
+    """The /rosout texts, ULog logged messages and DataFlash MSG texts are the log's
+    events: each shows verbatim somewhere in the report or its interactive page (an
+    ampersand entity stays the five characters typed)."""
     seen = ""
     for name in ("report", "interactive page"):
-        page, _ = open_page(browser, pages[name])
+        page, _ = open_page(browser, pages[prefix + name])
         seen += page.evaluate(STRINGS)
         page.close()
-    missing = [m for m in ROSOUT if m not in seen]
+    missing = [m for m in texts if m not in seen]
     assert missing == [], f"not shown as written: {missing}"
 
 
