@@ -58,8 +58,10 @@ def test_staleness_turns_altitude_into_nan() -> None:
     np.testing.assert_array_equal(inputs.z[ok & ~held], 1.0 + fresh_sample[ok & ~held])
     # the gap is listed once, from the first stale tick to the last one
     assert al.gaps == [Gap("altitude", 1.375 + 1 / 64, 2.0 - 1 / 64)]
+    # ... while the warning gives the stream's own hole between its samples, the one
+    # definition of a gap that info, replay and the report share (issue 22)
     assert [w for w in log.metadata.warnings if w.startswith("gap: altitude")] == [
-        "gap: altitude: 1 gap(s), 0.594 s without data in all: 0.594 s at t = 1.391 s"
+        "gap: altitude: 1 gap(s), 1.000 s without data in all: 1.000 s at t = 1.000 s"
     ]
 
 
@@ -87,7 +89,8 @@ def test_stale_attitude_holds_its_last_value_and_is_reported() -> None:
     hole = (inputs.t > 0.5) & (inputs.t < 1.5)
     np.testing.assert_array_equal(inputs.q[hole], np.tile(att.iloc[32, 1:].to_numpy(), (63, 1)))
     assert not np.isnan(inputs.q).any()
-    assert any(w.startswith("gap: attitude: 1 gap(s), 0.719 s") for w in log.metadata.warnings)
+    # the warning: the stream's own hole, 0.5-1.5 s (the one definition of a gap, issue 22)
+    assert any(w.startswith("gap: attitude: 1 gap(s), 1.000 s") for w in log.metadata.warnings)
 
 
 def test_fixed_clock_replay_samples_the_imu_causally(tmp_path: Path) -> None:
