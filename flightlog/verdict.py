@@ -268,7 +268,7 @@ def find_falls(log: FlightLog) -> tuple[Fall, ...]:
     imu = log["imu"]
     t = _column(imu, "t")
     a = np.linalg.norm(imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64), axis=1)
-    a = np.nan_to_num(a, nan=G)
+    a = np.where(np.isfinite(a), a, G)  # a damaged sample: neither a fall nor a push
     low = _moving_mean(t, a, SMOOTH) < FALL_ACC
     edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
     motors = _Motors(log)
@@ -371,7 +371,8 @@ def _imu_motion(log: FlightLog) -> tuple[float, float, float] | None:
     t = _column(imu, "t")
     a = np.linalg.norm(imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64), axis=1)
     w = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
-    a, w = np.nan_to_num(a, nan=G), np.nan_to_num(w, nan=0.0)
+    # a sample that is not finite (a damaged log) weighs as rest, not as an infinite shake
+    a, w = np.where(np.isfinite(a), a, G), np.where(np.isfinite(w), w, 0.0)
     rate = (len(t) - 1) / max(float(t[-1] - t[0]), 1e-9)
     vib = float("nan")
     if rate >= 50.0:

@@ -10,6 +10,7 @@ is checked against the format's own library on the intact file.
 from __future__ import annotations
 
 import json
+import re
 import sqlite3
 from pathlib import Path
 
@@ -189,6 +190,9 @@ def test_an_infinite_acceleration(tmp_path: Path) -> None:
     _fails_cleanly(["replay", str(bad)], tmp_path, bad, reason)
     info = run_cli(["info", str(bad)], cwd=tmp_path)
     assert info.code == 0 and "invalid value" not in info.stderr, info.stderr
+    assert "overflow" not in info.stderr, info.stderr  # the verdict's own checks too
+    verdict = info.stdout.split("\n")[0]  # no push "peak" of 1.8e308 m/s^2 (309 digits)
+    assert verdict.startswith("verdict:") and not re.search(r"\d{12}", verdict), verdict
 
 
 # ---- convert of a ROS 1 bag with one corrupt chunk: the salvage reaches the output ---------
