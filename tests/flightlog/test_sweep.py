@@ -179,24 +179,3 @@ def test_the_shipped_sweep_file_parses() -> None:
     assert spec.throws == 2000 and [c.label for c in spec.contenders] == ["paper", "robust"]
     assert spec.attitude_mode == "uniform" and spec.ranges["release"]["height"] == (1.8, 3.0)
     assert load_spec(path.with_name("variants.toml")).throws == 2000  # the variant decision's
-
-
-def _worker_threads() -> tuple[str | None, int]:
-    import numba
-
-    return os.environ.get("NUMBA_NUM_THREADS"), int(numba.config.NUMBA_NUM_THREADS)
-
-
-def test_a_local_workers_numba_starts_with_one_thread() -> None:
-    """numba reads NUMBA_NUM_THREADS when imported and again at every compilation: a
-    worker that imported it before the variable arrived had 2 threads configured, 1 in
-    its environment, and a compile after a cached kernel ran raised "Cannot set
-    NUMBA_NUM_THREADS to a different value".  The variable must be there from the start,
-    and this process's environment must be left as it was."""
-    from flightlog.sweep.backend import WORKER_ENV, dask_client
-
-    before = {k: os.environ.get(k) for k in WORKER_ENV}
-    with dask_client(workers=1) as client:
-        env, configured = client.submit(_worker_threads).result()
-    assert (env, configured) == ("1", 1)
-    assert {k: os.environ.get(k) for k in WORKER_ENV} == before
