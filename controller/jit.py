@@ -146,13 +146,27 @@ if CACHE.enabled:
     prune(CACHE.path.parent, CACHE.path)  # stale versions' folders, past a few
 
 
+def use_cache_dir() -> None:
+    """Point numba at :data:`CACHE` again, just before a kernel is decorated.
+
+    numba picks a function's cache folder when it is decorated, from ``config.CACHE_DIR``,
+    and reloads its whole config from the environment whenever a ``NUMBA_*`` variable
+    changes (a Dask worker's ``NUMBA_NUM_THREADS``), which resets ``CACHE_DIR`` to its
+    default, ``__pycache__`` beside the sources: a module imported after that (the bound
+    of :mod:`plant.bound`, imported when a sweep first needs it) would cache there."""
+    if CACHE.enabled:
+        numba.config.CACHE_DIR = str(CACHE.path)  # type: ignore[attr-defined]
+
+
 def jit(fn: F) -> F:
     """Compile ``fn`` in nopython mode, cached in :data:`CACHE`, keeping its type."""
+    use_cache_dir()
     return cast(F, numba.njit(cache=CACHE.enabled, error_model="numpy")(fn))
 
 
 def parallel_jit(fn: F) -> F:
     """:func:`jit` with ``parallel=True`` (``numba.prange`` loops over vehicles)."""
+    use_cache_dir()
     return cast(F, numba.njit(cache=CACHE.enabled, parallel=True, error_model="numpy")(fn))
 
 

@@ -20,7 +20,7 @@ from typing import Any, TypeVar, cast
 import numba
 
 from controller.errors import FlightlogWarning
-from controller.jit import CACHE
+from controller.jit import CACHE, use_cache_dir
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -65,4 +65,5 @@ def leaf_jit(fn: F) -> F:
             FlightlogWarning,
             stacklevel=2,
         )
+    use_cache_dir()
     return cast(F, numba.njit(**options)(fn))
