@@ -5,7 +5,7 @@ Not a test: prints what it measured.  Usage::
     .venv/bin/python benchmarks/bench_controller.py [--hours 1.0] [--step-samples 100000]
         [--repeat 3] [--warmup 1] [--compile-repeat 1] [--baseline REV]
 
-The series is :func:`flightlog.synthetic.synthetic_session`: throws back to back
+The series is :func:`flightlog.log.synthetic.synthetic_session`: throws back to back
 (ground, push, tumbling free fall, recovery, hover) with sensor noise, so every
 branch of the controller is exercised.  Target (issue 16): the hour (3.6 M
 samples) in 0.45 s on one core, a fresh Trace included, i.e. >= 8 M samples/s
@@ -73,7 +73,7 @@ def _inputs(hours: float) -> Any:
     """The synthetic session of ``hours`` as ControllerInputs (made once per process)."""
     if hours not in _INPUTS:
         from controller import ControllerInputs
-        from flightlog.synthetic import synthetic_session
+        from flightlog.log.synthetic import synthetic_session
 
         df = synthetic_session(hours * 3600.0, rate=1000.0)
         _INPUTS[hours] = ControllerInputs.from_arrays(

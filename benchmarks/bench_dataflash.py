@@ -70,7 +70,7 @@ def tlog_loop(path: Path) -> int:
 
 def reader_every_type(path: Path) -> int:
     """flightlog's reader with every message type decoded; returns the count."""
-    from flightlog.importers.ardupilot_dataflash import open_dataflash
+    from flightlog.importers.ardupilot.importer import open_dataflash
 
     df = open_dataflash(path)
     for name in df.counts:

@@ -7,7 +7,7 @@ mcap storage) with flightlog's writers in a temporary directory, then read by
   self-test) and the importer alone;
 * ``flightlog, generic decode`` -- the same importer with the batched fixed-block
   decoder switched off (every message through the library deserializer), the
-  reason :mod:`flightlog.importers._fixedblock` exists;
+  reason :mod:`flightlog.importers.ros.fixedblock` exists;
 * ``bare rosbags`` -- ``AnyReader.messages()`` + ``deserialize`` and nothing else
   (the baseline the issue quotes, about 100k msgs/s);
 * ``bare mcap`` -- mcap's reader + mcap-ros2-support decoder (``iter_decoded_messages``);
@@ -61,7 +61,7 @@ B.use_code_root()  # this tree, or the baseline's export inside its child proces
 import numpy as np  # noqa: E402
 
 from flightlog.importers import ImportOptions, get_importer, open_log  # noqa: E402
-from flightlog.types import FlightLog, LogMetadata, make_stream  # noqa: E402
+from flightlog.log.types import FlightLog, LogMetadata, make_stream  # noqa: E402
 from flightlog.writers.mcap import McapWriter  # noqa: E402
 from flightlog.writers.rosbag import Ros2BagWriter  # noqa: E402
 
@@ -173,8 +173,8 @@ def ours(path: Path, full: bool = True) -> int:
 
 def generic_decode(path: Path) -> int:
     """Our importer with the batched fixed-block decoder off (ablation; patched here only)."""
-    import flightlog.importers.mcap as mcap_mod
-    import flightlog.importers.rosbag as bag_mod
+    import flightlog.importers.mcap.importer as mcap_mod
+    import flightlog.importers.ros.bags as bag_mod
 
     orig = mcap_mod.raw_handler
 

@@ -6,7 +6,7 @@ Not a test: prints what it measured.  Usage::
 
 The log is the one :mod:`bench_replay` makes (:func:`bench_replay.make_log`:
 throws back to back with sensor noise, written as MCAP).  It is replayed in
-this process, then the page is written (:func:`flightlog.report.interactive.
+this process, then the page is written (:func:`flightlog.report.interactive.render.
 write_interactive`, timed) and opened ``--runs`` times from ``file://`` in
 headless Chromium (``/usr/bin/chromium`` driven by Playwright, a fresh page
 each time).  Open time is the page's own ``data-rendered`` stamp: milliseconds
@@ -44,10 +44,10 @@ TARGET_OPEN_S = 3.0
 def build(log: Path, out: Path) -> tuple[Path, float, int]:
     """Replay ``log`` and write its interactive page; path, seconds to write, ticks."""
     from flightlog.importers import ImportOptions
-    from flightlog.replay import replay
     from flightlog.report.context import ReportContext
-    from flightlog.report.interactive import write_interactive
+    from flightlog.report.interactive.render import write_interactive
     from flightlog.report.sources import replay_run
+    from flightlog.run.replay import replay
 
     run = replay_run(replay(log, None, ImportOptions(progress=False)))
     ctx = ReportContext((run,))

@@ -5,7 +5,7 @@ Not a test: prints what it measured.  Usage::
     .venv/bin/python benchmarks/bench_replay.py [--minutes 10] [--rate 1000] [--keep DIR]
         [--repeat 3] [--warmup 1] [--baseline REV]
 
-The log is :func:`flightlog.synthetic.synthetic_session` (throws back to back
+The log is :func:`flightlog.log.synthetic.synthetic_session` (throws back to back
 with sensor noise, IMU and attitude streams) written as MCAP with the
 project's writer (:func:`flightlog.writers.write_log`); when that writer is
 missing or fails the benchmark falls back to the canonical CSV and says so.
@@ -15,7 +15,7 @@ process, on a baseline revision (:mod:`_baseline`; ``--baseline REV``, default t
 merge-base with main), their repeats interleaved, printed one above the other:
 
 * in-process stages, the same calls the command makes: ``replay`` (import, align,
-  controller, hash: :func:`flightlog.replay.replay`), ``controller`` (the compiled
+  controller, hash: :func:`flightlog.run.replay.replay`), ``controller`` (the compiled
   run alone), ``figures`` (``write_report``: PNG + SVG + ``index.html`` +
   ``interactive.html``), ``rerun`` (``export_rerun``, in a forked child so that
   rerun's runtime never starts in the measuring process), ``views`` (figures and
@@ -58,8 +58,8 @@ TARGET_TOTAL = 4.0
 
 def make_log(directory: Path, minutes: float, rate: float) -> tuple[Path, str]:
     """Write the synthetic session; returns the path and a note on the format used."""
-    from flightlog.synthetic import synthetic_session
-    from flightlog.types import FlightLog, LogMetadata, make_stream
+    from flightlog.log.synthetic import synthetic_session
+    from flightlog.log.types import FlightLog, LogMetadata, make_stream
 
     df = synthetic_session(minutes * 60.0, rate)
     try:
@@ -108,7 +108,7 @@ _RESULTS: dict[str, Any] = {}
 def _replayed(log: str) -> Any:
     """The log replayed once per process (``ReplayResult``), for the output stages."""
     if log not in _RESULTS:
-        from flightlog.replay import replay
+        from flightlog.run.replay import replay
 
         _RESULTS[log] = replay(log)
     return _RESULTS[log]
@@ -155,18 +155,18 @@ def _forked(fn: Callable[[Path], object], out: Callable[[], Path]) -> Callable[[
 def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None]:
     """One stage of the replay on this process's tree (see the module docstring)."""
     from controller import DeploymentController
-    from flightlog.replay import replay
     from flightlog.report import write_report
     from flightlog.report.rerun_export import export_rerun
     from flightlog.report.sources import replay_run
     from flightlog.report.views import write_views
+    from flightlog.run.replay import replay
 
     if stage in ("figures", "views"):
         # bokeh imported here, untimed, as the previous tree's flightlog.report did: since
         # the interactive page's writer imports it itself (off the command's serial path),
         # every call's forked writer would otherwise import it again, which a fresh command
         # does once (its cost is in the command row)
-        import flightlog.report.interactive  # noqa: F401
+        import flightlog.report.interactive.render  # noqa: F401
     if stage == "replay":
         return _cpu_noted(stage, lambda: replay(log)), None
     result = _replayed(log)
@@ -230,7 +230,7 @@ def main() -> None:
 
 
 NOTES = {
-    "replay": "open_log + align + controller + SHA-256 (flightlog.replay.replay)",
+    "replay": "open_log + align + controller + SHA-256 (flightlog.run.replay.replay)",
     "controller": "DeploymentController().run, fresh Trace",
     "figures": "write_report: figures PNG+SVG, index.html, interactive.html",
     "rerun": "export_rerun (forked child)",

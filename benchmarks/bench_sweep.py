@@ -73,7 +73,7 @@ TABLES: dict[int, Any] = {}
 @functools.cache
 def _spec(throws: int, chunk: int) -> Any:
     from flightlog.sweep.chunk import run_chunk
-    from flightlog.sweep.spec import load_spec
+    from flightlog.sweep.load import load_spec
 
     path = _TMP / f"bench-{throws}-{chunk}.toml"
     path.write_text(SWEEP.format(throws=throws, chunk=chunk))

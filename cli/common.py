@@ -11,7 +11,7 @@ from controller.errors import ParameterError
 from controller.params import DEFAULT_VARIANT, VARIANTS
 from flightlog.fileio import Output, check_input
 from flightlog.importers import ImportOptions
-from flightlog.window import TimeWindow
+from flightlog.log.window import TimeWindow
 
 WINDOW_HELP = (
     "seconds from the log's start (its first sample), or an absolute time: ISO 8601 "
@@ -114,7 +114,7 @@ def checked_inputs(args: argparse.Namespace, logs: Sequence[Path] = ()) -> list[
             inputs.append(check_input(path, f"--{flag.replace('_', '-')} file"))
     mapping: Path | None = getattr(args, "mapping", None)
     if mapping is not None:
-        from flightlog.importers.csv_mapping import named_files
+        from flightlog.importers.csv.mapping import named_files
 
         for log in logs:
             if log.is_file() and log.suffix.lower() == ".csv":

@@ -6,7 +6,7 @@ A and B are each a Trace file or a log.  A log is replayed, with the shared
 give the log once: ``flightlog compare LOG --variant-b paper --report DIR``
 replays it twice (B defaults to A).  With ``--closed-loop`` each side is flown
 instead: the log's hand phase, then the simulated plant from the logged release
-under that side's controller (:func:`flightlog.seeded.simulate_log`), so two
+under that side's controller (:func:`flightlog.run.seeded.simulate_log`), so two
 controllers are compared on what the throw came to (recovered, crashed, impact,
 altitude lost), not only on their open-loop signals.
 """
@@ -28,11 +28,11 @@ from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
 from flightlog.fileio import Output, check_outputs
 from flightlog.importers import ImportOptions
-from flightlog.outcome import OPEN_LOOP_OUTCOME, command_differences
+from flightlog.log.verdict import log_verdict
 from flightlog.report import Run, unique_labels, write_report
 from flightlog.report.metrics import run_metrics
 from flightlog.report.sources import is_trace_file, load_run
-from flightlog.verdict import log_verdict
+from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -183,9 +183,9 @@ def _closed_loop(
 ) -> int:
     """``--closed-loop``: both sides flown from the log's release; outcomes side by side."""
     from flightlog.importers import open_log
-    from flightlog.replay import file_digest
     from flightlog.report import Trajectory
-    from flightlog.seeded import simulate_log
+    from flightlog.run.replay import file_digest
+    from flightlog.run.seeded import simulate_log
 
     runs, outcomes = [], []
     for side, path, other in sides:

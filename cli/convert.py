@@ -16,7 +16,7 @@ from cli.common import (
 from flightlog.errors import OutputError
 from flightlog.fileio import check_outputs
 from flightlog.importers import open_log
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 from flightlog.writers import REGISTRY, format_for, write_log, written_roles
 from flightlog.writers._carry import other_topics
 
@@ -101,7 +101,7 @@ def _convert_trace(args: argparse.Namespace) -> int:
     """A saved Trace (``.parquet``) to ``.mcap`` (for Foxglove/PlotJuggler), ``.csv`` or
     ``.parquet``: the Trace alone, without a log (``replay LOG --out x.mcap`` adds one)."""
     from cli.common import trace_output
-    from flightlog.trace_io import read_trace, write_trace
+    from flightlog.run.trace_io import read_trace, write_trace
 
     check_outputs(trace_output(args.output, "OUT", args.force), checked_inputs(args, [args.input]))
     write_trace(read_trace(args.input), args.output)

@@ -15,8 +15,8 @@ from cli.common import (
 )
 from controller import ControllerParams
 from controller.errors import ParameterError
-from flightlog import golden
 from flightlog.importers import ImportOptions
+from flightlog.run import golden
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

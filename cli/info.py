@@ -9,7 +9,7 @@ from pathlib import Path
 
 from cli.common import add_import_options, add_window_options, checked_inputs, import_options
 from flightlog.importers import open_log
-from flightlog.info import describe, format_text, render_rich
+from flightlog.run.info import describe, format_text, render_rich
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

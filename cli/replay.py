@@ -26,13 +26,13 @@ from cli.common import (
 from controller import ControllerParams
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, atomic_path, check_outputs
-from flightlog.outcome import OPEN_LOOP_OUTCOME, run_outcome
-from flightlog.replay import file_digest, replay
+from flightlog.log.verdict import log_verdict
 from flightlog.report.context import Run, Trajectory
 from flightlog.report.sources import replay_run
 from flightlog.report.views import write_views
-from flightlog.trace_io import write_trace
-from flightlog.verdict import log_verdict
+from flightlog.run.outcome import OPEN_LOOP_OUTCOME, run_outcome
+from flightlog.run.replay import file_digest, replay
+from flightlog.run.trace_io import write_trace
 
 EPILOG = """\
 batch mode: LOG is a directory (searched recursively) or a quoted glob such as
@@ -116,7 +116,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def is_batch(target: Path) -> bool:
     """A glob, or a directory of logs (not itself a ROS 2 bag, which has a metadata.yaml)."""
-    from flightlog.batch import find_logs, is_glob
+    from flightlog.batch.runner import find_logs, is_glob
 
     if is_glob(target):
         return True
@@ -197,7 +197,7 @@ def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
 def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options: object) -> int:
     """``--closed-loop``: the log's hand phase, then the plant flies from its release."""
     from flightlog.importers import open_log
-    from flightlog.seeded import simulate_log
+    from flightlog.run.seeded import simulate_log
 
     log = open_log(args.log, options)  # type: ignore[arg-type]
     sim = simulate_log(log, params, seed=args.seed)
@@ -234,7 +234,7 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
 
 def _run_batch(args: argparse.Namespace) -> int:
     """Every log of a directory or glob; one summary table (exit 1 when any is unreadable)."""
-    from flightlog.batch import replay_many, scan_logs
+    from flightlog.batch.runner import replay_many, scan_logs
 
     for flag in ("out", "rerun"):
         if getattr(args, flag) is not None:
@@ -259,7 +259,7 @@ def _run_batch(args: argparse.Namespace) -> int:
     scheduler = args.scheduler or ("inline" if args.workers == 1 else None)
     options = import_options(args, progress=False)
     if args.report is not None:
-        from flightlog.report.batch_index import replay_with_index
+        from flightlog.batch.runner import replay_with_index
 
         table = replay_with_index(args.log, scan.logs, args.report, args.force, params, scheduler,
                                   args.workers, sys.stderr.isatty(), options)  # fmt: skip

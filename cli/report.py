@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     run = trace_file_run(args.trace, args.label)
     win = window(args)
     if win is not None:
-        from flightlog.window import crop_trace
+        from flightlog.log.window import crop_trace
 
         run = dataclasses.replace(run, trace=crop_trace(run.trace, win, args.trace))
     result = write_report([run], out, force=args.force, title=args.title)

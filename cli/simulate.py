@@ -3,7 +3,7 @@
 Prints the outcome and, for the paper's two throws, the comparison with the
 paper (:mod:`flightlog.report.paper_check`); writes the throw as a flight log
 (``--out``), its figure report (``--report``) and its Trace (``--trace``) when
-asked.  The log records the controller that flew it (:mod:`flightlog.provenance`).
+asked.  The log records the controller that flew it (:mod:`flightlog.log.provenance`).
 """
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ from cli.common import (
     trace_output,
 )
 from controller.errors import FlightlogWarning
-from flightlog import sensitivity
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, check_input, check_outputs
 from flightlog.report import Run, Trajectory, paper_check
 from flightlog.report.views import write_views
-from flightlog.to_log import result_to_log
-from flightlog.trace_io import write_trace
+from flightlog.run import sensitivity
+from flightlog.run.to_log import result_to_log
+from flightlog.run.trace_io import write_trace
 from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
 from sim import SimResult, simulate
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     source = _scenario_provenance(args.scenario)
     if args.from_log is not None:
         from flightlog.importers import open_log
-        from flightlog.seeded import simulate_log
+        from flightlog.run.seeded import simulate_log
 
         result = simulate_log(open_log(args.from_log), params, scenario, seed=args.seed)
     else:
@@ -186,7 +186,7 @@ def _scenario_provenance(name: str) -> dict[str, str]:
     """A scenario file's path and SHA-256 for the Trace's metadata ({} for a built-in)."""
     if name in BUILTIN:
         return {}
-    from flightlog.replay import file_digest
+    from flightlog.run.replay import file_digest
 
     path = Path(name)
     return {"scenario_file": str(path), "scenario_sha256": file_digest(path)}

@@ -16,9 +16,10 @@ from flightlog.fileio import (
     ensure_not_input,
 )
 from flightlog.sweep.chunk import run_chunk
+from flightlog.sweep.load import load_spec
 from flightlog.sweep.report import summary_table, write_report
 from flightlog.sweep.runner import run_sweep
-from flightlog.sweep.spec import SweepSpec, load_spec
+from flightlog.sweep.spec import SweepSpec
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -101,7 +102,7 @@ def _replay(spec: SweepSpec, args: argparse.Namespace) -> int:
     """``--replay THROW``: one throw, every contender, one figure report."""
     from flightlog.report.build import write_report as write_figures
     from flightlog.sweep.chunk import fly_throw
-    from flightlog.throwlog import contender_runs
+    from flightlog.sweep.throwlog import contender_runs
 
     flown = fly_throw(spec, args.replay)
     for label, res in flown:

@@ -267,7 +267,7 @@ def ardrone2() -> Airframe:
       speed"), about 0.009 N m s/rad by momentum theory, lifts the damping at 30
       ms to 0.06 only.  So the project keeps 15 ms (damping 0.21), says so as an
       *input* in the paper table, and shows the sensitivity in the open
-      (:mod:`flightlog.sensitivity`): with the published 30 ms, paper-test-1 is
+      (:mod:`flightlog.run.sensitivity`): with the published 30 ms, paper-test-1 is
       recovered 2.9 s after its free fall instead of 0.7 s, paper-test-2 crashes
       from 20 ms on, and nothing recovers past the 38.4 ms bound.
       ``dataclasses.replace(ardrone2(), tau_motor=0.03)`` flies the published lag.

@@ -1,11 +1,11 @@
 """flightlog: data, I/O, replay and reports around the deployment controller."""
 
-from flightlog.align import Alignment, align, controller_inputs
 from flightlog.errors import FlightlogError, LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.replay import ReplayResult, replay, replay_log
-from flightlog.trace_io import read_trace, write_trace
-from flightlog.types import FlightLog, LogMetadata
+from flightlog.log.align import Alignment, align, controller_inputs
+from flightlog.log.types import FlightLog, LogMetadata
+from flightlog.run.replay import ReplayResult, replay, replay_log
+from flightlog.run.trace_io import read_trace, write_trace
 
 __all__ = [
     "Alignment",

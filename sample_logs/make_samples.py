@@ -37,9 +37,9 @@ sys.path.insert(0, str(HERE.parent))
 
 from controller import TRACE_COLUMNS, ControllerParams  # noqa: E402
 from controller.errors import FlightlogWarning  # noqa: E402
-from flightlog.replay import replay  # noqa: E402
-from flightlog.to_log import result_to_log  # noqa: E402
-from flightlog.trace_io import read_trace, write_trace  # noqa: E402
+from flightlog.run.replay import replay  # noqa: E402
+from flightlog.run.to_log import result_to_log  # noqa: E402
+from flightlog.run.trace_io import read_trace, write_trace  # noqa: E402
 from flightlog.writers import write_log  # noqa: E402
 from plant.builtin import BUILTIN  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402

@@ -5,8 +5,8 @@ Pure numerics: imports :mod:`controller` and :mod:`plant` only, never
 everything (a Trace, the plant's truth, the :class:`Outcome`);
 :func:`simulate_batch` runs many in parallel and returns only their outcomes
 (sweeps).  What joins a simulation to logs lives in ``flightlog``:
-:func:`flightlog.seeded.simulate_log` seeds a simulation from a recorded throw
-and :func:`flightlog.to_log.result_to_log` turns a result into a FlightLog.
+:func:`flightlog.run.seeded.simulate_log` seeds a simulation from a recorded throw
+and :func:`flightlog.run.to_log.result_to_log` turns a result into a FlightLog.
 """
 
 from sim.outcome import Outcome

@@ -1,4 +1,5 @@
-"""The shape of the house: numerics packages know nothing of files or the CLI."""
+"""The shape of the house: numerics packages know nothing of files or the CLI, no two files
+import each other (directly or round a circle), and no layer imports one above it."""
 
 from __future__ import annotations
 
@@ -29,6 +30,144 @@ def test_numerics_do_not_import_flightlog_or_cli(package: str) -> None:
 def test_every_package_ships_py_typed() -> None:
     for package in ("controller", "plant", "sim", "flightlog", "cli"):
         assert (REPO / package / "py.typed").is_file()
+
+
+LAYERS = [
+    ("controller",),
+    ("plant",),
+    ("sim",),
+    ("flightlog.errors", "flightlog.claims", "flightlog.progress", "flightlog.fileio"),
+    ("flightlog.log",),
+    ("flightlog.importers",),
+    ("flightlog.writers",),
+    ("flightlog.run",),
+    ("flightlog.report",),
+    ("flightlog.sweep",),
+    ("flightlog.batch", "flightlog.tune"),
+    ("flightlog",),  # the package's facade (its __init__): the public API
+    ("cli",),
+]
+"""Lowest first: a module may import its own layer and those below, never one above."""
+ROOTS = ("controller", "plant", "sim", "flightlog", "cli")
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(REPO).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
+    """Every import that runs: at the top and inside functions, not under TYPE_CHECKING
+    (those are for the type checker only and never execute)."""
+    found: list[ast.Import | ast.ImportFrom] = []
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.If) and _is_type_checking(node):
+            stack.extend(node.orelse)
+            continue
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            found.append(node)
+        stack.extend(ast.iter_child_nodes(node))
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    """module -> the package modules it imports (``from pkg import submodule`` counts as the
+    submodule; relative imports are resolved)."""
+    modules = {_module_name(p): p for r in ROOTS for p in (REPO / r).rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        targets: set[str] = set()
+        for node in _imports(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                targets |= {a.name for a in node.names}
+                continue
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            for alias in node.names:
+                sub = f"{base}.{alias.name}"
+                targets.add(sub if sub in modules else base)
+        graph[name] = {t for t in targets if t in modules and t != name}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def _layer(module: str) -> int:
+    best, rank = -1, -1
+    for i, names in enumerate(LAYERS):
+        for n in names:
+            if (module == n or module.startswith(n + ".")) and len(n) > best:
+                best, rank = len(n), i
+    assert rank >= 0, f"{module} is in no layer of LAYERS"
+    return rank
+
+
+def test_the_import_graph_sees_what_it_should() -> None:
+    graph = import_graph()
+    assert "flightlog.importers.ros.wiring" in graph["flightlog.importers.ros.bags"]
+    assert "flightlog.run.replay" in graph["flightlog.batch.runner"]  # a function-level import
+    assert "flightlog.log.notebook" in graph["flightlog.log.types"]  # inside a method
+    assert "flightlog.log.types" not in graph["flightlog.log.notebook"]  # under TYPE_CHECKING
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_circle_of_imports_between_files() -> None:
+    assert _cycles(import_graph()) == []
+
+
+def test_no_layer_imports_one_above_it() -> None:
+    upward = [
+        f"{m} -> {t}"
+        for m, targets in import_graph().items()
+        for t in sorted(targets)
+        if _layer(t) > _layer(m)
+    ]
+    assert upward == []
 
 
 PACKAGES_WITH_API = [

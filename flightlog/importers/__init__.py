@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING, Protocol
 
 from flightlog.errors import LogFormatError
 from flightlog.fileio import check_input
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 
 if TYPE_CHECKING:
-    from flightlog.window import TimeWindow
+    from flightlog.log.window import TimeWindow
 
 __all__ = ["REGISTRY", "ImportOptions", "Importer", "detect_format", "get_importer", "open_log"]
 
@@ -37,7 +37,7 @@ class ImportOptions:
     mapping : path of a TOML column/unit map (CSV) or topic map (bags).
     progress : show a progress bar on a TTY.
     window : keep only this time window (``--start``/``--end``,
-        :class:`flightlog.window.TimeWindow`).
+        :class:`flightlog.log.window.TimeWindow`).
     """
 
     topics: Mapping[str, str] = field(default_factory=dict)
@@ -63,13 +63,13 @@ class Importer(Protocol):
 
 # name -> "module:attribute"; imported lazily so heavy optional dependencies load on demand.
 REGISTRY: dict[str, str] = {
-    "mcap": "flightlog.importers.mcap:IMPORTER",
-    "ros1bag": "flightlog.importers.rosbag:ROS1_IMPORTER",
-    "ros2bag": "flightlog.importers.rosbag:ROS2_IMPORTER",
-    "ulog": "flightlog.importers.ulog:IMPORTER",
-    "dataflash": "flightlog.importers.ardupilot:IMPORTER",
-    "tlog": "flightlog.importers.mavlink:IMPORTER",
-    "csv": "flightlog.importers.csv:IMPORTER",
+    "mcap": "flightlog.importers.mcap.importer:IMPORTER",
+    "ros1bag": "flightlog.importers.ros.bags:ROS1_IMPORTER",
+    "ros2bag": "flightlog.importers.ros.bags:ROS2_IMPORTER",
+    "ulog": "flightlog.importers.ulog.importer:IMPORTER",
+    "dataflash": "flightlog.importers.ardupilot.importer:IMPORTER",
+    "tlog": "flightlog.importers.ardupilot.tlog:IMPORTER",
+    "csv": "flightlog.importers.csv.canonical:IMPORTER",
 }
 
 
@@ -110,7 +110,7 @@ def with_window(
         return options
     from dataclasses import replace
 
-    from flightlog.window import TimeWindow
+    from flightlog.log.window import TimeWindow
 
     window = TimeWindow.parse(
         None if start is None else str(start), None if end is None else str(end)
@@ -126,7 +126,7 @@ def open_log(
     start: float | str | None = None,
     end: float | str | None = None,
 ) -> FlightLog:
-    """Read any supported log into a :class:`~flightlog.types.FlightLog`.
+    """Read any supported log into a :class:`~flightlog.log.types.FlightLog`.
 
     ``start``/``end``: keep only that time window, as the CLI's ``--start``/``--end``
     (seconds from the first sample, Unix seconds, or an ISO 8601 date-time); they
@@ -139,7 +139,7 @@ def open_log(
     opts = with_window(options or ImportOptions(), start, end)
     log = get_importer(name).read(p, opts)
     if opts.window is not None:
-        from flightlog.window import crop_log
+        from flightlog.log.window import crop_log
 
         crop_log(log, opts.window)
     from flightlog.importers.sanity import check_log

@@ -14,7 +14,7 @@ accelerometer reads gravity alone, so in canonical units and frames:
   disagreement of more than 25 deg suggests a wrong quaternion order, Euler
   sequence or frame).
 
-The gyro's unit is judged by :mod:`._gyro_unit` from independent evidence
+The gyro's unit is judged by :mod:`flightlog.importers.gyro_unit` from independent evidence
 (the same sensor's attitude, the accelerometer's turn between still segments,
 saturation plateaus, the range), and warned about only when no piece of it
 contradicts deg/s; another sensor's attitude (wheel odometry, motion capture;
@@ -34,9 +34,9 @@ import numpy.typing as npt
 import pandas as pd
 
 from controller.params import G
-from flightlog.importers._gyro_unit import judge, saturation, still_pairs
 from flightlog.importers.frames import quat_multiply, rotate_vectors
-from flightlog.types import FlightLog
+from flightlog.importers.gyro_unit import judge, saturation, still_pairs
+from flightlog.log.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -6,17 +6,24 @@
     write_report([Run("throw", trace)], "report/")                  # flightlog report
     write_report([Run("paper-errata-gated", a), Run("paper", b)], "cmp/")  # flightlog compare
 
-The figure set mirrors the paper's Figs. 5-23 (see :data:`figures.FIGURES`);
-modules by topic: :mod:`.fig_switching` (detection), :mod:`.fig_attitude`
-(quaternions, Euler), :mod:`.fig_actuation` (altitude, rates, motors),
-:mod:`.fig_trajectory` (3-D path); :mod:`.metrics` and :mod:`.html` make the
-page, :mod:`.decimate` keeps long logs fast; :mod:`.marks` describes every event
-mark (time, letter, colour, label) once, for the figures and any other output.
+The figure set mirrors the paper's Figs. 5-23
+(:data:`flightlog.report.figures.catalog.FIGURES`). The folder holds every output of a run:
+
+- :mod:`.build` draws a whole report into a folder, atomically, from a :mod:`.context`
+  (the runs and their shared axes) built from Trace files or replays (:mod:`.sources`);
+- ``figures/`` -- the paper's figures by topic (detection, attitude, actuation, trajectory);
+- :mod:`.html`, :mod:`.metrics`, :mod:`.paper_check` -- the page, the numbers beside the
+  figures, the "paper vs this run" table;
+- ``interactive/`` -- ``interactive.html``, every time figure zoomable;
+- :mod:`.rerun_export` -- the rerun recording; :mod:`.views` writes it and the report together
+  (:mod:`.forked`: a writer in a child process);
+- :mod:`.style`, :mod:`.marks`, :mod:`.decimate` -- the shared look, the event marks of every
+  output, long logs drawn fast.
 """
 
 from flightlog.report.build import ReportResult, write_report
 from flightlog.report.context import ReportContext, Run, Trajectory, unique_labels
-from flightlog.report.figures import FIGURES, FigureSpec
+from flightlog.report.figures.catalog import FIGURES, FigureSpec
 from flightlog.report.metrics import Metric, run_metrics
 
 __all__ = [

@@ -4,7 +4,7 @@
 from a :class:`~flightlog.report.context.ReportContext` and may decline with a
 reason (no altitude, no position), which the page shows as a note.
 :func:`write_report` renders every figure as PNG and SVG, writes
-``index.html``, ``interactive.html`` (:mod:`.interactive`) and
+``index.html``, ``interactive.html`` (:mod:`flightlog.report.interactive.render`) and
 ``metrics.json`` into a temporary directory beside the
 target and renames it into place only when everything succeeded
 (:func:`flightlog.fileio.atomic_dir`): an interrupted or failed run leaves no
@@ -29,10 +29,10 @@ from typing import Any, cast
 import matplotlib
 
 from flightlog.fileio import atomic_dir
-from flightlog.report import figures
 from flightlog.report.context import ReportContext, Run
+from flightlog.report.figures import catalog as figures
 from flightlog.report.html import FigureEntry, render_html
-from flightlog.report.interactive_job import InteractiveJob
+from flightlog.report.interactive.job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
 from flightlog.report.style import RC, save_figure
 
@@ -121,7 +121,7 @@ def render_figures(
     """Draw every applicable figure into ``directory``; skipped ones carry their reason.
 
     ``workers`` processes draw in parallel (default: :func:`_workers`); the
-    page entries keep the order of :data:`~flightlog.report.figures.FIGURES`.
+    page entries keep the order of :data:`~flightlog.report.figures.catalog.FIGURES`.
     """
     global _JOB
     specs = figures.FIGURES

@@ -19,7 +19,8 @@ import pandas as pd
 from matplotlib.axes import Axes
 
 from controller import Trace
-from flightlog.align import stream_gaps
+from flightlog.log.align import stream_gaps
+from flightlog.log.types import LogEvent
 from flightlog.report.decimate import envelope, window
 from flightlog.report.marks import EventMark, event_marks
 from flightlog.report.style import (
@@ -30,7 +31,6 @@ from flightlog.report.style import (
     shade_free_falls,
     shade_gaps,
 )
-from flightlog.types import LogEvent
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -84,7 +84,7 @@ class Run:
     """One labelled controller run in a report.
 
     ``log_events`` are the mode changes and messages of the log it replays
-    (:attr:`flightlog.types.FlightLog.events`), on the Trace's clock.
+    (:attr:`flightlog.log.types.FlightLog.events`), on the Trace's clock.
     """
 
     label: str
@@ -185,7 +185,7 @@ class ReportContext:
 
     def gaps(self, run: int) -> list[tuple[float, float]]:
         """``(start, end)`` [s] of the run's data gaps: ticks further apart than
-        :func:`flightlog.align.stream_gaps` allows (``max(0.1 s, 5 x median)``)."""
+        :func:`flightlog.log.align.stream_gaps` allows (``max(0.1 s, 5 x median)``)."""
         if run not in self._gaps:
             t = self.runs[run].trace.time
             self._gaps[run] = [(g.start, g.end) for g in stream_gaps("ticks", t)]

@@ -20,12 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flightlog import sensitivity
-from flightlog.outcome import OPEN_LOOP_OUTCOME, UNKNOWN_GROUND
+from flightlog.log.verdict import log_verdict
 from flightlog.report import paper_check
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.metrics import Metric
-from flightlog.verdict import log_verdict
+from flightlog.run import sensitivity
+from flightlog.run.outcome import OPEN_LOOP_OUTCOME, UNKNOWN_GROUND
 
 _CSS = """
 body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 0 auto;

@@ -4,7 +4,7 @@ An :class:`EventMark` is an event's time, letter, colour, meaning, run, kind and
 own label.  :func:`event_marks` makes them for a run: the controller's events
 (launches, free-fall starts, recoveries, resets, anomalies), what the ground did
 when a source knows (crash, soft contact, landing) and the log's own events
-(flight-mode changes, messages from :attr:`flightlog.types.FlightLog.events`).
+(flight-mode changes, messages from :attr:`flightlog.log.types.FlightLog.events`).
 :data:`EVENT_KINDS` holds the letter, colour and meaning of each kind.
 
 The matplotlib figures draw them (:func:`flightlog.report.style.draw_events`);
@@ -22,8 +22,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller import Trace
-from flightlog.types import LogEvent
-from flightlog.verdict import log_verdict
+from flightlog.log.types import LogEvent
+from flightlog.log.verdict import log_verdict
 
 SIGNAL_COLOURS = {
     "gamma_mu": "#9467bd",

@@ -17,9 +17,9 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import COLUMN_UNITS, MIN_FREE_FALL, Trace
-from flightlog.outcome import run_outcome
-from flightlog.report.fig_actuation import limits, until_crash
-from flightlog.verdict import log_verdict
+from flightlog.log.verdict import log_verdict
+from flightlog.report.figures.actuation import limits, until_crash
+from flightlog.run.outcome import run_outcome
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -76,7 +76,7 @@ def first_fall_after(tr: Trace, t: float | None) -> tuple[float, float] | None:
 
 
 def outcome_metrics(trace: Trace) -> list[Metric]:
-    """What the run came to (:func:`flightlog.outcome.run_outcome`), as table rows."""
+    """What the run came to (:func:`flightlog.run.outcome.run_outcome`), as table rows."""
     o = run_outcome(trace)
     known = o["ground_source"] is not None
     recorded = trace.metadata.get("mode") == "open-loop"

@@ -446,7 +446,7 @@ def measure(trace: Trace, trajectory: Trajectory | None = None) -> Measured:
     m["t_contact"] = None
     ground = trace.metadata.get("ground")
     if isinstance(ground, Mapping) and ground.get("t_contact") is not None:
-        # the contact the Events and the outcome report (flightlog.outcome), one number
+        # the contact the Events and the outcome report (flightlog.run.outcome), one number
         m["t_contact"] = float(ground["t_contact"])
     elif trajectory is not None and m["ff_start"] is not None:
         touch = (trajectory.t >= m["ff_start"]) & (trajectory.position[:, 2] < CONTACT_HEIGHT)

@@ -14,9 +14,9 @@ from pathlib import Path
 
 from controller import ControllerParams, Trace
 from flightlog.importers import ImportOptions
-from flightlog.replay import ReplayResult, file_digest, replay
 from flightlog.report.context import Run, Trajectory
-from flightlog.trace_io import read_trace
+from flightlog.run.replay import ReplayResult, file_digest, replay
+from flightlog.run.trace_io import read_trace
 
 TRACE_MARKERS = ("gamma_a", "gamma_mu", "gamma_R")
 """Columns only a Trace has: a CSV with any of them is read as a Trace, not a log."""

@@ -21,7 +21,9 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 from flightlog.errors import OutputError
-from flightlog.report import Run, write_report
+from flightlog.report.build import write_report
+from flightlog.report.context import Run
+from flightlog.report.forked import child_result
 from flightlog.report.rerun_export import export_rerun
 
 
@@ -34,17 +36,6 @@ def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
         conn.send(f"{type(err).__name__}: {err}")
     finally:
         conn.close()
-
-
-def child_result(conn: Connection, proc: mp.process.BaseProcess) -> str | None:
-    """What a forked writer sent back (None: done, else its error's text), once it ended."""
-    try:
-        message: str | None = conn.recv()
-    except EOFError:
-        message = "the process writing it ended without a word"
-    proc.join()
-    conn.close()
-    return message
 
 
 def _can_fork() -> bool:

@@ -14,9 +14,11 @@ Modules: :mod:`.spec` (the file format and the per-throw draws), :mod:`.chunk`
 
 from flightlog.sweep.backend import BackendError, dask_client
 from flightlog.sweep.chunk import outcome_columns, run_chunk
-from flightlog.sweep.report import summary_table, wilson, write_report
+from flightlog.sweep.load import load_spec
+from flightlog.sweep.report import summary_table, write_report
 from flightlog.sweep.runner import chunk_path, run_sweep
-from flightlog.sweep.spec import Contender, SweepSpec, draw_chunk, draw_throw, load_spec, parse_spec
+from flightlog.sweep.spec import Contender, SweepSpec, draw_chunk, draw_throw, parse_spec
+from flightlog.sweep.tally import wilson
 
 __all__ = [
     "BackendError",

@@ -52,7 +52,7 @@ import numpy as np
 import pandas as pd
 
 from controller import Airframe
-from flightlog.sweep.spec import ABSOLUTE_KEYS, Contender, SweepSpec, draw_chunk
+from flightlog.sweep.spec import ABSOLUTE_KEYS, Contender, SweepSpec, draw_chunk, throw_scenario
 from sim import outcome as O
 from sim.contenders import applicable, paper_vector
 
@@ -98,44 +98,6 @@ def _maybe_die(k: int) -> None:
         with open(marker, "w") as fh:
             fh.write("killed once\n")
         os._exit(17)
-
-
-LIFT_ACC = 0.4 * 9.81
-"""[m/s^2] the sweep's lift to the hold point accelerates at most this much (0.4 g: the
-accelerometer reads 0.6-1.4 g, neither a launch (> 2 g) nor a free fall (< 0.5 g))."""
-MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
-"""Peak of s''(u) for the minimum-jerk lift s(u) = 10u^3 - 15u^4 + 6u^5."""
-
-
-def _scenario(base: Any, row: dict[str, Any], duration: float, lift: float = 0.5) -> Any:
-    """The drawn throw as a Scenario."""
-    elev = math.radians(row["push_elevation"])
-    q = (row["q_w"], row["q_x"], row["q_y"], row["q_z"])
-    hand = dataclasses.replace(
-        base.hand,
-        t_grab=0.2,
-        t_lift=lift,
-        t_push=0.3 + lift,
-        hold_attitude=q,
-        push_duration=row["push_duration"],
-        push_acc=row["push_acceleration"],
-        push_direction=(math.cos(elev), 0.0, math.sin(elev)),
-        spin=(row["spin_x"], row["spin_y"], row["spin_z"]),
-        spin_time=0.0,  # the drawn spin is reached at release, spun up during the push
-        release_height=row["release_height"],
-    )
-    rise = math.hypot(*hand.hold_point())
-    t_lift = max(lift, math.sqrt(MIN_JERK_PEAK * rise / LIFT_ACC))
-    hand = dataclasses.replace(hand, t_lift=t_lift, t_push=0.3 + t_lift)
-    duration += t_lift - lift
-    sensors = dataclasses.replace(
-        base.sensors,
-        gyro_noise=row["sensors_gyro_noise"],
-        gyro_bias=row["sensors_gyro_bias"],
-        acc_noise=row["sensors_acc_noise"],
-    )
-    pilot = dataclasses.replace(base.pilot, t_land=duration + 100.0)
-    return base.replace(duration=duration, hand=hand, sensors=sensors, pilot=pilot)
 
 
 def _airframe(base: Airframe, row: dict[str, Any]) -> Airframe:
@@ -249,7 +211,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     # plain dicts, not ``iterrows`` Series: the same float64 values, and a chunk of 250
     # spent ~0.3 s of its ~1 s Python set-up in Series indexing (cProfile, issue 16)
     rows = cast(list[dict[str, Any]], draws.to_dict("records"))
-    SC0 = [_scenario(base, row, spec.duration, spec.lift) for row in rows]
+    SC0 = [throw_scenario(base, row, spec.duration, spec.lift) for row in rows]
     packed = []
     for contender in spec.contenders:
         params = contender.params
@@ -317,7 +279,7 @@ def fly_throw(spec: SweepSpec, index: int) -> list[tuple[str, Any]]:
     from flightlog.sweep.spec import draw_throw
 
     row = draw_throw(spec, index)
-    scenario = _scenario(load_scenario(spec.scenario), row, spec.duration, spec.lift)
+    scenario = throw_scenario(load_scenario(spec.scenario), row, spec.duration, spec.lift)
     out = []
     base = load_scenario(spec.scenario)
     for c in spec.contenders:

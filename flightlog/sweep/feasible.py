@@ -1,6 +1,6 @@
 """Whether a sweep can run and finish, checked before any work.
 
-:func:`check_throws` (from :func:`flightlog.sweep.spec.load_spec`): the scenario
+:func:`check_throws` (from :func:`flightlog.sweep.load.load_spec`): the scenario
 exists (:func:`scenario_source`) and the throws at the corners of the ranges are
 valid scenarios, built as a worker builds them.  :func:`check_feasible` (from
 :func:`flightlog.sweep.runner.run_sweep`, before anything is written): a sweep
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from controller.errors import ParameterError
-from flightlog.sweep.spec import SweepSpec, draw_throw
+from flightlog.sweep.spec import SweepSpec, draw_throw, throw_scenario
 
 SCENARIO_KEYS = {
     "duration": "duration",
@@ -89,13 +89,12 @@ def _corners(spec: SweepSpec) -> list[tuple[str, dict[str, float]]]:
 
 def check_throws(spec: SweepSpec) -> None:
     """Build the scenario of each corner throw as a worker would; errors name the sweep key."""
-    from flightlog.sweep.chunk import _scenario  # what a worker builds, so checked the same
     from plant.builtin import load_scenario
 
     base = load_scenario(spec.scenario)
     for words, row in _corners(spec):
         try:
-            _scenario(base, dict(row), spec.duration, spec.lift)
+            throw_scenario(base, dict(row), spec.duration, spec.lift)
         except ParameterError as err:
             key = SCENARIO_KEYS.get(err.key, f"scenario ({err.key})")
             reason = f"the throw drawn at {words} is invalid: {err.reason}"

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from flightlog.sweep.report import SUCCESS, categories, wilson
+from flightlog.sweep.tally import SUCCESS, categories, wilson
 from sim.outcome import NOT_APPLICABLE
 
 ESC_BINS = 6

@@ -77,7 +77,7 @@ def success_by(table: pd.DataFrame, labels: pd.Series) -> pd.DataFrame:
     ``n`` counts the throws the contender can fly: "not applicable" ones (ArduPilot
     without a position) are neither successes nor failures (``n = 0``: no rate).
     """
-    from flightlog.sweep.report import categories, wilson
+    from flightlog.sweep.tally import categories, wilson
 
     cats = categories(table)
     ok = cats == SUCCESS
@@ -153,7 +153,7 @@ def headline(table: pd.DataFrame) -> pd.DataFrame:
     share counts the throws the contender can fly ("not applicable" left out, shown as
     "n/a").
     """
-    from flightlog.sweep.report import categories
+    from flightlog.sweep.tally import categories
 
     cats = categories(table)
     t = table.assign(_ok=cats == SUCCESS, _flies=cats != NOT_APPLICABLE, _gps=_gps(table))
@@ -210,7 +210,7 @@ def rescues(table: pd.DataFrame) -> pd.DataFrame:
     Needs the ``strategy`` column (``"paper"`` for the paper's controller); one row
     per throw: index, seed, the paper's outcome, who succeeded, the release.
     """
-    from flightlog.sweep.report import categories
+    from flightlog.sweep.tally import categories
 
     if "strategy" not in table or not (table["strategy"] != "paper").any():
         return pd.DataFrame()

@@ -88,7 +88,7 @@ import numpy as np
 import pandas as pd
 
 from controller import ControllerParams
-from controller.config import from_mapping, read_toml
+from controller.config import from_mapping
 from controller.errors import ParameterError
 from controller.params import DEFAULT_VARIANT
 from sim.contenders import Gps, Strategy, strategy_from, strategy_mapping
@@ -384,20 +384,42 @@ def parse_spec(data: Mapping[str, Any], base: Path = Path("."), text: str = "") 
     )
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file, its scenario and the throws its ranges allow."""
-    p = Path(path)
-    data = read_toml(p)
-    try:
-        spec = parse_spec(data, base=p.parent, text=p.read_text())
-        from flightlog.sweep.feasible import check_throws, scenario_source
+LIFT_ACC = 0.4 * 9.81
+"""[m/s^2] the sweep's lift to the hold point accelerates at most this much (0.4 g: the
+accelerometer reads 0.6-1.4 g, neither a launch (> 2 g) nor a free fall (< 0.5 g))."""
+MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
+"""Peak of s''(u) for the minimum-jerk lift s(u) = 10u^3 - 15u^4 + 6u^5."""
 
-        scenario = scenario_source(spec.scenario, p.parent)
-        spec = dataclasses.replace(spec, scenario=scenario, source_path=str(p))
-        check_throws(spec)
-    except ParameterError as err:
-        raise ParameterError(f"{p}: {err.key}", err.reason) from None
-    return spec
+
+def throw_scenario(base: Any, row: dict[str, Any], duration: float, lift: float = 0.5) -> Any:
+    """The drawn throw (a row of :func:`draw_throw`) as a Scenario, as a worker builds it."""
+    elev = math.radians(row["push_elevation"])
+    q = (row["q_w"], row["q_x"], row["q_y"], row["q_z"])
+    hand = dataclasses.replace(
+        base.hand,
+        t_grab=0.2,
+        t_lift=lift,
+        t_push=0.3 + lift,
+        hold_attitude=q,
+        push_duration=row["push_duration"],
+        push_acc=row["push_acceleration"],
+        push_direction=(math.cos(elev), 0.0, math.sin(elev)),
+        spin=(row["spin_x"], row["spin_y"], row["spin_z"]),
+        spin_time=0.0,  # the drawn spin is reached at release, spun up during the push
+        release_height=row["release_height"],
+    )
+    rise = math.hypot(*hand.hold_point())
+    t_lift = max(lift, math.sqrt(MIN_JERK_PEAK * rise / LIFT_ACC))
+    hand = dataclasses.replace(hand, t_lift=t_lift, t_push=0.3 + t_lift)
+    duration += t_lift - lift
+    sensors = dataclasses.replace(
+        base.sensors,
+        gyro_noise=row["sensors_gyro_noise"],
+        gyro_bias=row["sensors_gyro_bias"],
+        acc_noise=row["sensors_acc_noise"],
+    )
+    pilot = dataclasses.replace(base.pilot, t_land=duration + 100.0)
+    return base.replace(duration=duration, hand=hand, sensors=sensors, pilot=pilot)
 
 
 def _uniform_quaternion(rng: np.random.Generator) -> np.ndarray:

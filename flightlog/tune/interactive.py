@@ -1,7 +1,7 @@
 """``interactive.html`` of a tune report: the trials to explore, in one offline file.
 
 Bokeh with its JavaScript inline, as the replay's interactive report
-(:mod:`flightlog.report.interactive`): no server, no network.  On the page:
+(:mod:`flightlog.report.interactive.render`): no server, no network.  On the page:
 
 * the convergence plot: hover a trial for its number, share, crashes, medians and
   every parameter value; box-zoom, pan, wheel zoom, reset;
@@ -26,7 +26,7 @@ from bokeh.models.annotations import Span
 from bokeh.plotting import figure
 from bokeh.resources import Resources
 
-from flightlog.report.interactive_page import CSS
+from flightlog.report.interactive.page import CSS
 from flightlog.tune.output import LOSSES_SHOWN, replay_command
 from flightlog.tune.run import TuneResult
 

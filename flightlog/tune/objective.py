@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flightlog.sweep.report import categories
+from flightlog.sweep.tally import categories
 from flightlog.tune.spec import Constraint
 from sim.outcome import CATEGORIES, RECOVERED
 

@@ -23,7 +23,8 @@ import tomli_w
 from controller import ControllerParams
 from flightlog.fileio import atomic_path
 from flightlog.sweep.feasible import scenario_source
-from flightlog.sweep.spec import SweepSpec, load_spec
+from flightlog.sweep.load import load_spec
+from flightlog.sweep.spec import SweepSpec
 from flightlog.tune.spec import TuneSpec, sweep_data
 
 TUNED_LABEL = "tuned"

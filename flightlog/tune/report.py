@@ -33,7 +33,8 @@ import numpy as np
 import pandas as pd
 
 from flightlog.sweep.report import CAPTIONS as SWEEP_CAPTIONS
-from flightlog.sweep.report import envelope_figure, wilson
+from flightlog.sweep.report import envelope_figure
+from flightlog.sweep.tally import wilson
 from flightlog.tune.interactive import write_interactive
 from flightlog.tune.objective import Metrics
 from flightlog.tune.output import LOSSES_SHOWN, TUNED_LABEL, replay_command

@@ -90,7 +90,7 @@ def run_tune(
     show_progress: bool = True,
 ) -> TuneResult:
     """Load, search, validate and write every output but the report."""
-    from flightlog.sweep.report import wilson
+    from flightlog.sweep.tally import wilson
 
     t0 = time.perf_counter()
     sweep, tune = load_tune(tune_file)

@@ -6,7 +6,7 @@ another sweep file's, and flown by both controllers: every throw is flown twice,
 so the comparison is paired.  Reported:
 
 * each controller's share "recovered and flew on" with its 95 % Wilson interval
-  (:func:`flightlog.sweep.report.wilson`);
+  (:func:`flightlog.sweep.tally.wilson`);
 * the margin (tuned minus starting share) with the 95 % interval of Newcombe's
   method 10 for paired proportions (Newcombe 1998, "Improved confidence intervals
   for the difference between binomial proportions based on paired data", Stat.
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from flightlog.sweep.report import categories, wilson
+from flightlog.sweep.tally import categories, wilson
 from sim.outcome import RECOVERED
 
 Z95 = 1.959963984540054

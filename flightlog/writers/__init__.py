@@ -1,4 +1,4 @@
-"""Writers: a :class:`~flightlog.types.FlightLog` to MCAP, ROS 1 bag, ROS 2 bag or CSV.
+"""Writers: a :class:`~flightlog.log.types.FlightLog` to MCAP, ROS 1 bag, ROS 2 bag or CSV.
 
 :func:`write_log` picks the writer from ``fmt`` or the output name
 (``.mcap``, ``.bag``, ``.csv``; a name without extension, or ending in ``/``,
@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Protocol
 
 from flightlog.errors import OutputError
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 
 __all__ = ["REGISTRY", "SUFFIXES", "Writer", "format_for", "write_log", "written_roles"]
 

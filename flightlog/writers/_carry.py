@@ -18,7 +18,7 @@ itself:
 
 The copy keeps each message's log time and respects the log's ``--start/--end``
 window.  A damaged ROS 1 bag's other topics come from the salvage reader's walk
-(:func:`flightlog.importers._bag1_salvage.salvage_raw`: every intact chunk, as the
+(:func:`flightlog.importers.ros.bag1_salvage.salvage_raw`: every intact chunk, as the
 import read it).  A source rosbags or the MCAP reader cannot open again (a truncated
 MCAP) carries nothing more, and the warning says so.
 """
@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from flightlog.errors import FlightlogWarning
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 
 Convert = Callable[[bytes], bytes]
 
@@ -81,7 +81,7 @@ def _window_ns(log: FlightLog) -> tuple[int | None, int | None]:
 
 
 def _typename(name: str) -> str:
-    from flightlog.importers.mcap import ros_typename
+    from flightlog.importers.mcap.importer import ros_typename
 
     return ros_typename(name)
 
@@ -217,7 +217,7 @@ def _from_bag(job: _Job, source: Path, fmt: str) -> Carried:
     from rosbags.interfaces import MessageDefinitionFormat
     from rosbags.typesys import Stores, get_typestore
 
-    from flightlog.importers._ros2_storage import readable_bag
+    from flightlog.importers.ros.ros2_storage import readable_bag
 
     path = source
     if fmt == "ros2bag":
@@ -260,7 +260,7 @@ def _from_bag(job: _Job, source: Path, fmt: str) -> Carried:
 def _from_salvage(job: _Job, source: Path) -> Carried:
     """:func:`_from_bag` for a damaged ROS 1 bag: rosbags stops at the damage, so the messages
     come from the salvage reader's walk (every intact chunk), undecoded."""
-    from flightlog.importers._bag1_salvage import salvage_raw
+    from flightlog.importers.ros.bag1_salvage import salvage_raw
 
     conns, kept = salvage_raw(source, set(job.others))
     raw: list[RawTopic] = []

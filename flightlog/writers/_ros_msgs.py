@@ -42,7 +42,7 @@ import pandas as pd
 
 from flightlog.errors import OutputError
 from flightlog.fileio import ensure_not_input
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 
 I64 = npt.NDArray[np.int64]
 IMU_COLS = ["acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
@@ -107,7 +107,7 @@ def _imu_blob(
 ) -> list[bytes]:
     """Standard sensor_msgs/Imu payloads for ``rows`` (n, 6: acc, gyro), vectorised.
 
-    Same bytes as rosbags' serializer (tested); see :mod:`flightlog.importers._fixedblock`
+    Same bytes as rosbags' serializer (tested); see :mod:`flightlog.importers.ros.fixedblock`
     for the layout and why it is worth it.
     """
     n = len(t_ns)
@@ -268,10 +268,10 @@ def event_messages(
 ) -> tuple[str, list[tuple[int, bytes]], list[str]]:
     """The log's events as ROS log messages: (type, [(log_ns, payload)], notes).
 
-    Encoding in :mod:`flightlog.importers._rosout` (node ``flightlog``; ``function`` the
+    Encoding in :mod:`flightlog.importers.ros.rosout` (node ``flightlog``; ``function`` the
     event's kind; ``line`` its code plus one, 0 for none).
     """
-    from flightlog.importers._rosout import WRITER_NODE, syslog_to_ros
+    from flightlog.importers.ros.rosout import WRITER_NODE, syslog_to_ros
 
     msgtype = "rosgraph_msgs/msg/Log" if ser.ros1 else "rcl_interfaces/msg/Log"
     out: list[tuple[int, bytes]] = []

@@ -10,7 +10,7 @@ for the absolute start time, for a ``truth`` stream, for other columns of a
 stream or for the source's other topics: all are listed in one warning.  Floats
 are written in their shortest round-trip form, so IMU values read back bit for bit.
 A simulated log's provenance goes into a sidecar ``NAME.csv.json``
-(:mod:`flightlog.provenance`).
+(:mod:`flightlog.log.provenance`).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from flightlog import provenance
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, ensure_not_input
-from flightlog.types import FlightLog
+from flightlog.log import provenance
+from flightlog.log.types import FlightLog
 from flightlog.writers._carry import describe_topics, not_carried, other_topics
 
 IMU = ["t", "acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
@@ -79,7 +79,7 @@ def wide_table(log: FlightLog) -> tuple[pd.DataFrame, list[str]]:
 
 @dataclass(frozen=True)
 class CsvWriter:
-    """Write the canonical wide CSV that :mod:`flightlog.importers.csv` reads."""
+    """Write the canonical wide CSV that :mod:`flightlog.importers.csv.canonical` reads."""
 
     name: str = "csv"
 

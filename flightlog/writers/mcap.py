@@ -8,7 +8,7 @@ messages), so a truncated copy loses little; a ``flightlog`` Metadata record at
 the *start* of the file holds the role -> topic map, the total message count
 and the last log time, so the importer can say exactly what a truncated copy
 lost even though the summary at the end is gone; for a simulated log the same
-record holds its provenance (:mod:`flightlog.provenance`).
+record holds its provenance (:mod:`flightlog.log.provenance`).
 
 Every other topic of the source is carried unchanged (:mod:`._carry`: raw
 bytes, encoding and schema); what cannot be is listed in one warning.
@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from flightlog import provenance
 from flightlog.fileio import atomic_path
-from flightlog.importers._ros import normalize_type
-from flightlog.types import FlightLog
+from flightlog.importers.ros.decode import normalize_type
+from flightlog.log import provenance
+from flightlog.log.types import FlightLog
 from flightlog.writers._carry import carry, merged, not_carried
 from flightlog.writers._ros_msgs import (
     ROSOUT,
@@ -39,7 +39,7 @@ from flightlog.writers._ros_msgs import (
 
 
 def _provenance(log: FlightLog) -> dict[str, str]:
-    """The simulated log's provenance (:mod:`flightlog.provenance`), if it has one."""
+    """The simulated log's provenance (:mod:`flightlog.log.provenance`), if it has one."""
     prov = log.metadata.extra.get(provenance.KEY)
     return {provenance.KEY: provenance.encode(prov)} if prov else {}
 

@@ -5,7 +5,7 @@ Topics and types are those of :mod:`._ros_msgs`.  The ROS 1 bag is lz4-chunked
 salvages; message definitions come from the Noetic typestore.  ROS 2 bags use
 the Humble definitions, embed them (rosbag2 format 9) and record the role ->
 topic map in ``metadata.yaml``'s ``custom_data`` (``flightlog.roles``).  A
-simulated log's provenance (:mod:`flightlog.provenance`) goes into
+simulated log's provenance (:mod:`flightlog.log.provenance`) goes into
 ``custom_data`` (``flightlog.provenance``) in a ROS 2 bag, and into one latched
 ``std_msgs/String`` on ``/flightlog/provenance`` in a ROS 1 bag.
 
@@ -28,10 +28,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flightlog import provenance
 from flightlog.errors import OutputError
 from flightlog.fileio import atomic_path, replace_folder, staging_dir
-from flightlog.types import FlightLog
+from flightlog.log import provenance
+from flightlog.log.types import FlightLog
 from flightlog.writers._carry import Carried, carry, merged, not_carried
 from flightlog.writers._ros_msgs import (
     ROSOUT,

@@ -37,9 +37,9 @@ from controller import ControllerParams  # noqa: E402
 from controller.errors import FlightlogWarning  # noqa: E402
 from controller.params import DEFAULT_VARIANT  # noqa: E402
 from flightlog.importers import ImportOptions  # noqa: E402
-from flightlog.replay import replay  # noqa: E402
+from flightlog.run.replay import replay  # noqa: E402
 from flightlog.sweep.chunk import run_chunk  # noqa: E402
-from flightlog.sweep.spec import load_spec  # noqa: E402
+from flightlog.sweep.load import load_spec  # noqa: E402
 from plant.builtin import paper_test_1  # noqa: E402
 from sim.runner import outcomes, simulate_batch  # noqa: E402
 

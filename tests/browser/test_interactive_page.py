@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flightlog.replay import replay
+from flightlog.log.synthetic import synthetic_session
 from flightlog.report import Run, write_report
 from flightlog.report.context import ReportContext
-from flightlog.report.interactive import write_interactive
+from flightlog.report.interactive.render import write_interactive
 from flightlog.report.sources import replay_run
-from flightlog.synthetic import synthetic_session
+from flightlog.run.replay import replay
 from tests.browser.browser import chromium_missing, launch, open_page
 
 REPO = Path(__file__).resolve().parents[2]

@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from cli.main import main
-from flightlog.batch import scan_logs
-from flightlog.synthetic import synthetic_throw
+from flightlog.batch.runner import scan_logs
+from flightlog.log.synthetic import synthetic_throw
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 

@@ -10,9 +10,9 @@ import pytest
 
 from cli.main import main
 from flightlog.importers import ImportOptions, open_log
-from flightlog.importers.csv import frame_to_log
-from flightlog.synthetic import synthetic_throw
-from flightlog.types import FlightLog
+from flightlog.importers.csv.canonical import frame_to_log
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.log.types import FlightLog
 from flightlog.writers.mcap import McapWriter
 from flightlog.writers.rosbag import Ros1BagWriter, Ros2BagWriter
 

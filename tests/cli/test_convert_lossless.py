@@ -186,7 +186,7 @@ def test_mode_changes_and_real_rosout_become_events(tmp_path: Path) -> None:
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from flightlog.types import LogEvent
+    from flightlog.log.types import LogEvent
     from flightlog.writers.rosbag import Ros1BagWriter
 
     log = open_log(REPO / "sample_logs" / "paper-test-1.mcap", OPTS)

@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 from cli.main import main
-from flightlog import golden
-from flightlog.synthetic import synthetic_throw
-from flightlog.trace_io import read_trace
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.run import golden
+from flightlog.run.trace_io import read_trace
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 

@@ -12,8 +12,8 @@ from rich.console import Console
 
 from cli.main import main
 from flightlog.importers import open_log
-from flightlog.info import describe, format_text, render_rich
-from flightlog.synthetic import synthetic_throw
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.run.info import describe, format_text, render_rich
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "sample_logs" / "synthetic-throw.csv"

@@ -12,7 +12,7 @@ import pytest
 
 import flightlog
 from cli.main import main
-from flightlog.synthetic import synthetic_throw
+from flightlog.log.synthetic import synthetic_throw
 from tests.hostile.harness import REPO
 
 SAMPLES = REPO / "sample_logs"

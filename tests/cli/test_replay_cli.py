@@ -9,8 +9,8 @@ import pytest
 
 from cli.main import main
 from controller import TRACE_COLUMNS
-from flightlog.synthetic import synthetic_throw
-from flightlog.trace_io import read_trace
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.run.trace_io import read_trace
 
 
 def test_replay_csv_writes_trace_and_prints_events(

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from cli.main import main
-from flightlog.synthetic import synthetic_throw
+from flightlog.log.synthetic import synthetic_throw
 from plant.scenario import Scenario
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
@@ -53,7 +53,7 @@ def test_batch_replay_of_a_directory(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 
 def test_batch_replay_on_the_dask_backend_matches_inline(tmp_path: Path) -> None:
-    from flightlog.batch import find_logs, replay_many
+    from flightlog.batch.runner import find_logs, replay_many
 
     d = day_of_logs(tmp_path)
     logs = find_logs(str(d / "**" / "*.csv"))

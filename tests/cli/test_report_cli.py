@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from cli.main import main
-from flightlog.synthetic import synthetic_throw
+from flightlog.log.synthetic import synthetic_throw
 
 
 @pytest.fixture(scope="module")

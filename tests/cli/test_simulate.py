@@ -11,8 +11,8 @@ import pytest
 
 from cli.main import main
 from controller import TRACE_COLUMNS, ControllerParams
-from flightlog.replay import replay
-from flightlog.trace_io import read_trace
+from flightlog.run.replay import replay
+from flightlog.run.trace_io import read_trace
 from plant.builtin import paper_test_1
 from sim import simulate
 
@@ -81,7 +81,7 @@ def test_every_writer_format_replays_like_the_recording(
 
 def test_simulated_log_carries_the_truth(tmp_path: Path) -> None:
     from flightlog.importers import open_log
-    from flightlog.to_log import result_to_log
+    from flightlog.run.to_log import result_to_log
     from flightlog.writers import write_log
 
     s = paper_test_1()

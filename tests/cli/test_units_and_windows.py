@@ -15,9 +15,9 @@ from cli.main import main
 from controller import COLUMN_UNITS, TRACE_COLUMNS
 from flightlog.errors import FlightlogWarning, LogFormatError
 from flightlog.importers import ImportOptions
-from flightlog.replay import replay
 from flightlog.report.metrics import metrics_dict, run_metrics
-from flightlog.trace_io import read_trace, write_trace
+from flightlog.run.replay import replay
+from flightlog.run.trace_io import read_trace, write_trace
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "sample_logs" / "paper-test-1.mcap"

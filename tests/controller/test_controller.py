@@ -16,7 +16,7 @@ from controller import (
     FlightlogWarning,
     InputError,
 )
-from flightlog.synthetic import synthetic_throw
+from flightlog.log.synthetic import synthetic_throw
 
 
 def throw_inputs(**kw: object) -> ControllerInputs:

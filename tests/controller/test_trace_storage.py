@@ -9,7 +9,7 @@ import pytest
 
 from controller import TRACE_COLUMNS, ControllerInputs, DeploymentController, InputError, Trace
 from controller.kernel import DERIVED_COLUMNS, N_RUN, RUN_COLUMNS
-from flightlog.synthetic import synthetic_throw
+from flightlog.log.synthetic import synthetic_throw
 
 
 @pytest.fixture(scope="module")

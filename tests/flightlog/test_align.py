@@ -1,4 +1,4 @@
-"""Alignment onto the controller clock (:mod:`flightlog.align`), with expectations worked by hand.
+"""Alignment onto the controller clock (:mod:`flightlog.log.align`), expectations worked by hand.
 
 Times are multiples of a power of two (1/8, 1/64, 1/32 s) so that every sample
 time, tick and age is exact in binary and "older than the limit" is decided by
@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flightlog.align import Gap, align, controller_inputs, stream_gaps, summarise_gaps
-from flightlog.replay import replay
-from flightlog.types import FlightLog, LogMetadata, make_stream
+from flightlog.log.align import Gap, align, controller_inputs, stream_gaps, summarise_gaps
+from flightlog.log.types import FlightLog, LogMetadata, make_stream
+from flightlog.run.replay import replay
 from flightlog.writers.csv import CsvWriter
 
 

@@ -15,7 +15,7 @@ import pytest
 
 from cli.main import main
 from flightlog.importers import ImportOptions, open_log
-from flightlog.replay import replay_log
+from flightlog.run.replay import replay_log
 
 OPTS = ImportOptions(progress=False)
 LOGS = (

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flightlog.importers.ardupilot_dataflash import open_dataflash
+from flightlog.importers.ardupilot.importer import open_dataflash
 from tests.flightlog.dataflash_synth import Writer, throw_log
 from tests.flightlog.dataflash_text import bin_to_text
 

@@ -18,8 +18,8 @@ from scipy.spatial.transform import Rotation
 from flightlog.errors import MissingStreamError
 from flightlog.importers import ImportOptions, detect_format, open_log
 from flightlog.importers.sanity import still_mask
-from flightlog.replay import replay_log
-from flightlog.types import STREAM_COLUMNS, FlightLog
+from flightlog.log.types import STREAM_COLUMNS, FlightLog
+from flightlog.run.replay import replay_log
 from flightlog.writers import write_log
 from tests.flightlog.dataflash_synth import throw_log
 from tests.flightlog.dataflash_text import bin_to_text

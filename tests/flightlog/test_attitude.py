@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from flightlog.attitude import FilterGains, accelerometer_trust, estimate_attitude
 from flightlog.importers import ImportOptions, open_log
+from flightlog.log.attitude import FilterGains, accelerometer_trust, estimate_attitude
 
 G = 9.81
 RATE = 200.0

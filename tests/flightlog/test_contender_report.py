@@ -13,7 +13,7 @@ import dataclasses
 from pathlib import Path
 
 from flightlog.report.build import write_report
-from flightlog.throwlog import SWITCH_ANOMALIES, contender_runs
+from flightlog.sweep.throwlog import SWITCH_ANOMALIES, contender_runs
 from plant.builtin import paper_test_1
 from plant.scenario import Scenario
 from sim import simulate

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from controller.quaternion import euler_zyx_array
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.importers.csv_mapping import STANDARD_GRAVITY
+from flightlog.importers.csv.mapping import STANDARD_GRAVITY
 from flightlog.importers.frames import euler_to_quat, rotate_vectors
 
 REPO = Path(__file__).resolve().parents[2]
@@ -234,7 +234,7 @@ def test_missing_column_and_file_are_named(tmp_path: Path) -> None:
         _read(csv, mapping)
 
 
-# -- the canonical CSV (flightlog/importers/csv.py) -------------------------------------------
+# -- the canonical CSV (flightlog/importers/csv/canonical.py) ------------------------------------
 
 CANON = "t,acc_x,acc_y,acc_z,gyro_x,gyro_y,gyro_z\n"
 

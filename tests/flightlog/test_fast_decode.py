@@ -12,21 +12,21 @@ import pytest
 from mcap.records import Schema
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-import flightlog.importers._fixedblock as fixedblock
-import flightlog.importers.mcap as mcap_importer
-import flightlog.importers.rosbag as bag_importer
+import flightlog.importers.mcap.importer as mcap_importer
+import flightlog.importers.ros.bags as bag_importer
+import flightlog.importers.ros.fixedblock as fixedblock
 from flightlog.importers import ImportOptions, open_log
-from flightlog.importers._fixedblock import (
+from flightlog.importers.mcap.importer import decoder_for
+from flightlog.importers.ros.decode import EXTRACTORS, header_ns
+from flightlog.importers.ros.fixedblock import (
     IMU,
     QUATERNION_STAMPED,
     FastDecode,
     decode_batch,
     fast_decode,
 )
-from flightlog.importers._ros import EXTRACTORS, header_ns
-from flightlog.importers.mcap import decoder_for
-from flightlog.synthetic import synthetic_throw
-from flightlog.types import FlightLog, LogMetadata, make_stream
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.log.types import FlightLog, LogMetadata, make_stream
 from flightlog.writers.mcap import McapWriter
 from flightlog.writers.rosbag import Ros1BagWriter, Ros2BagWriter
 

@@ -9,7 +9,7 @@ import pytest
 
 from cli.main import main
 from controller import ControllerParams, Gains
-from flightlog import golden
+from flightlog.run import golden
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 

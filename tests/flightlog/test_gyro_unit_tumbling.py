@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from flightlog.importers.sanity import gravity_self_test
-from flightlog.synthetic import synthetic_session
-from flightlog.types import FlightLog, LogMetadata, make_stream
+from flightlog.log.synthetic import synthetic_session
+from flightlog.log.types import FlightLog, LogMetadata, make_stream
 
 
 def _log(df: object, attitude: bool, gyro_scale: float = 1.0) -> FlightLog:
@@ -62,7 +62,7 @@ def tumbling() -> FlightLog:
     """The paper's test 2 flown by the plant: a throw that tumbles (roll past 140 deg twice,
     3.6 yaw turns, inverted), its IMU as the plant's sensor model gives it."""
     from controller import ControllerParams
-    from flightlog.to_log import result_to_log
+    from flightlog.run.to_log import result_to_log
     from plant.builtin import paper_test_2
     from sim import simulate
 

@@ -19,8 +19,8 @@ from mcap.stream_reader import breakup_chunk
 
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.synthetic import synthetic_throw
-from flightlog.types import FlightLog, LogMetadata
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.log.types import FlightLog, LogMetadata
 from flightlog.writers.mcap import McapWriter
 from flightlog.writers.rosbag import Ros1BagWriter
 
@@ -234,7 +234,7 @@ class _ForwardOnly(io.RawIOBase):
 
 def test_scan_reads_forward_only(tmp_path: Path) -> None:
     """The scanner never seeks, so it works on pipes and on files whose end is gone."""
-    from flightlog.importers._mcap_scan import McapScan
+    from flightlog.importers.mcap.scan import McapScan
 
     src = McapWriter().write(throw_log(), tmp_path / "full.mcap")
     data = src.read_bytes()

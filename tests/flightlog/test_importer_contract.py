@@ -5,10 +5,10 @@ Each case is opened with :func:`flightlog.importers.open_log`, as users do, and 
 * **time**: every stream's ``t`` finite and strictly increasing, the earliest sample at
   exactly 0; the log's events finite and in time order, and allowed before 0 (below);
 * **columns**: known roles only, ``t`` first, the role's canonical columns
-  (:data:`flightlog.types.STREAM_COLUMNS`), every column float64, IMU values finite,
+  (:data:`flightlog.log.types.STREAM_COLUMNS`), every column float64, IMU values finite,
   attitude quaternions of unit norm, controller columns named as in the Trace or as
   the documented normalised motor commands ``u_i`` in [0, 1]
-  (:data:`flightlog.types.MOTOR_COMMANDS`: ArduPilot's ``RCOU`` are neither newtons
+  (:data:`flightlog.log.types.MOTOR_COMMANDS`: ArduPilot's ``RCOU`` are neither newtons
   like the Trace's ``f_i`` nor rad/s like its ``omega_i``);
 * **gravity**: on every *still* window (below) the mean specific force has
   ``|a|`` within 3 % of 9.81 m/s^2, and, turned into the world by the log's own
@@ -60,7 +60,7 @@ from scipy.spatial.transform import Rotation
 
 from controller import TRACE_COLUMNS
 from flightlog.importers import ImportOptions, open_log
-from flightlog.types import MOTOR_COMMANDS, OPTIONAL_COLUMNS, ROLES, STREAM_COLUMNS, FlightLog
+from flightlog.log.types import MOTOR_COMMANDS, OPTIONAL_COLUMNS, ROLES, STREAM_COLUMNS, FlightLog
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"

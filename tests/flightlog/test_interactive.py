@@ -14,21 +14,21 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flightlog.replay import replay
+from flightlog.batch.index import outcome, render_batch_index, report_dirs
+from flightlog.log.synthetic import synthetic_throw
 from flightlog.report import Run, write_report
-from flightlog.report.batch_index import outcome, render_batch_index, report_dirs
 from flightlog.report.context import ReportContext
-from flightlog.report.figures import FIGURES
-from flightlog.report.interactive import render_interactive
-from flightlog.report.interactive_data import (
+from flightlog.report.figures.catalog import FIGURES
+from flightlog.report.interactive.data import (
     WINDOW_AFTER,
     WINDOW_BEFORE,
     build_run_data,
     event_spans,
     merge_windows,
 )
-from flightlog.report.interactive_panels import sections, signal_table
-from flightlog.synthetic import synthetic_throw
+from flightlog.report.interactive.panels import sections, signal_table
+from flightlog.report.interactive.render import render_interactive
+from flightlog.run.replay import replay
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -141,7 +141,7 @@ def test_report_writes_and_links_the_interactive_page(tmp_path: Path, run: Run):
 
 
 def test_trajectory_view_has_the_path(tmp_path: Path):
-    from flightlog.report.interactive_view3d import payload
+    from flightlog.report.interactive.view3d import payload
     from flightlog.report.sources import replay_run
 
     r = replay_run(replay(REPO / "sample_logs" / "paper-test-1.mcap"))
@@ -219,7 +219,7 @@ def test_batch_cli_writes_reports_and_index(tmp_path: Path, capsys: pytest.Captu
 def test_mode_changes_and_messages_are_drawn_and_listed(run: Run):
     import dataclasses
 
-    from flightlog.types import LogEvent
+    from flightlog.log.types import LogEvent
 
     events = (LogEvent(1.5, "mode", "THROW", 18), LogEvent(2.0, "message", "Throw detected"))
     page = render_interactive(ReportContext((dataclasses.replace(run, log_events=events),)), "t")
@@ -240,7 +240,7 @@ def test_comparison_draws_both_runs(run: Run):
 def test_batch_timeline_tells_logs_of_the_same_name_apart():
     from matplotlib.figure import Figure
 
-    from flightlog.report.batch_figures import timeline
+    from flightlog.batch.figures import timeline
 
     table = pd.DataFrame(
         {

@@ -18,9 +18,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from flightlog.importers import ImportOptions, detect_format, open_log
-from flightlog.importers.mavlink_scan import clock_note, on_receive_clock, receive_to_placed
+from flightlog.importers.ardupilot.tlog_scan import clock_note, on_receive_clock, receive_to_placed
 from flightlog.importers.sanity import still_mask
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 
 OPTS = ImportOptions(progress=False)
 TLOGS = ("dronekit-python_flight.tlog", "cuav_flight.tlog")

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from mcap.writer import Writer
 
-import flightlog.importers._mcap_scan as scan_mod
-from flightlog.importers._mcap_scan import McapScan
+import flightlog.importers.mcap.scan as scan_mod
+from flightlog.importers.mcap.scan import McapScan
 
 
 def _file(lengths: dict[int, int], n: int) -> bytes:

@@ -17,7 +17,7 @@ from cli.main import main
 from controller import ControllerParams
 from controller.errors import ParameterError
 from flightlog.importers import ImportOptions
-from flightlog.window import TimeWindow
+from flightlog.log.window import TimeWindow
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 LOG = SAMPLES / "paper-test-1.mcap"
@@ -150,8 +150,8 @@ label = "paper"
 
 def test_rerunning_a_sweep_suggests_resume(tmp_path: Path) -> None:
     from flightlog.errors import OutputError
+    from flightlog.sweep.load import load_spec
     from flightlog.sweep.runner import chunk_path, run_sweep
-    from flightlog.sweep.spec import load_spec
 
     path = tmp_path / "s.toml"
     path.write_text(SWEEP)
@@ -236,8 +236,8 @@ def test_an_empty_scenario_file_is_an_error(
 
 
 def test_a_simulated_runs_report_names_its_scenario_and_seed() -> None:
-    from flightlog.replay import file_digest
     from flightlog.report.html import _input_file, _input_sha
+    from flightlog.run.replay import file_digest
 
     toml = SAMPLES / "paper-test-1.toml"
     md = {"scenario": {"name": "paper-test-1"}, "seed": 3, "mode": "closed-loop"}

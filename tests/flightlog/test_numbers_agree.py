@@ -18,11 +18,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flightlog.batch import COUNTS, integer_columns, summarise
+from flightlog.batch.runner import COUNTS, integer_columns, summarise
 from flightlog.importers import ImportOptions, open_log
-from flightlog.info import describe
-from flightlog.replay import replay_log
 from flightlog.report.metrics import run_metrics
+from flightlog.run.info import describe
+from flightlog.run.replay import replay_log
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"

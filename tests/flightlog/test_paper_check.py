@@ -13,8 +13,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from controller import ControllerParams
-from flightlog.report import ReportContext, Run, Trajectory, fig_actuation, paper_check
-from flightlog.sensitivity import Trial, stops_recovering
+from flightlog.report import ReportContext, Run, Trajectory, paper_check
+from flightlog.report.figures import actuation as fig_actuation
+from flightlog.run.sensitivity import Trial, stops_recovering
 from plant.builtin import paper_test_2
 from sim import simulate
 

@@ -11,10 +11,10 @@ import pytest
 
 from controller import ControllerParams
 from controller.errors import FlightlogWarning
-from flightlog import provenance
 from flightlog.importers import open_log
-from flightlog.replay import replay
-from flightlog.to_log import result_to_log
+from flightlog.log import provenance
+from flightlog.run.replay import replay
+from flightlog.run.to_log import result_to_log
 from flightlog.writers import write_log
 from plant.builtin import paper_test_1
 from sim import SimResult, simulate

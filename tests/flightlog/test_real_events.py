@@ -10,13 +10,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from controller import MIN_FREE_FALL, VARIANTS, ControllerParams, Events
-from flightlog.anomalies import attitude_jumps
 from flightlog.importers import ImportOptions, open_log
-from flightlog.info import describe
-from flightlog.outcome import run_outcome
-from flightlog.replay import replay
+from flightlog.log.anomalies import attitude_jumps
 from flightlog.report import write_report
 from flightlog.report.sources import replay_run
+from flightlog.run.info import describe
+from flightlog.run.outcome import run_outcome
+from flightlog.run.replay import replay
 
 MAPS = Path(__file__).resolve().parents[2] / "sample_logs" / "maps"
 

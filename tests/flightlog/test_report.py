@@ -15,7 +15,7 @@ from matplotlib.collections import LineCollection
 from controller import Trace
 from flightlog.errors import OutputError
 from flightlog.fileio import MARKER
-from flightlog.replay import replay
+from flightlog.log.synthetic import synthetic_throw
 from flightlog.report import (
     FIGURES,
     ReportContext,
@@ -25,10 +25,10 @@ from flightlog.report import (
     fig_trajectory,
     write_report,
 )
-from flightlog.report import figures as report_figures
 from flightlog.report.decimate import envelope
+from flightlog.report.figures import catalog as report_figures
 from flightlog.report.metrics import run_metrics
-from flightlog.synthetic import synthetic_throw
+from flightlog.run.replay import replay
 
 ALWAYS = (
     "acceleration",

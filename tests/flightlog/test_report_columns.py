@@ -7,9 +7,9 @@ import pytest
 
 from controller import ControllerInputs, DeploymentController, Trace
 from controller.quaternion import euler_zyx_array
+from flightlog.log.synthetic import synthetic_session
 from flightlog.report.context import ReportContext, Run
-from flightlog.report.fig_attitude import _euler_series
-from flightlog.synthetic import synthetic_session
+from flightlog.report.figures.attitude import _euler_series
 
 
 @pytest.fixture(scope="module")

@@ -14,8 +14,8 @@ from matplotlib.figure import Figure
 
 from controller import ControllerParams, Trace
 from controller.params import Airframe
-from flightlog.outcome import OUTCOME_FIELDS, run_outcome
-from flightlog.replay import replay, replay_log
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.log.types import FlightLog, LogEvent, LogMetadata, make_stream
 from flightlog.report import (
     FIGURES,
     ReportContext,
@@ -31,9 +31,9 @@ from flightlog.report.context import break_at
 from flightlog.report.marks import EVENT_KINDS, event_marks
 from flightlog.report.sources import replay_run
 from flightlog.report.style import DESIRED_STYLES, RUN_STYLES
-from flightlog.synthetic import synthetic_throw
-from flightlog.to_log import result_to_log
-from flightlog.types import FlightLog, LogEvent, LogMetadata, make_stream
+from flightlog.run.outcome import OUTCOME_FIELDS, run_outcome
+from flightlog.run.replay import replay, replay_log
+from flightlog.run.to_log import result_to_log
 from plant.builtin import failed_low_release
 from sim import simulate
 
@@ -259,7 +259,7 @@ def test_trajectory_marks_release_and_impact_and_its_caption_says_where_it_comes
 
 
 def test_outcome_fields_are_the_same_everywhere(crash: object, tmp_path: Path) -> None:
-    from flightlog.batch import summarise
+    from flightlog.batch.runner import summarise
     from flightlog.writers import write_log
 
     path = tmp_path / "crash.mcap"

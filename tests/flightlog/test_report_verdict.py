@@ -10,11 +10,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from flightlog.replay import replay
 from flightlog.report import write_report
 from flightlog.report.marks import event_marks
 from flightlog.report.metrics import run_metrics
 from flightlog.report.sources import replay_run
+from flightlog.run.replay import replay
 
 
 def test_non_throw_report_says_what_the_log_is(real_logs: Path, tmp_path: Path) -> None:

@@ -11,10 +11,10 @@ import pytest
 import rerun.chunk as rerun_chunk
 
 from controller import Trace
-from flightlog.replay import replay
+from flightlog.log.synthetic import synthetic_throw
 from flightlog.report import Trajectory
 from flightlog.report.rerun_export import SERIES, export_rerun
-from flightlog.synthetic import synthetic_throw
+from flightlog.run.replay import replay
 
 
 @pytest.fixture(scope="module")

@@ -9,17 +9,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import flightlog.importers.mcap as mcap_importer
-from flightlog import provenance
+import flightlog.importers.mcap.importer as mcap_importer
 from flightlog.importers import ImportOptions, open_log
-from flightlog.importers.rosbag import _read_any, mcap_storage
+from flightlog.importers.ros.bags import _read_any, mcap_storage
+from flightlog.log import provenance
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 OPTS = ImportOptions(progress=False)
 
 
 def via_rosbags(bag: Path) -> object:
-    from flightlog.importers._assemble import make_plan
+    from flightlog.importers.assemble import make_plan
 
     return _read_any(bag, "ros2bag", make_plan(bag, OPTS), False, bag)
 

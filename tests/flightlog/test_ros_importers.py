@@ -13,10 +13,10 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
-from flightlog.align import stream_gaps
 from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.importers._fixedblock import IMU, FastDecode, decode_batch
+from flightlog.importers.ros.fixedblock import IMU, FastDecode, decode_batch
+from flightlog.log.align import stream_gaps
 from flightlog.writers.mcap import McapWriter
 from flightlog.writers.rosbag import Ros1BagWriter, Ros2BagWriter
 
@@ -105,7 +105,7 @@ def ardrone(real_logs: Path) -> Path:
 
 
 def test_ardrone_bag_imports_as_ros1_bz2(ardrone: Path) -> None:
-    from flightlog.importers._bag1_salvage import _record_at
+    from flightlog.importers.ros.bag1_salvage import _record_at
 
     buf = ardrone.read_bytes()
     rec = _record_at(buf, 13 + 4096 + 8)  # the first record after the padded bag header
@@ -612,8 +612,8 @@ def test_topic_overrides_are_checked(tmp_path: Path) -> None:
 
 
 def _small_log() -> Any:
-    from flightlog.importers.csv import frame_to_log
-    from flightlog.synthetic import synthetic_throw
+    from flightlog.importers.csv.canonical import frame_to_log
+    from flightlog.log.synthetic import synthetic_throw
 
     log = frame_to_log(Path("mem"), synthetic_throw(rate=100.0))
     log.metadata.source = ""

@@ -28,9 +28,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
 
-from flightlog.align import stream_gaps
 from flightlog.errors import MissingStreamError
 from flightlog.importers import ImportOptions, open_log
+from flightlog.log.align import stream_gaps
 from flightlog.writers.rosbag import Ros2BagWriter
 from tests.hostile.harness import assert_clean_failure, assert_unchanged, run_cli, snapshot
 

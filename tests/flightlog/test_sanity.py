@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from flightlog.importers import ImportOptions, open_log
 from flightlog.importers.sanity import gravity_self_test, still_mask
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 
 G = 9.81
 RATE = 100.0

@@ -16,8 +16,9 @@ from cli.main import main
 from controller.errors import ParameterError
 from flightlog.errors import OutputError
 from flightlog.sweep.chunk import FAULT_ENV, run_chunk
+from flightlog.sweep.load import load_spec
 from flightlog.sweep.runner import chunk_path, run_sweep
-from flightlog.sweep.spec import draw_throw, load_spec, parse_spec
+from flightlog.sweep.spec import draw_throw, parse_spec
 
 SWEEP = """
 seed = 11

@@ -11,7 +11,8 @@ import pytest
 
 from controller.errors import ParameterError
 from flightlog.sweep.chunk import run_chunk
-from flightlog.sweep.spec import draw_throw, load_spec
+from flightlog.sweep.load import load_spec
+from flightlog.sweep.spec import draw_throw
 
 MANY = """
 seed = 4

@@ -10,15 +10,9 @@ import pytest
 from matplotlib.patches import Rectangle
 
 from flightlog.sweep.chunk import run_chunk
-from flightlog.sweep.report import (
-    CATEGORIES,
-    SUCCESS,
-    categories,
-    envelope_figure,
-    outcome_figure,
-    summary_table,
-)
+from flightlog.sweep.report import CATEGORIES, envelope_figure, outcome_figure, summary_table
 from flightlog.sweep.spec import parse_spec
+from flightlog.sweep.tally import SUCCESS, categories
 from sim.outcome import NOT_APPLICABLE, classify
 
 SWEEP = """

@@ -15,8 +15,8 @@ import pytest
 from controller.errors import ParameterError
 from flightlog.sweep import parse_spec, run_chunk, write_report
 from flightlog.sweep.chunk import fly_throw
-from flightlog.sweep.report import wilson
 from flightlog.sweep.shootout import regime_table, rescues, success_by
+from flightlog.sweep.tally import wilson
 from sim.contenders import ArduPilotThrow, Px4Throw
 
 SPEC = {

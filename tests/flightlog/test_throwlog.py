@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from flightlog.throwlog import COPTER_THROW, paper_beside_stages, throw_mode_log
+from flightlog.sweep.throwlog import COPTER_THROW, paper_beside_stages, throw_mode_log
 from plant.builtin import paper_test_1
 
 

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from flightlog.importers import ImportOptions, open_log
-from flightlog.types import FlightLog
+from flightlog.log.types import FlightLog
 from flightlog.writers.mcap import McapWriter
 from flightlog.writers.rosbag import Ros1BagWriter, Ros2BagWriter
 

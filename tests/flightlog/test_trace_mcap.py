@@ -11,8 +11,8 @@ import pytest
 
 import flightlog
 from controller import COLUMN_UNITS, TRACE_COLUMNS
-from flightlog.trace_io import read_trace, write_trace
-from flightlog.trace_mcap import FIELD_NAMES, event_lines, field_name
+from flightlog.run.trace_io import read_trace, write_trace
+from flightlog.run.trace_mcap import FIELD_NAMES, event_lines, field_name
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 

@@ -16,7 +16,7 @@ from cli.main import main
 from controller import ControllerParams
 from controller.errors import ParameterError
 from flightlog.sweep.chunk import fly_throw
-from flightlog.sweep.spec import load_spec
+from flightlog.sweep.load import load_spec
 from flightlog.tune.objective import Metrics, rank_key, score
 from flightlog.tune.run import run_tune
 from flightlog.tune.spec import load_tune

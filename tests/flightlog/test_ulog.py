@@ -12,8 +12,8 @@ from flightlog.errors import LogFormatError, MissingStreamError
 from flightlog.importers import ImportOptions, detect_format, open_log
 from flightlog.importers.frames import frd_to_flu, ned_frd_to_enu_flu, ned_to_enu, rotate_vectors
 from flightlog.importers.sanity import still_mask
-from flightlog.importers.ulog import IMPORTER, truncated_bytes
-from flightlog.types import FlightLog
+from flightlog.importers.ulog.importer import IMPORTER, truncated_bytes
+from flightlog.log.types import FlightLog
 
 # Independent construction: the axis permutations as matrices, v_enu = M_ENU_NED v_ned and
 # v_frd = M_FRD_FLU v_flu, so R_enu_flu = M_ENU_NED R_ned_frd M_FRD_FLU.

@@ -14,7 +14,7 @@ from pyulog import ULog
 
 from flightlog.errors import FlightlogWarning
 from flightlog.importers import ImportOptions, open_log
-from flightlog.replay import replay
+from flightlog.run.replay import replay
 from flightlog.writers import write_log
 
 OPTS = ImportOptions(progress=False)

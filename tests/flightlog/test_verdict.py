@@ -3,7 +3,7 @@
 Each case below says what a person sees when they open the log (its own modes and
 messages, its motor outputs, its altitude, its IMU) and so what the verdict must be;
 the sources are ``shared/real_logs/SOURCES.md`` and ``ardupilot/SOURCES.md``, and
-what the file itself holds (checked here independently of :mod:`flightlog.verdict`
+what the file itself holds (checked here independently of :mod:`flightlog.log.verdict`
 where the evidence is a plain fact of the file: a message, an EV record, a range).
 """
 
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from flightlog.importers import ImportOptions, open_log
-from flightlog.types import FlightLog
-from flightlog.verdict import G, judge
+from flightlog.log.types import FlightLog
+from flightlog.log.verdict import G, judge
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
@@ -198,8 +198,8 @@ def test_log171_ground_contact_comes_from_its_altitude(real_logs: Path) -> None:
     EV ARMED at 61 s, returns to that level at about 228 s while descending fast.  Its
     ground contact is that (a crash), not "unknown"; the logs that start in the air
     (ansfl) or never climb (test.ulg) keep theirs unknown."""
-    from flightlog.outcome import CONTACT_HEIGHT, ground_from_altitude
-    from flightlog.verdict import on_ground_until
+    from flightlog.log.verdict import on_ground_until
+    from flightlog.run.outcome import CONTACT_HEIGHT, ground_from_altitude
 
     log = _open(real_logs, "ardupilot/dronekit-la-testdata_log171.bin")
     t_armed = next(e["t"] for e in log.metadata.extra["ev"] if e["name"] == "ARMED")

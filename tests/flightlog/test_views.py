@@ -23,11 +23,11 @@ import pytest
 import rerun  # noqa: F401  (rerun's runtime is up in this process: the thread path)
 
 from flightlog.errors import OutputError
-from flightlog.replay import replay
+from flightlog.log.synthetic import synthetic_throw
 from flightlog.report import Run
 from flightlog.report import views as views_mod
 from flightlog.report.views import write_views
-from flightlog.synthetic import synthetic_throw
+from flightlog.run.replay import replay
 
 REPO = Path(__file__).resolve().parents[2]
 

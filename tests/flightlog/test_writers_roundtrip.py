@@ -11,8 +11,8 @@ import pytest
 
 from flightlog.errors import FlightlogWarning, OutputError
 from flightlog.importers import ImportOptions, open_log
-from flightlog.synthetic import synthetic_throw
-from flightlog.types import FlightLog, LogMetadata, make_stream
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.log.types import FlightLog, LogMetadata, make_stream
 from flightlog.writers import write_log
 from flightlog.writers._ros_msgs import Serializer, Topic, _imu_blob
 from flightlog.writers.csv import CsvWriter

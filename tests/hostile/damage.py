@@ -28,8 +28,8 @@ from mcap.records import (
 )
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from flightlog.synthetic import synthetic_throw
-from flightlog.types import FlightLog, LogMetadata
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.log.types import FlightLog, LogMetadata
 from tests.hostile.harness import DEFAULT_MEMORY, CliResult, assert_unchanged, run_cli, snapshot
 
 MAGIC = b"\x89MCAP0\r\n"

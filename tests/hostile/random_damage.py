@@ -174,7 +174,7 @@ def _import(path: Path) -> dict[str, object]:
     """What ``flightlog info`` does, in this process."""
     from controller.errors import FlightlogError
     from flightlog.importers import ImportOptions, open_log
-    from flightlog.info import describe, format_text
+    from flightlog.run.info import describe, format_text
 
     try:
         log = open_log(path, ImportOptions(progress=False))
@@ -286,7 +286,11 @@ def run_format(
 
 def warm() -> None:
     """Import the importers once, before forking (each child then starts warm)."""
-    for module in ("flightlog.importers.mcap", "flightlog.importers.rosbag", "flightlog.info"):
+    for module in (
+        "flightlog.importers.mcap.importer",
+        "flightlog.importers.ros.bags",
+        "flightlog.run.info",
+    ):
         importlib.import_module(module)
 
 

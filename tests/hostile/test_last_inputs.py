@@ -81,8 +81,8 @@ def _sweep_folder(tmp_path: Path) -> tuple[Path, Path]:
     """A sweep file and the folder of a first run of it, as a run that was stopped left it
     (sweep.json with the sweep's digest, the marker, two finished chunks)."""
     from flightlog.fileio import MARKER, MARKER_TEXT
+    from flightlog.sweep.load import load_spec
     from flightlog.sweep.runner import chunk_path
-    from flightlog.sweep.spec import load_spec
 
     sweep = tmp_path / "s.toml"
     sweep.write_text("throws = 8\nchunk = 2\nduration = 3.0\n")

@@ -75,7 +75,7 @@ def test_a_scenario_is_found_next_to_the_sweep_file(
 ) -> None:
     """A relative scenario path means the sweep file's folder (as ``params`` does), and the
     spec carries it absolute, so a worker with another working directory finds it."""
-    from flightlog.sweep.spec import load_spec
+    from flightlog.sweep.load import load_spec
 
     folder = tmp_path / "study"
     folder.mkdir()

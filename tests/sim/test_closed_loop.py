@@ -11,7 +11,7 @@ import pytest
 
 from controller import ControllerParams
 from flightlog.importers import open_log
-from flightlog.seeded import simulate_log
+from flightlog.run.seeded import simulate_log
 from plant.builtin import failed_low_release, paper_test_1
 from plant.scenario import Scenario
 from sim import outcome as O
