@@ -2,7 +2,8 @@
 
 Which topic feeds which role, in order of precedence: ``--topic ROLE=TOPIC``;
 the ``[topics]`` table of a ``--mapping`` TOML file; the role map a flightlog
-writer embedded in the file; detection by message type (:mod:`flightlog.importers.ros.decode`).  When
+writer embedded in the file; detection by message type
+(:mod:`flightlog.importers.ros.decode`).  When
 several topics could feed a role, dedicated types win (QuaternionStamped, then
 poses, then Odometry for attitude; Odometry, then Range for altitude), then
 the topic with most messages.  For attitude the IMU's own orientation comes
@@ -357,7 +358,8 @@ def _topic_table(
     inventory: Mapping[str, TopicStats] | None,
     meta: LogMetadata,
 ) -> dict[str, dict[str, object]]:
-    """``metadata.extra["topics"]``: every topic of the file (see :mod:`flightlog.importers.inventory`)."""
+    """``metadata.extra["topics"]``: every topic of the file
+    (see :mod:`flightlog.importers.inventory`)."""
     roles = roles_by_topic(meta.topic_map, types)
     out: dict[str, dict[str, object]] = {}
     for topic, msgtype in sorted(types.items()):

@@ -3,5 +3,5 @@
 - :mod:`.canonical` -- the registered importer (``IMPORTER``) and the canonical layout
   (SPEC section 4);
 - :mod:`.mapping` -- any layout, read through a TOML column/unit map;
-- :mod:`flightlog.importers.csv.plotjuggler` -- PlotJuggler-style wide CSVs, one column per message field.
+- :mod:`.plotjuggler` -- PlotJuggler-style wide CSVs, one column per message field.
 """

@@ -7,7 +7,8 @@ and any Trace column or normalised motor command ``u_1..u_12`` (kept as the
 whose required values are NaN are dropped with a warning; duplicate,
 decreasing or infinite timestamps are an error naming the row.  A PlotJuggler-style wide CSV
 (``__time`` or ``time``, then ``/topic/field`` columns) is recognised by its
-header and read by :mod:`flightlog.importers.csv.plotjuggler` without a map.  A sidecar ``NAME.csv.json``
+header and read by :mod:`flightlog.importers.csv.plotjuggler` without a map.  A sidecar
+``NAME.csv.json``
 written by flightlog's CSV writer gives a simulated log's provenance
 (:mod:`flightlog.log.provenance`).
 

@@ -10,7 +10,8 @@ the topics sampled at (about) that time; the other cells are empty.
 
 Standard message layouts are recognised by their field names, so no TOML map
 is needed: each topic becomes the same decoded rows the ROS importers produce
-(:mod:`flightlog.importers.ros.decode` kinds), and :func:`flightlog.importers.assemble.build_log` picks, converts and
+(:mod:`flightlog.importers.ros.decode` kinds), and
+:func:`flightlog.importers.assemble.build_log` picks, converts and
 times them exactly as for a bag (``--topic``, the IMU's own orientation first,
 ``--time-source header`` from ``header/stamp``):
 
@@ -62,7 +63,8 @@ class Layout:
     kind: str
     msgtype: str
     fields: tuple[str | None, ...]
-    """One field path per column of :data:`flightlog.importers.ros.decode.KIND_COLUMNS` (None: NaN / default)."""
+    """One field path per column of :data:`flightlog.importers.ros.decode.KIND_COLUMNS`
+    (None: NaN / default)."""
     required: tuple[str, ...]
 
 

@@ -87,7 +87,8 @@ def summary_counts(path: Path) -> tuple[dict[int, int], dict[int, tuple[int, int
     of its chunks (for the scan to resynchronise on); empty without a summary.
 
     The counts the file declares are bounded by its real size
-    (:func:`flightlog.importers.limits.capacity_hint`): a damaged count of 2**40 preallocates nothing
+    (:func:`flightlog.importers.limits.capacity_hint`): a damaged count of 2**40 preallocates
+    nothing
     unusual.
     """
     try:

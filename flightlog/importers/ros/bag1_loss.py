@@ -1,4 +1,5 @@
-"""What a damaged ROS 1 bag lost, for :mod:`flightlog.importers.ros.bag1_salvage`: exact per topic when the
+"""What a damaged ROS 1 bag lost, for :mod:`flightlog.importers.ros.bag1_salvage`: exact per topic
+when the
 bag's index survived (its chunk-info records count every connection's messages per
 chunk), estimated from the bag header when the bag was cut short before its index.
 """

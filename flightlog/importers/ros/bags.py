@@ -5,10 +5,10 @@ definitions (every ROS 1 bag, ROS 2 bags from Iron on) need no typestore;
 older ROS 2 bags without definitions are read with the Humble typestore.
 Standard ``sensor_msgs/Imu`` and ``geometry_msgs/QuaternionStamped``
 connections (checked by the connection's MD5 / RIHS01 hash) are decoded in
-batches by :mod:`flightlog.importers.ros.fixedblock`; everything else is deserialized by rosbags and
-shares the extractors of :mod:`flightlog.importers.ros.decode` with MCAP.  From an uncompressed ROS 2
-sqlite3 bag the messages are fetched in batches straight from the storage
-(:func:`flightlog.importers.ros.ros2_storage.sqlite_batches`, the rows and order rosbags yields).
+batches by :mod:`.fixedblock`; everything else is deserialized by rosbags and shares the
+extractors of :mod:`.decode` with MCAP.  From an uncompressed ROS 2 sqlite3 bag the messages
+are fetched in batches straight from the storage (:func:`.ros2_storage.sqlite_batches`, the
+rows and order rosbags yields).
 """
 
 from __future__ import annotations

@@ -43,7 +43,8 @@ class MessageBlock:
     """A standard message type: a header, then ``n_doubles`` float64 values.
 
     ``to_rows`` maps the ``(n, n_doubles)`` values to ``(n, width)`` rows of the
-    kind's columns (:data:`flightlog.importers.ros.decode.KIND_COLUMNS`), exactly as the generic extractor.
+    kind's columns (:data:`flightlog.importers.ros.decode.KIND_COLUMNS`), exactly as the generic
+    extractor.
     """
 
     msgtype: str
