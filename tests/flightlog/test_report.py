@@ -21,12 +21,12 @@ from flightlog.report import (
     ReportContext,
     Run,
     Trajectory,
-    fig_switching,
-    fig_trajectory,
     write_report,
 )
 from flightlog.report.decimate import envelope
 from flightlog.report.figures import catalog as report_figures
+from flightlog.report.figures import switching as fig_switching
+from flightlog.report.figures import trajectory as fig_trajectory
 from flightlog.report.metrics import run_metrics
 from flightlog.run.replay import replay
 

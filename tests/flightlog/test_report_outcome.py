@@ -21,13 +21,13 @@ from flightlog.report import (
     ReportContext,
     Run,
     Trajectory,
-    fig_actuation,
-    fig_attitude,
-    fig_switching,
-    fig_trajectory,
     write_report,
 )
 from flightlog.report.context import break_at
+from flightlog.report.figures import actuation as fig_actuation
+from flightlog.report.figures import attitude as fig_attitude
+from flightlog.report.figures import switching as fig_switching
+from flightlog.report.figures import trajectory as fig_trajectory
 from flightlog.report.marks import EVENT_KINDS, event_marks
 from flightlog.report.sources import replay_run
 from flightlog.report.style import DESIRED_STYLES, RUN_STYLES

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from controller import ardrone2
-from flightlog.sweep.chunk import LIFT_ACC, _scenario
+from flightlog.sweep.spec import LIFT_ACC, throw_scenario
 from plant.builtin import paper_test_1
 from plant.hand import H_A, hand_series
 from sim import outcomes, simulate_batch
@@ -22,7 +22,7 @@ def test_the_lift_stays_gentle_and_the_launch_comes_with_the_push(height: float)
         "spin_z": 3.0, "release_height": height, "sensors_gyro_noise": 0.0,
         "sensors_gyro_bias": 0.0, "sensors_acc_noise": 0.0,
     })  # fmt: skip
-    s = _scenario(paper_test_1(), row, 5.0)
+    s = throw_scenario(paper_test_1(), row, 5.0)
     h = s.hand
     sc = s.pack(ardrone2())
     lift = hand_series(sc, [h.t_grab + h.t_lift * k / 200 for k in range(201)])
