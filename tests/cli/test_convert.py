@@ -162,6 +162,7 @@ def test_ros2_bag_without_metadata(tmp_path: Path, capsys: pytest.CaptureFixture
         ("noise.bin", os.urandom(4096), "not a recognised flight log file"),
         ("noise.mcap", b"\x89MCAP0\r\n" + os.urandom(4096), "MCAP"),
     ],
+    ids=["empty.mcap", "noise.bin", "noise.mcap"],  # fixed ids: xdist's workers agree
 )
 def test_unreadable_files(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, content: bytes, reason: str

@@ -638,7 +638,11 @@ def test_ros2_dir_without_metadata_yaml(tmp_path: Path) -> None:
         open_log(mc, OPTS)
 
 
-@pytest.mark.parametrize("content", [b"", os.urandom(3000), b"#ROSBAG V2.0\n" + os.urandom(50)])
+@pytest.mark.parametrize(
+    "content",
+    [b"", os.urandom(3000), b"#ROSBAG V2.0\n" + os.urandom(50)],
+    ids=["empty", "random", "rosbag-header-then-random"],  # fixed ids: xdist's workers agree
+)
 def test_empty_and_random_files(tmp_path: Path, content: bytes) -> None:
     p = tmp_path / "junk.bag"
     p.write_bytes(content)
