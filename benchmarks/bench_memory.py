@@ -7,7 +7,7 @@ Not a test: prints what it measured.  Usage::
 
 The log: an IMU-only canonical CSV (``t, acc_*, gyro_*``; no attitude stream, so the
 replay estimates it), 10 M rows at 1 kHz by default (2.8 h), made of
-:func:`flightlog.synthetic.synthetic_session` chunks of 1000 s (throws back to back
+:func:`flightlog.log.synthetic.synthetic_session` chunks of 1000 s (throws back to back
 with sensor noise), ``t`` on the exact millisecond grid, the IMU rounded to 6
 decimals; about 0.65 GB.  Written once into ``--log`` (kept there when given, else
 in a temporary folder), not timed.
@@ -51,7 +51,7 @@ def make_long_csv(path: Path, hours: float, rate: float = 1000.0) -> None:
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    from flightlog.synthetic import synthetic_session
+    from flightlog.log.synthetic import synthetic_session
 
     rows, per_chunk = round(hours * 3600.0 * rate), round(CHUNK_S * rate)
     tmp = path.with_name(path.name + ".part")
