@@ -35,7 +35,6 @@ from plant.leaf import leaf_jit
 
 Array = npt.NDArray[np.float64]
 Motors = tuple[float, float, float, float]
-Work = tuple[Array, Array, Array, Array, Array]
 
 MODE_FLIGHT = 0
 MODE_MOTORS_ONLY = 1  # held by the hand or resting: only the rotors evolve
@@ -167,12 +166,6 @@ def _rk4w(x: Quat, h6: float, k1: Quat, k2: Quat, k3: Quat, k4: Quat) -> Quat:
     )
 
 
-@jit
-def scratch() -> Work:
-    """Scratch space kept for callers of the former array RK4 (:func:`rk4_step` needs none now)."""
-    return (np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X), np.empty(X.N_X))
-
-
 @leaf_jit
 def rk4_flight(pp: Array, x: Array, cmd: Motors, dt: float, wr1: tuple[Vec3, Vec3]) -> None:
     """:func:`rk4_step` in :data:`MODE_FLIGHT`, given the wrench ``wr1`` at ``x`` (its first stage).
@@ -232,14 +225,13 @@ def rk4_rotors(pp: Array, x: Array, cmd: Motors, dt: float) -> None:
 
 
 @jit
-def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int, work: Work) -> None:
+def rk4_step(pp: Array, x: Array, cmd: Motors, dt: float, mode: int) -> None:
     """Advance ``x`` in place by ``dt`` [s] (classical RK4, commands held); renormalise ``q``.
 
     Model (the module docstring): ``x_dot`` under rotor speed commands ``cmd``
     [rad/s] (already gated and clamped).  :data:`MODE_MOTORS_ONLY` leaves the
     rigid body still (its derivative is 0: the hand or the ground holds it), so
     only the rotor entries are integrated (the same arithmetic on them).
-    ``work`` (from :func:`scratch`) is no longer used: the stages live in registers.
     """
     if mode == MODE_MOTORS_ONLY:
         rk4_rotors(pp, x, cmd, dt)
@@ -285,12 +277,11 @@ def gate_motors(pp: Array, esc: Array, t: float, dt: float, cmd: Motors) -> Moto
 @parallel_jit
 def _step_many(pp: Array, x: Array, cmd: Array, dt: float, n_steps: int) -> None:
     for v in numba.prange(x.shape[0]):
-        work = scratch()
         c = (cmd[v, 0], cmd[v, 1], cmd[v, 2], cmd[v, 3])
         pv = pp[v]
         xv = x[v]
         for _ in range(n_steps):
-            rk4_step(pv, xv, c, dt, MODE_FLIGHT, work)
+            rk4_step(pv, xv, c, dt, MODE_FLIGHT)
 
 
 def step_many(pp: Array, x: Array, cmd: Array, dt: float, n_steps: int = 1) -> None:

@@ -17,7 +17,6 @@ from plant.dynamics import (
     body_wrench,
     gate_motors,
     rk4_step,
-    scratch,
     specific_force,
     step_many,
 )
@@ -43,9 +42,8 @@ def _state(q=(1.0, 0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0), p=(0.0, 0.0, 0.0), v=(0.0,
 
 
 def _run(pp: np.ndarray, x: np.ndarray, cmd: tuple[float, ...], dt: float, n: int) -> np.ndarray:
-    work = scratch()
     for _ in range(n):
-        rk4_step(pp, x, cmd, dt, MODE_FLIGHT, work)
+        rk4_step(pp, x, cmd, dt, MODE_FLIGHT)
     return x
 
 

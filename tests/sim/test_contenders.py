@@ -383,7 +383,7 @@ def test_rate_loop_tuning_step_response() -> None:
     from controller import ControllerParams
     from controller import layout as L
     from plant import layout as X
-    from plant.dynamics import MODE_FLIGHT, rk4_step, scratch
+    from plant.dynamics import MODE_FLIGHT, rk4_step
     from plant.params import pack_airframe
     from sim.contenders.control import motor_commands, rate_torque
 
@@ -394,7 +394,6 @@ def test_rate_loop_tuning_step_response() -> None:
     x[X.X_Q] = 1.0
     hover = p[L.P_MASS] * p[L.P_G]
     x[X.X_M : X.X_M + 4] = math.sqrt(hover / 4 / p[L.P_KF])
-    work = scratch()
     wx, cmd = [], (0.0, 0.0, 0.0, 0.0)
     for k in range(600):  # 0.6 s at 1 kHz, the controller every 5 steps
         if k % 5 == 0:
@@ -402,7 +401,7 @@ def test_rate_loop_tuning_step_response() -> None:
             tau = rate_torque(p, cp, cs, (1.0, 0.0, 0.0), w, 0.005 if k else 0.0, True)
             cmd = motor_commands(p, tau, hover)[1]
             wx.append(w[0])
-        rk4_step(pp, x, cmd, 0.001, MODE_FLIGHT, work)
+        rk4_step(pp, x, cmd, 0.001, MODE_FLIGHT)
     wx_a = np.asarray(wx)
     assert wx_a.max() < 1.15
     settled = np.flatnonzero(np.abs(wx_a - 1.0) > 0.05)
