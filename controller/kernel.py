@@ -318,7 +318,8 @@ def step_kernel(
     """:func:`tick` on arrays: advance the state array ``s`` to time ``t`` [s] and fill the
     Trace row ``out`` (``N_COLS``); inputs as :func:`advance`'s."""
     w = (wx, wy, wz)
-    nxt, sw, cmd = tick(p, state_tuple(s), t, (ax, ay, az), w, q, z, z_dot, q_usr, z_usr)
+    pt = params_tuple(p)
+    nxt, sw, cmd = tick(pt, state_tuple(s), t, (ax, ay, az), w, q, z, z_dot, q_usr, z_usr)
     for k in range(L.N_STATE):
         s[k] = nxt[k]
     write_row(out, t, w, q, z, z_dot, sw, cmd)

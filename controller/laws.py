@@ -10,17 +10,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import numpy.typing as npt
-
 from controller import layout as L
 from controller.jit import jit
 from controller.quaternion import Vec3
 from controller.switches import spherical_bound
 
-Params = npt.NDArray[np.float64] | tuple[float, ...]
-"""The packed parameters (:meth:`ControllerParams.pack`), as the array or as its tuple: the
-compiled tick takes the tuple (a value: no reference counting), other callers the array."""
+Params = tuple[float, ...]
+"""The packed parameters (:meth:`ControllerParams.pack`) as a value, the tuple
+:func:`controller.kernel.params_tuple` makes of the array: a value pays no reference
+counting, and one form compiles each law once (the array and the tuple were two)."""
 Motors = tuple[float, float, float, float]
 
 
@@ -108,15 +106,17 @@ def mix(p: Params, tau: Vec3, F: float) -> Motors:
     )
     a = _largest_scale(base, rp, f_max)
     base = (base[0] + a * rp[0], base[1] + a * rp[1], base[2] + a * rp[2], base[3] + a * rp[3])
-    return add_yaw_last(p, base, tau[2], f_max)
+    return add_yaw_last((p[m + 2], p[m + 6], p[m + 10], p[m + 14]), base, tau[2], f_max)
 
 
 @jit
-def add_yaw_last(p: Params, base: Motors, tau_z: float, f_max: float) -> Motors:
-    """Motor thrusts ``base`` plus the yaw column of ``A^-1`` (in ``p``) times ``tau_z``, scaled
-    to what the motors' ``[0, f_max]`` leaves (yaw last in every saturating mixer)."""
-    m = L.P_MIXINV
-    yw = (p[m + 2] * tau_z, p[m + 6] * tau_z, p[m + 10] * tau_z, p[m + 14] * tau_z)
+def add_yaw_last(yaw: Motors, base: Motors, tau_z: float, f_max: float) -> Motors:
+    """Motor thrusts ``base`` plus ``yaw`` (the yaw column of ``A^-1``) times ``tau_z``, scaled
+    to what the motors' ``[0, f_max]`` leaves (yaw last in every saturating mixer).
+
+    It takes the column, not the parameters, so that the paper's mixer (on the parameter
+    tuple) and the contenders' (on the array) share one compiled signature."""
+    yw = (yaw[0] * tau_z, yaw[1] * tau_z, yaw[2] * tau_z, yaw[3] * tau_z)
     b = _largest_scale(base, yw, f_max)
     return (
         min(max(base[0] + b * yw[0], 0.0), f_max),

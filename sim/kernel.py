@@ -175,7 +175,7 @@ N_OV = 12
 
 
 @jit
-def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: Array,
+def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array | None, seed: np.uint64, ov: Array,
                 rows: Array, rec: Array, crec: Array, out: Array) -> int:  # fmt: skip
     """Simulate one throw; return the number of controller ticks run.
 
@@ -185,7 +185,11 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
         ``(N_PP,)``, scenario ``(N_SC,)``.
     cp : contender vector ``(N_CP,)`` (:mod:`sim.contenders.layout`): which tick
         flies (``cp[CP_KIND]``; 0 the paper's controller, whose airframe values
-        in ``p`` every contender uses too) and its parameters.
+        in ``p`` every contender uses too) and its parameters; or None: the paper's
+        controller, compiled without the contenders (numba prunes the branches on
+        ``cp is None`` for a None argument: a closed-loop replay of the paper's
+        controller compiles none of :mod:`sim.contenders`' tick, about a third of
+        the closed loop's compile time).
     seed : the vehicle's noise stream (:func:`plant.rng.vehicle_seeds`).
     ov : ``(M, N_OV)`` logged controller inputs for the ticks before the release
         (seeded from a recording, ``sc[SC_FROM_LOG] = 1``); ``(0, N_OV)`` otherwise.
@@ -204,8 +208,12 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
     record = rows.shape[0] > 0
     rowbuf = np.empty(L.N_COLS)
     crecbuf = np.empty(C.N_CREC)
-    kind = int(cp[C.CP_KIND])
-    gps_on = kind != C.KIND_PAPER and cp[C.CP_GPS] != 0.0
+    if cp is None:
+        kind = C.KIND_PAPER
+        gps_on = False
+    else:
+        kind = int(cp[C.CP_KIND])
+        gps_on = kind != C.KIND_PAPER and cp[C.CP_GPS] != 0.0
     fix = np.zeros(4)
     gctr = np.full(1, GPS_STREAM, dtype=np.uint64)
     t_fix = 0.0
@@ -307,7 +315,7 @@ def run_vehicle(p: Array, pp: Array, sc: Array, cp: Array, seed: np.uint64, ov: 
                 a_in, g_in, q_in = acc, gyro, q_est
                 z_in, zd_in = kf[KF_Z], kf[KF_ZD]
             q_usr, z_usr = pilot_reference(sc, t)
-            if kind == C.KIND_PAPER:
+            if cp is None or kind == C.KIND_PAPER:
                 # step_kernel's tick on values (its state a local tuple), then its row: no
                 # array in or out of the tick, so no reference counts per tick
                 st, sw, ccmd = controller_tick(

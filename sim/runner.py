@@ -160,9 +160,11 @@ def run_contender(
     crec = np.zeros((n, CL.N_CREC))
     out = np.zeros(N_OUT)
     ov = np.zeros((0, K.N_OV)) if overrides is None else np.ascontiguousarray(overrides)
-    cp = paper_vector() if cp is None else cp
+    # the paper's controller flies the kernel compiled without the contenders (run_vehicle)
+    paper = cp is None or cp[CL.CP_KIND] == CL.KIND_PAPER
     s = vehicle_seeds(seed, [index])[0]
-    K.run_vehicle(params.pack(), pack_airframe(plant), sc, cp, s, ov, rows, rec, crec, out)
+    K.run_vehicle(params.pack(), pack_airframe(plant), sc, None if paper else cp, s, ov, rows, rec,
+                  crec, out)  # fmt: skip
     k = int(out[O_N_TICKS])
     return rows[:k], rec[:k], crec[:k], out
 

@@ -94,6 +94,7 @@ from sim.contenders.control import (
     horizontal_accel,
     landed,
     rate_setpoint,
+    rate_reset,
     rate_torque,
     thrust_direction,
     vertical_accel,
@@ -303,17 +304,17 @@ def ardupilot_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec
     z_t = cs[C.CS_TARGET + 2]
     if spool == C.SPOOL_SHUT_DOWN or spool == C.SPOOL_GROUND_IDLE:
         # every motor at _spin_up_ratio * MOT_SPIN_MIN, no attitude control (MX 157-164)
-        rate_torque(p, cp, cs, zero, w, dt, False)
+        rate_reset(cs, w)
         a = cs[C.CS_SPIN_UP] * cp[C.CP_SPIN_MIN] if spool == C.SPOOL_GROUND_IDLE else 0.0
         return zero, idle_thrust(cp, a) * f4, q, z, motors_on
     if stage == C.ST_WAITING or stage == C.ST_SPOOL or stage == C.ST_LANDED:
         # throttle 0 with the range open: every motor at MOT_SPIN_MIN (TL 104-108)
-        rate_torque(p, cp, cs, zero, w, dt, False)
+        rate_reset(cs, w)
         return zero, idle_thrust(cp, cp[C.CP_SPIN_MIN]) * f4, q, z, motors_on
     if stage == C.ST_UPRIGHT:
         hold = not newer
         w_sp = rate_setpoint(cp, q, UP, hold, cs[C.CS_YAW_T])
-        tau = rate_torque(p, cp, cs, w_sp, w, dt, True)
+        tau = rate_torque(p, cp, cs, w_sp, w, dt)
         yaw = cs[C.CS_YAW_T] if hold else heading(q)
         return tau, cp[C.CP_UPRIGHT_THR] * f4, attitude_target(UP, yaw), z, motors_on
     # height stabilise, position hold, landing
@@ -330,7 +331,7 @@ def ardupilot_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec
     hold = not newer
     yaw = cs[C.CS_YAW_T] if hold else heading(q)
     w_sp = rate_setpoint(cp, q, t_d, hold, yaw)
-    tau = rate_torque(p, cp, cs, w_sp, w, dt, True)
+    tau = rate_torque(p, cp, cs, w_sp, w, dt)
     F = _boosted(p, az, rotate(q, UP)[2])
     if stage == C.ST_LAND and landed(cs, z, vz, dt):
         _enter(cs, C.ST_LANDED, t)

@@ -121,23 +121,30 @@ def rate_setpoint(cp: Array, q: Quat, t_d: Vec3, hold_yaw: bool, yaw_t: float) -
 
 
 @jit
-def rate_torque(p: Array, cp: Array, cs: Array, w_sp: Vec3, w: Vec3, dt: float,
-                integrate: bool) -> Vec3:  # fmt: skip
+def rate_torque(p: Array, cp: Array, cs: Array, w_sp: Vec3, w: Vec3, dt: float) -> Vec3:
     """Torque [N m] of the rate PID; updates its integrators and the last gyro sample."""
     imax = cp[C.CP_RATE_IMAX]
     tau = [0.0, 0.0, 0.0]
     for k in range(3):
         e = w_sp[k] - w[k]
-        if integrate and dt > 0.0:
+        if dt > 0.0:
             i = cs[C.CS_I_RATE + k] + cp[C.CP_RATE_I + k] * e * dt
             cs[C.CS_I_RATE + k] = min(max(i, -imax), imax)
-        elif not integrate:
-            cs[C.CS_I_RATE + k] = 0.0
         d = -(w[k] - cs[C.CS_W_PREV + k]) / dt if dt > 0.0 else 0.0
         cs[C.CS_W_PREV + k] = w[k]
         alpha = cp[C.CP_RATE_P + k] * e + cs[C.CS_I_RATE + k] + cp[C.CP_RATE_D + k] * d
         tau[k] = p[L.P_J + k] * alpha
     return (tau[0], tau[1], tau[2])
+
+
+@jit
+def rate_reset(cs: Array, w: Vec3) -> None:
+    """The rate PID idle (no attitude control): integrators cleared, the gyro sample kept for
+    the next derivative.  A function of its own, not a flag of :func:`rate_torque`: a literal
+    ``True``/``False`` argument compiled that one twice (one signature per literal)."""
+    for k in range(3):
+        cs[C.CS_I_RATE + k] = 0.0
+        cs[C.CS_W_PREV + k] = w[k]
 
 
 @jit
@@ -217,7 +224,7 @@ def mix_attitude_first(p: Array, tau: Vec3, F: float) -> Motors:
         hi = min(hi, (f_max - rp[i]) / c[i])
     F = min(max(F, lo), max(hi, lo))
     base = (c[0] * F + rp[0], c[1] * F + rp[1], c[2] * F + rp[2], c[3] * F + rp[3])
-    return add_yaw_last(p, base, tau[2], f_max)
+    return add_yaw_last((m[2], m[6], m[10], m[14]), base, tau[2], f_max)
 
 
 @jit

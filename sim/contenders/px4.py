@@ -65,6 +65,7 @@ from sim.contenders.control import (
     horizontal_accel,
     landed,
     rate_setpoint,
+    rate_reset,
     rate_torque,
     vertical_accel,
 )
@@ -143,7 +144,7 @@ def px4_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec3, w: 
     stage = px4_launch_state(cp, cs, t, v)
     zero: Vec3 = (0.0, 0.0, 0.0)
     if stage == C.ST_WAITING or stage == C.ST_SPOOL or stage == C.ST_LANDED:
-        rate_torque(p, cp, cs, zero, w, dt, False)
+        rate_reset(cs, w)
         return zero, 0.0, q, z, False
     if (stage == C.ST_UPRIGHT or stage == C.ST_HOLD) and t >= t_land:
         stage = C.ST_LAND
@@ -179,7 +180,7 @@ def px4_tick(p: Array, cp: Array, cs: Array, t: float, dt: float, acc: Vec3, w: 
     hold = not math.isnan(cs[C.CS_YAW_T])
     yaw = cs[C.CS_YAW_T] if hold else heading(q)
     w_sp = rate_setpoint(cp, q, t_d, hold, yaw)
-    tau = rate_torque(p, cp, cs, w_sp, w, dt, True)
+    tau = rate_torque(p, cp, cs, w_sp, w, dt)
     if stage == C.ST_LAND and landed(cs, z, vz, dt):
         cs[C.CS_STAGE] = C.ST_LANDED
         cs[C.CS_T_STAGE] = t

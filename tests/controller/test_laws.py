@@ -15,8 +15,9 @@ from controller.switches import spherical_bound
 SI = ActuatorScaling.si()
 
 
-def packed(**gains: object) -> np.ndarray:
-    return ControllerParams(gains=Gains(**gains), scaling=SI).pack()  # type: ignore[arg-type]
+def packed(**gains: object) -> tuple[float, ...]:
+    """The parameter tuple the laws take (the compiled tick's ``params_tuple``)."""
+    return tuple(ControllerParams(gains=Gains(**gains), scaling=SI).pack())  # type: ignore[arg-type]
 
 
 def test_mixer_reproduces_paper_matrix_at_c_tau_1() -> None:
@@ -31,7 +32,7 @@ def test_mixer_reproduces_paper_matrix_at_c_tau_1() -> None:
 
 def test_mixer_inverts_the_allocation_when_unsaturated() -> None:
     af = Airframe()
-    p = ControllerParams(airframe=af).pack()
+    p = tuple(ControllerParams(airframe=af).pack())
     rng = np.random.default_rng(0)
     A = af.allocation_matrix()
     for _ in range(500):
@@ -45,7 +46,7 @@ def test_mixer_inverts_the_allocation_when_unsaturated() -> None:
 
 def test_mixer_saturation_keeps_thrust_then_roll_pitch_then_yaw() -> None:
     af = Airframe()
-    p = ControllerParams(airframe=af).pack()
+    p = tuple(ControllerParams(airframe=af).pack())
     A = af.allocation_matrix()
     F = 4.2
     # a huge yaw demand: total thrust must not change, yaw gets what is left
@@ -102,10 +103,12 @@ def test_lyapunov_v1_decreases_23() -> None:
     for _ in range(500):
         K1, K2, K4 = (rng.uniform(0.1, 3.0, 3) for _ in range(3))
         K3 = K1 / J
-        p = ControllerParams(
-            gains=Gains(K_p=tuple(K4 * K2), K_d1=tuple(K2 / K3), K_d2=tuple(K4 * K1)),  # type: ignore[arg-type]
-            scaling=SI,
-        ).pack()
+        p = tuple(
+            ControllerParams(
+                gains=Gains(K_p=tuple(K4 * K2), K_d1=tuple(K2 / K3), K_d2=tuple(K4 * K1)),  # type: ignore[arg-type]
+                scaling=SI,
+            ).pack()
+        )
         w = rng.normal(0, 3, 3)
         theta = rng.normal(0, 1.5, 3)
         tau = np.asarray(attitude_torque(p, 1.0, tuple(theta), tuple(w)))
@@ -121,7 +124,7 @@ def test_lyapunov_v1_decreases_23() -> None:
 
 def test_thrust_law_8() -> None:
     params = ControllerParams(scaling=SI)
-    p = params.pack()
+    p = tuple(params.pack())
     m, g = params.airframe.mass, 9.81
     # level, on target: hover thrust
     assert thrust(p, 1.0, 1.0, 0.0, 1.0) == pytest.approx(m * g)
@@ -145,7 +148,7 @@ def test_fl_air_scaling_gives_the_spec_altitude_loop() -> None:
     assert wn == pytest.approx(3.4, abs=0.1)  # SPEC: about 3.4 rad/s with damping 0.7
     assert zeta == pytest.approx(0.7, abs=0.02)
     assert s.torque[0] == pytest.approx(1.43, abs=0.01)  # roll unit close to 1 N m
-    p = params.pack()
+    p = tuple(params.pack())
     assert thrust(p, 1.0, 1.0, 0.0, 1.0) == pytest.approx(m * 9.81)  # hover is consistent
     assert p[L.P_FSCALE] == pytest.approx(8.0)
 

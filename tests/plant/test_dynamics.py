@@ -116,7 +116,7 @@ def test_motor_lag_step_response() -> None:
 def test_rotor_wrench_matches_the_mixer_it_was_commanded_by() -> None:
     """Steady rotors at sqrt(f / k_f) for the mixer's f give back its (tau, F): one geometry."""
     params = ControllerParams()
-    p = params.pack()
+    p = tuple(params.pack())  # the parameter tuple the laws take
     pp = pack_airframe(params.airframe)
     rng = np.random.default_rng(3)
     for _ in range(20):

@@ -398,7 +398,7 @@ def test_rate_loop_tuning_step_response() -> None:
     for k in range(600):  # 0.6 s at 1 kHz, the controller every 5 steps
         if k % 5 == 0:
             w = (x[X.X_W], x[X.X_W + 1], x[X.X_W + 2])
-            tau = rate_torque(p, cp, cs, (1.0, 0.0, 0.0), w, 0.005 if k else 0.0, True)
+            tau = rate_torque(p, cp, cs, (1.0, 0.0, 0.0), w, 0.005 if k else 0.0)
             cmd = motor_commands(p, tau, hover)[1]
             wx.append(w[0])
         rk4_step(pp, x, cmd, 0.001, MODE_FLIGHT)
