@@ -17,7 +17,6 @@ from plant.dynamics import (
     body_wrench,
     gate_motors,
     rk4_step,
-    scratch,
     specific_force,
     step_many,
 )
@@ -43,9 +42,8 @@ def _state(q=(1.0, 0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0), p=(0.0, 0.0, 0.0), v=(0.0,
 
 
 def _run(pp: np.ndarray, x: np.ndarray, cmd: tuple[float, ...], dt: float, n: int) -> np.ndarray:
-    work = scratch()
     for _ in range(n):
-        rk4_step(pp, x, cmd, dt, MODE_FLIGHT, work)
+        rk4_step(pp, x, cmd, dt, MODE_FLIGHT)
     return x
 
 
@@ -118,7 +116,7 @@ def test_motor_lag_step_response() -> None:
 def test_rotor_wrench_matches_the_mixer_it_was_commanded_by() -> None:
     """Steady rotors at sqrt(f / k_f) for the mixer's f give back its (tau, F): one geometry."""
     params = ControllerParams()
-    p = params.pack()
+    p = tuple(params.pack())  # the parameter tuple the laws take
     pp = pack_airframe(params.airframe)
     rng = np.random.default_rng(3)
     for _ in range(20):
