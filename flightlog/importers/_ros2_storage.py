@@ -21,12 +21,23 @@ import sqlite3
 import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from functools import lru_cache
 from itertools import islice
 from pathlib import Path
 from typing import Any
 
 from flightlog.errors import LogFormatError
 from flightlog.importers._inventory import TopicStats
+
+
+@lru_cache(maxsize=8)
+def parse_metadata(text: str) -> Any:
+    """``metadata.yaml``'s text parsed (YAML 1.2, ruamel's safe loader), once per text: an
+    import reads it three times (mcap storage?, custom data, the connections).  Shared:
+    never modify the result."""
+    from ruamel.yaml import YAML
+
+    return YAML(typ="safe").load(text)
 
 
 def _wal_files(bag: Path) -> list[Path]:
@@ -207,10 +218,12 @@ def sqlite_batches(reader: Any, wanted: Sequence[Any]) -> Iterator[Batch] | None
         return None
     if not all(type(s).__name__ == "Sqlite3Reader" and s.dbconn is not None for s in storages):
         return None
-    return _batches(storages, wanted)
+    return storage_batches(storages, wanted)
 
 
-def _batches(storages: Sequence[Any], wanted: Sequence[Any]) -> Iterator[Batch]:
+def storage_batches(storages: Sequence[Any], wanted: Sequence[Any]) -> Iterator[Batch]:
+    """The batches of :func:`sqlite_batches` from open storage files (each with ``connections``
+    and an apsw ``dbconn``)."""
     for storage in storages:
         connmap = {}
         for x in storage.connections:  # as rosbags' DirectoryReader.messages matches them

@@ -29,7 +29,14 @@ from flightlog.importers._fixedblock import FastDecode, fast_decode, has_block
 from flightlog.importers._inventory import TopicStats, collect
 from flightlog.importers._limits import capacity_hint, embedded_roles, shortfall
 from flightlog.importers._ros import TRACE_PREFIX, kind_of
-from flightlog.importers._ros2_storage import Batch, readable_bag, sqlite_batches, sqlite_topics
+from flightlog.importers._ros2_sqlite import SqliteBag, StorageDamaged, open_sqlite_bag
+from flightlog.importers._ros2_storage import (
+    Batch,
+    parse_metadata,
+    readable_bag,
+    sqlite_batches,
+    sqlite_topics,
+)
 from flightlog.importers._rosout import RosoutEvents, is_log
 from flightlog.importers._streams import TopicSink, raw_handler
 from flightlog.importers._tf import StaticTransforms, is_tf_static
@@ -88,11 +95,30 @@ class Wiring:
 
 
 def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> FlightLog:
-    """Read ``path`` with rosbags (``source`` is what the user named, for messages)."""
+    """Read ``path`` with rosbags (``source`` is what the user named, for messages); a plain
+    ROS 2 sqlite3 bag opened without rosbags' reader (:mod:`._ros2_sqlite`), unless its
+    storage fails while read: then rosbags' reader reads it and reports the damage."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
+    if fmt == "ros2bag":
+        direct = open_sqlite_bag(path, Stores.ROS2_HUMBLE)
+        if direct is not None:
+            try:
+                with direct:
+                    return _read_open(direct, path, fmt, plan, show, source)
+            except StorageDamaged:
+                pass
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
+    with AnyReader([path], default_typestore=default) as reader:
+        return _read_open(reader, path, fmt, plan, show, source)
+
+
+def _read_open(
+    reader: Any, path: Path, fmt: str, plan: Plan, show: bool, source: Path
+) -> FlightLog:
+    """:func:`_read_any` with the bag open (``reader``: an ``AnyReader`` or a
+    :class:`._ros2_sqlite.SqliteBag`)."""
     wiring = Wiring(plan)
     size = _bag_bytes(path)
     warnings: list[str] = []
@@ -101,39 +127,41 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
         where = "the bag's custom metadata"
         plan.embedded.update(embedded_roles(custom["flightlog.roles"], where, warnings))
     prov = provenance.decode(custom[PROVENANCE_KEY]) if PROVENANCE_KEY in custom else None
-    with AnyReader([path], default_typestore=default) as reader:
-        if fmt == "ros1bag":
-            prov = _ros1_provenance(reader)
-        handlers: dict[int, Callable[[int, bytes], None]] = {}
-        for c in reader.connections:
-            if not ROS_TYPE.fullmatch(c.msgtype):
-                warnings.append(
-                    f"{c.topic}: message type {c.msgtype!r} is not a ROS type name (damaged); "
-                    "the topic was skipped"
-                )
-                continue
-            h = wiring.connect(
-                c.topic,
-                c.msgtype,
-                _deserializer(reader, c.msgtype),
-                _fast(reader, c, fmt),
-                capacity_hint(c.msgcount, size),
+    if fmt == "ros1bag":
+        prov = _ros1_provenance(reader)
+    handlers: dict[int, Callable[[int, bytes], None]] = {}
+    for c in reader.connections:
+        if not ROS_TYPE.fullmatch(c.msgtype):
+            warnings.append(
+                f"{c.topic}: message type {c.msgtype!r} is not a ROS type name (damaged); "
+                "the topic was skipped"
             )
-            if h is not None:
-                handlers[c.id] = h
-        wanted = [c for c in reader.connections if c.id in handlers]
-        total = sum(c.msgcount for c in wanted)
-        read: dict[int, int] = {}
-        if wanted:  # connections=[] would mean "no filter": every message of the bag
+            continue
+        h = wiring.connect(
+            c.topic,
+            c.msgtype,
+            _deserializer(reader, c.msgtype),
+            _fast(reader, c, fmt),
+            capacity_hint(c.msgcount, size),
+        )
+        if h is not None:
+            handlers[c.id] = h
+    wanted = [c for c in reader.connections if c.id in handlers]
+    total = sum(c.msgcount for c in wanted)
+    read: dict[int, int] = {}
+    if wanted:  # connections=[] would mean "no filter": every message of the bag
+        if isinstance(reader, SqliteBag):
+            batches: Iterable[Batch] | None = reader.batches(wanted)
+        else:
             batches = sqlite_batches(reader, wanted) if fmt == "ros2bag" else None
-            with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
-                if batches is not None:
-                    read = _pump_batches(batches, handlers, bar.advance)
-                else:
-                    read = _pump(reader.messages(connections=wanted), handlers, bar.advance)
-        wiring.finish()
-        inventory = _inventory(reader, path, set(handlers))
-        declared = _declared(wanted)
+        with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
+            if batches is not None:
+                read = _pump_batches(batches, handlers, bar.advance)
+            else:
+                read = _pump(reader.messages(connections=wanted), handlers, bar.advance)
+    wiring.finish()
+    inventory = _inventory(reader, path, set(handlers))
+    declared = _declared(wanted)
     log = build_log(
         source, fmt, wiring.sinks, wiring.types, plan, inventory, wiring.statics, wiring.rosout
     )
@@ -189,11 +217,10 @@ def _inventory(reader: Any, path: Path, read: set[int]) -> dict[str, TopicStats]
 
 def _custom_data(bag: Path) -> dict[str, str]:
     """A ROS 2 bag's ``metadata.yaml`` ``custom_data`` (rosbags' reader does not expose it)."""
-    from ruamel.yaml import YAML
     from ruamel.yaml.error import YAMLError
 
     try:
-        info = YAML(typ="safe").load((bag / "metadata.yaml").read_text(errors="replace"))
+        info = parse_metadata((bag / "metadata.yaml").read_text(errors="replace"))
         custom = info["rosbag2_bagfile_information"].get("custom_data") or {}
     except (OSError, YAMLError, KeyError, TypeError, AttributeError):
         return {}
@@ -361,11 +388,10 @@ def mcap_storage(bag: Path) -> McapStorage | None:
     """The fast path's plan for ``bag``: one ``.mcap`` storage file of CDR messages,
     uncompressed or message-compressed with zstd; None for anything else (sqlite3, split
     bags, file compression, another serialization), which rosbags reads."""
-    from ruamel.yaml import YAML
     from ruamel.yaml.error import YAMLError
 
     try:
-        info = YAML(typ="safe").load((bag / "metadata.yaml").read_text(errors="replace"))
+        info = parse_metadata((bag / "metadata.yaml").read_text(errors="replace"))
         info = info["rosbag2_bagfile_information"]
         files = [str(f) for f in info.get("relative_file_paths") or []]
         mode = str(info.get("compression_mode") or "").strip().lower()
