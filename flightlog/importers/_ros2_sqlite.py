@@ -62,12 +62,12 @@ class SqliteBag:
         except SerdeError as err:
             raise AnyReaderError(*err.args) from None
 
-    def batches(self, wanted: Sequence[Any]) -> Iterator[Batch]:
+    def batches(self, wanted: Sequence[Any], by_rowid: bool = False) -> Iterator[Batch]:
         """The messages of ``wanted`` in batches (:func:`._ros2_storage.storage_batches`)."""
         import apsw
 
         try:
-            yield from storage_batches(self.storages, wanted)
+            yield from storage_batches(self.storages, wanted, by_rowid)
         except apsw.Error as err:
             raise StorageDamaged(str(err)) from err
 

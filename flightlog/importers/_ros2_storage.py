@@ -26,6 +26,8 @@ from itertools import islice
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from flightlog.errors import LogFormatError
 from flightlog.importers._inventory import TopicStats
 
@@ -221,9 +223,23 @@ def sqlite_batches(reader: Any, wanted: Sequence[Any]) -> Iterator[Batch] | None
     return storage_batches(storages, wanted)
 
 
-def storage_batches(storages: Sequence[Any], wanted: Sequence[Any]) -> Iterator[Batch]:
+class OutOfOrder(Exception):
+    """A connection's messages go back in time in rowid order (fetch them by timestamp)."""
+
+
+def storage_batches(
+    storages: Sequence[Any], wanted: Sequence[Any], by_rowid: bool = False
+) -> Iterator[Batch]:
     """The batches of :func:`sqlite_batches` from open storage files (each with ``connections``
-    and an apsw ``dbconn``)."""
+    and an apsw ``dbconn``).
+
+    ``by_rowid``: the table read in rowid order (a plain scan, about 10 % faster than
+    following the timestamp index), for callers whose connections feed independent
+    handlers: each connection's rows come in rosbags' order as long as its timestamps do
+    not decrease (the index orders equal timestamps by rowid), else :class:`OutOfOrder`
+    is raised (read again by timestamp).
+    """
+    last: dict[int, int] = {}
     for storage in storages:
         connmap = {}
         for x in storage.connections:  # as rosbags' DirectoryReader.messages matches them
@@ -235,11 +251,16 @@ def storage_batches(storages: Sequence[Any], wanted: Sequence[Any]) -> Iterator[
         if not connmap:
             continue
         ids = sorted(connmap)
-        where = f"WHERE topic_id IN ({','.join('?' * len(ids))}) ORDER BY timestamp"
+        where = f"WHERE topic_id IN ({','.join('?' * len(ids))})"
+        where += "" if by_rowid else " ORDER BY timestamp"
         if len(ids) == 1:  # one connection: no topic column to split by
+            conn = connmap[ids[0]]
             cur = storage.dbconn.execute(f"SELECT timestamp, data FROM messages {where}", ids)
             while rows := list(islice(cur, FETCH)):
-                yield connmap[ids[0]], [r[0] for r in rows], tuple([r[1] for r in rows])
+                times = [r[0] for r in rows]
+                if by_rowid:
+                    _check_order(last, conn.id, times)
+                yield conn, times, tuple([r[1] for r in rows])
             continue
         cur = storage.dbconn.execute(f"SELECT topic_id, timestamp, data FROM messages {where}", ids)
         while rows := list(islice(cur, FETCH)):
@@ -251,4 +272,15 @@ def storage_batches(storages: Sequence[Any], wanted: Sequence[Any]) -> Iterator[
                 entry[0].append(t)
                 entry[1].append(d)
             for cid, (times_c, data_c) in by.items():
+                if by_rowid:
+                    _check_order(last, connmap[cid].id, times_c)
                 yield connmap[cid], times_c, tuple(data_c)
+
+
+def _check_order(last: dict[int, int], cid: int, times: list[int]) -> None:
+    """Raise :class:`OutOfOrder` unless ``times`` continue connection ``cid``'s times
+    (``last``: the latest time per connection so far) without going back."""
+    t = np.array(times, np.int64)
+    if t[0] < last.get(cid, t[0]) or bool((t[1:] < t[:-1]).any()):
+        raise OutOfOrder(cid)
+    last[cid] = int(t[-1])

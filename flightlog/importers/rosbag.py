@@ -32,6 +32,7 @@ from flightlog.importers._ros import TRACE_PREFIX, kind_of
 from flightlog.importers._ros2_sqlite import SqliteBag, StorageDamaged, open_sqlite_bag
 from flightlog.importers._ros2_storage import (
     Batch,
+    OutOfOrder,
     parse_metadata,
     readable_bag,
     sqlite_batches,
@@ -106,7 +107,10 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
         if direct is not None:
             try:
                 with direct:
-                    return _read_open(direct, path, fmt, plan, show, source)
+                    try:
+                        return _read_open(direct, path, fmt, plan, show, source, by_rowid=True)
+                    except OutOfOrder:  # a topic's times go back: read it by timestamp
+                        return _read_open(direct, path, fmt, plan, show, source)
             except StorageDamaged:
                 pass
     default = get_typestore(Stores.ROS2_HUMBLE) if fmt == "ros2bag" else None
@@ -115,10 +119,12 @@ def _read_any(path: Path, fmt: str, plan: Plan, show: bool, source: Path) -> Fli
 
 
 def _read_open(
-    reader: Any, path: Path, fmt: str, plan: Plan, show: bool, source: Path
+    reader: Any, path: Path, fmt: str, plan: Plan, show: bool, source: Path, by_rowid: bool = False
 ) -> FlightLog:
     """:func:`_read_any` with the bag open (``reader``: an ``AnyReader`` or a
-    :class:`._ros2_sqlite.SqliteBag`)."""
+    :class:`._ros2_sqlite.SqliteBag`; ``by_rowid``: its table scanned in rowid order when
+    every topic read has one connection and its own sink, see
+    :func:`._ros2_storage.storage_batches`)."""
     wiring = Wiring(plan)
     size = _bag_bytes(path)
     warnings: list[str] = []
@@ -151,7 +157,10 @@ def _read_open(
     read: dict[int, int] = {}
     if wanted:  # connections=[] would mean "no filter": every message of the bag
         if isinstance(reader, SqliteBag):
-            batches: Iterable[Batch] | None = reader.batches(wanted)
+            independent = len({c.topic for c in wanted}) == len(wanted) and not any(
+                is_tf_static(c.topic, c.msgtype) or is_log(c.msgtype) for c in wanted
+            )
+            batches: Iterable[Batch] | None = reader.batches(wanted, by_rowid and independent)
         else:
             batches = sqlite_batches(reader, wanted) if fmt == "ros2bag" else None
         with progress(f"reading {source.name}", total, show, unit="msgs") as bar:
