@@ -179,3 +179,50 @@ def test_the_shipped_sweep_file_parses() -> None:
     assert spec.throws == 2000 and [c.label for c in spec.contenders] == ["paper", "robust"]
     assert spec.attitude_mode == "uniform" and spec.ranges["release"]["height"] == (1.8, 3.0)
     assert load_spec(path.with_name("variants.toml")).throws == 2000  # the variant decision's
+
+
+LOCAL_WORKER_SCRIPT = """
+import os
+import numba  # at the top, as the flightlog command's modules import it: a spawned worker
+# runs this file again (as __mp_main__) before the Nanny's environment reaches it
+from flightlog.sweep.backend import dask_client
+
+def probe():
+    numba.get_num_threads()  # launches numba's threads, as a cached parallel kernel does
+    numba.njit(lambda x: x + 1)(1)  # a compilation re-reads NUMBA_* from the environment
+    return os.environ["NUMBA_NUM_THREADS"], numba.config.NUMBA_NUM_THREADS
+
+def changed(before, prefix=""):
+    keys = set(before) | set(os.environ)
+    return sorted(k for k in keys if k.startswith(prefix) and before.get(k) != os.environ.get(k))
+
+if __name__ == "__main__":
+    before = dict(os.environ)
+    with dask_client(workers=1) as client:
+        print(client.submit(probe, pure=False).result())
+        print(changed(before))
+        client.restart()  # the Nanny spawns a new worker process
+        print(client.submit(probe, pure=False).result())
+        print(changed(before, "NUMBA_"))
+    print(changed(before))
+"""
+
+
+def test_a_local_workers_numba_runs_one_thread_and_the_parent_keeps_its_env(
+    tmp_path: Path,
+) -> None:
+    """A worker re-imports the main script, so numba too, before the Nanny's ``env``
+    arrives: numba had 2 threads configured and NUMBA_NUM_THREADS=1 in its environment,
+    and a compile after a cached parallel kernel ran raised "Cannot set NUMBA_NUM_THREADS
+    to a different value".  The worker's numba must run one thread, also after a restart;
+    the process that started the cluster must see no NUMBA_* variable of the workers'
+    (its own numba would raise the same), and its environment must be left as it was
+    (distributed sets OMP_NUM_THREADS and others in it to spawn the workers)."""
+    script = tmp_path / "local_sweep.py"
+    script.write_text(LOCAL_WORKER_SCRIPT)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    out = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.splitlines() == ["('1', 1)", "[]", "('1', 1)", "[]", "[]"]
