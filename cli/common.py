@@ -19,6 +19,20 @@ WINDOW_HELP = (
 )
 
 
+def add_svg_option(p: argparse.ArgumentParser) -> None:
+    """``--svg``: each report figure also as SVG (default: PNG only)."""
+    p.add_argument(
+        "--svg",
+        action="store_true",
+        help="also save each report figure as SVG beside its PNG (default: PNG only)",
+    )
+
+
+def report_formats(args: argparse.Namespace) -> tuple[str, ...]:
+    """The files of each report figure: PNG, and SVG with ``--svg``."""
+    return ("png", "svg") if getattr(args, "svg", False) else ("png",)
+
+
 def add_import_options(p: argparse.ArgumentParser) -> None:
     """``--topic``, ``--time-source``, ``--mapping``."""
     p.add_argument(

@@ -20,9 +20,11 @@ from pathlib import Path
 from cli.common import (
     add_import_options,
     add_param_options,
+    add_svg_option,
     checked_inputs,
     controller_params,
     import_options,
+    report_formats,
 )
 from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
@@ -72,6 +74,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         )
     add_import_options(p)
     add_param_options(p)
+    add_svg_option(p)
     p.set_defaults(func=run)
 
 
@@ -127,7 +130,9 @@ def run(args: argparse.Namespace) -> int:
     runs = [
         Run(lab, r.trace, r.trajectory, r.log_events) for lab, r in zip(labels, loaded, strict=True)
     ]
-    result = write_report(runs, args.report, force=args.force, title=args.title)
+    result = write_report(
+        runs, args.report, force=args.force, title=args.title, formats=report_formats(args)
+    )
     metrics = [run_metrics(r.trace) for r in runs]
     keys = ("outcome", "crashed", "impact_speed", "anomalies", "t_launch", "free_fall_duration",
             "t_recovered", "recovery_after_launch", "max_error", "rotor_saturation")  # fmt: skip
@@ -200,7 +205,9 @@ def _closed_loop(
     labels = list(args.labels) if args.labels else [lab for lab, _ in runs]
     labels = unique_labels([f"{lab} (closed loop)" for lab in labels])
     named = [Run(lab, r.trace, r.trajectory) for lab, (_, r) in zip(labels, runs, strict=True)]
-    result = write_report(named, args.report, force=args.force, title=args.title)
+    result = write_report(
+        named, args.report, force=args.force, title=args.title, formats=report_formats(args)
+    )
     width = max(len(label) for _, label, _ in OUTCOME_ROWS)
     col = max(14, *(len(lab) for lab in labels))
     print(f"{'':{width}}  {labels[0]:>{col}}  {labels[1]:>{col}}")

@@ -17,10 +17,12 @@ import pandas as pd
 from cli.common import (
     add_import_options,
     add_param_options,
+    add_svg_option,
     add_window_options,
     checked_inputs,
     controller_params,
     import_options,
+    report_formats,
     trace_output,
 )
 from controller import ControllerParams
@@ -103,6 +105,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         ),
     )
     p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="write a rerun recording")
+    add_svg_option(p)
     p.add_argument(
         "--allow-partial",
         action="store_true",
@@ -190,7 +193,7 @@ def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
     """The ``--report`` directory and ``--rerun`` file, when asked for; their paths."""
     if args.report is None and args.rerun is None:
         return {}
-    views = write_views(run, args.report, args.rerun, force=args.force)
+    views = write_views(run, args.report, args.rerun, args.force, report_formats(args))
     return {k: str(v) for k, v in views.items()}
 
 

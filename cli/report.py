@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from cli.common import add_window_options, window
+from cli.common import add_svg_option, add_window_options, report_formats, window
 from flightlog.fileio import Output, check_input, check_outputs
 from flightlog.report import write_report
 from flightlog.report.sources import trace_file_run
@@ -21,8 +21,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "Draw the figures of the paper (Figs. 5-23: accelerometer norm and thresholds, "
             "switching terms with the events a/b/c, references, attitude against q_d, Euler "
             "angles, altitude, torques and motors) for a Trace written by 'flightlog replay "
-            "--out', as PNG and SVG plus a self-contained index.html with the metrics, "
-            "parameters and conversions. The directory is written atomically."
+            "--out', as PNG (and SVG with --svg) plus a self-contained index.html with the "
+            "metrics, parameters and conversions. The directory is written atomically."
         ),
     )
     p.add_argument("trace", type=Path, help="a Trace file (.csv, .parquet or .mcap)")
@@ -36,6 +36,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--title", help="page title (default: from the input file's name)")
     p.add_argument("--label", help="name of the run in the legends (default: file and variant)")
+    add_svg_option(p)
     add_window_options(p)
     p.set_defaults(func=run)
 
@@ -51,7 +52,9 @@ def run(args: argparse.Namespace) -> int:
         from flightlog.window import crop_trace
 
         run = dataclasses.replace(run, trace=crop_trace(run.trace, win, args.trace))
-    result = write_report([run], out, force=args.force, title=args.title)
+    result = write_report(
+        [run], out, force=args.force, title=args.title, formats=report_formats(args)
+    )
     drawn = sum(1 for f in result.figures if f.skipped is None)
     print(f"report written to {result.index} ({drawn} figures)")
     for f in result.figures:

@@ -17,9 +17,11 @@ from pathlib import Path
 
 from cli.common import (
     add_param_options,
+    add_svg_option,
     checked_inputs,
     controller_params,
     log_output,
+    report_formats,
     trace_output,
 )
 from controller.errors import FlightlogWarning
@@ -91,6 +93,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     add_param_options(p)
+    add_svg_option(p)
     p.set_defaults(func=run)
 
 
@@ -116,7 +119,10 @@ def run(args: argparse.Namespace) -> int:
     run = Run(scenario.name, result.trace, Trajectory.from_truth(result.plant_frame()))
     rows = paper_check.check(run.trace, run.trajectory)
     trials = sensitivity.of_trace(result.trace) if rows else None
-    report = write_views(run, args.report, force=args.force)["report"] if args.report else None
+    report: Path | None = None
+    if args.report:
+        views = write_views(run, args.report, force=args.force, formats=report_formats(args))
+        report = views["report"]
     summary = {
         "scenario": scenario.name,
         "variant": params.variant,

@@ -3,7 +3,7 @@
 :data:`FIGURES` lists the figure set in the paper's order; each entry draws
 from a :class:`~flightlog.report.context.ReportContext` and may decline with a
 reason (no altitude, no position), which the page shows as a note.
-:func:`write_report` renders every figure as PNG and SVG, writes
+:func:`write_report` renders every figure as PNG (and SVG when asked), writes
 ``index.html``, ``interactive.html`` (:mod:`.interactive`) and
 ``metrics.json`` into a temporary directory beside the
 target and renames it into place only when everything succeeded
@@ -36,8 +36,11 @@ from flightlog.report.interactive_job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
 from flightlog.report.style import RC, save_figure
 
-FORMATS = ("png", "svg")
-"""Files written per figure."""
+FORMATS = ("png",)
+"""Files written per figure by default (the page shows the PNG)."""
+
+WITH_SVG = ("png", "svg")
+"""Files written per figure with ``--svg``: the same drawn figure saved twice."""
 
 
 @dataclass

@@ -17,11 +17,13 @@ from __future__ import annotations
 import multiprocessing as mp
 import sys
 import threading
+from collections.abc import Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
 
 from flightlog.errors import OutputError
 from flightlog.report import Run, write_report
+from flightlog.report.build import FORMATS
 from flightlog.report.rerun_export import export_rerun
 
 
@@ -119,10 +121,12 @@ def write_views(
     report: Path | None = None,
     rerun: Path | None = None,
     force: bool = False,
+    formats: Sequence[str] = FORMATS,
 ) -> dict[str, Path]:
     """Write the report directory and/or the ``.rrd`` of ``run``.
 
-    Returns ``{"report": <index.html>, "rerun": <.rrd>}`` for what was asked.
+    ``formats``: the files of each figure (PNG by default; ``("png", "svg")`` for
+    ``--svg``).  Returns ``{"report": <index.html>, "rerun": <.rrd>}`` for what was asked.
     """
     written: dict[str, Path] = {}
     if report is None:
@@ -132,7 +136,7 @@ def write_views(
     run.trace.store.resolve()  # once, before the recording's process forks
     recording = _Recording(run, rerun) if rerun is not None else None
     try:
-        written["report"] = write_report([run], report, force=force).index
+        written["report"] = write_report([run], report, force=force, formats=formats).index
     finally:
         if recording is not None:
             recording.wait()

@@ -37,7 +37,7 @@ def test_replay_writes_report_and_rerun(
     tmp_path: Path, log: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rep, rrd = tmp_path / "rep", tmp_path / "run.rrd"
-    assert main(["replay", str(log), "--report", str(rep), "--rerun", str(rrd)]) == 0
+    assert main(["replay", str(log), "--report", str(rep), "--rerun", str(rrd), "--svg"]) == 0
     out = capsys.readouterr().out
     assert f"report written to {rep / 'index.html'}" in out
     assert f"rerun recording written to {rrd}" in out
@@ -82,6 +82,7 @@ def test_report_of_a_trace_file(
     assert "report written to" in out and "not drawn: altitude" in out
     page = (rep / "index.html").read_text()
     assert "throw.csv" in page and "throw.parquet" in page  # the log and the Trace file
+    assert (rep / "switching.png").is_file() and not list(rep.glob("*.svg"))  # SVG: --svg
     assert main(["report", str(trace_file), "--out", str(rep)]) == 2
     assert "exists (use --force to replace it)" in _one_line_error(capsys)
 
@@ -104,7 +105,7 @@ def test_compare_two_traces_overlays_both_labels(
     other = tmp_path / "robust.csv"
     assert main(["replay", str(log), "--variant", "robust", "--out", str(other)]) == 0
     rep = tmp_path / "cmp"
-    args = ["compare", str(trace_file), str(other), "--report", str(rep)]
+    args = ["compare", str(trace_file), str(other), "--report", str(rep), "--svg"]
     assert main([*args, "--labels", "paper", "robust"]) == 0
     page = (rep / "index.html").read_text()
     assert "<th>paper</th>" in page and "<th>robust</th>" in page

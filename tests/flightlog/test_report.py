@@ -59,8 +59,16 @@ def trace(tmp_path_factory: pytest.TempPathFactory) -> Trace:
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory, trace: Trace) -> Path:
     out = tmp_path_factory.mktemp("rep") / "report"
-    write_report([Run("paper", trace)], out)
+    write_report([Run("paper", trace)], out, formats=("png", "svg"))
     return out
+
+
+def test_figures_are_png_only_unless_svg_is_asked_for(tmp_path: Path, trace: Trace) -> None:
+    out = tmp_path / "png-only"
+    result = write_report([Run("paper", trace)], out)
+    assert (out / "switching.png").is_file() and not list(out.glob("*.svg"))
+    drawn = [f for f in result.figures if f.skipped is None]
+    assert drawn and all(f.files == (f"{f.name}.png",) for f in drawn)
 
 
 def test_every_figure_is_written_as_png_and_svg(report: Path) -> None:
@@ -214,7 +222,7 @@ def test_compare_overlays_both_runs(tmp_path: Path, trace: Trace) -> None:
 def test_altitude_figure_when_the_log_has_altitude(tmp_path: Path) -> None:
     tr = _trace(tmp_path, with_altitude=True)
     out = tmp_path / "rep"
-    write_report([Run("alt", tr)], out)
+    write_report([Run("alt", tr)], out, formats=("png", "svg"))
     assert (out / "altitude.png").is_file() and (out / "altitude.svg").is_file()
 
 
@@ -279,8 +287,8 @@ def test_metrics_of_a_throw(trace: Trace) -> None:
 
 def test_parallel_workers_write_the_same_report(tmp_path: Path, trace: Trace) -> None:
     one, two = tmp_path / "one", tmp_path / "two"
-    write_report([Run("paper", trace)], one, workers=1)
-    write_report([Run("paper", trace)], two, workers=2)
+    write_report([Run("paper", trace)], one, workers=1, formats=("png", "svg"))
+    write_report([Run("paper", trace)], two, workers=2, formats=("png", "svg"))
     names = sorted(p.name for p in one.iterdir())
     assert names == sorted(p.name for p in two.iterdir())
     for name in names:
