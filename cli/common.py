@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from controller import ControllerParams, airframe_preset
 from controller.errors import ParameterError
 from controller.params import DEFAULT_VARIANT, VARIANTS
 from flightlog.fileio import Output, check_input
-from flightlog.importers import ImportOptions
-from flightlog.window import TimeWindow
+
+if TYPE_CHECKING:  # imported when used: the parsers load no pandas
+    from flightlog.importers import ImportOptions
+    from flightlog.window import TimeWindow
 
 WINDOW_HELP = (
     "seconds from the log's start (its first sample), or an absolute time: ISO 8601 "
@@ -66,11 +69,15 @@ def add_window_options(p: argparse.ArgumentParser) -> None:
 
 def window(args: argparse.Namespace) -> TimeWindow | None:
     """The ``--start``/``--end`` window, None when neither was given."""
+    from flightlog.window import TimeWindow
+
     return TimeWindow.parse(getattr(args, "start", None), getattr(args, "end", None))
 
 
 def import_options(args: argparse.Namespace, progress: bool = True) -> ImportOptions:
     """Build :class:`ImportOptions` from parsed arguments."""
+    from flightlog.importers import ImportOptions
+
     topics: dict[str, str] = {}
     for item in args.topic:
         role, sep, name = item.partition("=")

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_import_options,
@@ -29,12 +30,10 @@ from cli.common import (
 from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
 from flightlog.fileio import Output, check_outputs
-from flightlog.importers import ImportOptions
-from flightlog.outcome import OPEN_LOOP_OUTCOME, command_differences
-from flightlog.report import Run, unique_labels, write_report
-from flightlog.report.metrics import run_metrics
-from flightlog.report.sources import is_trace_file, load_run
-from flightlog.verdict import log_verdict
+
+if TYPE_CHECKING:  # the parser loads no pandas or report: each function imports its own
+    from flightlog.importers import ImportOptions
+    from flightlog.report import Run
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -80,6 +79,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def _side_params(args: argparse.Namespace, side: str, path: Path) -> ControllerParams | None:
     """The side's parameters: shared options, then the per-side overrides (logs only)."""
+    from flightlog.report.sources import is_trace_file
+
     own_params: Path | None = getattr(args, f"params_{side}")
     own_variant: str | None = getattr(args, f"variant_{side}")
     if is_trace_file(path):
@@ -112,6 +113,11 @@ def _label(args: argparse.Namespace, side: str, path: Path, other: Path, run: Ru
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
+    from flightlog.outcome import OPEN_LOOP_OUTCOME, command_differences
+    from flightlog.report import Run, unique_labels, write_report
+    from flightlog.report.metrics import run_metrics
+    from flightlog.report.sources import load_run
+
     a: Path = args.a
     b: Path = args.b if args.b is not None else args.a
     inputs = checked_inputs(args, [a, b])
@@ -153,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _verdict_lines(runs: list[Run]) -> list[str]:
     """Each log's verdict (once when both sides replay the same log)."""
+    from flightlog.verdict import log_verdict
+
     seen: dict[str, str] = {}
     for r in runs:
         v = log_verdict(r.trace)
@@ -189,7 +197,8 @@ def _closed_loop(
     """``--closed-loop``: both sides flown from the log's release; outcomes side by side."""
     from flightlog.importers import open_log
     from flightlog.replay import file_digest
-    from flightlog.report import Trajectory
+    from flightlog.report import Run, Trajectory, unique_labels, write_report
+    from flightlog.report.sources import is_trace_file
     from flightlog.seeded import simulate_log
 
     runs, outcomes = [], []

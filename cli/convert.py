@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_import_options,
@@ -15,10 +16,10 @@ from cli.common import (
 )
 from flightlog.errors import OutputError
 from flightlog.fileio import check_outputs
-from flightlog.importers import open_log
-from flightlog.types import FlightLog
 from flightlog.writers import REGISTRY, format_for, write_log, written_roles
-from flightlog.writers._carry import other_topics
+
+if TYPE_CHECKING:  # pandas: when a log is read, not for the parser
+    from flightlog.types import FlightLog
 
 EPILOG = """\
 IN may also be a saved Trace (.parquet): it is then written as OUT (.mcap for
@@ -67,6 +68,8 @@ def check_output(inputs: list[Path], out: Path, fmt: str, force: bool) -> None:
 
 def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
     """What was written: one line, then one per stream, then the carried topics."""
+    from flightlog.writers._carry import other_topics
+
     lines = [f"wrote {out} ({fmt}) from {log.metadata.source} ({log.metadata.format})"]
     for role in written_roles(log, fmt):
         df = log.streams[role]
@@ -84,6 +87,8 @@ def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``convert``."""
+    from flightlog.importers import open_log
+
     if args.input.suffix.lower() == ".parquet" and args.input.is_file():
         return _convert_trace(args)
     fmt = args.format or format_for(args.output)

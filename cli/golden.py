@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_import_options,
@@ -15,8 +16,9 @@ from cli.common import (
 )
 from controller import ControllerParams
 from controller.errors import ParameterError
-from flightlog import golden
-from flightlog.importers import ImportOptions
+
+if TYPE_CHECKING:  # pandas: when the goldens are read, not for the parser
+    from flightlog.importers import ImportOptions
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -78,6 +80,8 @@ def _explicit(args: argparse.Namespace) -> tuple[ControllerParams | None, Import
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``golden``."""
+    from flightlog import golden
+
     if not args.directory.is_dir():
         raise ParameterError("directory", f"{args.directory} is not a directory")
     checked_inputs(args)

@@ -8,8 +8,6 @@ import sys
 from pathlib import Path
 
 from cli.common import add_import_options, add_window_options, checked_inputs, import_options
-from flightlog.importers import open_log
-from flightlog.info import describe, format_text, render_rich
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -38,6 +36,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``info``."""
+    from flightlog.importers import open_log  # pandas: when a log is read
+    from flightlog.info import describe, format_text, render_rich
+
     checked_inputs(args, [args.log])
     log = open_log(args.log, import_options(args, sys.stderr.isatty()))
     info = describe(log)

@@ -23,9 +23,7 @@ from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 
 from controller.errors import FlightlogError, FlightlogWarning
-from controller.jit import set_compile_listener
 from flightlog.claims import release_all
-from flightlog.progress import CompileNotice
 
 COMMANDS = (
     "info", "replay", "convert", "simulate", "report", "compare", "golden", "sweep", "tune",
@@ -117,6 +115,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 1
+    from controller.jit import set_compile_listener  # numba: once a command runs, not for --help
+    from flightlog.progress import CompileNotice
+
     # rerun's native log lines would be extra, unformatted stderr lines; its errors reach us
     os.environ.setdefault("RUST_LOG", "off")
     notice = set_compile_listener(CompileNotice())

@@ -11,8 +11,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_import_options,
@@ -25,16 +24,12 @@ from cli.common import (
     report_formats,
     trace_output,
 )
-from controller import ControllerParams
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, atomic_path, check_outputs
-from flightlog.outcome import OPEN_LOOP_OUTCOME, run_outcome
-from flightlog.replay import file_digest, replay
-from flightlog.report.context import Run, Trajectory
-from flightlog.report.sources import replay_run
-from flightlog.report.views import write_views
-from flightlog.trace_io import write_trace
-from flightlog.verdict import log_verdict
+
+if TYPE_CHECKING:  # the parser loads no pandas, report or rerun: each run imports its own
+    from controller import ControllerParams
+    from flightlog.report.context import Run
 
 EPILOG = """\
 batch mode: LOG is a directory (searched recursively) or a quoted glob such as
@@ -130,6 +125,12 @@ def is_batch(target: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
+    from flightlog.outcome import OPEN_LOOP_OUTCOME
+    from flightlog.replay import replay
+    from flightlog.report.sources import replay_run
+    from flightlog.trace_io import write_trace
+    from flightlog.verdict import log_verdict
+
     if is_batch(args.log):
         return _run_batch(args)
     if args.summary is not None:
@@ -191,6 +192,8 @@ def _warn(args: argparse.Namespace, warnings: list[str]) -> None:
 
 def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
     """The ``--report`` directory and ``--rerun`` file, when asked for; their paths."""
+    from flightlog.report.views import write_views
+
     if args.report is None and args.rerun is None:
         return {}
     views = write_views(run, args.report, args.rerun, args.force, report_formats(args))
@@ -200,7 +203,11 @@ def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
 def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options: object) -> int:
     """``--closed-loop``: the log's hand phase, then the plant flies from its release."""
     from flightlog.importers import open_log
+    from flightlog.outcome import run_outcome
+    from flightlog.replay import file_digest
+    from flightlog.report.context import Run, Trajectory
     from flightlog.seeded import simulate_log
+    from flightlog.trace_io import write_trace
 
     log = open_log(args.log, options)  # type: ignore[arg-type]
     sim = simulate_log(log, params, seed=args.seed)
@@ -237,6 +244,8 @@ def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options
 
 def _run_batch(args: argparse.Namespace) -> int:
     """Every log of a directory or glob; one summary table (exit 1 when any is unreadable)."""
+    import pandas as pd
+
     from flightlog.batch import replay_many, scan_logs
 
     for flag in ("out", "rerun"):

@@ -8,8 +8,6 @@ from pathlib import Path
 
 from cli.common import add_svg_option, add_window_options, report_formats, window
 from flightlog.fileio import Output, check_input, check_outputs
-from flightlog.report import write_report
-from flightlog.report.sources import trace_file_run
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -43,6 +41,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``report``."""
+    from flightlog.report import write_report  # matplotlib: not for the parser
+    from flightlog.report.sources import trace_file_run
+
     out: Path = args.out if args.out is not None else Path(f"{args.trace.stem}-report")
     inputs = [check_input(args.trace, "Trace file")]
     check_outputs([Output(out, "--out", folder=True, force=args.force)], inputs)

@@ -14,6 +14,7 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_param_options,
@@ -25,16 +26,13 @@ from cli.common import (
     trace_output,
 )
 from controller.errors import FlightlogWarning
-from flightlog import sensitivity
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, check_input, check_outputs
-from flightlog.report import Run, Trajectory, paper_check
-from flightlog.report.views import write_views
-from flightlog.to_log import result_to_log
-from flightlog.trace_io import write_trace
 from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
-from sim import SimResult, simulate
+
+if TYPE_CHECKING:  # the closed loop, pandas and the report: when a throw is flown
+    from sim import SimResult
 
 SCENARIO_HELP = """\
 scenario TOML: any subset of the fields; what a file omits keeps the default (the
@@ -99,6 +97,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
+    from flightlog import sensitivity
+    from flightlog.report import Run, Trajectory, paper_check
+    from flightlog.report.views import write_views
+    from flightlog.to_log import result_to_log
+    from flightlog.trace_io import write_trace
+    from sim import simulate
+
     fmt = _check_paths(args)
     params = controller_params(args)
     scenario = load_scenario(args.scenario)
@@ -179,6 +184,8 @@ def _check_paths(args: argparse.Namespace) -> str:
 
 def _write_log(args: argparse.Namespace, result: SimResult, fmt: str) -> tuple[Path, list[str]]:
     """The throw as a flight log in ``--out``; (path written, the writer's notes)."""
+    from flightlog.to_log import result_to_log
+
     log = result_to_log(
         result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
     )

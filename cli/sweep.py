@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from flightlog.fileio import (
     MARKER,
@@ -15,10 +16,9 @@ from flightlog.fileio import (
     check_outputs,
     ensure_not_input,
 )
-from flightlog.sweep.chunk import run_chunk
-from flightlog.sweep.report import summary_table, write_report
-from flightlog.sweep.runner import run_sweep
-from flightlog.sweep.spec import SweepSpec, load_spec
+
+if TYPE_CHECKING:  # dask and pandas: when a sweep runs, not for the parser
+    from flightlog.sweep.spec import SweepSpec
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -59,6 +59,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``sweep``."""
+    from flightlog.sweep.chunk import run_chunk
+    from flightlog.sweep.report import summary_table, write_report
+    from flightlog.sweep.runner import run_sweep
+    from flightlog.sweep.spec import load_spec
+
     inputs = [check_input(args.sweep, "sweep file")]
     if not args.resume:
         check_outputs([Output(args.out, "--out", folder=True, force=args.force)], inputs)

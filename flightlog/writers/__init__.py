@@ -12,10 +12,12 @@ from __future__ import annotations
 import dataclasses
 import importlib
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from flightlog.errors import OutputError
-from flightlog.types import FlightLog
+
+if TYPE_CHECKING:  # the parsers list REGISTRY; pandas comes with a log
+    from flightlog.types import FlightLog
 
 __all__ = ["REGISTRY", "SUFFIXES", "Writer", "format_for", "write_log", "written_roles"]
 
