@@ -20,6 +20,10 @@ merge-base with main), their repeats interleaved, printed one above the other:
   ``interactive.html``), ``rerun`` (``export_rerun``, in a forked child so that
   rerun's runtime never starts in the measuring process), ``views`` (figures and
   rerun together, as the command writes them: :func:`flightlog.report.views.write_views`);
+* ``imports`` and ``help``, fresh processes: the modules the command imports before it
+  reads the log (``cli.main``'s parser, :mod:`flightlog.replay`,
+  :mod:`flightlog.report.views`), and ``flightlog --help`` (issue 27: the parser loads
+  no report, bokeh, rerun, dask or pandas);
 * the command itself in a fresh process, ``python -m cli.main replay LOG --report
   DIR --rerun FILE.rrd`` on that tree, wall time including interpreter start,
   imports and loading the compiled-code cache (warm after the warm-up).
@@ -28,7 +32,11 @@ Every figure is :mod:`_harness`'s: ``--warmup`` untimed calls, then the median o
 ``--repeat`` timed calls with min and max; each call writes fresh outputs (the
 previous call's are removed first, inside the timing: an unlink, milliseconds).
 
-Target (issue 16): the command in 4 s or less (issue 5's was 10 s).
+Target (issue 16, again issue 27): the command in 4 s or less (issue 5's was 10 s).
+
+At the end, the breakdown (issue 27): every stage's median now beside the figures
+recorded on main ``9512b50`` when issue 27 was filed (:data:`RECORDED`, printed as
+"recorded", not measured in this run), and the CPU time of the command.
 """
 
 from __future__ import annotations
@@ -54,6 +62,21 @@ import _harness as H  # first: it points numba's cache at a temporary folder
 ROOT = B.use_code_root()  # this tree, or the baseline's export inside its child process
 
 TARGET_TOTAL = 4.0
+
+RECORDED = {
+    "replay": 2.7,
+    "controller": 0.07,
+    "figures": 4.9,
+    "rerun": 3.5,
+    "views": 9.4,
+    "imports": 3.0,
+    "readme": 9.5,
+    "command": 14.5,
+}
+"""Wall seconds on main ``9512b50`` (issue 27's table, 2-core machine, idle): a recorded
+baseline, printed beside this run's medians; the command's CPU time then was 20 s.
+``readme``: 8-11 s in the issue, its middle here."""
+RECORDED_COMMAND_CPU = 20.0
 
 
 def make_log(directory: Path, minutes: float, rate: float) -> tuple[Path, str]:
@@ -192,6 +215,48 @@ def case_stage(log: str, stage: str) -> tuple[Callable[[], object], float | None
     raise ValueError(f"no stage {stage!r}")
 
 
+def _fresh(stage: str, argv: list[str]) -> tuple[Callable[[], object], None]:
+    """``python ARGV`` in a fresh process on this process's tree (stdout discarded)."""
+    root = B.code_root()
+    env = {**os.environ, "PYTHONPATH": str(root)}
+
+    def once() -> None:
+        subprocess.run([sys.executable, *argv], check=True, stdout=subprocess.DEVNULL, cwd=root,
+                       env=env)  # fmt: skip
+
+    return _cpu_noted(stage, once), None
+
+
+IMPORTS = (
+    "from cli.main import build_parser; build_parser(); "
+    "import flightlog.replay, flightlog.report.views"
+)
+
+
+def case_imports() -> tuple[Callable[[], object], None]:
+    """What the command imports before it reads the log, in a fresh process."""
+    return _fresh("imports", ["-c", IMPORTS])
+
+
+def case_help() -> tuple[Callable[[], object], None]:
+    """``python -m cli.main --help`` in a fresh process."""
+    return _fresh("help", ["-m", "cli.main", "--help"])
+
+
+README_SAMPLE = "sample_logs/paper-test-1.mcap"
+
+
+def case_readme() -> tuple[Callable[[], object], None]:
+    """The README's ``flightlog replay sample_logs/paper-test-1.mcap --report DIR --force``."""
+    out = _outputs("readme")
+
+    def once() -> None:
+        _fresh("readme", ["-m", "cli.main", "replay", README_SAMPLE, "--report", str(out()),
+                          "--force"])[0]()  # fmt: skip
+
+    return once, None
+
+
 def case_command(log: str) -> tuple[Callable[[], object], None]:
     """``python -m cli.main replay LOG --report DIR --rerun FILE.rrd`` on this tree."""
     root = B.code_root()
@@ -207,6 +272,9 @@ def case_command(log: str) -> tuple[Callable[[], object], None]:
     return _cpu_noted("command", once), None
 
 
+STAGES = "help,imports,readme,replay,controller,figures,rerun,views,command"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
@@ -214,8 +282,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--keep", type=Path, help="keep the log in this directory")
-    ap.add_argument("--stages", default="replay,controller,figures,rerun,views,command",
-                    help="comma-separated rows to measure")  # fmt: skip
+    ap.add_argument("--stages", default=STAGES, help="comma-separated rows to measure")
     B.add_argument(ap)
     args = ap.parse_args()
 
@@ -232,10 +299,15 @@ def main() -> None:
 NOTES = {
     "replay": "open_log + align + controller + SHA-256 (flightlog.replay.replay)",
     "controller": "DeploymentController().run, fresh Trace",
-    "figures": "write_report: figures PNG+SVG, index.html, interactive.html",
+    "figures": "write_report as the command calls it: figures (now PNG; previous PNG+SVG), "
+    "index.html, interactive.html",
     "rerun": "export_rerun (forked child)",
     "views": "write_views: figures and rerun together, as the command writes them",
     "command": "fresh 'python -m cli.main replay LOG --report DIR --rerun FILE.rrd'",
+    "imports": "fresh process: the parser, flightlog.replay, flightlog.report.views",
+    "help": "fresh 'python -m cli.main --help'",
+    "readme": f"the README's fresh 'flightlog replay {README_SAMPLE} --report DIR --force' "
+    "(target <= 3 s)",
 }
 
 
@@ -254,11 +326,14 @@ def report(work: Path, args: argparse.Namespace) -> None:
     for stage in args.stages.split(","):
         if stage == "command":
             case: Any = (stage, case_command, {"log": str(path)})
+        elif stage in ("imports", "help", "readme"):
+            case = (stage, globals()[f"case_{stage}"], {})
         else:
             case = (stage, case_stage, {"log": str(path), "stage": stage})
         rows[stage] = B.compare([case], base, repeat=args.repeat, warmup=args.warmup,
                                 unit="ticks")[stage]  # fmt: skip
         H.print_comparison(rows[stage], baseline="previous", title=f"\n{stage}: {NOTES[stage]}")
+    print_breakdown(rows)
     if "command" in rows:
         wall = rows["command"][-1]
         verdict = "met" if wall.median <= TARGET_TOTAL else "NOT met"
@@ -266,6 +341,20 @@ def report(work: Path, args: argparse.Namespace) -> None:
               f"(median {wall.median:.2f} s)")  # fmt: skip
     if args.keep:
         print(f"kept in {work}")
+
+
+def print_breakdown(rows: dict[str, list[H.Timing]]) -> None:
+    """Each stage's median now (and previous, when measured) beside :data:`RECORDED`."""
+    print("\nbreakdown, wall seconds (median); 'recorded': main 9512b50 in issue 27's table, "
+          "not measured in this run")  # fmt: skip
+    print(f"{'stage':<12}{'recorded':>10}{'previous':>10}{'now':>8}")
+    for stage, timings in rows.items():
+        now = timings[-1].median
+        prev = f"{timings[0].median:10.2f}" if len(timings) > 1 else f"{'-':>10}"
+        rec = f"{RECORDED[stage]:10.2f}" if stage in RECORDED else f"{'-':>10}"
+        print(f"{stage:<12}{rec}{prev}{now:8.2f}")
+    print(f"(the command's CPU time, recorded: {RECORDED_COMMAND_CPU:g} s; this run's: the "
+          "'cpu ... command' lines on stderr)")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -57,8 +57,12 @@ class ReportResult:
         return self.directory / "index.html"
 
 
-PARALLEL_MIN_TICKS = 100_000
-"""Reports of at least this many ticks draw their figures in parallel processes."""
+PARALLEL_MIN_TICKS = 2_000
+"""Reports of at least this many ticks draw their figures in parallel processes.
+
+A forked worker costs milliseconds and a figure a few tenths of a second whatever the
+log's length (matplotlib's layout and text, not the decimated lines), so even the
+README's 18 s sample (3 601 ticks) draws on both cores when one is free."""
 
 _JOB: tuple[ReportContext, Path, tuple[str, ...]] | None = None
 """What forked workers draw: set in the parent just before the pool forks."""

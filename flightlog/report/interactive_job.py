@@ -16,8 +16,9 @@ from pathlib import Path
 from flightlog.errors import OutputError
 from flightlog.report.context import ReportContext
 
-FORK_MIN_TICKS = 100_000
-"""Pages of runs this long are written by a forked child while the figures are drawn."""
+FORK_MIN_TICKS = 2_000
+"""Pages of runs this long are written by a forked child while the figures are drawn
+(bokeh's import and the page's models take about a second even for a short log)."""
 
 
 def _write(ctx: ReportContext, directory: Path, title: str) -> Path:
