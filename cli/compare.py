@@ -16,23 +16,24 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_import_options,
     add_param_options,
+    add_svg_option,
     checked_inputs,
     controller_params,
     import_options,
+    report_formats,
 )
 from controller import VARIANTS, ControllerParams
 from flightlog.errors import ParameterError
 from flightlog.fileio import Output, check_outputs
-from flightlog.importers import ImportOptions
-from flightlog.log.verdict import log_verdict
-from flightlog.report import Run, unique_labels, write_report
-from flightlog.report.metrics import run_metrics
-from flightlog.report.sources import is_trace_file, load_run
-from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
+
+if TYPE_CHECKING:  # the parser loads no pandas or report: each function imports its own
+    from flightlog.importers import ImportOptions
+    from flightlog.report import Run
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -72,11 +73,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         )
     add_import_options(p)
     add_param_options(p)
+    add_svg_option(p)
     p.set_defaults(func=run)
 
 
 def _side_params(args: argparse.Namespace, side: str, path: Path) -> ControllerParams | None:
     """The side's parameters: shared options, then the per-side overrides (logs only)."""
+    from flightlog.report.sources import is_trace_file
+
     own_params: Path | None = getattr(args, f"params_{side}")
     own_variant: str | None = getattr(args, f"variant_{side}")
     if is_trace_file(path):
@@ -109,6 +113,11 @@ def _label(args: argparse.Namespace, side: str, path: Path, other: Path, run: Ru
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
+    from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
+    from flightlog.report import Run, unique_labels, write_report
+    from flightlog.report.metrics import run_metrics
+    from flightlog.report.sources import load_run
+
     a: Path = args.a
     b: Path = args.b if args.b is not None else args.a
     inputs = checked_inputs(args, [a, b])
@@ -127,7 +136,9 @@ def run(args: argparse.Namespace) -> int:
     runs = [
         Run(lab, r.trace, r.trajectory, r.log_events) for lab, r in zip(labels, loaded, strict=True)
     ]
-    result = write_report(runs, args.report, force=args.force, title=args.title)
+    result = write_report(
+        runs, args.report, force=args.force, title=args.title, formats=report_formats(args)
+    )
     metrics = [run_metrics(r.trace) for r in runs]
     keys = ("outcome", "crashed", "impact_speed", "anomalies", "t_launch", "free_fall_duration",
             "t_recovered", "recovery_after_launch", "max_error", "rotor_saturation")  # fmt: skip
@@ -148,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _verdict_lines(runs: list[Run]) -> list[str]:
     """Each log's verdict (once when both sides replay the same log)."""
+    from flightlog.log.verdict import log_verdict
+
     seen: dict[str, str] = {}
     for r in runs:
         v = log_verdict(r.trace)
@@ -183,8 +196,9 @@ def _closed_loop(
 ) -> int:
     """``--closed-loop``: both sides flown from the log's release; outcomes side by side."""
     from flightlog.importers import open_log
-    from flightlog.report import Trajectory
     from flightlog.run.replay import file_digest
+    from flightlog.report import Run, Trajectory, unique_labels, write_report
+    from flightlog.report.sources import is_trace_file
     from flightlog.run.seeded import simulate_log
 
     runs, outcomes = [], []
@@ -200,7 +214,9 @@ def _closed_loop(
     labels = list(args.labels) if args.labels else [lab for lab, _ in runs]
     labels = unique_labels([f"{lab} (closed loop)" for lab in labels])
     named = [Run(lab, r.trace, r.trajectory) for lab, (_, r) in zip(labels, runs, strict=True)]
-    result = write_report(named, args.report, force=args.force, title=args.title)
+    result = write_report(
+        named, args.report, force=args.force, title=args.title, formats=report_formats(args)
+    )
     width = max(len(label) for _, label, _ in OUTCOME_ROWS)
     col = max(14, *(len(lab) for lab in labels))
     print(f"{'':{width}}  {labels[0]:>{col}}  {labels[1]:>{col}}")

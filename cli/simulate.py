@@ -14,25 +14,25 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cli.common import (
     add_param_options,
+    add_svg_option,
     checked_inputs,
     controller_params,
     log_output,
+    report_formats,
     trace_output,
 )
 from controller.errors import FlightlogWarning
 from flightlog.errors import OutputError
 from flightlog.fileio import Output, check_input, check_outputs
-from flightlog.report import Run, Trajectory, paper_check
-from flightlog.report.views import write_views
-from flightlog.run import sensitivity
-from flightlog.run.to_log import result_to_log
-from flightlog.run.trace_io import write_trace
 from flightlog.writers import REGISTRY, format_for, write_log
 from plant.builtin import BUILTIN, load_scenario
-from sim import SimResult, simulate
+
+if TYPE_CHECKING:  # the closed loop, pandas and the report: when a throw is flown
+    from sim import SimResult
 
 SCENARIO_HELP = """\
 scenario TOML: any subset of the fields; what a file omits keeps the default (the
@@ -91,11 +91,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     add_param_options(p)
+    add_svg_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
+    from flightlog.run import sensitivity
+    from flightlog.report import Run, Trajectory, paper_check
+    from flightlog.report.views import write_views
+    from flightlog.run.to_log import result_to_log
+    from flightlog.run.trace_io import write_trace
+    from sim import simulate
+
     fmt = _check_paths(args)
     params = controller_params(args)
     scenario = load_scenario(args.scenario)
@@ -116,7 +124,10 @@ def run(args: argparse.Namespace) -> int:
     run = Run(scenario.name, result.trace, Trajectory.from_truth(result.plant_frame()))
     rows = paper_check.check(run.trace, run.trajectory)
     trials = sensitivity.of_trace(result.trace) if rows else None
-    report = write_views(run, args.report, force=args.force)["report"] if args.report else None
+    report: Path | None = None
+    if args.report:
+        views = write_views(run, args.report, force=args.force, formats=report_formats(args))
+        report = views["report"]
     summary = {
         "scenario": scenario.name,
         "variant": params.variant,
@@ -173,6 +184,8 @@ def _check_paths(args: argparse.Namespace) -> str:
 
 def _write_log(args: argparse.Namespace, result: SimResult, fmt: str) -> tuple[Path, list[str]]:
     """The throw as a flight log in ``--out``; (path written, the writer's notes)."""
+    from flightlog.run.to_log import result_to_log
+
     log = result_to_log(
         result, controller=not args.no_controller_stream, truth_rate=args.truth_rate
     )
