@@ -3,7 +3,7 @@
 :data:`FIGURES` lists the figure set in the paper's order; each entry draws
 from a :class:`~flightlog.report.context.ReportContext` and may decline with a
 reason (no altitude, no position), which the page shows as a note.
-:func:`write_report` renders every figure as PNG and SVG, writes
+:func:`write_report` renders every figure as PNG (and SVG when asked), writes
 ``index.html``, ``interactive.html`` (:mod:`flightlog.report.interactive.render`) and
 ``metrics.json`` into a temporary directory beside the
 target and renames it into place only when everything succeeded
@@ -29,15 +29,18 @@ from typing import Any, cast
 import matplotlib
 
 from flightlog.fileio import atomic_dir
-from flightlog.report.context import ReportContext, Run
 from flightlog.report.figures import catalog as figures
+from flightlog.report.context import ReportContext, Run
 from flightlog.report.html import FigureEntry, render_html
 from flightlog.report.interactive.job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
 from flightlog.report.style import RC, save_figure
 
-FORMATS = ("png", "svg")
-"""Files written per figure."""
+FORMATS = ("png",)
+"""Files written per figure by default (the page shows the PNG)."""
+
+WITH_SVG = ("png", "svg")
+"""Files written per figure with ``--svg``: the same drawn figure saved twice."""
 
 
 @dataclass
@@ -54,8 +57,12 @@ class ReportResult:
         return self.directory / "index.html"
 
 
-PARALLEL_MIN_TICKS = 100_000
-"""Reports of at least this many ticks draw their figures in parallel processes."""
+PARALLEL_MIN_TICKS = 2_000
+"""Reports of at least this many ticks draw their figures in parallel processes.
+
+A forked worker costs milliseconds and a figure a few tenths of a second whatever the
+log's length (matplotlib's layout and text, not the decimated lines), so even the
+README's 18 s sample (3 601 ticks) draws on both cores when one is free."""
 
 _JOB: tuple[ReportContext, Path, tuple[str, ...]] | None = None
 """What forked workers draw: set in the parent just before the pool forks."""
@@ -121,7 +128,7 @@ def render_figures(
     """Draw every applicable figure into ``directory``; skipped ones carry their reason.
 
     ``workers`` processes draw in parallel (default: :func:`_workers`); the
-    page entries keep the order of :data:`~flightlog.report.figures.catalog.FIGURES`.
+    page entries keep the order of :data:`~flightlog.report.figures.FIGURES`.
     """
     global _JOB
     specs = figures.FIGURES
