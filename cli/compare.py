@@ -113,10 +113,10 @@ def _label(args: argparse.Namespace, side: str, path: Path, other: Path, run: Ru
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
-    from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
     from flightlog.report import Run, unique_labels, write_report
     from flightlog.report.metrics import run_metrics
     from flightlog.report.sources import load_run
+    from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
 
     a: Path = args.a
     b: Path = args.b if args.b is not None else args.a
@@ -196,9 +196,9 @@ def _closed_loop(
 ) -> int:
     """``--closed-loop``: both sides flown from the log's release; outcomes side by side."""
     from flightlog.importers import open_log
-    from flightlog.run.replay import file_digest
     from flightlog.report import Run, Trajectory, unique_labels, write_report
     from flightlog.report.sources import is_trace_file
+    from flightlog.run.replay import file_digest
     from flightlog.run.seeded import simulate_log
 
     runs, outcomes = [], []

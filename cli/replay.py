@@ -125,11 +125,11 @@ def is_batch(target: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
+    from flightlog.log.verdict import log_verdict
+    from flightlog.report.sources import replay_run
     from flightlog.run.outcome import OPEN_LOOP_OUTCOME
     from flightlog.run.replay import replay
-    from flightlog.report.sources import replay_run
     from flightlog.run.trace_io import write_trace
-    from flightlog.log.verdict import log_verdict
 
     if is_batch(args.log):
         return _run_batch(args)
@@ -203,9 +203,9 @@ def _write_views(args: argparse.Namespace, run: Run) -> dict[str, str]:
 def _run_closed_loop(args: argparse.Namespace, params: ControllerParams, options: object) -> int:
     """``--closed-loop``: the log's hand phase, then the plant flies from its release."""
     from flightlog.importers import open_log
+    from flightlog.report.context import Run, Trajectory
     from flightlog.run.outcome import run_outcome
     from flightlog.run.replay import file_digest
-    from flightlog.report.context import Run, Trajectory
     from flightlog.run.seeded import simulate_log
     from flightlog.run.trace_io import write_trace
 

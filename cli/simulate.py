@@ -97,9 +97,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
-    from flightlog.run import sensitivity
     from flightlog.report import Run, Trajectory, paper_check
     from flightlog.report.views import write_views
+    from flightlog.run import sensitivity
     from flightlog.run.to_log import result_to_log
     from flightlog.run.trace_io import write_trace
     from sim import simulate

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from flightlog.sweep.chunk import run_chunk
     from flightlog.sweep.report import summary_table, write_report
     from flightlog.sweep.runner import run_sweep
-    from flightlog.sweep.spec import load_spec
+    from flightlog.sweep.load import load_spec
 
     inputs = [check_input(args.sweep, "sweep file")]
     if not args.resume:

@@ -9,12 +9,12 @@ from typing import TYPE_CHECKING
 from controller.lazy_exports import install
 
 if TYPE_CHECKING:
-    from flightlog.log.align import Alignment, align, controller_inputs
     from flightlog.errors import FlightlogError, LogFormatError, MissingStreamError
     from flightlog.importers import ImportOptions, open_log
+    from flightlog.log.align import Alignment, align, controller_inputs
+    from flightlog.log.types import FlightLog, LogMetadata
     from flightlog.run.replay import ReplayResult, replay, replay_log
     from flightlog.run.trace_io import read_trace, write_trace
-    from flightlog.log.types import FlightLog, LogMetadata
 
 __all__ = [
     "Alignment",

@@ -29,8 +29,8 @@ from typing import Any, cast
 import matplotlib
 
 from flightlog.fileio import atomic_dir
-from flightlog.report.figures import catalog as figures
 from flightlog.report.context import ReportContext, Run
+from flightlog.report.figures import catalog as figures
 from flightlog.report.html import FigureEntry, render_html
 from flightlog.report.interactive.job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics

@@ -64,8 +64,8 @@ from sim.contenders.control import (
     heading,
     horizontal_accel,
     landed,
-    rate_setpoint,
     rate_reset,
+    rate_setpoint,
     rate_torque,
     vertical_accel,
 )

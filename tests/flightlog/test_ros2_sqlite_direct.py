@@ -74,7 +74,9 @@ def test_times_going_back_in_rowid_order(tmp_path: Path, monkeypatch: pytest.Mon
         (tid,) = con.execute("SELECT id FROM topics WHERE name = '/imu'").fetchone()
         ids = [r[0] for r in con.execute("SELECT id FROM messages WHERE topic_id = ?", (tid,))]
         a, b = ids[len(ids) // 3], ids[2 * len(ids) // 3]
-        (ta,), (tb,) = (con.execute("SELECT timestamp FROM messages WHERE id = ?", (i,)) for i in (a, b))
+        (ta,), (tb,) = (
+            con.execute("SELECT timestamp FROM messages WHERE id = ?", (i,)) for i in (a, b)
+        )
         con.execute("UPDATE messages SET timestamp = ? WHERE id = ?", (tb, a))
         con.execute("UPDATE messages SET timestamp = ? WHERE id = ?", (ta, b))
     con.close()
@@ -93,7 +95,9 @@ def test_rows_gone(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert "lost" in direct.metadata.extra
 
 
-def test_damaged_storage_reports_as_rosbags(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_damaged_storage_reports_as_rosbags(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A storage file cut short: the same error (or log) as rosbags' reader gives."""
     bag = _bag(tmp_path)
     (db,) = bag.glob("*.db3")
