@@ -13,8 +13,8 @@ from mcap.records import Schema
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import flightlog.importers.mcap.importer as mcap_importer
-import flightlog.importers.ros.bags as bag_importer
 import flightlog.importers.ros.fixedblock as fixedblock
+import flightlog.importers.ros.wiring as bag_wiring
 from flightlog.importers import ImportOptions, open_log
 from flightlog.importers.mcap.importer import decoder_for
 from flightlog.importers.ros.decode import EXTRACTORS, header_ns
@@ -158,7 +158,7 @@ def test_written_file_imports_as_with_the_generic_decoder(
         return real_handler(sink, decode, None)
 
     monkeypatch.setattr(mcap_importer, "raw_handler", generic)
-    monkeypatch.setattr(bag_importer, "raw_handler", generic)
+    monkeypatch.setattr(bag_wiring, "raw_handler", generic)  # the bags' handlers
     slow = open_log(path, OPTS)
     assert set(fast.streams) == set(slow.streams) == {"imu", "attitude"}
     for role in fast.streams:
