@@ -175,12 +175,13 @@ def test_rerunning_a_sweep_suggests_resume(tmp_path: Path) -> None:
 def test_ctrl_c_during_a_sweep_says_resume_continues_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import cli.sweep
+    import flightlog.sweep.runner
 
     def interrupted(*args: object, **kwargs: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli.sweep, "run_sweep", interrupted)  # Ctrl-C while it runs
+    # Ctrl-C while it runs (cli.sweep imports the runner when the command runs)
+    monkeypatch.setattr(flightlog.sweep.runner, "run_sweep", interrupted)
     path = tmp_path / "s.toml"
     path.write_text(SWEEP)
     out = tmp_path / "out"

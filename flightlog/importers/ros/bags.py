@@ -46,7 +46,7 @@ from flightlog.progress import progress
 ROS_TYPE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)+")
 """``pkg/Type`` or ``pkg/msg/Type``: anything else in a bag's connection is damage."""
 STORAGE_SUFFIXES = (".db3", ".mcap")
-PROVENANCE_KEY = "flightlog.log.provenance"
+PROVENANCE_KEY = "flightlog.provenance"
 """A ROS 2 bag's ``custom_data`` key of a simulated log's provenance."""
 
 
