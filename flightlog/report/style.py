@@ -356,8 +356,8 @@ def save_figure(fig: Figure, directory: Path, name: str, formats: Sequence[str])
     then frozen: saving would otherwise draw the whole figure one extra time
     just to lay it out.  Report figures are plain
     :class:`~matplotlib.figure.Figure` objects, never registered with pyplot,
-    so nothing global is left open; the artists are cleared after saving to
-    free their memory at once.
+    so nothing global is left open; after saving, the figure lets go of its
+    axes and artists (:func:`_release`).
     """
     out = []
     try:
@@ -372,8 +372,21 @@ def save_figure(fig: Figure, directory: Path, name: str, formats: Sequence[str])
             fig.savefig(path, format=fmt, dpi=DPI, metadata=_metadata(fmt), **extra)
             out.append(path)
     finally:
-        fig.clear()
+        _release(fig)
     return out
+
+
+def _release(fig: Figure) -> None:
+    """Detach every axes and artist from a saved ``fig``, so that they are freed with it.
+
+    Not :meth:`~matplotlib.figure.Figure.clear`: that resets each axes before removing
+    it, building new ticks, spines and patches only to throw them away (about 5 % of a
+    report's drawing time, bench_replay.py's README row).
+    """
+    for ax in tuple(fig.axes):
+        fig.delaxes(ax)
+    for artists in (fig.artists, fig.lines, fig.patches, fig.texts, fig.images, fig.legends):
+        artists.clear()
 
 
 def _metadata(fmt: str) -> dict[str, Any]:
