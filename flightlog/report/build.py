@@ -87,24 +87,22 @@ def _render_in_worker(index: int) -> tuple[FigureEntry, float]:
 
 
 def _workers(ctx: ReportContext, n_figures: int) -> int:
-    """Processes to draw with: one per core (at most 4) for long logs, else 1.
+    """Processes to draw with: 2+ for long logs when a core is idle, else 1.
 
     Forked workers share the Trace without copying it.  Fork is used only
-    while this process runs no other Python thread.  The load average is not
-    consulted: the figures are the same work in one process or several, and
-    on cores shared with other processes (the interactive page's and the
-    recording's children among them, forked just before) each worker gets its
-    own share of them, so more workers never finish later.  A 1-minute load
-    average also lags: after a previous run it still counted that run's cores
-    as busy and drew the next report on one core (bench_replay.py, back to back).
+    while this process runs no other Python thread, and only when the load
+    average leaves a core free (on a busy machine extra processes only
+    compete for the same cores and the memory bus).
     """
     ticks = sum(len(r.trace) for r in ctx.runs)
     cpus = os.cpu_count() or 1
     if ticks < PARALLEL_MIN_TICKS or cpus < 2 or "fork" not in mp.get_all_start_methods():
         return 1
-    if threading.active_count() > 1 or mp.current_process().daemon:  # a daemon has no children
+    if threading.active_count() > 1:
         return 1
-    return max(1, min(cpus, n_figures, 4))
+    # the 1-minute load average counts this process too
+    free = cpus + 1.0 - os.getloadavg()[0] if hasattr(os, "getloadavg") else 1.0
+    return max(1, min(int(free + 0.5), cpus, n_figures, 4))
 
 
 def prepare(ctx: ReportContext) -> None:
