@@ -74,9 +74,11 @@ def test_times_going_back_in_rowid_order(tmp_path: Path, monkeypatch: pytest.Mon
         (tid,) = con.execute("SELECT id FROM topics WHERE name = '/imu'").fetchone()
         ids = [r[0] for r in con.execute("SELECT id FROM messages WHERE topic_id = ?", (tid,))]
         a, b = ids[len(ids) // 3], ids[2 * len(ids) // 3]
-        (ta,), (tb,) = (
-            con.execute("SELECT timestamp FROM messages WHERE id = ?", (i,)) for i in (a, b)
+        ta, tb = (
+            con.execute("SELECT timestamp FROM messages WHERE id = ?", (i,)).fetchone()[0]
+            for i in (a, b)
         )
+        assert ta < tb
         con.execute("UPDATE messages SET timestamp = ? WHERE id = ?", (tb, a))
         con.execute("UPDATE messages SET timestamp = ? WHERE id = ?", (ta, b))
     con.close()
