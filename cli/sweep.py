@@ -60,9 +60,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute ``sweep``."""
     from flightlog.sweep.chunk import run_chunk
+    from flightlog.sweep.load import load_spec
     from flightlog.sweep.report import summary_table, write_report
     from flightlog.sweep.runner import run_sweep
-    from flightlog.sweep.load import load_spec
 
     inputs = [check_input(args.sweep, "sweep file")]
     if not args.resume:

@@ -103,11 +103,15 @@ def _read_only(a: FloatArray) -> FloatArray:
 
 def _derived(
     group: int, p: FloatArray, acc: FloatArray, gyro: FloatArray, q: FloatArray,
-    z: FloatArray, z_dot: FloatArray, q_usr: FloatArray, run: FloatArray,
+    z: FloatArray, z_dot: FloatArray, q_usr: FloatArray, run: FloatArray, start: int, stop: int,
 ) -> FloatArray:  # fmt: skip
-    """The columns of :data:`~controller.kernel.DERIVED_GROUPS` ``[group]``, ``(n, N)``."""
-    out = np.empty((len(DERIVED_GROUPS[group]), len(q)))
-    derive_kernel(group, p, acc, gyro, q, z, z_dot, q_usr, run, out)
+    """The columns of :data:`~controller.kernel.DERIVED_GROUPS` ``[group]`` over the samples
+    ``start:stop``, ``(n, stop - start)`` (the same bits as those rows of the whole run)."""
+    rows = slice(start, stop)
+    out = np.empty((len(DERIVED_GROUPS[group]), len(q[rows])))
+    block = np.ascontiguousarray(run[:, rows])  # no copy for the whole run; one type to compile
+    derive_kernel(group, p, acc[rows], gyro[rows], q[rows], z[rows], z_dot[rows], q_usr[rows],
+                  block, out)  # fmt: skip
     return out
 
 

@@ -35,8 +35,9 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-Derive = Callable[[], FloatArray]
-"""Computes a group of columns: returns them as the rows of a ``(k, N)`` array."""
+Derive = Callable[[int, int], FloatArray]
+"""Computes a group of columns over the rows ``start:stop``: returns them as the rows of a
+``(k, stop - start)`` array (the whole columns are ``derive(0, N)``)."""
 
 
 class TraceColumns:
@@ -46,6 +47,8 @@ class TraceColumns:
     ``(names, derive)`` groups computed together the first time one of ``names``
     is read (thread-safe: a report draws figures and writes a recording at
     once); ``table``: the ``(N, ncol)`` array the columns view, when there is one.
+    :meth:`rows` is a block of rows whose derived columns are computed for that block
+    alone (a file written a block at a time never holds every column whole).
     """
 
     def __init__(
@@ -81,9 +84,19 @@ class TraceColumns:
         with self._lock:
             if name not in self._arrays:
                 names, derive = self._derived[name]
-                block = derive()
+                block = derive(0, self.n)
                 self._arrays.update(zip(names, block, strict=True))
         return self._arrays[name]
+
+    def rows(self, start: int, stop: int) -> TraceColumns:
+        """Rows ``start:stop`` (clipped to ``[0, N]``): columns at hand as views, derived
+        ones (not yet made) computed for these rows alone when read, by the same ``derive``."""
+        start, stop = max(0, min(start, self.n)), max(0, min(stop, self.n))
+        stop = max(start, stop)
+        arrays = {name: a[start:stop] for name, a in self._arrays.items()}
+        groups = {group[0]: group for name, group in self._derived.items() if name not in arrays}
+        derived = [(names, _shifted(derive, start)) for names, derive in groups.values()]
+        return TraceColumns(stop - start, arrays, derived, names=self.names)
 
     def resolve(self) -> None:
         """Compute every derived column now (before forking workers that would each do it)."""
@@ -115,6 +128,11 @@ class TraceColumns:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._lock = threading.Lock()
+
+
+def _shifted(derive: Derive, offset: int) -> Derive:
+    """``derive`` on rows counted from ``offset``."""
+    return lambda start, stop: derive(offset + start, offset + stop)
 
 
 def _gain(metadata: dict[str, Any], name: str) -> float | None:

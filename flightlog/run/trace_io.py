@@ -33,6 +33,9 @@ from flightlog.log.anomalies import reworded
 from flightlog.log.types import FlightLog
 
 SUFFIXES = (".csv", ".parquet", ".mcap")
+PARQUET_ROWS = 1 << 17
+"""Rows per Parquet row group: a Trace is written a block of rows at a time (~47 MB of
+its 45 float64 columns), never whole (issue 27: 10 M rows were 9.8 GB)."""
 CONVERTIBLE = {("deg", "rad"): math.pi / 180.0, ("deg/s", "rad/s"): math.pi / 180.0}
 """(unit in a file, unit of the table) -> factor applied on reading."""
 
@@ -57,25 +60,15 @@ def write_trace(trace: Trace, path: str | Path, log: FlightLog | None = None) ->
         from flightlog.run.trace_mcap import write_trace_mcap
 
         return write_trace_mcap(trace, p, log)
-    df = trace.to_frame()
-    units = trace_units(list(df.columns))
+    units = trace_units(list(trace.columns))
     meta = {"events": trace.events.to_dict(), "metadata": trace.metadata, "units": units}
     suffix = p.suffix.lower()
     if suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        table = pa.Table.from_pandas(df, preserve_index=False)
-        fields = [f.with_metadata({b"unit": units[f.name].encode()}) for f in table.schema]
-        table = table.cast(pa.schema(fields, metadata=table.schema.metadata))
-        table = table.replace_schema_metadata(
-            {**(table.schema.metadata or {}), b"flightlog": json.dumps(meta, default=str).encode()}
-        )
         with atomic_path(p) as tmp:
-            pq.write_table(table, tmp)
+            _write_parquet(trace, tmp, meta, PARQUET_ROWS)
     elif suffix == ".csv":
         with atomic_path(p) as tmp:
-            df.to_csv(tmp, index=False, float_format="%.17g")
+            trace.to_frame().to_csv(tmp, index=False, float_format="%.17g")
         with atomic_path(_sidecar(p)) as tmp:
             tmp.write_text(json.dumps(meta, indent=1, default=str))
     else:
@@ -83,6 +76,38 @@ def write_trace(trace: Trace, path: str | Path, log: FlightLog | None = None) ->
             p, f"a Trace is written as .csv, .parquet or .mcap, not {p.suffix or 'no extension'!r}"
         )
     return p
+
+
+def _write_parquet(trace: Trace, path: Path, meta: dict[str, Any], rows: int) -> None:
+    """The Trace as Parquet, ``rows`` rows (one row group) at a time.
+
+    Each block is :meth:`Trace.to_frame` of those rows alone (derived columns computed
+    for the block, :meth:`controller.trace.TraceColumns.rows`), so the whole Trace never
+    lives as one table; the file reads back as the table of the whole Trace would be.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    schema: pa.Schema | None = None
+    writer: pq.ParquetWriter | None = None
+    try:
+        for start in range(0, max(len(trace), 1), rows):  # an empty Trace: one empty block
+            block = Trace(trace.store.rows(start, start + rows)).to_frame()
+            table = pa.Table.from_pandas(block, preserve_index=False)
+            del block
+            if schema is None:
+                units = meta["units"]
+                fields = [f.with_metadata({b"unit": units[f.name].encode()}) for f in table.schema]
+                flightlog = json.dumps(meta, default=str).encode()
+                schema = pa.schema(
+                    fields, metadata={**(table.schema.metadata or {}), b"flightlog": flightlog}
+                )
+                writer = pq.ParquetWriter(path, schema)
+            assert writer is not None
+            writer.write_table(pa.Table.from_arrays(table.columns, schema=schema))
+    finally:
+        if writer is not None:
+            writer.close()
 
 
 def read_trace(path: str | Path) -> Trace:

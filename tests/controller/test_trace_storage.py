@@ -89,3 +89,16 @@ def test_run_into_a_reused_buffer(inputs: ControllerInputs) -> None:
     np.testing.assert_array_equal(trace["F"], DeploymentController().run(inputs)["F"])
     with pytest.raises(InputError, match="shape"):
         DeploymentController().run(inputs, out=np.empty((len(inputs), len(TRACE_COLUMNS))))
+
+
+def test_a_block_of_rows_is_those_rows_of_every_column(inputs: ControllerInputs) -> None:
+    """``rows``: derived columns computed for a block alone are the bits of the whole run."""
+    whole = DeploymentController().run(inputs)
+    fresh = DeploymentController().run(inputs)
+    n = len(inputs)
+    for start, stop in ((0, 7), (5, 300), (n - 11, n + 50), (n, n + 3)):
+        block = fresh.store.rows(start, stop)
+        assert block.n == len(range(n)[start:stop])
+        for name in TRACE_COLUMNS:
+            np.testing.assert_array_equal(block[name], whole[name][start:stop], err_msg=name)
+    assert "q_r_w" not in fresh.store._arrays  # the whole Trace's derived columns: not made
