@@ -11,6 +11,7 @@ log's warnings, never filled silently.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -104,25 +105,32 @@ def align(
     stream's first sample are NaN for that stream.
     """
     ticks = pd.DataFrame({"t": np.asarray(clock, dtype=np.float64)})
-    frame = ticks.copy()
+    columns: dict[str, Any] = {"t": ticks["t"].copy()}
     gaps: list[Gap] = []
     limits: dict[str, float] = {}
     for role in roles or tuple(log.streams):
         if role not in log:
             continue
-        df = log[role].sort_values("t")
+        df = log[role]
+        if not _increasing(df["t"].to_numpy()):
+            df = df.sort_values("t")
         t_src = df["t"].to_numpy(dtype=np.float64)
         limit = (staleness or {}).get(role, staleness_limit(t_src))
         limits[role] = limit
-        src = df.rename(columns={"t": "_t_src"}).copy()
-        src["t"] = src["_t_src"]
-        cols = [c for c in src.columns if c not in frame.columns or c == "t"]
-        merged = pd.merge_asof(ticks, src[cols], on="t", direction="backward")
-        age = merged["t"] - merged["_t_src"]
-        for c in cols:
-            if c not in ("t", "_t_src"):
-                frame[c] = merged[c].to_numpy()
-        frame[f"{role}_age"] = age.to_numpy()
+        cols = [c for c in df.columns if c not in columns]
+        if np.array_equal(t_src, ticks["t"].to_numpy()):  # ticks on the stream's own samples
+            for c in cols:  # the merge's identity: the stream's columns (shared, copy-on-write)
+                columns[c] = df[c].reset_index(drop=True)
+            age = pd.Series(np.zeros(len(ticks)))  # each tick minus itself
+        else:
+            src = df.rename(columns={"t": "_t_src"}).copy()
+            src["t"] = src["_t_src"]
+            merged = pd.merge_asof(ticks, src[["t", "_t_src", *cols]], on="t",
+                                   direction="backward")  # fmt: skip
+            age = merged["t"] - merged["_t_src"]
+            for c in cols:
+                columns[c] = merged[c].to_numpy()
+        columns[f"{role}_age"] = age.to_numpy()
         stale = (age > limit).to_numpy()
         if stale.any():
             edges = np.diff(np.concatenate([[0], stale.astype(np.int8), [0]]))
@@ -130,7 +138,12 @@ def align(
                 np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True
             ):
                 gaps.append(Gap(role, float(ticks["t"].iloc[a]), float(ticks["t"].iloc[b])))
-    return Alignment(frame=frame, gaps=gaps, staleness=limits)
+    return Alignment(frame=pd.DataFrame(columns, copy=False), gaps=gaps, staleness=limits)
+
+
+def _increasing(t: npt.NDArray[Any]) -> bool:
+    """Strictly increasing (so sorting would keep every row where it is)."""
+    return bool(len(t) < 2 or (t[1:] > t[:-1]).all())
 
 
 def _attitude_from_start(log: FlightLog) -> FlightLog:
@@ -194,7 +207,8 @@ def controller_inputs(
         log.warn(f"{first} IMU ticks before the first attitude sample were skipped")
     fr = fr.iloc[first:].reset_index(drop=True)
     have_imu = fr["acc_x"].notna().to_numpy()
-    fr = fr[have_imu].reset_index(drop=True)
+    if not have_imu.all():  # (no copy of every column when nothing is dropped)
+        fr = fr[have_imu].reset_index(drop=True)
     # one definition of a gap everywhere (info, replay, report): the stream's own
     # timestamps, stream_gaps' limit; the ticks' staleness only decides what goes NaN
     for line in summarise_gaps(
