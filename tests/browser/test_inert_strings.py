@@ -224,7 +224,8 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     _ulog(folder / ULOG_FILE)
     _dataflash(folder / BIN_FILE)
     out = root / f"out {SVG}"
-    result = run_cli(["replay", str(root / "logs"), "--report", str(out), "--workers", "1"])
+    replay = ["replay", str(root / "logs"), "--report", str(out), "--workers", "1"]
+    result = run_cli(replay, timeout=600)  # three reports: minutes on a loaded machine
     assert result.code == 0, result.stderr
     reports = [p.parent for p in out.rglob("interactive.html")]
     assert len(reports) == 3, sorted(out.rglob("*.html"))

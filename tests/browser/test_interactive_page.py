@@ -23,7 +23,7 @@ from flightlog.report.context import ReportContext
 from flightlog.report.interactive.render import write_interactive
 from flightlog.report.sources import replay_run
 from flightlog.run.replay import replay
-from tests.browser.browser import chromium_missing, launch, open_page
+from tests.browser.browser import RENDER_TIMEOUT_MS, chromium_missing, launch, open_page
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -94,7 +94,7 @@ def test_loads_offline_without_errors_and_every_plot_draws(browser: Any, sample_
     requests: list[str] = []
     page.on("request", lambda r: requests.append(r.url))
     page.reload()
-    page.wait_for_selector("body[data-rendered]")
+    page.wait_for_selector("body[data-rendered]", timeout=RENDER_TIMEOUT_MS)
     plots = page.evaluate(PLOTS)
     assert errors == []
     assert [u for u in requests if not u.startswith("file://")] == []  # nothing fetched
@@ -229,11 +229,12 @@ def test_batch_index_links_open_their_reports(browser: Any, tmp_path: Path):
     page.fill("#filter", "throw")
     assert page.inner_text("#count").startswith("1 of 2")
     page.click("#logs tbody tr >> a:has-text('throw.csv')")
-    page.wait_for_selector("body[data-rendered]")
+    page.wait_for_selector("body[data-rendered]", timeout=RENDER_TIMEOUT_MS)
     assert page.url.endswith("/throw.csv/interactive.html")
     assert len(page.evaluate(PLOTS)) >= 20
     page.go_back()
     page.click("#logs tbody tr >> a:has-text('figures')")
+    page.wait_for_load_state("load")  # the click returns once the page starts loading
     assert page.url.endswith("/throw.csv/index.html")
     assert page.locator("img").count() >= 8
     assert errors == []
