@@ -97,8 +97,8 @@ def test_the_documented_real_logs_variable_is_honoured(tmp_path: Path) -> None:
             continue  # no recordings on this machine: only the skip can be shown
         env = {**os.environ, "FLIGHTLOG_REAL_LOGS": str(folder), "MPLBACKEND": "Agg"}
         proc = subprocess.run(
-            [sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider", one,
-             "-k", "ansfl_path_7"],
+            [sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider", "-n", "0",
+             one, "-k", "ansfl_path_7"],  # -n 0: one test, no workers of its own
             cwd=REPO, env=env, capture_output=True, text=True, timeout=600,
         )  # fmt: skip
         assert expect in proc.stdout, proc.stdout
