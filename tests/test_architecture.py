@@ -194,6 +194,17 @@ def test_every_name_in_all_imports(package: str) -> None:
     assert len(set(names)) == len(names)
 
 
+@pytest.mark.parametrize("package", ["controller", "flightlog"])
+def test_no_lazy_public_name_is_also_a_submodule(package: str) -> None:
+    """Importing such a submodule would bind the module over the name (lazy_exports)."""
+    import importlib
+    import pkgutil
+
+    module = importlib.import_module(package)
+    submodules = {m.name for m in pkgutil.iter_modules(module.__path__)}
+    assert sorted(set(module.__all__) & submodules) == []
+
+
 def test_cli_variants_are_the_controllers() -> None:
     import argparse
 
