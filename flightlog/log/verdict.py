@@ -210,6 +210,27 @@ def _moving_mean(t: FloatArray, x: FloatArray, width: float) -> FloatArray:
     return out
 
 
+class _Clock:
+    """Samples of a time column between two times: by binary search where the column is in
+    order (a long log has thousands of falls; a mask over the whole log for each made the
+    verdict of a 10 M-row log take 40 s), else by mask; the same samples either way."""
+
+    def __init__(self, t: FloatArray) -> None:
+        self.t = t
+        self.ordered = bool(np.all(t[1:] >= t[:-1]))  # False with a NaN anywhere
+
+    def between(
+        self, x: FloatArray, lo: float, hi: float, *, open_lo: bool, open_hi: bool
+    ) -> FloatArray:
+        """``x`` where ``lo <(=) t <(=) hi`` (``open_lo``: ``t > lo``; ``open_hi``: ``t < hi``)."""
+        if self.ordered:
+            i = np.searchsorted(self.t, lo, side="right" if open_lo else "left")
+            j = np.searchsorted(self.t, hi, side="left" if open_hi else "right")
+            return x[i : max(i, j)]
+        t = self.t
+        return x[((t > lo) if open_lo else (t >= lo)) & ((t < hi) if open_hi else (t <= hi))]
+
+
 def _total(t: FloatArray, mask: npt.NDArray[np.bool_]) -> float:
     """Seconds for which ``mask`` holds (each sample counts until the next, gaps capped)."""
     if len(t) < 2:
@@ -224,6 +245,7 @@ class _Motors:
     def __init__(self, log: FlightLog) -> None:
         self.t: FloatArray | None = None
         self.on: npt.NDArray[np.bool_] | None = None
+        self.clock: _Clock | None = None
         if "controller" not in log:
             return
         df = log["controller"]
@@ -235,6 +257,7 @@ class _Motors:
             mean = np.nanmean(np.where(np.isfinite(u), u, np.nan), axis=1)
         self.t = _column(df, "t")
         self.on = np.nan_to_num(mean, nan=0.0) > MOTOR_ON
+        self.clock = _Clock(self.t)
 
     @property
     def known(self) -> bool:
@@ -242,13 +265,13 @@ class _Motors:
 
     def running(self, t0: float, t1: float) -> bool | None:
         """Motors on for most of ``[t0, t1]`` (None: not logged)."""
-        if self.t is None or self.on is None:
+        if self.t is None or self.on is None or self.clock is None:
             return None
-        sel = (self.t >= t0) & (self.t <= t1)
-        if not sel.any():
+        sel = self.clock.between(self.on, t0, t1, open_lo=False, open_hi=False)
+        if not len(sel):
             i = int(np.clip(np.searchsorted(self.t, t0, side="right") - 1, 0, len(self.t) - 1))
             return bool(self.on[i])
-        return bool(np.mean(self.on[sel]) > 0.5)
+        return bool(np.mean(sel) > 0.5)
 
     def seconds_on(self) -> float:
         if self.t is None or self.on is None:
@@ -280,12 +303,13 @@ def find_falls(log: FlightLog) -> tuple[Fall, ...]:
         if ok.sum() >= 2:
             zdot = (zt[ok], zv[ok])
     out = []
+    clock = _Clock(t)
     for i0, i1 in zip(edges[::2], edges[1::2] - 1, strict=True):
         t0, t1 = float(t[i0]), float(t[i1])
         if t1 - t0 < MIN_FREE_FALL - 1e-9:
             continue
-        pre = a[(t >= t0 - PUSH_WINDOW) & (t < t0)]
-        post = a[(t > t1) & (t <= t1 + IMPACT_WINDOW)]
+        pre = clock.between(a, t0 - PUSH_WINDOW, t0, open_lo=False, open_hi=True)
+        post = clock.between(a, t1, t1 + IMPACT_WINDOW, open_lo=True, open_hi=False)
         push = float(pre.max()) if len(pre) and pre.max() > PUSH_ACC else None
         impact = float(post.max()) if len(post) and post.max() > IMPACT_ACC else None
         dv = None

@@ -88,26 +88,21 @@ def _write_parquet(trace: Trace, path: Path, meta: dict[str, Any], rows: int) ->
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    schema: pa.Schema | None = None
-    writer: pq.ParquetWriter | None = None
-    try:
+    # The schema of the table pandas would give (its b"pandas" metadata included, so the
+    # file reads back as before), taken from one row; the blocks are then made from the
+    # columns' arrays straight away: through a DataFrame each block was stacked into one
+    # 2-D block and copied again (1.2 s a million rows, as long as deriving its columns).
+    head = pa.Table.from_pandas(Trace(trace.store.rows(0, 1)).to_frame(), preserve_index=False)
+    units = meta["units"]
+    fields = [f.with_metadata({b"unit": units[f.name].encode()}) for f in head.schema]
+    flightlog = json.dumps(meta, default=str).encode()
+    schema = pa.schema(fields, metadata={**(head.schema.metadata or {}), b"flightlog": flightlog})
+    with pq.ParquetWriter(path, schema) as writer:
         for start in range(0, max(len(trace), 1), rows):  # an empty Trace: one empty block
-            block = Trace(trace.store.rows(start, start + rows)).to_frame()
-            table = pa.Table.from_pandas(block, preserve_index=False)
-            del block
-            if schema is None:
-                units = meta["units"]
-                fields = [f.with_metadata({b"unit": units[f.name].encode()}) for f in table.schema]
-                flightlog = json.dumps(meta, default=str).encode()
-                schema = pa.schema(
-                    fields, metadata={**(table.schema.metadata or {}), b"flightlog": flightlog}
-                )
-                writer = pq.ParquetWriter(path, schema)
-            assert writer is not None
-            writer.write_table(pa.Table.from_arrays(table.columns, schema=schema))
-    finally:
-        if writer is not None:
-            writer.close()
+            block = Trace(trace.store.rows(start, start + rows))
+            # from_pandas: NaN becomes null, as pandas gave it
+            columns = [pa.array(block[f.name], type=f.type, from_pandas=True) for f in schema]
+            writer.write_table(pa.Table.from_arrays(columns, schema=schema))
 
 
 def read_trace(path: str | Path) -> Trace:

@@ -215,3 +215,28 @@ def test_log171_ground_contact_comes_from_its_altitude(real_logs: Path) -> None:
     for rel in ("test.ulg", "ansfl_vertical_path_7/IMU_1.csv"):
         other = _open(real_logs, rel)
         assert ground_from_altitude(other, on_ground_until(other)) is None
+
+
+def test_samples_between_two_times_are_the_masks_samples() -> None:
+    """The binary search that picks a fall's push and impact windows (and the motors'
+    span) gives the samples the whole-log mask gives: repeated times, bounds on a sample,
+    bounds outside the log, and a clock out of order or with a NaN (the mask itself)."""
+    from flightlog.log.verdict import _Clock
+
+    rng = np.random.default_rng(7)
+    t_sorted = np.sort(np.round(rng.uniform(0.0, 5.0, 400), 2))  # many ties
+    shuffled = rng.permutation(t_sorted)
+    with_nan = t_sorted.copy()
+    with_nan[50] = np.nan
+    for t in (t_sorted, shuffled, with_nan):
+        clock = _Clock(t)
+        assert clock.ordered == (t is t_sorted)
+        x = np.arange(len(t), dtype=np.float64)
+        for lo, hi in [(1.0, 2.0), (t[10], t[10]), (-1.0, 0.5), (4.9, 9.0), (3.0, 2.0)]:
+            for open_lo in (False, True):
+                for open_hi in (False, True):
+                    keep = ((t > lo) if open_lo else (t >= lo)) & (
+                        (t < hi) if open_hi else (t <= hi)
+                    )
+                    got = clock.between(x, lo, hi, open_lo=open_lo, open_hi=open_hi)
+                    np.testing.assert_array_equal(got, x[keep])
