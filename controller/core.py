@@ -45,20 +45,28 @@ UNIT_TOLERANCE = 1e-6
 """Quaternions whose norm is further than this from 1 are normalised with a warning."""
 
 
+def _constant(value: npt.ArrayLike, n: int, width: int) -> FloatArray:
+    """One value for every one of ``n`` samples, as a read-only view of one row (stride 0:
+    the default ``q_usr`` of a 10 M-sample log was 320 MB of identity quaternions)."""
+    row = np.array(value, dtype=np.float64).reshape(width)
+    return np.broadcast_to(row, (n, width)) if width > 1 else np.broadcast_to(row[0], (n,))
+
+
+def is_constant(a: FloatArray) -> bool:
+    """True for a series that is one row repeated (:func:`_constant`'s views)."""
+    return a.ndim > 0 and a.shape[0] > 1 and a.strides[0] == 0
+
+
 def _column(x: npt.ArrayLike | None, n: int, width: int, fill: Sequence[float]) -> FloatArray:
     if x is None:
-        return (
-            np.tile(np.asarray(fill, dtype=np.float64), (n, 1))
-            if width > 1
-            else np.full(n, fill[0])
-        )
+        return _constant(fill, n, width)
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1 and width == 1 and a.shape[0] == n:
         return np.ascontiguousarray(a)
     if a.ndim == 1 and a.shape == (width,) and width > 1:  # one value for every sample
-        return np.tile(a, (n, 1))
+        return _constant(a, n, width)
     if a.ndim == 0:
-        return np.full(n, float(a))
+        return _constant(a, n, 1)
     return np.ascontiguousarray(a.reshape(n, width))
 
 
@@ -71,6 +79,19 @@ def _check_finite(name: str, a: FloatArray) -> None:
 
 
 def _unit(name: str, q: FloatArray) -> FloatArray:
+    if is_constant(q):  # its one row stands for all: checked once, warned for all
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            one = _unit(name, q[:1])
+        if caught:
+            norm = float(np.linalg.norm(q[0]))
+            warnings.warn(
+                f"{name}: {len(q)} of {len(q)} quaternions were not unit "
+                f"(worst norm {norm:.6g}); normalised",
+                FlightlogWarning,
+                stacklevel=4,
+            )
+        return _constant(one[0], len(q), 4)
     _check_finite(name, q)
     norm = np.linalg.norm(q, axis=1)
     if (norm == 0).any():
@@ -96,9 +117,17 @@ def _read_only(a: FloatArray) -> FloatArray:
     read-only arrays, others writable ones.  Passing every series read-only
     makes :func:`~controller.kernel.run_kernel` compile for one signature only.
     """
+    if is_constant(a):  # already read-only; copying would make the N rows it stands for
+        return a.view()
     view = np.ascontiguousarray(a, dtype=np.float64).view()
     view.flags.writeable = False
     return view
+
+
+def _compact(a: FloatArray) -> FloatArray:
+    """What a kernel reads of a series: a constant one as its one row
+    (:func:`~controller.kernel.row_of`), any other as it is."""
+    return _read_only(a[:1]) if is_constant(a) else a
 
 
 def _derived(
@@ -110,8 +139,8 @@ def _derived(
     rows = slice(start, stop)
     out = np.empty((len(DERIVED_GROUPS[group]), len(q[rows])))
     block = np.ascontiguousarray(run[:, rows])  # no copy for the whole run; one type to compile
-    derive_kernel(group, p, acc[rows], gyro[rows], q[rows], z[rows], z_dot[rows], q_usr[rows],
-                  block, out)  # fmt: skip
+    derive_kernel(group, p, acc[rows], gyro[rows], q[rows], _compact(z[rows]),
+                  _compact(z_dot[rows]), _compact(q_usr[rows]), block, out)  # fmt: skip
     return out
 
 
@@ -145,6 +174,9 @@ class ControllerInputs:
     z, z_dot : ``(N,)`` altitude [m] and vertical speed [m/s]; NaN where not measured.
     q_usr : ``(N, 4)`` pilot attitude reference (default identity).
     z_usr : ``(N,)`` pilot altitude reference [m] (default 0.5, the paper's).
+
+    A default, or one value given for every sample, is a read-only view of that one row
+    repeated (no memory per sample).
     """
 
     t: FloatArray
@@ -310,7 +342,8 @@ class DeploymentController:
             for a in (inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z, inputs.z_dot,
                       inputs.q_usr, inputs.z_usr)
         )  # fmt: skip
-        run_kernel(self._p, self._s, t, acc, gyro, q, z, z_dot, q_usr, z_usr, out)
+        run_kernel(self._p, self._s, t, acc, gyro, q, *map(_compact, (z, z_dot, q_usr, z_usr)),
+                   out)  # fmt: skip
         if len(inputs):
             self._t_last = float(inputs.t[-1])
         cols = _run_columns(out, self._p, t, acc, gyro, q, z, z_dot, q_usr)

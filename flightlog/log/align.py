@@ -164,6 +164,16 @@ def _attitude_from_start(log: FlightLog) -> FlightLog:
     return FlightLog(streams={**log.streams, "attitude": filled}, metadata=log.metadata)
 
 
+def _stacked(fr: pd.DataFrame, cols: list[str]) -> npt.NDArray[np.float64]:
+    """Columns ``cols`` as one C-contiguous ``(N, len(cols))`` float64 array, made once
+    (``fr[cols].to_numpy()`` copied the columns into a frame, then gave a column-major
+    view that the controller copied again: 1.6 GB of a 10 M-row log at the peak)."""
+    out = np.empty((len(fr), len(cols)))
+    for j, c in enumerate(cols):
+        out[:, j] = fr[c].to_numpy(dtype=np.float64)
+    return out
+
+
 def controller_inputs(
     log: FlightLog,
     rate: float | None = None,
@@ -237,9 +247,9 @@ def controller_inputs(
             zu = np.where(np.isnan(zz), z_usr, zz)
     inputs = ControllerInputs.from_arrays(
         fr["t"].to_numpy(),
-        fr[["acc_x", "acc_y", "acc_z"]].to_numpy(),
-        fr[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(),
-        fr[["q_w", "q_x", "q_y", "q_z"]].to_numpy(),
+        _stacked(fr, ["acc_x", "acc_y", "acc_z"]),
+        _stacked(fr, ["gyro_x", "gyro_y", "gyro_z"]),
+        _stacked(fr, ["q_w", "q_x", "q_y", "q_z"]),
         z=z,
         z_dot=z_dot,
         q_usr=q_usr,

@@ -102,3 +102,48 @@ def test_a_block_of_rows_is_those_rows_of_every_column(inputs: ControllerInputs)
         for name in TRACE_COLUMNS:
             np.testing.assert_array_equal(block[name], whole[name][start:stop], err_msg=name)
     assert "q_r_w" not in fresh.store._arrays  # the whole Trace's derived columns: not made
+
+
+def test_constant_inputs_are_one_row_and_give_the_same_trace(inputs: ControllerInputs) -> None:
+    """Defaults (no altimeter, no pilot) and one value given for every sample are kept as a
+    view of one row (no memory per sample), and the run is bit for bit the run of the
+    same values written out N times, every column (derived ones and a block of rows too)."""
+    import tracemalloc
+
+    n = len(inputs)
+    t, acc, gyro, q = (np.ascontiguousarray(a) for a in (inputs.t, inputs.acc, inputs.gyro,
+                                                         inputs.q))  # fmt: skip
+    yaw = np.array([np.cos(0.2), 0.0, 0.0, np.sin(0.2)])
+    tracemalloc.start()
+    constant = ControllerInputs.from_arrays(t, acc, gyro, q, q_usr=yaw, z_usr=1.5)
+    kept = tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    assert kept < 16 * n  # the N-row defaults (q_usr, z, z_dot, z_usr) would be 56 bytes a row
+    for name in ("z", "z_dot", "q_usr", "z_usr"):
+        a = getattr(constant, name)
+        assert a.shape[0] == n and a.strides[0] == 0 and not a.flags.writeable, name
+    written = ControllerInputs.from_arrays(
+        t, acc, gyro, q, z=np.full(n, np.nan), z_dot=np.full(n, np.nan),
+        q_usr=np.tile(yaw, (n, 1)), z_usr=np.full(n, 1.5),
+    )  # fmt: skip
+    a, b = DeploymentController().run(constant), DeploymentController().run(written)
+    for name in TRACE_COLUMNS:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    part_a, part_b = Trace(a.store.rows(100, 300)), Trace(b.store.rows(100, 300))
+    for name in TRACE_COLUMNS:
+        np.testing.assert_array_equal(part_a[name], part_b[name], err_msg=name)
+    assert np.ptp(a["q_j_z"]) > 0 and np.isnan(a["z"]).all()
+
+
+def test_a_constant_reference_that_is_not_unit_is_normalised_once() -> None:
+    with pytest.warns(UserWarning, match=r"q_usr: 50 of 50 quaternions were not unit"):
+        inputs = ControllerInputs.from_arrays(
+            np.arange(50) * 0.01, np.zeros((50, 3)), np.zeros((50, 3)),
+            np.tile([1.0, 0, 0, 0], (50, 1)), q_usr=[2.0, 0.0, 0.0, 0.0],
+        )  # fmt: skip
+    np.testing.assert_array_equal(inputs.q_usr, np.tile([1.0, 0, 0, 0], (50, 1)))
+    with pytest.raises(InputError, match="q_usr"):
+        ControllerInputs.from_arrays(
+            np.arange(50) * 0.01, np.zeros((50, 3)), np.zeros((50, 3)),
+            np.tile([1.0, 0, 0, 0], (50, 1)), q_usr=[np.nan, 0.0, 0.0, 0.0],
+        )  # fmt: skip

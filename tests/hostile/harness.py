@@ -10,19 +10,27 @@ error goes through :func:`run_cli` and :func:`assert_clean_failure`::
     assert_clean_failure(result, names=bad)
     assert_unchanged(tmp_path, before, allowed=[])
 
-The command runs in a fresh interpreter (``python -m cli.main``) with a wall
-clock limit and an address-space limit, so a hang or a runaway allocation is a
-failure, not a stuck suite.
+The command runs in a process of its own with a wall clock limit and an
+address-space limit, so a hang or a runaway allocation is a failure, not a stuck
+suite: a child forked from an interpreter that has already imported flightlog
+(:mod:`tests.hostile.zygote`, one per test process: a fresh ``python -m cli.main``
+spends 2 s of CPU on imports), or a fresh interpreter where the command's
+environment differs from that one's (``env=``: what is read at import must be read
+anew) or ``FLIGHTLOG_TEST_FRESH=1`` is set.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import os
 import resource
+import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -77,10 +85,14 @@ def run_cli(
         if fsize is not None:
             resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
 
-    full_env = {**os.environ, "PYTHONPATH": str(REPO), "COLUMNS": "200"}
+    full_env = _base_env()
     full_env.update(env or {})
-    argv = [sys.executable, "-m", "cli.main", *map(str, args)]
     start = time.monotonic()
+    server = _fork_server(full_env)
+    if server is not None:
+        code, out, err = server.run(list(map(str, args)), cwd, timeout, memory, fsize, stdin)
+        return CliResult(tuple(map(str, args)), code, out, err, time.monotonic() - start)
+    argv = [sys.executable, "-m", "cli.main", *map(str, args)]
     proc = subprocess.run(
         argv,
         cwd=cwd,
@@ -95,6 +107,116 @@ def run_cli(
     return CliResult(
         tuple(map(str, args)), proc.returncode, proc.stdout, proc.stderr, time.monotonic() - start
     )
+
+
+def _base_env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(REPO), "COLUMNS": "200"}
+
+
+class ForkServer:
+    """The client of one :mod:`tests.hostile.zygote` process (started in environment ``env``)."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        self.env = env
+        self.owner = os.getpid()
+        mine, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "tests.hostile.zygote", str(theirs.fileno())],
+            pass_fds=[theirs.fileno()],
+            cwd=REPO,
+            env=env,
+            stdin=subprocess.DEVNULL,
+        )
+        theirs.close()
+        self.sock = mine
+        self.sock.settimeout(DEFAULT_TIMEOUT)
+        ready = self.sock.recv(4096)
+        if not ready:
+            raise RuntimeError("the fork server exited before it was ready")
+        self.sock.settimeout(None)
+
+    def run(
+        self,
+        argv: list[str],
+        cwd: Path | None,
+        timeout: float,
+        memory: int,
+        fsize: int | None,
+        stdin: str | None,
+    ) -> tuple[int, str, str]:
+        """Run ``flightlog ARGV`` in a forked child: (exit code, stdout, stderr); raises
+        :class:`subprocess.TimeoutExpired` past ``timeout`` (the child killed), as
+        ``subprocess.run`` does."""
+        in_r, in_w = os.pipe()
+        out_r, out_w = os.pipe()
+        err_r, err_w = os.pipe()
+        cwd_text = None if cwd is None else os.fspath(cwd)
+        request = {"argv": argv, "cwd": cwd_text, "memory": memory, "fsize": fsize}
+        try:
+            socket.send_fds(self.sock, [json.dumps(request).encode()], [in_r, out_w, err_w])
+        finally:
+            for fd in (in_r, out_w, err_w):
+                os.close(fd)
+        pid = int(json.loads(self.sock.recv(4096))["pid"])
+        chunks: dict[int, list[bytes]] = {out_r: [], err_r: []}
+
+        def drain(fd: int) -> None:
+            with open(fd, "rb", closefd=True) as fh:
+                while block := fh.read1(1 << 16):
+                    chunks[fd].append(block)
+
+        def feed() -> None:
+            with open(in_w, "wb", buffering=0) as fh, contextlib.suppress(BrokenPipeError):
+                fh.write((stdin or "").encode())
+
+        threads = [threading.Thread(target=drain, args=(fd,), daemon=True) for fd in chunks]
+        threads.append(threading.Thread(target=feed, daemon=True))
+        for th in threads:
+            th.start()
+        self.sock.settimeout(timeout)
+        try:
+            reply = self.sock.recv(4096)
+        except TimeoutError:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+            self.sock.settimeout(None)
+            self.sock.recv(4096)
+            for th in threads:
+                th.join()
+            out, err = (b"".join(chunks[fd]).decode(errors="replace") for fd in (out_r, err_r))
+            raise subprocess.TimeoutExpired(argv, timeout, out, err) from None
+        finally:
+            self.sock.settimeout(None)
+        for th in threads:
+            th.join()
+        out, err = (b"".join(chunks[fd]).decode(errors="replace") for fd in (out_r, err_r))
+        return int(json.loads(reply)["code"]), out, err
+
+    def close(self) -> None:
+        self.sock.close()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+_SERVER: list[ForkServer] = []
+
+
+def _fork_server(env: dict[str, str]) -> ForkServer | None:
+    """This process's fork server, when a command in ``env`` may use it (else None)."""
+    if os.environ.get("FLIGHTLOG_TEST_FRESH") == "1" or env != _base_env():
+        return None
+    if _SERVER and (_SERVER[0].owner != os.getpid() or _SERVER[0].env != env):
+        stale = _SERVER.pop()  # a forked copy of the list, or the environment moved on
+        if stale.owner == os.getpid():
+            stale.close()
+    if not _SERVER or _SERVER[0].proc.poll() is not None:
+        _SERVER[:] = [ForkServer(env)]
+        import atexit
+
+        atexit.register(_SERVER[0].close)
+    return _SERVER[0]
 
 
 def assert_clean_failure(

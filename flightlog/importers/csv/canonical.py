@@ -35,6 +35,7 @@ import pandas as pd
 from controller.layout import TRACE_COLUMNS
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
+from flightlog.importers.csv import read_csv
 from flightlog.importers.limits import NS_MAX
 from flightlog.log import provenance
 from flightlog.log.types import OPTIONAL_COLUMNS, STREAM_COLUMNS, FlightLog, LogMetadata
@@ -173,7 +174,7 @@ class CsvImporter:
         if is_plotjuggler(header):
             return read_plotjuggler(path, options)
         try:
-            df = pd.read_csv(path)
+            df = read_csv(path)
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
             raise LogFormatError(path, f"not a readable CSV: {err}") from err
         _unique_header(path)
@@ -217,13 +218,18 @@ def _numeric(path: Path, df: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
             continue
         num = pd.to_numeric(out[c], errors="coerce")
         bad = np.flatnonzero(num.isna().to_numpy() & out[c].notna().to_numpy())
-        if len(bad):
-            i = int(bad[0])
-            raise LogFormatError(
-                path,
-                f"column {c!r} at data row {i + 1} holds {str(out[c].iloc[i])[:40]!r}, not a "
-                "number",
-            )
+        if len(bad):  # what pandas gave up on, read as Python reads a number ("1e400": inf)
+            values = num.to_numpy(dtype=np.float64).copy()
+            for i in bad:
+                try:
+                    values[i] = float(str(out[c].iloc[i]))
+                except ValueError:
+                    raise LogFormatError(
+                        path,
+                        f"column {c!r} at data row {i + 1} holds {str(out[c].iloc[i])[:40]!r}, "
+                        "not a number",
+                    ) from None
+            num = pd.Series(values, index=out.index)
         out[c] = num
     notes = []
     if unused:

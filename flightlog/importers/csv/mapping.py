@@ -63,6 +63,7 @@ import pandas as pd
 from flightlog.errors import LogFormatError
 from flightlog.fileio import check_input, read_text
 from flightlog.importers import ImportOptions
+from flightlog.importers.csv import read_csv
 from flightlog.importers.frames import (
     FRAMES,
     euler_to_quat,
@@ -174,7 +175,7 @@ class _Reader:
                 raise LogFormatError(path, "file named in the map not found")
             check_input(path, "file named by the map")
             try:
-                df = pd.read_csv(path, sep=delimiter)
+                df = read_csv(path, sep=delimiter)
             except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as err:
                 raise LogFormatError(path, f"not a readable CSV: {err}") from err
             df.columns = [str(c).strip() for c in df.columns]

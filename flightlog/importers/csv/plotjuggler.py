@@ -46,6 +46,7 @@ import pandas as pd
 from flightlog.errors import LogFormatError
 from flightlog.importers import ImportOptions
 from flightlog.importers.assemble import Plan, build_log, make_plan
+from flightlog.importers.csv import read_csv
 from flightlog.importers.inventory import TopicStats
 from flightlog.importers.ros.decode import KIND_COLUMNS, NO_STAMP
 from flightlog.importers.streams import TopicSink
@@ -190,7 +191,7 @@ def read_plotjuggler(path: Path, options: ImportOptions) -> FlightLog:
     """Read a PlotJuggler-style wide CSV (see the module docstring)."""
     plan = make_plan(path, options)
     try:
-        df = pd.read_csv(path, dtype={0: str}, low_memory=False)
+        df = read_csv(path, dtype={0: str}, low_memory=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
         raise LogFormatError(path, f"not a readable CSV: {err}") from err
     df.columns = [str(c).strip() for c in df.columns]
