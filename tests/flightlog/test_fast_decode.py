@@ -20,6 +20,8 @@ from flightlog.importers.mcap.importer import decoder_for
 from flightlog.importers.ros.decode import EXTRACTORS, header_ns
 from flightlog.importers.ros.fixedblock import (
     IMU,
+    ODOMETRY,
+    POSE_STAMPED,
     QUATERNION_STAMPED,
     FastDecode,
     decode_batch,
@@ -98,7 +100,7 @@ def test_quaternion_stamped_batch_equals_generic_decoders(ros1: bool) -> None:
 
 
 def test_hashes_are_those_of_the_standard_definitions() -> None:
-    for block in (IMU, QUATERNION_STAMPED):
+    for block in (IMU, QUATERNION_STAMPED, POSE_STAMPED, ODOMETRY):
         for store in (Stores.ROS2_FOXY, Stores.ROS2_HUMBLE, Stores.ROS2_JAZZY):
             assert get_typestore(store).hash_rihs01(block.msgtype) == block.rihs01
         assert N1.generate_msgdef(block.msgtype, ros_version=1)[1] == block.md5
@@ -108,6 +110,76 @@ def test_hashes_are_those_of_the_standard_definitions() -> None:
         )
         assert fast_decode(block.msgtype, "RIHS01_" + "0" * 64) is None
     assert fast_decode("geometry_msgs/msg/PoseStamped", QUATERNION_STAMPED.rihs01) is None
+
+
+def _frame(rng: np.random.Generator, i: int) -> str:
+    return "é" * int(rng.integers(0, 4)) if i % 5 == 0 else "f" * int(rng.integers(0, 21))
+
+
+def pose_odom_msgs(ts: Any, msgtype: str, n: int, seed: int = 0) -> list[Any]:
+    """Random PoseStamped or Odometry messages: frame_ids and child_frame_ids of 0-20 bytes
+    (some UTF-8), odd values in every field."""
+    T, ros1 = ts.types, "seq" in ts.types["std_msgs/msg/Header"].__dataclass_fields__
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        v = rng.normal(size=13)
+        if i % 7 == 0:
+            v[rng.integers(0, 13)] = SPECIAL[i % len(SPECIAL)]
+        sec = int(rng.integers(0 if ros1 else -(2**31), 2**31))
+        stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(rng.integers(0, 10**9)))
+        head = {"seq": i} if ros1 else {}
+        header = T["std_msgs/msg/Header"](**head, stamp=stamp, frame_id=_frame(rng, i))
+        pose = T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=v[0], y=v[1], z=v[2]),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=v[3], y=v[4], z=v[5], w=v[6]),
+        )
+        if msgtype.endswith("PoseStamped"):
+            out.append(T[msgtype](header=header, pose=pose))
+            continue
+        vec = T["geometry_msgs/msg/Vector3"]
+        twist = T["geometry_msgs/msg/Twist"](linear=vec(x=v[7], y=v[8], z=v[9]),
+                                             angular=vec(x=v[10], y=v[11], z=v[12]))  # fmt: skip
+        cov = rng.normal(size=(2, 36))
+        out.append(
+            T[msgtype](
+                header=header,
+                child_frame_id=_frame(rng, i + 2),
+                pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov[0]),
+                twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov[1]),
+            )
+        )
+    return out
+
+
+@pytest.mark.parametrize("ros1", [False, True], ids=["cdr", "ros1"])
+@pytest.mark.parametrize("block", [POSE_STAMPED, ODOMETRY], ids=["pose", "odometry"])
+def test_pose_and_odometry_batches_equal_generic_decoders(ros1: bool, block: Any) -> None:
+    ts, msgtype = (N1 if ros1 else H2), block.msgtype
+    msgs = pose_odom_msgs(ts, msgtype, 400, seed=int(ros1))
+    raw = [bytes(ts.serialize_ros1(m, msgtype) if ros1 else ts.serialize_cdr(m, msgtype))
+           for m in msgs]  # fmt: skip
+    assert len({len(r) for r in raw}) > 3  # several paddings / lengths in one batch
+    text = ts.generate_msgdef(msgtype, ros_version=1 if ros1 else 2)[0]
+    found = decoder_for("ros1" if ros1 else "cdr",
+                        Schema(1, text.encode(), "ros1msg" if ros1 else "ros2msg", msgtype))  # fmt: skip
+    assert found is not None
+    mcap_decode, fast = found
+    assert fast == FastDecode(block, "ros1" if ros1 else "cdr")
+    stamps, rows, ok = decode_batch(raw, fast)
+    assert ok.all()
+    rosbags = (lambda d: N1.deserialize_ros1(d, msgtype)) if ros1 else (
+        lambda d: H2.deserialize_cdr(d, msgtype))  # fmt: skip
+    for decode in (mcap_decode, rosbags):
+        decoded = [decode(r) for r in raw]
+        ref_rows = np.array([EXTRACTORS[block.kind](m) for m in decoded])
+        np.testing.assert_array_equal(stamps, [header_ns(m) for m in decoded])
+        assert rows.shape == ref_rows.shape == (400, block.width)
+        np.testing.assert_array_equal(rows.view(np.uint64), ref_rows.view(np.uint64))  # bitwise
+    # a payload cut inside the child_frame_id, or one byte short: decoded generically
+    bad = [raw[0][: 16 + 8], raw[1][:-1], *raw[2:10]]
+    _, _, ok = decode_batch(bad, fast)
+    assert not ok[0] and not ok[1] and ok[2:].all()
 
 
 def small_log(seconds: float = 3.0) -> FlightLog:

@@ -7,7 +7,8 @@ alone caps an import near the bare ``AnyReader`` + ``deserialize`` loop's
 ~100k msgs/s.  A standard ``sensor_msgs/Imu`` or
 ``geometry_msgs/QuaternionStamped`` payload has one variable-length field,
 the header's ``frame_id``; after it comes a block of float64 values at a fixed
-offset (:class:`MessageBlock`: 37 for Imu, 4 for QuaternionStamped).  So a
+offset (:class:`MessageBlock`: 37 for Imu, 4 for QuaternionStamped, 7 for PoseStamped;
+Odometry has a second string, its child_frame_id, then 85).  So a
 batch of payloads of equal length and equal frame_id length is one ``(n, L)``
 byte matrix from which every field is a strided view
 (``benchmarks/bench_import.py`` measures the difference).
@@ -53,6 +54,9 @@ class MessageBlock:
     md5: str
     n_doubles: int
     to_rows: Callable[[F64], F64]
+    strings: int = 1
+    """Strings before the float block: the header's ``frame_id``, and for ``Odometry`` its
+    ``child_frame_id``."""
 
     @property
     def width(self) -> int:
@@ -80,6 +84,23 @@ def _quat_rows(d: F64) -> F64:
     return r
 
 
+def _pose_rows(d: F64) -> F64:
+    """PoseStamped (position 3, orientation x, y, z, w) -> q_wxyz, z (position.z)."""
+    r = np.empty((len(d), 5))
+    r[:, 0] = d[:, 6]
+    r[:, 1:4] = d[:, 3:6]
+    r[:, 4] = d[:, 2]
+    return r
+
+
+def _odom_rows(d: F64) -> F64:
+    """Odometry (pose 7, cov 36, twist linear 3, angular 3, cov 36) -> q_wxyz, z, v_xyz."""
+    r = np.empty((len(d), 8))
+    r[:, 0:5] = _pose_rows(d[:, 0:7])
+    r[:, 5:8] = d[:, 43:46]  # twist.twist.linear
+    return r
+
+
 IMU = MessageBlock(
     "sensor_msgs/msg/Imu",
     "imu",
@@ -96,7 +117,26 @@ QUATERNION_STAMPED = MessageBlock(
     n_doubles=4,
     to_rows=_quat_rows,
 )
-BLOCKS: dict[str, MessageBlock] = {normalize_type(b.msgtype): b for b in (IMU, QUATERNION_STAMPED)}
+POSE_STAMPED = MessageBlock(
+    "geometry_msgs/msg/PoseStamped",
+    "pose",
+    rihs01="RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8",
+    md5="d3812c3cbc69362b77dc0b19b345f8f5",
+    n_doubles=7,
+    to_rows=_pose_rows,
+)
+ODOMETRY = MessageBlock(
+    "nav_msgs/msg/Odometry",
+    "odom",
+    rihs01="RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
+    md5="cd5e73d190d741a2f92e81eda573aca7",
+    n_doubles=85,
+    to_rows=_odom_rows,
+    strings=2,
+)
+BLOCKS: dict[str, MessageBlock] = {
+    normalize_type(b.msgtype): b for b in (IMU, QUATERNION_STAMPED, POSE_STAMPED, ODOMETRY)
+}
 """By normalised type name (``pkg/Type``); the hashes are those rosbags computes for the
 standard definitions (``hash_rihs01``, ``generate_msgdef(..., ros_version=1)``)."""
 
@@ -134,25 +174,46 @@ def _u32(a: npt.NDArray[np.uint8], start: int) -> I64:
     return np.ascontiguousarray(a[:, start : start + 4]).view("<u4")[:, 0].astype(np.int64)
 
 
-def _layout(a: npt.NDArray[np.uint8], encoding: str, block: int) -> tuple[I64, I64, B]:
-    """Header stamp [ns], offset of the float block (``block`` bytes), which rows fit."""
+def _u32_at(a: npt.NDArray[np.uint8], pos: I64) -> tuple[I64, B]:
+    """Little-endian uint32 at byte ``pos[i]`` of row ``i`` (rows differ), and where it is
+    inside the row (elsewhere the value is 0)."""
+    n, length = a.shape
+    inside = (pos >= 0) & (pos + 4 <= length)
+    at = np.where(inside, pos, 0)[:, None] + np.arange(4)
+    b = np.take_along_axis(a, np.minimum(at, length - 1), axis=1).astype(np.int64)
+    value = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16) | (b[:, 3] << 24)
+    return np.where(inside, value, 0), inside
+
+
+def _layout(
+    a: npt.NDArray[np.uint8], encoding: str, block: int, strings: int = 1
+) -> tuple[I64, I64, B]:
+    """Header stamp [ns], offset of the float block (``block`` bytes), which rows fit;
+    ``strings``: the strings before the block (the frame_id, then any more)."""
     n, length = a.shape
     if length < HEADER_MIN + block:
         return np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, bool)
     if encoding == "cdr":
-        little = (a[:, 0] == 0) & (a[:, 1] == 1)  # CDR_LE encapsulation
+        ok = (a[:, 0] == 0) & (a[:, 1] == 1)  # CDR_LE encapsulation
         sec = np.ascontiguousarray(a[:, 4:8]).view("<i4")[:, 0].astype(np.int64)
         nsec = _u32(a, 8)
-        strlen = _u32(a, 12)  # includes the terminating NUL
-        # CDR aligns 8-byte fields relative to the end of the 4-byte encapsulation header
-        off = 4 + (12 + strlen + 7) // 8 * 8
-        fits = little & (off + block == length)
+        end = 16 + _u32(a, 12)  # the frame_id's length includes its terminating NUL
+        for _ in range(strings - 1):  # CDR aligns relative to the 4-byte encapsulation header
+            at = 4 + (end - 4 + 3) // 4 * 4
+            strlen, inside = _u32_at(a, at)
+            ok &= inside
+            end = at + 4 + strlen
+        off = 4 + (end - 4 + 7) // 8 * 8
     else:  # ROS 1: seq, secs, nsecs, frame_id (no NUL, no alignment)
+        ok = np.ones(n, bool)
         sec = _u32(a, 4)
         nsec = _u32(a, 8)
         off = 16 + _u32(a, 12)
-        fits = off + block == length
-    return sec * 1_000_000_000 + nsec, off, fits
+        for _ in range(strings - 1):
+            strlen, inside = _u32_at(a, off)
+            ok &= inside
+            off = off + 4 + strlen
+    return sec * 1_000_000_000 + nsec, off, ok & (off + block == length)
 
 
 def decode_matrix(a: npt.NDArray[np.uint8], fast: FastDecode) -> tuple[I64, F64, B]:
@@ -167,7 +228,7 @@ def decode_matrix(a: npt.NDArray[np.uint8], fast: FastDecode) -> tuple[I64, F64,
     block = fast.block
     nbytes = 8 * block.n_doubles
     n, length = a.shape
-    st, _, fits = _layout(a, fast.encoding, nbytes)
+    st, _, fits = _layout(a, fast.encoding, nbytes, block.strings)
     # a row fits when its float block ends the payload: it starts at length - nbytes
     if fits.all():  # the float block read in place (rows contiguous): no copy of the payloads
         tail = a[:, length - nbytes :]
