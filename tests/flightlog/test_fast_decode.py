@@ -161,8 +161,8 @@ def test_pose_and_odometry_batches_equal_generic_decoders(ros1: bool, block: Any
            for m in msgs]  # fmt: skip
     assert len({len(r) for r in raw}) > 3  # several paddings / lengths in one batch
     text = ts.generate_msgdef(msgtype, ros_version=1 if ros1 else 2)[0]
-    found = decoder_for("ros1" if ros1 else "cdr",
-                        Schema(1, text.encode(), "ros1msg" if ros1 else "ros2msg", msgtype))  # fmt: skip
+    kind = "ros1msg" if ros1 else "ros2msg"
+    found = decoder_for("ros1" if ros1 else "cdr", Schema(1, text.encode(), kind, msgtype))
     assert found is not None
     mcap_decode, fast = found
     assert fast == FastDecode(block, "ros1" if ros1 else "cdr")

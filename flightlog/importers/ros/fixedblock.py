@@ -177,7 +177,7 @@ def _u32(a: npt.NDArray[np.uint8], start: int) -> I64:
 def _u32_at(a: npt.NDArray[np.uint8], pos: I64) -> tuple[I64, B]:
     """Little-endian uint32 at byte ``pos[i]`` of row ``i`` (rows differ), and where it is
     inside the row (elsewhere the value is 0)."""
-    n, length = a.shape
+    length = a.shape[1]
     inside = (pos >= 0) & (pos + 4 <= length)
     at = np.where(inside, pos, 0)[:, None] + np.arange(4)
     b = np.take_along_axis(a, np.minimum(at, length - 1), axis=1).astype(np.int64)
