@@ -342,8 +342,8 @@ class DeploymentController:
             for a in (inputs.t, inputs.acc, inputs.gyro, inputs.q, inputs.z, inputs.z_dot,
                       inputs.q_usr, inputs.z_usr)
         )  # fmt: skip
-        run_kernel(self._p, self._s, t, acc, gyro, q, *map(_compact, (z, z_dot, q_usr, z_usr)),
-                   out)  # fmt: skip
+        run_kernel(self._p, self._s, t, acc, gyro, q, _compact(z), _compact(z_dot),
+                   _compact(q_usr), _compact(z_usr), out)  # fmt: skip
         if len(inputs):
             self._t_last = float(inputs.t[-1])
         cols = _run_columns(out, self._p, t, acc, gyro, q, z, z_dot, q_usr)

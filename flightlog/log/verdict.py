@@ -220,8 +220,8 @@ class _Clock:
         self.ordered = bool(np.all(t[1:] >= t[:-1]))  # False with a NaN anywhere
 
     def between(
-        self, x: FloatArray, lo: float, hi: float, *, open_lo: bool, open_hi: bool
-    ) -> FloatArray:
+        self, x: npt.NDArray[Any], lo: float, hi: float, *, open_lo: bool, open_hi: bool
+    ) -> npt.NDArray[Any]:
         """``x`` where ``lo <(=) t <(=) hi`` (``open_lo``: ``t > lo``; ``open_hi``: ``t < hi``)."""
         if self.ordered:
             i = np.searchsorted(self.t, lo, side="right" if open_lo else "left")
