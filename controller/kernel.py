@@ -326,10 +326,11 @@ def step_kernel(
 
 
 @jit
-def row_of(x: Array, i: int) -> int:
-    """Row ``i`` of a series, or row 0 of a one-row series (a constant input, as
-    :class:`~controller.core.ControllerInputs` keeps its defaults: one row, not N)."""
-    return i if x.shape[0] > 1 else 0
+def row_of(rows: int, i: int) -> int:
+    """Row ``i`` of a series of ``rows`` rows, or row 0 of a one-row series (a constant
+    input, as :class:`~controller.core.ControllerInputs` keeps its defaults: one row, not N).
+    Called with the length, not the array: one compiled signature for 1-D and 2-D inputs."""
+    return i if rows > 1 else 0
 
 
 @jit
@@ -351,7 +352,7 @@ def run_kernel(
     pt = params_tuple(p)
     st = state_tuple(s)
     for i in range(t.shape[0]):
-        iz, iu = row_of(z, i), row_of(q_usr, i)
+        iz, iu = row_of(z.shape[0], i), row_of(q_usr.shape[0], i)
         st, sw = advance(
             pt,
             st,
@@ -360,9 +361,9 @@ def run_kernel(
             (gyro[i, 0], gyro[i, 1], gyro[i, 2]),
             (q[i, 0], q[i, 1], q[i, 2], q[i, 3]),
             z[iz],
-            z_dot[row_of(z_dot, i)],
+            z_dot[row_of(z_dot.shape[0], i)],
             (q_usr[iu, 0], q_usr[iu, 1], q_usr[iu, 2], q_usr[iu, 3]),
-            z_usr[row_of(z_usr, i)],
+            z_usr[row_of(z_usr.shape[0], i)],
         )
         out[0, i] = sw[2]  # gamma_mu
         out[1, i] = sw[5]  # gamma_R
@@ -390,7 +391,7 @@ def derive_kernel(
             continue
         qi = (q[i, 0], q[i, 1], q[i, 2], q[i, 3])
         w = (gyro[i, 0], gyro[i, 1], gyro[i, 2])
-        iu = row_of(q_usr, i)
+        iu = row_of(q_usr.shape[0], i)
         q_usr_i = (q_usr[iu, 0], q_usr[iu, 1], q_usr[iu, 2], q_usr[iu, 3])
         cos_xy, q_r, q_j, g_th, g_om = stateless_part(pt, qi, w, q_usr_i)
         for k in range(4):
@@ -402,7 +403,7 @@ def derive_kernel(
         gamma_mu, gamma_R, z_d = run[0, i], run[1, i], run[2, i]
         q_d, err, tau, F, f, omega = command(
             pt, gamma_a, gamma_mu, gamma_R, q_r, q_j, z_d, cos_xy, w, qi,
-            z[row_of(z, i)], z_dot[row_of(z_dot, i)],
+            z[row_of(z.shape[0], i)], z_dot[row_of(z_dot.shape[0], i)],
         )  # fmt: skip
         for k in range(4):
             out[11 + k, i] = q_d[k]
