@@ -79,33 +79,23 @@ def _check_finite(name: str, a: FloatArray) -> None:
 
 
 def _unit(name: str, q: FloatArray) -> FloatArray:
-    if is_constant(q):  # its one row stands for all: checked once, warned for all
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            one = _unit(name, q[:1])
-        if caught:
-            norm = float(np.linalg.norm(q[0]))
-            warnings.warn(
-                f"{name}: {len(q)} of {len(q)} quaternions were not unit "
-                f"(worst norm {norm:.6g}); normalised",
-                FlightlogWarning,
-                stacklevel=4,
-            )
-        return _constant(one[0], len(q), 4)
-    _check_finite(name, q)
-    norm = np.linalg.norm(q, axis=1)
+    constant = is_constant(q)
+    rows = q[:1] if constant else q  # a constant series: its one row checked for all
+    _check_finite(name, rows)
+    norm = np.linalg.norm(rows, axis=1)
     if (norm == 0).any():
         raise InputError(name, int(np.flatnonzero(norm == 0)[0]), "zero quaternion")
     off = np.abs(norm - 1.0) > UNIT_TOLERANCE
     if off.any():
         worst = float(norm[np.argmax(np.abs(norm - 1.0))])
         warnings.warn(
-            f"{name}: {int(off.sum())} of {len(q)} quaternions were not unit "
-            f"(worst norm {worst:.6g}); normalised",
+            f"{name}: {len(q) if constant else int(off.sum())} of {len(q)} quaternions were "
+            f"not unit (worst norm {worst:.6g}); normalised",
             FlightlogWarning,
             stacklevel=4,
         )
-        return np.ascontiguousarray(q / norm[:, None])
+        unit = np.ascontiguousarray(rows / norm[:, None])
+        return _constant(unit[0], len(q), 4) if constant else unit
     return q
 
 
