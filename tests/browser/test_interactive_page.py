@@ -8,6 +8,7 @@ tooltip, and the pixels of a screenshot.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import re
@@ -105,8 +106,25 @@ def test_loads_offline_without_errors_and_every_plot_draws(browser: Any, sample_
     page.close()
 
 
+def _wait_for(page: Any, predicate: str, arg: Any = None) -> None:
+    """Wait up to 20 s for ``predicate`` to hold; the test's own assertions judge what follows."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    with contextlib.suppress(PlaywrightTimeout):
+        page.wait_for_function(predicate, arg=arg, timeout=20_000)
+
+
+RANGE = """(k) => { const p = [...Bokeh.index.query(v => v.model.type === 'Figure')][k];
+  const r = p.frame.x_scale.source_range; return [r.start, r.end]; }"""
+
+
 def _drag(page: Any, plot: int, f0: float, f1: float) -> None:
-    """Drag across plot ``plot`` from fraction ``f0`` to ``f1`` of its data area (x box zoom)."""
+    """Drag across plot ``plot`` from fraction ``f0`` to ``f1`` of its data area (x box zoom).
+
+    Returns once that plot's time range has changed (a loaded machine may take
+    longer than any fixed wait to apply the zoom), or after 20 s without.
+    """
+    before = page.evaluate(RANGE, plot)
     box = page.evaluate(
         """(k) => { const p = [...Bokeh.index.query(v => v.model.type === 'Figure')][k];
         p.el.scrollIntoView(); const r = p.el.getBoundingClientRect(), b = p.frame.bbox;
@@ -119,7 +137,10 @@ def _drag(page: Any, plot: int, f0: float, f1: float) -> None:
     page.mouse.move(x + (f0 + f1) / 2 * w, y + h / 2, steps=4)
     page.mouse.move(x + f1 * w, y + h / 2, steps=4)
     page.mouse.up()
-    page.wait_for_timeout(300)
+    a, b = before
+    changed = f"(k) => {{ const r = ({RANGE})(k); return r[0] !== {a!r} || r[1] !== {b!r}; }}"
+    _wait_for(page, changed, plot)
+    page.wait_for_timeout(100)  # the linked plots follow in the same tick; margin for a slow one
 
 
 def test_zooming_one_plot_zooms_all(browser: Any, sample_report: Path):
@@ -162,11 +183,10 @@ def test_free_fall_zooms_to_its_samples(browser: Any, sample_report: Path):
     plots = page.evaluate(PLOTS)
     assert plots[0]["end"] - plots[0]["start"] < 4.0  # launch to recovery, as the zoomed figure
     page.evaluate("window.flightlogZoom(2.4, 2.95)")  # the free fall, 2.505-2.825 s
-    page.wait_for_timeout(300)
-    dots = page.evaluate(
-        """() => [...Bokeh.index.query(v => v.model.type === 'Figure')][0].model.renderers
+    dots_js = """() => [...Bokeh.index.query(v => v.model.type === 'Figure')][0].model.renderers
         .filter(r => r.glyph.type === 'Scatter' && r.visible).length"""
-    )
+    _wait_for(page, f"({dots_js})() >= 1")  # drawn on the range's change, maybe late
+    dots = page.evaluate(dots_js)
     assert dots >= 1  # few samples in view: each is drawn
     path = sample_report.parent / "free_fall.png"
     page.locator("#acceleration").scroll_into_view_if_needed()
