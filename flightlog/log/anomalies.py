@@ -19,12 +19,14 @@ at 8.74 s while its gyro reads under 2 rad/s (1.7 deg allowed).
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from controller import Trace
 from controller.events import Anomaly
+from flightlog.log.columns import BLOCK, column, row_dot_next, row_norm
 from flightlog.log.types import FlightLog
 from flightlog.log.verdict import Verdict, motor_state
 
@@ -44,22 +46,33 @@ SHOWN_JUMPS = 20
 """At most this many attitude jumps are listed (the largest, in time order)."""
 
 
-def _turn_angles(q: FloatArray) -> FloatArray:
-    """``(N-1,)`` rotation angle [rad] between consecutive unit quaternions (either sign)."""
-    d = np.abs(np.sum(q[:-1] * q[1:], axis=1))
-    angle: FloatArray = 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
+def _turn_angles(att: Any) -> FloatArray:
+    """``(N-1,)`` rotation angle [rad] between consecutive unit quaternions (either sign)
+    of the attitude stream ``att``."""
+    d = np.abs(row_dot_next(att, ("q_w", "q_x", "q_y", "q_z")))
+    angle: FloatArray = 2.0 * np.arccos(np.clip(d, 0.0, 1.0, out=d), out=d)
     return angle
 
 
 def _gyro_bound(t_att: FloatArray, t_imu: FloatArray, rate: FloatArray) -> FloatArray:
-    """``(N-1,)`` largest |Omega| [rad/s] over each attitude interval, one sample margin."""
-    n = len(rate)
-    idx = np.searchsorted(t_imu, t_att, side="left")  # first IMU sample at or after each
-    b = np.clip(idx, 0, n - 1)
-    inside = np.maximum.reduceat(rate, b)[:-1]  # rate[b_k : b_k+1], or rate[b_k] when empty
-    before = rate[np.clip(idx[:-1] - 1, 0, n - 1)]
-    after = rate[b[1:]]
-    return np.maximum(np.maximum(inside, before), after)
+    """``(N-1,)`` largest |Omega| [rad/s] over each attitude interval, one sample margin.
+
+    Computed for :data:`~flightlog.log.columns.BLOCK` intervals at a time: the
+    block's reduction runs over the slice of ``rate`` its samples span, which gives
+    each interval the maximum the whole array gives it."""
+    n, m = len(rate), len(t_att)
+    out = np.empty(max(m - 1, 0), np.float64)
+    for i in range(0, m - 1, BLOCK):
+        j = min(i + BLOCK, m - 1)
+        idx = np.searchsorted(t_imu, t_att[i : j + 1], side="left")  # first sample at/after
+        b = np.clip(idx, 0, n - 1)
+        lo, hi = int(b.min()), int(b.max())
+        # rate[b_k : b_k+1], or rate[b_k] when that is empty
+        inside = np.maximum.reduceat(rate[lo : hi + 1], b - lo)[:-1]
+        before = rate[np.clip(idx[:-1] - 1, 0, n - 1)]
+        after = rate[b[1:]]
+        np.maximum(np.maximum(inside, before, out=inside), after, out=out[i:j])
+    return out
 
 
 def attitude_jumps(log: FlightLog) -> tuple[Anomaly, ...]:
@@ -69,12 +82,10 @@ def attitude_jumps(log: FlightLog) -> tuple[Anomaly, ...]:
     att, imu = log["attitude"], log["imu"]
     if len(att) < 2 or len(imu) < 1:
         return ()
-    t_att = att["t"].to_numpy(dtype=np.float64)
-    q = att[["q_w", "q_x", "q_y", "q_z"]].to_numpy(dtype=np.float64)
-    t_imu = imu["t"].to_numpy(dtype=np.float64)
-    rate = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
-    rate = np.nan_to_num(rate, nan=0.0)
-    angle = _turn_angles(q)
+    t_att = column(att, "t")
+    t_imu = column(imu, "t")
+    rate = np.nan_to_num(row_norm(imu, ("gyro_x", "gyro_y", "gyro_z")), nan=0.0, copy=False)
+    angle = _turn_angles(att)
     dt = np.diff(t_att)
     w_max = _gyro_bound(t_att, t_imu, rate)
     allowed = w_max * dt

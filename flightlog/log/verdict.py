@@ -37,9 +37,12 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import MIN_FREE_FALL
+from flightlog.log.columns import column, moving_mean, row_norm
 from flightlog.log.types import MOTOR_COMMANDS, FlightLog
 
 FloatArray = npt.NDArray[np.float64]
+
+ACC, GYRO = ("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")
 
 KINDS = ("throw", "drop", "powered flight", "handling", "bench", "none")
 """Every verdict: a hand launch (motors off, then on); a fall with the motors off that
@@ -197,19 +200,6 @@ class Verdict:
         return cls(str(d["kind"]), str(d["confidence"]), tuple(d.get("evidence") or ()))
 
 
-def _column(df: Any, name: str) -> FloatArray:
-    return np.asarray(df[name].to_numpy(dtype=np.float64), dtype=np.float64)
-
-
-def _moving_mean(t: FloatArray, x: FloatArray, width: float) -> FloatArray:
-    """Mean of ``x`` over ``[t - width/2, t + width/2]`` (irregular sampling allowed)."""
-    c = np.concatenate([[0.0], np.cumsum(x)])
-    lo = np.searchsorted(t, t - width / 2, side="left")
-    hi = np.searchsorted(t, t + width / 2, side="right")
-    out: FloatArray = (c[hi] - c[lo]) / np.maximum(hi - lo, 1)
-    return out
-
-
 class _Clock:
     """Samples of a time column between two times: by binary search where the column is in
     order (a long log has thousands of falls; a mask over the whole log for each made the
@@ -255,7 +245,7 @@ class _Motors:
         u = df[cols].to_numpy(dtype=np.float64)
         with np.errstate(all="ignore"):
             mean = np.nanmean(np.where(np.isfinite(u), u, np.nan), axis=1)
-        self.t = _column(df, "t")
+        self.t = column(df, "t")
         self.on = np.nan_to_num(mean, nan=0.0) > MOTOR_ON
         self.clock = _Clock(self.t)
 
@@ -289,16 +279,16 @@ def find_falls(log: FlightLog) -> tuple[Fall, ...]:
     if "imu" not in log or len(log["imu"]) < 2:
         return ()
     imu = log["imu"]
-    t = _column(imu, "t")
-    a = np.linalg.norm(imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64), axis=1)
+    t = column(imu, "t")
+    a = row_norm(imu, ACC)
     a = np.where(np.isfinite(a), a, G)  # a damaged sample: neither a fall nor a push
-    low = _moving_mean(t, a, SMOOTH) < FALL_ACC
+    low = moving_mean(t, a, SMOOTH) < FALL_ACC
     edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
     motors = _Motors(log)
     zdot = None
     if "altitude" in log and "z_dot" in log["altitude"].columns:
         alt = log["altitude"]
-        zt, zv = _column(alt, "t"), _column(alt, "z_dot")
+        zt, zv = column(alt, "t"), column(alt, "z_dot")
         ok = np.isfinite(zv)
         if ok.sum() >= 2:
             zdot = (zt[ok], zv[ok])
@@ -377,7 +367,7 @@ def _climb(log: FlightLog) -> tuple[float, float] | None:
     if "altitude" not in log or len(log["altitude"]) < 2:
         return None
     alt = log["altitude"]
-    t, z = _column(alt, "t"), _column(alt, "z")
+    t, z = column(alt, "t"), column(alt, "z")
     ok = np.isfinite(z)
     if ok.sum() < 2:
         return None
@@ -392,16 +382,15 @@ def _imu_motion(log: FlightLog) -> tuple[float, float, float] | None:
     if "imu" not in log or len(log["imu"]) < 10:
         return None
     imu = log["imu"]
-    t = _column(imu, "t")
-    a = np.linalg.norm(imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64), axis=1)
-    w = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
+    t = column(imu, "t")
+    a, w = row_norm(imu, ACC), row_norm(imu, GYRO)
     # a sample that is not finite (a damaged log) weighs as rest, not as an infinite shake
     a, w = np.where(np.isfinite(a), a, G), np.where(np.isfinite(w), w, 0.0)
     rate = (len(t) - 1) / max(float(t[-1] - t[0]), 1e-9)
     vib = float("nan")
     if rate >= 50.0:
-        hp = a - _moving_mean(t, a, 0.1)
-        win = np.sqrt(_moving_mean(t, hp * hp, 1.0))
+        hp = a - moving_mean(t, a, 0.1)
+        win = np.sqrt(moving_mean(t, hp * hp, 1.0))
         vib = float(np.median(win))
     return vib, _total(t, w > HANDLING_RATE), float(np.mean(w < STILL_RATE))
 
