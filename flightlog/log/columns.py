@@ -58,7 +58,9 @@ def row_dot_next(frame: Any, names: Sequence[str]) -> FloatArray:
 def moving_mean(t: FloatArray, x: FloatArray, width: float) -> FloatArray:
     """Mean of ``x`` over ``[t - width/2, t + width/2]`` (irregular sampling allowed),
     ``t`` in increasing order; computed a block of rows at a time."""
-    c = np.concatenate([[0.0], np.cumsum(x)])
+    c = np.empty(len(x) + 1, np.float64)
+    c[0] = 0.0
+    np.cumsum(x, out=c[1:])
     out = np.empty(len(t), np.float64)
     for i in range(0, len(t), BLOCK):
         tb = t[i : i + BLOCK]

@@ -281,7 +281,7 @@ def find_falls(log: FlightLog) -> tuple[Fall, ...]:
     imu = log["imu"]
     t = column(imu, "t")
     a = row_norm(imu, ACC)
-    a = np.where(np.isfinite(a), a, G)  # a damaged sample: neither a fall nor a push
+    a[~np.isfinite(a)] = G  # a damaged sample: neither a fall nor a push
     low = moving_mean(t, a, SMOOTH) < FALL_ACC
     edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(np.int8), [0]])))
     motors = _Motors(log)
@@ -385,13 +385,15 @@ def _imu_motion(log: FlightLog) -> tuple[float, float, float] | None:
     t = column(imu, "t")
     a, w = row_norm(imu, ACC), row_norm(imu, GYRO)
     # a sample that is not finite (a damaged log) weighs as rest, not as an infinite shake
-    a, w = np.where(np.isfinite(a), a, G), np.where(np.isfinite(w), w, 0.0)
+    a[~np.isfinite(a)], w[~np.isfinite(w)] = G, 0.0
     rate = (len(t) - 1) / max(float(t[-1] - t[0]), 1e-9)
     vib = float("nan")
-    if rate >= 50.0:
-        hp = a - moving_mean(t, a, 0.1)
-        win = np.sqrt(moving_mean(t, hp * hp, 1.0))
-        vib = float(np.median(win))
+    if rate >= 50.0:  # in place: one temporary at a time on a long log
+        hp = moving_mean(t, a, 0.1)
+        np.subtract(a, hp, out=hp)
+        win = moving_mean(t, np.multiply(hp, hp, out=hp), 1.0)
+        del hp
+        vib = float(np.median(np.sqrt(win, out=win), overwrite_input=True))
     return vib, _total(t, w > HANDLING_RATE), float(np.mean(w < STILL_RATE))
 
 
