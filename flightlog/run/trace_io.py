@@ -97,7 +97,11 @@ def _write_parquet(trace: Trace, path: Path, meta: dict[str, Any], rows: int) ->
     fields = [f.with_metadata({b"unit": units[f.name].encode()}) for f in head.schema]
     flightlog = json.dumps(meta, default=str).encode()
     schema = pa.schema(fields, metadata={**(head.schema.metadata or {}), b"flightlog": flightlog})
-    with pq.ParquetWriter(path, schema) as writer:
+    # No dictionary encoding: every Trace column is float64 of many values, for which
+    # pyarrow builds a dictionary page per column and chunk only to give it up; that was
+    # 19 of the 24 s writing a 10 M-row Trace, whose file is 15 % smaller without it
+    # (2.21 GB, not 2.61: benchmarks/bench_memory.py).  The values read back the same.
+    with pq.ParquetWriter(path, schema, use_dictionary=False) as writer:
         for start in range(0, max(len(trace), 1), rows):  # an empty Trace: one empty block
             block = Trace(trace.store.rows(start, start + rows))
             # from_pandas: NaN becomes null, as pandas gave it

@@ -61,6 +61,11 @@ def test_write_trace_parquet_is_the_whole_table_and_reads_back(tmp_path: Path, l
     want = _whole_table(trace)
     assert got.schema.equals(want.schema, check_metadata=True) and got.equals(want)
     assert np.isnan(trace["z"]).all() and got.column("z").null_count == len(trace)  # NaN: null
+    meta = pq.ParquetFile(tmp_path / "t.parquet").metadata  # no dictionary pages (issue 27)
+    for g in range(meta.num_row_groups):
+        for k in range(meta.num_columns):
+            encodings = meta.row_group(g).column(k).encodings
+            assert not any("DICTIONARY" in e for e in encodings), (k, encodings)
     back = read_trace(tmp_path / "t.parquet")
     assert back.events.to_dict() == trace.events.to_dict()
     for c in trace.columns:
