@@ -37,6 +37,7 @@ from controller.kernel import (
     step_kernel,
 )
 from controller.params import ControllerParams
+from controller.rows import row_norms
 from controller.trace import Trace, TraceColumns
 
 FloatArray = npt.NDArray[np.float64]
@@ -82,7 +83,7 @@ def _unit(name: str, q: FloatArray) -> FloatArray:
     constant = is_constant(q)
     rows = q[:1] if constant else q  # a constant series: its one row checked for all
     _check_finite(name, rows)
-    norm = np.linalg.norm(rows, axis=1)
+    norm = row_norms(rows)
     if (norm == 0).any():
         raise InputError(name, int(np.flatnonzero(norm == 0)[0]), "zero quaternion")
     off = np.abs(norm - 1.0) > UNIT_TOLERANCE

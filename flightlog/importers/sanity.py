@@ -34,8 +34,10 @@ import numpy.typing as npt
 import pandas as pd
 
 from controller.params import G
+from controller.rows import row_norms
 from flightlog.importers.frames import quat_multiply, rotate_vectors
 from flightlog.importers.gyro_unit import judge, saturation, still_pairs
+from flightlog.log.columns import row_norm
 from flightlog.log.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]
@@ -90,7 +92,7 @@ def windows(imu: pd.DataFrame, window: float = WINDOW) -> Windows:
     """Cut ``imu`` into ``window``-second windows (see the module docstring)."""
     t = imu["t"].to_numpy(dtype=np.float64)
     acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
-    gyro = np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64), axis=1)
+    gyro = row_norm(imu, ("gyro_x", "gyro_y", "gyro_z"))
     bins = np.floor((t - t[0]) / window).astype(np.int64) if len(t) else np.zeros(0, np.int64)
     if len(bins) and not np.isnan(acc).any() and (np.diff(bins) >= 0).all():
         return _sorted_windows(bins, acc, gyro)
@@ -173,7 +175,7 @@ def _check_norm(res: GravityCheck, norms: FloatArray) -> None:
 
 def _check_vertical(log: FlightLog, res: GravityCheck, t: FloatArray, acc: FloatArray) -> None:
     fix = 'this looks like NED/FRD; use frame = "NED" in the map'
-    n = np.linalg.norm(acc, axis=1)
+    n = row_norms(acc)
     if "attitude" in log:
         q, ok = _held_attitude(log, t)
         if ok.any():
@@ -237,7 +239,7 @@ def _check_gyro(log: FlightLog, res: GravityCheck, win: Windows | None) -> None:
     imu = log["imu"]
     t = imu["t"].to_numpy(dtype=np.float64)
     w = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
-    res.gyro_max = float(np.nanmax(np.linalg.norm(w, axis=1))) if len(w) else math.nan
+    res.gyro_max = float(np.nanmax(row_norms(w))) if len(w) else math.nan
     if _same_sensor(log):
         res.gyro_to_attitude_rate = _attitude_rate_ratio(log)
     pairs = (0, 0)
@@ -269,7 +271,7 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
         keep = slice(None, None, len(t) // MAX_SAMPLES + 1)
         t, acc = t[keep], acc[keep]
     if len(acc):
-        norms = np.linalg.norm(acc, axis=1)
+        norms = row_norms(acc)
         res.acc_norm = float(np.median(norms))
         m = acc.mean(axis=0)
         res.body_mean = (float(m[0]), float(m[1]), float(m[2]))

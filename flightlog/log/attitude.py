@@ -41,6 +41,7 @@ from controller.quaternion import (
     rotate,
     shortest_arc,
 )
+from controller.rows import row_norms
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -179,7 +180,7 @@ def estimate_attitude(
     gyro = np.ascontiguousarray(imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64))
     if len(t) == 0:
         return pd.DataFrame({c: np.empty(0) for c in ("t", "q_w", "q_x", "q_y", "q_z")})
-    trust = accelerometer_trust(np.linalg.norm(acc, axis=1), k)
+    trust = accelerometer_trust(row_norms(acc), k)
     start = q0 if q0 is not None else initial_attitude(t, acc, trust, k.init_time)
     q = _run(t, acc, gyro, trust, np.asarray(start, dtype=np.float64), k.tau, k.tau_bias)
     return pd.DataFrame({"t": t, "q_w": q[:, 0], "q_x": q[:, 1], "q_y": q[:, 2], "q_z": q[:, 3]})

@@ -1,0 +1,35 @@
+"""controller.rows.row_norms is numpy's row norm, bit for bit, whatever the memory layout."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.rows import row_norms
+
+
+@pytest.mark.parametrize("k", [1, 3, 4, 7])
+def test_row_norms_equal_numpys(k: int):
+    rng = np.random.default_rng(k)
+    a = rng.normal(size=(2001, k)) * rng.choice([1e-200, 1e-3, 1.0, 1e3, 1e200], size=(2001, k))
+    a[3, 0], a[5, -1], a[7] = np.nan, np.inf, 0.0
+    a[9] = -0.0
+    layouts = {
+        "C": a,
+        "F": np.asfortranarray(a),
+        "strided rows": np.repeat(a, 2, axis=0)[::2],
+        "columns of a wider array": np.concatenate([a, a], axis=1)[:, :k],
+        "float32": np.clip(a, -1e30, 1e30).astype(np.float32),
+    }
+    for name, x in layouts.items():
+        with np.errstate(over="ignore"):  # 1e200 squared: inf both ways
+            want = np.linalg.norm(np.asarray(x, dtype=np.float64), axis=1)
+            got = row_norms(x)
+        np.testing.assert_array_equal(got, want, err_msg=name, strict=True)
+    assert row_norms(np.zeros((0, k))).shape == (0,)
+
+
+def test_row_norms_refuses_what_is_not_a_matrix():
+    for bad in (np.zeros(3), np.zeros((3, 0)), np.zeros((2, 2, 2))):
+        with pytest.raises(ValueError, match="row_norms takes an"):
+            row_norms(bad)
