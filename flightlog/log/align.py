@@ -121,7 +121,9 @@ def align(
         if np.array_equal(t_src, ticks["t"].to_numpy()):  # ticks on the stream's own samples
             for c in cols:  # the merge's identity: the stream's columns (shared, copy-on-write)
                 columns[c] = df[c].reset_index(drop=True)
-            age = pd.Series(np.zeros(len(ticks)))  # each tick minus itself
+            # each tick minus itself: zero, one read-only value for all ticks (160 MB of
+            # zeros for the IMU and its estimated attitude at 10 M rows)
+            age = pd.Series(np.broadcast_to(np.float64(0.0), (len(ticks),)), copy=False)
         else:
             src = df.rename(columns={"t": "_t_src"}).copy()
             src["t"] = src["_t_src"]
@@ -167,11 +169,36 @@ def _attitude_from_start(log: FlightLog) -> FlightLog:
 def _stacked(fr: pd.DataFrame, cols: list[str]) -> npt.NDArray[np.float64]:
     """Columns ``cols`` as one C-contiguous ``(N, len(cols))`` float64 array, made once
     (``fr[cols].to_numpy()`` copied the columns into a frame, then gave a column-major
-    view that the controller copied again: 1.6 GB of a 10 M-row log at the peak)."""
+    view that the controller copied again: 1.6 GB of a 10 M-row log at the peak).
+
+    Columns that are already the columns of one such array, in order (the estimated
+    attitude stream's, :func:`flightlog.log.attitude.estimate_attitude`), give a
+    read-only view of it: no copy at all.
+    """
+    arrays = [fr[c].to_numpy(dtype=np.float64) for c in cols]
+    whole = _columns_of_one_array(arrays)
+    if whole is not None:
+        return whole
     out = np.empty((len(fr), len(cols)))
-    for j, c in enumerate(cols):
-        out[:, j] = fr[c].to_numpy(dtype=np.float64)
+    for j, a in enumerate(arrays):
+        out[:, j] = a
     return out
+
+
+def _columns_of_one_array(arrays: list[npt.NDArray[np.float64]]) -> npt.NDArray[np.float64] | None:
+    """The C-contiguous ``(N, k)`` array whose columns 0..k-1 ``arrays`` are (by address
+    and stride), as a read-only view; None when they are not."""
+    k, n, item = len(arrays), len(arrays[0]), 8
+    if n < 2 or any(a.dtype != np.float64 or a.ndim != 1 or len(a) != n for a in arrays):
+        return None
+    start = arrays[0].__array_interface__["data"][0]
+    for j, a in enumerate(arrays):
+        if a.strides != (k * item,) or a.__array_interface__["data"][0] != start + j * item:
+            return None
+    view: npt.NDArray[np.float64] = np.lib.stride_tricks.as_strided(
+        arrays[0], shape=(n, k), strides=(k * item, item), writeable=False
+    )
+    return view
 
 
 def controller_inputs(

@@ -183,7 +183,13 @@ def estimate_attitude(
     trust = accelerometer_trust(row_norms(acc), k)
     start = q0 if q0 is not None else initial_attitude(t, acc, trust, k.init_time)
     q = _run(t, acc, gyro, trust, np.asarray(start, dtype=np.float64), k.tau, k.tau_bias)
-    return pd.DataFrame({"t": t, "q_w": q[:, 0], "q_x": q[:, 1], "q_y": q[:, 2], "q_z": q[:, 3]})
+    # The stream's q columns are views of the filter's (N, 4) output, not copies: the
+    # controller's inputs then take that array as it is (flightlog.log.align._stacked),
+    # 720 MB less at 10 M rows.  Read-only, so that nothing writes through the stream
+    # into the inputs (pandas refuses to set values in place; replacing a column is fine).
+    q.flags.writeable = False
+    columns = {"t": t.copy(), **{f"q_{c}": q[:, j] for j, c in enumerate("wxyz")}}
+    return pd.DataFrame(columns, copy=False)
 
 
 def estimate_attitude_before(

@@ -19,8 +19,11 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 
-BLOCK = 1 << 20
-"""Rows per block where a function works block by block (8 MB a float column)."""
+BLOCK = 1 << 22
+"""Rows per block where a function works block by block: 32 MB a float column, which
+glibc's allocator maps on its own and returns to the system when freed (its threshold
+rises to 32 MB; blocks of 1 M rows stayed in the heap and the 10 M-row replay's peak
+grew by 180 MB)."""
 
 
 def column(frame: Any, name: str) -> FloatArray:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from flightlog.log.align import Gap, align, controller_inputs, stream_gaps, summarise_gaps
@@ -168,3 +169,51 @@ def test_imu_holes_reach_the_log_warnings() -> None:
     assert "gap: imu: 1 gap(s), 1.000 s without data in all: 1.000 s at t = 1.000 s" in (
         log.metadata.warnings
     )
+
+
+def test_the_estimated_attitude_reaches_the_controller_without_a_copy() -> None:
+    """Issue 27: an IMU-only log's estimated attitude is one (N, 4) array shared by the
+    stream and the controller's q, read-only both ways; the IMU's ages are one zero."""
+    rng = np.random.default_rng(4)
+    t = np.arange(400) / 64.0
+    imu = _imu(t, 9.81 + rng.normal(0.0, 0.2, len(t)))
+    log = FlightLog(streams={"imu": imu}, metadata=LogMetadata(source="imu.csv", format="csv"))
+    inputs, al = controller_inputs(log)
+    assert any("attitude estimated" in w for w in log.metadata.warnings)
+    att = log["attitude"]
+    q = att[["q_w", "q_x", "q_y", "q_z"]].to_numpy()
+    np.testing.assert_array_equal(inputs.q, q)  # the same values as a stacked copy
+    assert np.shares_memory(inputs.q, att["q_w"].to_numpy())
+    assert not inputs.q.flags.writeable and inputs.q.flags.c_contiguous
+    try:  # nothing writes through the stream into the inputs: pandas copies, or refuses
+        att.loc[0, "q_w"] = 2.0
+        assert att.loc[0, "q_w"] == 2.0
+    except ValueError as err:
+        assert "read-only" in str(err)
+    assert np.array_equal(inputs.q, q)
+    for role in ("imu", "attitude"):
+        age = al.frame[f"{role}_age"].to_numpy()
+        assert age.strides == (0,) and (age == 0.0).all() and len(age) == len(t)
+
+
+def test_columns_that_are_not_one_arrays_are_copied() -> None:
+    from flightlog.log.align import _columns_of_one_array, _stacked
+
+    base = np.random.default_rng(5).normal(size=(50, 4))
+    cols = [base[:, j] for j in range(4)]
+    whole = _columns_of_one_array(cols)
+    assert whole is not None and np.shares_memory(whole, base) and not whole.flags.writeable
+    np.testing.assert_array_equal(whole, base)
+    wider = np.random.default_rng(6).normal(size=(50, 5))
+    for name, arrays in {
+        "out of order": [cols[1], cols[0], cols[2], cols[3]],
+        "other arrays": [c.copy() for c in cols],
+        "columns of a wider array": [wider[:, j] for j in range(4)],
+        "three of four": cols[:3],
+        "shifted": [base[:, j + 1] for j in range(3)],
+    }.items():
+        assert _columns_of_one_array(arrays) is None, name
+    frame = pd.DataFrame({c: wider[:, j] for j, c in enumerate("abcd")}, copy=False)
+    got = _stacked(frame, list("abcd"))
+    assert not np.shares_memory(got, wider) and got.flags.c_contiguous
+    np.testing.assert_array_equal(got, wider[:, :4])
