@@ -104,8 +104,11 @@ def align(
     the first); ``<role>_age`` gives each tick's sample age [s].  Ticks before a
     stream's first sample are NaN for that stream.
     """
-    ticks = pd.DataFrame({"t": np.asarray(clock, dtype=np.float64)})
-    columns: dict[str, Any] = {"t": ticks["t"].copy()}
+    # the clock as it is (often the IMU's own time column), read-only, not copied twice
+    clock_t = np.asarray(clock, dtype=np.float64).view()
+    clock_t.flags.writeable = False
+    ticks = pd.DataFrame({"t": clock_t}, copy=False)
+    columns: dict[str, Any] = {"t": ticks["t"]}
     gaps: list[Gap] = []
     limits: dict[str, float] = {}
     for role in roles or tuple(log.streams):

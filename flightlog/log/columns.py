@@ -65,9 +65,12 @@ def moving_mean(t: FloatArray, x: FloatArray, width: float) -> FloatArray:
     c[0] = 0.0
     np.cumsum(x, out=c[1:])
     out = np.empty(len(t), np.float64)
-    for i in range(0, len(t), BLOCK):
-        tb = t[i : i + BLOCK]
+    for i in range(0, len(t), BLOCK):  # (c[hi] - c[lo]) / max(hi - lo, 1), in place
+        tb, ob = t[i : i + BLOCK], out[i : i + BLOCK]
         lo = np.searchsorted(t, tb - width / 2, side="left")
         hi = np.searchsorted(t, tb + width / 2, side="right")
-        out[i : i + BLOCK] = (c[hi] - c[lo]) / np.maximum(hi - lo, 1)
+        np.take(c, hi, out=ob)
+        ob -= np.take(c, lo)
+        hi -= lo
+        ob /= np.maximum(hi, 1, out=hi)
     return out

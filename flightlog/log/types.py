@@ -186,3 +186,31 @@ def make_stream(t: np.ndarray | list[float], **columns: np.ndarray | list[float]
     data = {"t": np.asarray(t, dtype=np.float64)}
     data.update({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
     return pd.DataFrame(data)
+
+
+VECTOR_COLUMNS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "imu": (("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")),
+}
+"""Columns of a role that :func:`packed` keeps as the columns of one ``(N, 3)`` array."""
+
+
+def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataFrame:
+    """``frame`` with each group of float columns held as the columns of one C-contiguous,
+    read-only ``(N, k)`` array (the same values; every other column as it was).
+
+    Why (issue 27): the controller reads acc and gyro as ``(N, 3)`` arrays; held so, the
+    log's columns are those arrays (:func:`flightlog.log.align._stacked` takes them
+    without a copy: 480 MB less at 10 M rows).  Read-only: pandas refuses to set values
+    in place, or copies first, so nothing writes through a stream into a replay's inputs.
+    """
+    todo = [g for g in groups if all(c in frame.columns for c in g)]
+    if not todo or frame.columns.duplicated().any():
+        return frame
+    columns: dict[str, Any] = {c: frame[c] for c in frame.columns}
+    for group in todo:
+        block = np.empty((len(frame), len(group)), np.float64)
+        for j, c in enumerate(group):
+            block[:, j] = frame[c].to_numpy(dtype=np.float64)
+        block.flags.writeable = False
+        columns.update({c: block[:, j] for j, c in enumerate(group)})
+    return pd.DataFrame(columns, index=frame.index, copy=False)
