@@ -206,7 +206,12 @@ def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataF
     todo = [g for g in groups if all(c in frame.columns for c in g)]
     if not todo or frame.columns.duplicated().any():
         return frame
-    columns: dict[str, Any] = {c: frame[c] for c in frame.columns}
+    # every other column copied: a view would keep the whole of the frame's 2-D block
+    # (read_csv's, with the old acc and gyro in it) alive beside the new arrays
+    grouped = {c for g in todo for c in g}
+    columns: dict[str, Any] = {
+        c: None if c in grouped else frame[c].copy(deep=True) for c in frame.columns
+    }
     for group in todo:
         block = np.empty((len(frame), len(group)), np.float64)
         for j, c in enumerate(group):
