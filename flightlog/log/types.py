@@ -108,7 +108,12 @@ class LogMetadata:
 
 @dataclass
 class FlightLog:
-    """Named canonical streams plus metadata (see the module docstring)."""
+    """Named canonical streams plus metadata (see the module docstring).
+
+    A stream's values may be read-only (an opened log's acc and gyro are two shared
+    ``(N, 3)`` arrays, :func:`packed`; an estimated attitude is the filter's array):
+    to edit one, assign whole columns (``imu["acc_z"] = ...``) or work on a ``.copy()``.
+    """
 
     streams: dict[str, pd.DataFrame] = field(default_factory=dict)
     metadata: LogMetadata = field(default_factory=LogMetadata)
