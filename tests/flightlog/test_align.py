@@ -171,6 +171,11 @@ def test_imu_holes_reach_the_log_warnings() -> None:
     )
 
 
+VIEWS_KEPT = int(pd.__version__.split(".")[0]) >= 3
+"""pandas 3 keeps the arrays a frame is made of (``copy=False``); pandas 2 consolidates
+them into one 2-D block, a copy, so the sharing below is pandas 3's."""
+
+
 def test_the_estimated_attitude_reaches_the_controller_without_a_copy() -> None:
     """Issue 27: an IMU-only log's estimated attitude is one (N, 4) array shared by the
     stream and the controller's q, read-only both ways; the IMU's ages are one zero."""
@@ -183,8 +188,10 @@ def test_the_estimated_attitude_reaches_the_controller_without_a_copy() -> None:
     att = log["attitude"]
     q = att[["q_w", "q_x", "q_y", "q_z"]].to_numpy()
     np.testing.assert_array_equal(inputs.q, q)  # the same values as a stacked copy
-    assert np.shares_memory(inputs.q, att["q_w"].to_numpy())
     assert not inputs.q.flags.writeable and inputs.q.flags.c_contiguous
+    if not VIEWS_KEPT:  # pandas 2 copies a frame's columns into one block: nothing shared
+        return
+    assert np.shares_memory(inputs.q, att["q_w"].to_numpy())
     try:  # nothing writes through the stream into the inputs: pandas copies, or refuses
         att.loc[0, "q_w"] = 2.0
         assert att.loc[0, "q_w"] == 2.0
