@@ -185,8 +185,9 @@ def estimate_attitude(
     q = _run(t, acc, gyro, trust, np.asarray(start, dtype=np.float64), k.tau, k.tau_bias)
     # The stream's q columns are views of the filter's (N, 4) output, not copies: the
     # controller's inputs then take that array as it is (flightlog.log.align._stacked),
-    # 720 MB less at 10 M rows.  Read-only, so that nothing writes through the stream
-    # into the inputs (pandas refuses to set values in place; replacing a column is fine).
+    # 320 MB less at 10 M rows (on pandas 3, which keeps a frame's arrays).  Read-only,
+    # so that nothing writes through the stream into the inputs (pandas refuses to set
+    # values in place; replacing a column is fine).
     q.flags.writeable = False
     columns = {"t": t.copy(), **{f"q_{c}": q[:, j] for j, c in enumerate("wxyz")}}
     return pd.DataFrame(columns, copy=False)
