@@ -205,8 +205,9 @@ def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataF
 
     Why (issue 27): the controller reads acc and gyro as ``(N, 3)`` arrays; held so, the
     log's columns are those arrays (:func:`flightlog.log.align._stacked` takes them
-    without a copy: 480 MB less at 10 M rows).  Read-only: pandas refuses to set values
-    in place, or copies first, so nothing writes through a stream into a replay's inputs.
+    without a copy: 480 MB less at 10 M rows on pandas 3, which keeps a frame's arrays).
+    Read-only: pandas refuses to set values in place, or copies first, so nothing writes
+    through a stream into a replay's inputs.
     """
     todo = [g for g in groups if all(c in frame.columns for c in g)]
     if not todo or frame.columns.duplicated().any():
