@@ -188,9 +188,10 @@ def test_the_estimated_attitude_reaches_the_controller_without_a_copy() -> None:
     att = log["attitude"]
     q = att[["q_w", "q_x", "q_y", "q_z"]].to_numpy()
     np.testing.assert_array_equal(inputs.q, q)  # the same values as a stacked copy
-    assert not inputs.q.flags.writeable and inputs.q.flags.c_contiguous
+    assert inputs.q.flags.c_contiguous
     if not VIEWS_KEPT:  # pandas 2 copies a frame's columns into one block: nothing shared
         return
+    assert not inputs.q.flags.writeable
     assert np.shares_memory(inputs.q, att["q_w"].to_numpy())
     try:  # nothing writes through the stream into the inputs: pandas copies, or refuses
         att.loc[0, "q_w"] = 2.0
