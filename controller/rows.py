@@ -8,10 +8,26 @@ plus the third) gives the same bits in 0.06 s (``tests/controller/test_rows.py``
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+
+
+def sum_of_products(pairs: Iterable[tuple[FloatArray, FloatArray]]) -> FloatArray:
+    """``a_0 * b_0 + a_1 * b_1 + ...`` of equal-length 1-D arrays, summed in that order
+    (the order numpy's row reduction sums a row in), one temporary column at a time."""
+    out: FloatArray | None = None
+    for a, b in pairs:
+        if out is None:
+            out = np.multiply(a, b, dtype=np.float64)
+        else:
+            out += a * b
+    if out is None:
+        raise ValueError("sum_of_products takes at least one pair of columns")
+    return out
 
 
 def row_norms(a: npt.ArrayLike) -> FloatArray:
@@ -19,8 +35,6 @@ def row_norms(a: npt.ArrayLike) -> FloatArray:
     x = np.asarray(a, dtype=np.float64)
     if x.ndim != 2 or x.shape[1] == 0:
         raise ValueError(f"row_norms takes an (N, k) array with k >= 1, not shape {x.shape}")
-    out = np.multiply(x[:, 0], x[:, 0])
-    for k in range(1, x.shape[1]):
-        out += x[:, k] * x[:, k]
+    out = sum_of_products((x[:, k], x[:, k]) for k in range(x.shape[1]))
     np.sqrt(out, out=out)
     return out

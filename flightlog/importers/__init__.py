@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from flightlog.errors import LogFormatError
 from flightlog.fileio import check_input
-from flightlog.log.types import VECTOR_COLUMNS, FlightLog, packed
+from flightlog.log.types import FlightLog
 
 if TYPE_CHECKING:
     from flightlog.log.window import TimeWindow
@@ -142,9 +142,6 @@ def open_log(
         from flightlog.log.window import crop_log
 
         crop_log(log, opts.window)
-    for role, groups in VECTOR_COLUMNS.items():
-        if role in log.streams:
-            log.streams[role] = packed(log.streams[role], groups)
     from flightlog.importers.sanity import check_log
 
     check_log(log)  # gravity self-test: frame/unit warnings into the metadata

@@ -19,6 +19,7 @@ import pandas as pd
 
 from controller import ControllerInputs
 from flightlog.errors import MissingStreamError
+from flightlog.log.columns import VECTOR_COLUMNS, packed, stacked
 from flightlog.log.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]
@@ -169,41 +170,6 @@ def _attitude_from_start(log: FlightLog) -> FlightLog:
     return FlightLog(streams={**log.streams, "attitude": filled}, metadata=log.metadata)
 
 
-def _stacked(fr: pd.DataFrame, cols: list[str]) -> npt.NDArray[np.float64]:
-    """Columns ``cols`` as one C-contiguous ``(N, len(cols))`` float64 array, made once
-    (``fr[cols].to_numpy()`` copied the columns into a frame, then gave a column-major
-    view that the controller copied again: 1.6 GB of a 10 M-row log at the peak).
-
-    Columns that are already the columns of one such array, in order (the estimated
-    attitude stream's, :func:`flightlog.log.attitude.estimate_attitude`), give a
-    read-only view of it: no copy at all.
-    """
-    arrays = [fr[c].to_numpy(dtype=np.float64) for c in cols]
-    whole = _columns_of_one_array(arrays)
-    if whole is not None:
-        return whole
-    out = np.empty((len(fr), len(cols)))
-    for j, a in enumerate(arrays):
-        out[:, j] = a
-    return out
-
-
-def _columns_of_one_array(arrays: list[npt.NDArray[np.float64]]) -> npt.NDArray[np.float64] | None:
-    """The C-contiguous ``(N, k)`` array whose columns 0..k-1 ``arrays`` are (by address
-    and stride), as a read-only view; None when they are not."""
-    k, n, item = len(arrays), len(arrays[0]), 8
-    if n < 2 or any(a.dtype != np.float64 or a.ndim != 1 or len(a) != n for a in arrays):
-        return None
-    start = arrays[0].__array_interface__["data"][0]
-    for j, a in enumerate(arrays):
-        if a.strides != (k * item,) or a.__array_interface__["data"][0] != start + j * item:
-            return None
-    view: npt.NDArray[np.float64] = np.lib.stride_tricks.as_strided(
-        arrays[0], shape=(n, k), strides=(k * item, item), writeable=False
-    )
-    return view
-
-
 def controller_inputs(
     log: FlightLog,
     rate: float | None = None,
@@ -221,7 +187,9 @@ def controller_inputs(
     if "imu" not in log:
         why = log.metadata.extra.get("missing_streams", {}).get("imu")  # the importer's reason
         raise MissingStreamError(log.metadata.source, "imu", why or "the log has no IMU stream")
-    imu = log["imu"]
+    # acc and gyro held as the (N, 3) arrays the controller reads (stacked takes them
+    # as they are): the stream's copy of them is the replay's
+    imu = log.streams["imu"] = packed(log["imu"], VECTOR_COLUMNS["imu"])
     t_imu = imu["t"].to_numpy(dtype=np.float64)
     if "attitude" not in log:
         from flightlog.log.attitude import estimate_attitude
@@ -277,9 +245,9 @@ def controller_inputs(
             zu = np.where(np.isnan(zz), z_usr, zz)
     inputs = ControllerInputs.from_arrays(
         fr["t"].to_numpy(),
-        _stacked(fr, ["acc_x", "acc_y", "acc_z"]),
-        _stacked(fr, ["gyro_x", "gyro_y", "gyro_z"]),
-        _stacked(fr, ["q_w", "q_x", "q_y", "q_z"]),
+        stacked(fr, ["acc_x", "acc_y", "acc_z"]),
+        stacked(fr, ["gyro_x", "gyro_y", "gyro_z"]),
+        stacked(fr, ["q_w", "q_x", "q_y", "q_z"]),
         z=z,
         z_dot=z_dot,
         q_usr=q_usr,

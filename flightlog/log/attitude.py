@@ -184,7 +184,7 @@ def estimate_attitude(
     start = q0 if q0 is not None else initial_attitude(t, acc, trust, k.init_time)
     q = _run(t, acc, gyro, trust, np.asarray(start, dtype=np.float64), k.tau, k.tau_bias)
     # The stream's q columns are views of the filter's (N, 4) output, not copies: the
-    # controller's inputs then take that array as it is (flightlog.log.align._stacked),
+    # controller's inputs then take that array as it is (flightlog.log.columns.stacked),
     # 320 MB less at 10 M rows (on pandas 3, which keeps a frame's arrays).  Read-only,
     # so that nothing writes through the stream into the inputs (pandas refuses to set
     # values in place; replacing a column is fine).

@@ -1,4 +1,4 @@
-"""Arithmetic across a stream's columns without (N, k) temporaries.
+"""Arithmetic across a stream's columns without (N, k) temporaries; columns as one array.
 
 Why (issue 27): on a 10 M-row log, ``np.linalg.norm(frame[cols].to_numpy(), axis=1)``
 holds the (N, 3) copy and its squares at once (480 MB more than the result), and the
@@ -6,7 +6,8 @@ anomaly check's quaternion products another (N, 4) pair; these functions accumul
 column at a time and work in blocks, so a temporary is one column or one block.  The
 sums run in the order numpy's row reduction runs them (first column, plus the second,
 plus the third), so every result is bit for bit the one of the (N, k) expression
-(``tests/flightlog/test_columns.py``).
+(``tests/flightlog/test_columns.py``).  :func:`stacked` and :func:`packed` give the
+``(N, k)`` arrays the controller reads, shared with the stream where they can be.
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import pandas as pd
+
+from controller.rows import sum_of_products
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -33,13 +37,8 @@ def column(frame: Any, name: str) -> FloatArray:
 
 def row_norm(frame: Any, names: Sequence[str]) -> FloatArray:
     """``np.linalg.norm(frame[names].to_numpy(float), axis=1)``, a column at a time."""
-    out = np.zeros(len(frame), np.float64)
-    for k, name in enumerate(names):
-        x = column(frame, name)
-        if k == 0:
-            np.multiply(x, x, out=out)
-        else:
-            out += x * x
+    cols = [column(frame, name) for name in names]
+    out = sum_of_products((x, x) for x in cols)
     np.sqrt(out, out=out)
     return out
 
@@ -47,15 +46,81 @@ def row_norm(frame: Any, names: Sequence[str]) -> FloatArray:
 def row_dot_next(frame: Any, names: Sequence[str]) -> FloatArray:
     """``np.sum(q[:-1] * q[1:], axis=1)`` for ``q = frame[names].to_numpy(float)``:
     each row's dot product with the next row, ``(N-1,)``."""
-    n = max(len(frame) - 1, 0)
-    out = np.zeros(n, np.float64)
-    for k, name in enumerate(names):
-        x = column(frame, name)
-        if k == 0:
-            np.multiply(x[:-1], x[1:], out=out)
-        else:
-            out += x[:-1] * x[1:]
+    cols = [column(frame, name) for name in names]
+    return sum_of_products((x[:-1], x[1:]) for x in cols)
+
+
+def stacked(frame: Any, names: Sequence[str]) -> FloatArray:
+    """Columns ``names`` as one C-contiguous ``(N, len(names))`` float64 array, made once
+    (``frame[names].to_numpy()`` copied the columns into a frame, then gave a
+    column-major view that the controller copied again: 1.6 GB of a 10 M-row log).
+
+    Columns that are already the columns of one such array, in order (:func:`packed`'s,
+    the estimated attitude's of :func:`flightlog.log.attitude.estimate_attitude`), give
+    a read-only view of it, no copy; otherwise the result is a new, writable array.
+    """
+    arrays = [column(frame, name) for name in names]
+    whole = _columns_of_one_array(arrays)
+    if whole is not None:
+        return whole
+    out = np.empty((len(frame), len(arrays)), np.float64)
+    for j, x in enumerate(arrays):
+        out[:, j] = x
     return out
+
+
+def _columns_of_one_array(arrays: list[FloatArray]) -> FloatArray | None:
+    """The C-contiguous ``(N, k)`` array whose columns 0..k-1 ``arrays`` are (by address
+    and stride), as a read-only view; None when they are not."""
+    k, n, item = len(arrays), len(arrays[0]), 8
+    if n < 2 or any(a.dtype != np.float64 or a.ndim != 1 or len(a) != n for a in arrays):
+        return None
+    start = arrays[0].__array_interface__["data"][0]
+    for j, a in enumerate(arrays):
+        if a.strides != (k * item,) or a.__array_interface__["data"][0] != start + j * item:
+            return None
+    view: FloatArray = np.lib.stride_tricks.as_strided(
+        arrays[0], shape=(n, k), strides=(k * item, item), writeable=False
+    )
+    return view
+
+
+VECTOR_COLUMNS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "imu": (("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")),
+}
+"""Columns of a role that :func:`packed` keeps as the columns of one ``(N, 3)`` array."""
+
+
+def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataFrame:
+    """``frame`` with each group of float columns held as the columns of one C-contiguous,
+    read-only ``(N, k)`` array (the same values; every other column as it was).
+
+    Why (issue 27): the controller reads acc and gyro as ``(N, 3)`` arrays; held so, the
+    stream's columns are those arrays and :func:`stacked` hands them over without a
+    copy (480 MB less at 10 M rows on pandas 3, which keeps a frame's arrays).
+    Read-only: pandas refuses to set values in place, or copies first, so nothing writes
+    through a stream into a replay's inputs.  A frame packed already is returned as it is.
+    """
+    todo = [g for g in groups if all(c in frame.columns for c in g)]
+    if not todo or frame.columns.duplicated().any():
+        return frame
+    arrays = {g: [column(frame, c) for c in g] for g in todo}
+    if all(  # packed already (read-only: nothing writes through the frame)
+        _columns_of_one_array(a) is not None and not any(x.flags.writeable for x in a)
+        for a in arrays.values()
+    ):
+        return frame
+    # every other column copied: a view would keep the whole of the frame's 2-D block
+    # (read_csv's, with the old acc and gyro in it) alive beside the new arrays
+    grouped = {c for g in todo for c in g}
+    columns: dict[str, Any] = {
+        c: None if c in grouped else frame[c].copy(deep=True) for c in frame.columns
+    }
+    for group in todo:
+        block = stacked(frame, group)
+        block.flags.writeable = False
+        columns.update({c: block[:, j] for j, c in enumerate(group)})
+    return pd.DataFrame(columns, index=frame.index, copy=False)
 
 
 def moving_mean(t: FloatArray, x: FloatArray, width: float) -> FloatArray:

@@ -110,8 +110,9 @@ class LogMetadata:
 class FlightLog:
     """Named canonical streams plus metadata (see the module docstring).
 
-    A stream's values may be read-only (an opened log's acc and gyro are two shared
-    ``(N, 3)`` arrays, :func:`packed`; an estimated attitude is the filter's array):
+    A stream's values may be read-only (a replayed log's acc and gyro are two
+    ``(N, 3)`` arrays shared with the controller, :func:`flightlog.log.columns.packed`;
+    an estimated attitude is the filter's array):
     to edit one, assign whole columns (``imu["acc_z"] = ...``) or work on a ``.copy()``.
     """
 
@@ -191,37 +192,3 @@ def make_stream(t: np.ndarray | list[float], **columns: np.ndarray | list[float]
     data = {"t": np.asarray(t, dtype=np.float64)}
     data.update({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
     return pd.DataFrame(data)
-
-
-VECTOR_COLUMNS: dict[str, tuple[tuple[str, ...], ...]] = {
-    "imu": (("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")),
-}
-"""Columns of a role that :func:`packed` keeps as the columns of one ``(N, 3)`` array."""
-
-
-def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataFrame:
-    """``frame`` with each group of float columns held as the columns of one C-contiguous,
-    read-only ``(N, k)`` array (the same values; every other column as it was).
-
-    Why (issue 27): the controller reads acc and gyro as ``(N, 3)`` arrays; held so, the
-    log's columns are those arrays (:func:`flightlog.log.align._stacked` takes them
-    without a copy: 480 MB less at 10 M rows on pandas 3, which keeps a frame's arrays).
-    Read-only: pandas refuses to set values in place, or copies first, so nothing writes
-    through a stream into a replay's inputs.
-    """
-    todo = [g for g in groups if all(c in frame.columns for c in g)]
-    if not todo or frame.columns.duplicated().any():
-        return frame
-    # every other column copied: a view would keep the whole of the frame's 2-D block
-    # (read_csv's, with the old acc and gyro in it) alive beside the new arrays
-    grouped = {c for g in todo for c in g}
-    columns: dict[str, Any] = {
-        c: None if c in grouped else frame[c].copy(deep=True) for c in frame.columns
-    }
-    for group in todo:
-        block = np.empty((len(frame), len(group)), np.float64)
-        for j, c in enumerate(group):
-            block[:, j] = frame[c].to_numpy(dtype=np.float64)
-        block.flags.writeable = False
-        columns.update({c: block[:, j] for j, c in enumerate(group)})
-    return pd.DataFrame(columns, index=frame.index, copy=False)

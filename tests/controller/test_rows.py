@@ -33,3 +33,16 @@ def test_row_norms_refuses_what_is_not_a_matrix():
     for bad in (np.zeros(3), np.zeros((3, 0)), np.zeros((2, 2, 2))):
         with pytest.raises(ValueError, match="row_norms takes an"):
             row_norms(bad)
+
+
+def test_sum_of_products_sums_in_order_and_needs_a_pair():
+    from controller.rows import sum_of_products
+
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2, 4, 1000)) * 10.0 ** rng.integers(-8, 8, size=(2, 4, 1))
+    want = ((a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]) + a[3] * b[3]
+    np.testing.assert_array_equal(sum_of_products(zip(a, b, strict=True)), want, strict=True)
+    rows = np.sum((a * b).T, axis=1)  # numpy's row reduction: the same order, the same bits
+    np.testing.assert_array_equal(sum_of_products(zip(a, b, strict=True)), rows, strict=True)
+    with pytest.raises(ValueError, match="at least one pair"):
+        sum_of_products([])

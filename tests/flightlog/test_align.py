@@ -205,7 +205,7 @@ def test_the_estimated_attitude_reaches_the_controller_without_a_copy() -> None:
 
 
 def test_columns_that_are_not_one_arrays_are_copied() -> None:
-    from flightlog.log.align import _columns_of_one_array, _stacked
+    from flightlog.log.columns import _columns_of_one_array, stacked
 
     base = np.random.default_rng(5).normal(size=(50, 4))
     cols = [base[:, j] for j in range(4)]
@@ -222,6 +222,62 @@ def test_columns_that_are_not_one_arrays_are_copied() -> None:
     }.items():
         assert _columns_of_one_array(arrays) is None, name
     frame = pd.DataFrame({c: wider[:, j] for j, c in enumerate("abcd")}, copy=False)
-    got = _stacked(frame, list("abcd"))
+    got = stacked(frame, list("abcd"))
     assert not np.shares_memory(got, wider) and got.flags.c_contiguous
     np.testing.assert_array_equal(got, wider[:, :4])
+
+
+def test_the_imu_reaches_the_controller_without_a_copy() -> None:
+    """Issue 27: a replay packs the log's acc and gyro into two read-only (N, 3) arrays,
+    which the controller takes as they are; opening a log leaves them as they were."""
+    from flightlog.log.columns import VECTOR_COLUMNS, _columns_of_one_array, packed
+
+    t = np.arange(300) / 64.0
+    rng = np.random.default_rng(7)
+    axes = {f"{v}_{a}": rng.normal(size=len(t)) for v in ("acc", "gyro") for a in "xyz"}
+    imu = make_stream(t, **axes, temperature=np.full(len(t), 20.0))
+    log = FlightLog({"imu": imu, "attitude": _level(t)})  # type: ignore[dict-item]
+    before = log["imu"].copy()
+    acc = ["acc_x", "acc_y", "acc_z"]
+    assert _columns_of_one_array([log["imu"][c].to_numpy() for c in acc]) is None  # not yet
+    inputs, _ = controller_inputs(log)
+    imu = log["imu"]
+    pd.testing.assert_frame_equal(imu, before)  # the same values, columns and order
+    np.testing.assert_array_equal(inputs.acc, before[["acc_x", "acc_y", "acc_z"]].to_numpy())
+    np.testing.assert_array_equal(inputs.gyro, before[["gyro_x", "gyro_y", "gyro_z"]].to_numpy())
+    assert packed(imu, VECTOR_COLUMNS["imu"]) is imu  # packed once: a second replay reuses it
+    if not VIEWS_KEPT:
+        return
+    for name, got in (("acc", inputs.acc), ("gyro", inputs.gyro)):
+        assert np.shares_memory(got, imu[f"{name}_x"].to_numpy()), name
+        assert not got.flags.writeable and got.flags.c_contiguous, name
+    try:  # nothing writes through the stream into the inputs: pandas copies, or refuses
+        imu.loc[0, "acc_x"] = 99.0
+    except ValueError as err:
+        assert "read-only" in str(err)
+    assert inputs.acc[0, 0] == before.loc[0, "acc_x"]
+
+
+def test_packing_refuses_nothing_it_cannot_pack() -> None:
+    """Frames without a group's columns, or with duplicate names, come back as they were;
+    other columns keep their values and order."""
+    from flightlog.log.columns import VECTOR_COLUMNS, _columns_of_one_array, packed
+
+    groups = VECTOR_COLUMNS["imu"]
+    partial = pd.DataFrame({"t": [0.0, 1.0], "acc_x": [1.0, 2.0]})
+    assert packed(partial, groups) is partial
+    dup = pd.DataFrame(np.ones((2, 3)), columns=["acc_x", "acc_y", "acc_y"])
+    assert packed(dup, groups) is dup
+    frame = pd.DataFrame(
+        {
+            "t": [0.0, 1.0, 2.0],
+            "acc_x": [1.0, 2, 3],
+            "acc_y": [4.0, 5, 6],
+            "acc_z": [7.0, 8, 9],
+            "temperature": [20.0, 21, 22],
+        }
+    )
+    got = packed(frame, groups)
+    pd.testing.assert_frame_equal(got, frame)
+    block = _columns_of_one_array([got[c].to_numpy() for c in ("acc_x", "acc_y", "acc_z")])
+    assert block is not None or not VIEWS_KEPT
