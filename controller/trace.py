@@ -88,6 +88,24 @@ class TraceColumns:
                 self._arrays.update(zip(names, block, strict=True))
         return self._arrays[name]
 
+    def uncached(self, names: Sequence[str]) -> dict[str, FloatArray]:
+        """The whole columns ``names``, each derived group computed once for this call and
+        not kept: what is read once (event detection) does not stay in memory beside the
+        rest (160 MB of a 10 M-row replay); a later read derives it again, the same bits."""
+        got: dict[str, FloatArray] = {}
+        for name in names:
+            if name in got:
+                continue
+            a = self._arrays.get(name)
+            if a is not None:
+                got[name] = a
+            elif name in self._derived:
+                group, derive = self._derived[name]
+                got.update(zip(group, derive(0, self.n), strict=True))
+            else:
+                raise KeyError(f"no signal {name!r} in this Trace")
+        return {name: got[name] for name in names}
+
     def rows(self, start: int, stop: int) -> TraceColumns:
         """Rows ``start:stop`` (clipped to ``[0, N]``): columns at hand as views, derived
         ones (not yet made) computed for these rows alone when read, by the same ``derive``."""
@@ -178,13 +196,14 @@ class Trace:
         """Wrap ``store`` and detect the events in it."""
         meta = dict(metadata or {})
         ground = meta.get("ground")
+        read = store.uncached(("t", "gamma_mu", "gamma_a", "gamma_R", "acc_norm"))
         events = Events.detect(
-            store["t"],
-            store["gamma_mu"],
-            store["gamma_a"],
-            store["gamma_R"],
+            read["t"],
+            read["gamma_mu"],
+            read["gamma_a"],
+            read["gamma_R"],
             GroundContact.from_dict(ground) if isinstance(ground, dict) else None,
-            store["acc_norm"],
+            read["acc_norm"],
             _gain(meta, "alpha_mu"),
             _gated(meta),
         )

@@ -29,6 +29,7 @@ one of attitude / still segments / saturation, ``low`` for the range alone.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,6 +40,7 @@ from controller.jit import jit
 from controller.quaternion import from_axis_angle, qmul, qnormalize, rotate
 
 F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
 DEG = math.pi / 180.0
 FULL_SCALES_DPS = (125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0)
 RANGE_LIMIT = 4000.0 * DEG
@@ -67,21 +69,39 @@ class GyroUnit:
 
 
 @jit
-def _orientations(t: F64, gyro: F64, scale: float) -> F64:
-    """Body orientation relative to the first sample, integrating ``scale * gyro`` (n, 4)."""
-    n = t.shape[0]
-    out = np.empty((n, 4))
+def _orientations_at(t: F64, gx: F64, gy: F64, gz: F64, scale: float, at: I64) -> F64:
+    """Body orientation relative to the first sample, integrating ``scale * gyro``, at the
+    samples ``at`` (increasing; repeats allowed), ``(len(at), 4)``: only those rows kept,
+    not ``(n, 4)`` (320 MB of a 10 M-sample log)."""
+    n, m = t.shape[0], at.shape[0]
+    out = np.empty((m, 4))
     q = (1.0, 0.0, 0.0, 0.0)
-    out[0, 0], out[0, 1], out[0, 2], out[0, 3] = q
+    j = 0
+    while j < m and at[j] == 0:
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = q
+        j += 1
     for i in range(1, n):
+        if j >= m:
+            break
         dt = t[i] - t[i - 1]
-        wx = 0.5 * (gyro[i, 0] + gyro[i - 1, 0]) * scale * dt
-        wy = 0.5 * (gyro[i, 1] + gyro[i - 1, 1]) * scale * dt
-        wz = 0.5 * (gyro[i, 2] + gyro[i - 1, 2]) * scale * dt
+        wx = 0.5 * (gx[i] + gx[i - 1]) * scale * dt
+        wy = 0.5 * (gy[i] + gy[i - 1]) * scale * dt
+        wz = 0.5 * (gz[i] + gz[i - 1]) * scale * dt
         if np.isfinite(wx + wy + wz) and dt > 0.0:
             q = qnormalize(qmul(q, from_axis_angle((wx, wy, wz))))
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = q
+        while j < m and at[j] == i:
+            out[j, 0], out[j, 1], out[j, 2], out[j, 3] = q
+            j += 1
     return out
+
+
+def _kernel_column(a: F64) -> F64:
+    """``a`` as a C-contiguous, read-only float64 column (one type for the kernel)."""
+    c = np.ascontiguousarray(a, dtype=np.float64)
+    if c.flags.writeable:
+        c = c.view()
+        c.flags.writeable = False
+    return c
 
 
 @jit
@@ -109,8 +129,11 @@ def _angle(a: F64, b: F64) -> F64:
     return out
 
 
-def still_pairs(t: F64, acc: F64, gyro: F64, still: npt.NDArray[np.bool_]) -> tuple[int, int]:
-    """Votes (rad/s, deg/s) of consecutive still segments (see the module docstring).
+def still_pairs(
+    t: F64, acc: Sequence[F64], gyro: Sequence[F64], still: npt.NDArray[np.bool_]
+) -> tuple[int, int]:
+    """Votes (rad/s, deg/s) of consecutive still segments (see the module docstring);
+    ``acc`` and ``gyro``: the x, y, z columns.
 
     The turn is integrated from the last samples of one segment to the first of the next
     (so a gyro bias has only the motion's own duration to drift), and a pair counts only
@@ -122,12 +145,22 @@ def still_pairs(t: F64, acc: F64, gyro: F64, still: npt.NDArray[np.bool_]) -> tu
     k = 10  # samples averaged at each end of a segment
     ends = np.array([b - 1 for _, b in runs[:-1]])
     starts = np.array([a for a, _ in runs[1:]])
-    up_a = np.array([acc[max(a, b - k) : b].mean(axis=0) for a, b in runs[:-1]])
-    up_b = np.array([acc[a : min(b, a + k)].mean(axis=0) for a, b in runs[1:]])
+
+    def mean_acc(lo: int, hi: int) -> F64:  # rows lo:hi as an (n, 3) array, as they were
+        rows: F64 = np.column_stack([c[lo:hi] for c in acc]).mean(axis=0)
+        return rows
+
+    up_a = np.array([mean_acc(max(a, b - k), b) for a, b in runs[:-1]])
+    up_b = np.array([mean_acc(a, min(b, a + k)) for a, b in runs[1:]])
+    at = np.concatenate([ends, starts]).astype(np.int64)
+    order = np.argsort(at, kind="stable")
+    where = np.empty(len(at), np.intp)
+    where[order] = np.arange(len(at))  # row of each of ends, starts in the kernel's output
+    g = [_kernel_column(c) for c in gyro]
     errs, turns = [], [_angle(up_a, up_b)]
     for scale in (1.0, DEG):
-        q = _orientations(t, gyro, scale)
-        pred = _predicted_up(q[ends], q[starts], up_a)
+        q = _orientations_at(_kernel_column(t), g[0], g[1], g[2], scale, at[order])
+        pred = _predicted_up(q[where[: len(ends)]], q[where[len(ends) :]], up_a)
         errs.append(_angle(pred, up_b))
         turns.append(_angle(pred, up_a))
     e_rad, e_deg = errs
@@ -142,10 +175,11 @@ def still_pairs(t: F64, acc: F64, gyro: F64, still: npt.NDArray[np.bool_]) -> tu
     return int(np.sum(use & (e_rad < e_deg))), int(np.sum(use & acc_turned & (e_deg < e_rad)))
 
 
-def saturation(gyro: F64) -> tuple[str, float] | None:
-    """(unit, full scale as logged) of a clipping plateau on some axis, None without one."""
-    for k in range(3):
-        col = gyro[:, k][np.isfinite(gyro[:, k])]
+def saturation(gyro: Sequence[F64]) -> tuple[str, float] | None:
+    """(unit, full scale as logged) of a clipping plateau on some axis (``gyro``: the x,
+    y, z columns), None without one."""
+    for axis in gyro:
+        col = axis[np.isfinite(axis)]
         if len(col) < 10:
             continue
         top = float(np.max(np.abs(col)))

@@ -26,6 +26,7 @@ how sure it is; the figures go to ``metadata.extra["gravity_self_test"]``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -37,7 +38,7 @@ from controller.params import G
 from controller.rows import row_norms
 from flightlog.importers.frames import quat_multiply, rotate_vectors
 from flightlog.importers.gyro_unit import judge, saturation, still_pairs
-from flightlog.log.columns import row_norm
+from flightlog.log.columns import ACC, GYRO, column, row_norm
 from flightlog.log.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]
@@ -90,13 +91,13 @@ class Windows:
 
 def windows(imu: pd.DataFrame, window: float = WINDOW) -> Windows:
     """Cut ``imu`` into ``window``-second windows (see the module docstring)."""
-    t = imu["t"].to_numpy(dtype=np.float64)
-    acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
-    gyro = row_norm(imu, ("gyro_x", "gyro_y", "gyro_z"))
+    t = column(imu, "t")
+    acc = [column(imu, c) for c in ACC]
+    gyro = row_norm(imu, GYRO)
     bins = np.floor((t - t[0]) / window).astype(np.int64) if len(t) else np.zeros(0, np.int64)
-    if len(bins) and not np.isnan(acc).any() and (np.diff(bins) >= 0).all():
+    if len(bins) and not any(np.isnan(a).any() for a in acc) and (np.diff(bins) >= 0).all():
         return _sorted_windows(bins, acc, gyro)
-    frame = pd.DataFrame(acc, columns=["x", "y", "z"])
+    frame = pd.DataFrame({"x": acc[0], "y": acc[1], "z": acc[2]})
     frame["g"] = gyro
     frame["bin"] = bins
     grouped = frame.groupby("bin")
@@ -108,21 +109,32 @@ def windows(imu: pd.DataFrame, window: float = WINDOW) -> Windows:
     return Windows(bins, steady, grouped["g"].max())
 
 
-def _sorted_windows(bins: npt.NDArray[np.int64], acc: FloatArray, gyro: FloatArray) -> Windows:
-    """:func:`windows` for time-ordered samples without NaN accelerations: each window a
-    contiguous segment, reduced by numpy instead of a pandas group-by.
+def _sorted_windows(
+    bins: npt.NDArray[np.int64], acc: Sequence[FloatArray], gyro: FloatArray
+) -> Windows:
+    """:func:`windows` for time-ordered samples without NaN accelerations (``acc``: the
+    x, y, z columns): each window a contiguous segment, reduced by numpy instead of a
+    pandas group-by, a column at a time.
 
     Why: 20 ms of a 200k-sample IMU's import went to the group-by (``bench_import.py``);
     this takes about 4.  Mean and standard deviation are the same to rounding (pandas
     sums with compensation), so only a window at its threshold to the last bit could
-    be judged differently.
+    be judged differently.  A column at a time, the deviations of a 10 M-sample log
+    are one 80 MB temporary, not three (N, 3) ones.
     """
     starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
     count = np.diff(np.r_[starts, len(bins)])
+    mean = np.empty((len(starts), 3))
+    std = np.empty((len(starts), 3))
     with np.errstate(invalid="ignore", divide="ignore"):  # an inf sample: a NaN window
-        mean = np.add.reduceat(acc, starts, axis=0) / count[:, None]
-        dev = acc - np.repeat(mean, count, axis=0)
-        std = np.sqrt(np.add.reduceat(dev * dev, starts, axis=0) / (count - 1)[:, None])
+        for j, a in enumerate(acc):
+            mean[:, j] = np.add.reduceat(a, starts) / count
+            dev = np.repeat(mean[:, j], count)
+            np.subtract(a, dev, out=dev)
+            std[:, j] = np.sqrt(
+                np.add.reduceat(np.multiply(dev, dev, out=dev), starts) / (count - 1)
+            )
+            del dev
     std[count < 2] = np.nan
     norm = np.sqrt(mean[:, 0] ** 2 + mean[:, 1] ** 2 + mean[:, 2] ** 2)
     spread = np.fmax(np.fmax(std[:, 0], std[:, 1]), std[:, 2])  # NaN only if all are
@@ -237,16 +249,15 @@ def _same_sensor(log: FlightLog) -> bool:
 
 def _check_gyro(log: FlightLog, res: GravityCheck, win: Windows | None) -> None:
     imu = log["imu"]
-    t = imu["t"].to_numpy(dtype=np.float64)
-    w = imu[["gyro_x", "gyro_y", "gyro_z"]].to_numpy(dtype=np.float64)
-    res.gyro_max = float(np.nanmax(row_norms(w))) if len(w) else math.nan
+    t = column(imu, "t")
+    w = [column(imu, c) for c in GYRO]
+    res.gyro_max = float(np.nanmax(row_norm(imu, GYRO))) if len(t) else math.nan
     if _same_sensor(log):
         res.gyro_to_attitude_rate = _attitude_rate_ratio(log)
     pairs = (0, 0)
     if len(t) >= 10 and win is not None:
         still = win.mask(GYRO_STILL * math.degrees(1.0))  # still in either unit
-        acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)
-        pairs = still_pairs(t, acc, np.ascontiguousarray(w), still)
+        pairs = still_pairs(t, [column(imu, c) for c in ACC], w, still)
     unit = judge(res.gyro_to_attitude_rate, pairs, saturation(w), res.gyro_max)
     res.gyro_unit = unit.to_dict()
     if unit.verdict == "deg/s":
@@ -264,8 +275,8 @@ def gravity_self_test(log: FlightLog) -> GravityCheck:
     imu = log["imu"]
     win = windows(imu) if len(imu) else None
     still = win.mask() if win is not None else np.zeros(0, dtype=bool)
-    t = imu["t"].to_numpy(dtype=np.float64)[still]
-    acc = imu[["acc_x", "acc_y", "acc_z"]].to_numpy(dtype=np.float64)[still]
+    t = column(imu, "t")[still]
+    acc = np.column_stack([column(imu, c)[still] for c in ACC])  # the still rows alone
     res.still_seconds = _still_windows(win, still, t, float(imu["t"].iloc[0])) * WINDOW
     if len(t) > MAX_SAMPLES:
         keep = slice(None, None, len(t) // MAX_SAMPLES + 1)

@@ -18,15 +18,15 @@ at 8.74 s while its gyro reads under 2 rad/s (1.7 deg allowed).
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from controller import Trace
 from controller.events import Anomaly
-from flightlog.log.columns import BLOCK, column, row_dot_next, row_norm
+from flightlog.log.columns import BLOCK, column, dot_next, row_norm
 from flightlog.log.types import FlightLog
 from flightlog.log.verdict import Verdict, motor_state
 
@@ -46,22 +46,24 @@ SHOWN_JUMPS = 20
 """At most this many attitude jumps are listed (the largest, in time order)."""
 
 
-def _turn_angles(att: Any) -> FloatArray:
-    """``(N-1,)`` rotation angle [rad] between consecutive unit quaternions (either sign)
-    of the attitude stream ``att``."""
-    d = np.abs(row_dot_next(att, ("q_w", "q_x", "q_y", "q_z")))
+def _turn_angles(q: Sequence[FloatArray]) -> FloatArray:
+    """``(N-1,)`` rotation angle [rad] between consecutive unit quaternions (either sign),
+    of the ``(N,)`` columns ``q`` (``q_w, q_x, q_y, q_z``)."""
+    d = np.abs(dot_next(q))
     angle: FloatArray = 2.0 * np.arccos(np.clip(d, 0.0, 1.0, out=d), out=d)
     return angle
 
 
-def _gyro_bound(t_att: FloatArray, t_imu: FloatArray, rate: FloatArray) -> FloatArray:
-    """``(N-1,)`` largest |Omega| [rad/s] over each attitude interval, one sample margin.
+def _gyro_bounds(
+    t_att: FloatArray, t_imu: FloatArray, rate: FloatArray
+) -> Iterator[tuple[int, FloatArray]]:
+    """Largest |Omega| [rad/s] over each attitude interval, one sample margin: ``(i, w)``
+    for :data:`~flightlog.log.columns.BLOCK` intervals at a time, ``w[k]`` the bound of
+    interval ``i + k``.
 
-    Computed for :data:`~flightlog.log.columns.BLOCK` intervals at a time: the
-    block's reduction runs over the slice of ``rate`` its samples span, which gives
+    A block's reduction runs over the slice of ``rate`` its samples span, which gives
     each interval the maximum the whole array gives it."""
     n, m = len(rate), len(t_att)
-    out = np.empty(max(m - 1, 0), np.float64)
     for i in range(0, m - 1, BLOCK):
         j = min(i + BLOCK, m - 1)
         idx = np.searchsorted(t_imu, t_att[i : j + 1], side="left")  # first sample at/after
@@ -69,9 +71,15 @@ def _gyro_bound(t_att: FloatArray, t_imu: FloatArray, rate: FloatArray) -> Float
         lo, hi = int(b.min()), int(b.max())
         # rate[b_k : b_k+1], or rate[b_k] when that is empty
         inside = np.maximum.reduceat(rate[lo : hi + 1], b - lo)[:-1]
-        before = rate[np.clip(idx[:-1] - 1, 0, n - 1)]
-        after = rate[b[1:]]
-        np.maximum(np.maximum(inside, before, out=inside), after, out=out[i:j])
+        np.maximum(inside, rate[np.clip(idx[:-1] - 1, 0, n - 1)], out=inside)  # before
+        yield i, np.maximum(inside, rate[b[1:]], out=inside)  # after
+
+
+def _gyro_bound(t_att: FloatArray, t_imu: FloatArray, rate: FloatArray) -> FloatArray:
+    """``(N-1,)`` largest |Omega| [rad/s] over each attitude interval (:func:`_gyro_bounds`)."""
+    out = np.empty(max(len(t_att) - 1, 0), np.float64)
+    for i, w in _gyro_bounds(t_att, t_imu, rate):
+        out[i : i + len(w)] = w
     return out
 
 
@@ -84,33 +92,43 @@ def attitude_jumps(log: FlightLog) -> tuple[Anomaly, ...]:
         return ()
     t_att = column(att, "t")
     t_imu = column(imu, "t")
+    median = float(np.median(np.diff(t_att)))  # (before the other long arrays)
+    quat = [column(att, c) for c in ("q_w", "q_x", "q_y", "q_z")]
     rate = np.nan_to_num(row_norm(imu, ("gyro_x", "gyro_y", "gyro_z")), nan=0.0, copy=False)
-    angle = _turn_angles(att)
-    dt = np.diff(t_att)
-    w_max = _gyro_bound(t_att, t_imu, rate)
-    allowed = w_max * dt
-    bad = np.flatnonzero(np.isfinite(angle) & (angle > JUMP_FACTOR * allowed + JUMP_MARGIN))
-    if len(bad) > SHOWN_JUMPS:
-        bad = np.sort(bad[np.argsort(-angle[bad])[:SHOWN_JUMPS]])
-    gap = dt > GAP_FACTOR * float(np.median(dt)) if len(dt) else np.zeros(0, dtype=bool)
+    # a block of intervals at a time: on a long log, the turn, the bound and their test
+    # are temporaries of a block, and only the intervals that fail are kept
+    found: list[tuple[npt.NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray]] = []
+    for i, w in _gyro_bounds(t_att, t_imu, rate):
+        rows = slice(i, i + len(w) + 1)
+        angle = _turn_angles([x[rows] for x in quat])
+        dt = np.diff(t_att[rows])
+        allowed = w * dt
+        k = np.flatnonzero(np.isfinite(angle) & (angle > JUMP_FACTOR * allowed + JUMP_MARGIN))
+        found.append((k + i, angle[k], dt[k], w[k], allowed[k]))
+    del rate
+    bad, angle, dt, w_max, allowed = (np.concatenate([f[c] for f in found]) for c in range(5))
+    if len(bad) > SHOWN_JUMPS:  # (bad increases: its positions sort as its values)
+        keep = np.sort(np.argsort(-angle)[:SHOWN_JUMPS])
+        bad, angle, dt, w_max, allowed = (x[keep] for x in (bad, angle, dt, w_max, allowed))
+    gap = dt > GAP_FACTOR * median
     return tuple(
         Anomaly(
             float(t_att[k + 1]),
             "logging gap",
-            f"no attitude logged for {dt[k]:.3f} s (from {t_att[k]:.3f} s); the attitude "
-            f"differs by {np.degrees(angle[k]):.0f} deg across the gap: a gap in the log, not "
+            f"no attitude logged for {dt[j]:.3f} s (from {t_att[k]:.3f} s); the attitude "
+            f"differs by {np.degrees(angle[j]):.0f} deg across the gap: a gap in the log, not "
             "a turn; the controller's q, q_r and error step across it",
         )
-        if gap[k]
+        if gap[j]
         else Anomaly(
             float(t_att[k + 1]),
             "attitude jump",
-            f"the logged attitude turns {np.degrees(angle[k]):.0f} deg in {dt[k] * 1e3:.0f} ms "
-            f"while the gyro reads at most {w_max[k]:.2f} rad/s ({np.degrees(allowed[k]):.1f} "
+            f"the logged attitude turns {np.degrees(angle[j]):.0f} deg in {dt[j] * 1e3:.0f} ms "
+            f"while the gyro reads at most {w_max[j]:.2f} rad/s ({np.degrees(allowed[j]):.1f} "
             "deg in that time): an estimator jump, not motion; the controller's q, q_r and "
             "error jump with it",
         )
-        for k in bad
+        for j, k in enumerate(bad)
     )
 
 

@@ -46,7 +46,12 @@ def row_norm(frame: Any, names: Sequence[str]) -> FloatArray:
 def row_dot_next(frame: Any, names: Sequence[str]) -> FloatArray:
     """``np.sum(q[:-1] * q[1:], axis=1)`` for ``q = frame[names].to_numpy(float)``:
     each row's dot product with the next row, ``(N-1,)``."""
-    cols = [column(frame, name) for name in names]
+    return dot_next([column(frame, name) for name in names])
+
+
+def dot_next(cols: Sequence[FloatArray]) -> FloatArray:
+    """Each row's dot product with the next row, ``(N-1,)``, of the ``(N,)`` columns
+    ``cols`` (:func:`row_dot_next` of a frame's)."""
     return sum_of_products((x[:-1], x[1:]) for x in cols)
 
 
@@ -85,9 +90,10 @@ def _columns_of_one_array(arrays: list[FloatArray]) -> FloatArray | None:
     return view
 
 
-VECTOR_COLUMNS: dict[str, tuple[tuple[str, ...], ...]] = {
-    "imu": (("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")),
-}
+ACC, GYRO = ("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")
+"""The IMU stream's specific force and rate columns."""
+
+VECTOR_COLUMNS: dict[str, tuple[tuple[str, ...], ...]] = {"imu": (ACC, GYRO)}
 """Columns of a role that :func:`packed` keeps as the columns of one ``(N, 3)`` array."""
 
 
@@ -123,13 +129,17 @@ def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataF
     return pd.DataFrame(columns, index=frame.index, copy=False)
 
 
-def moving_mean(t: FloatArray, x: FloatArray, width: float) -> FloatArray:
+def moving_mean(
+    t: FloatArray, x: FloatArray, width: float, out: FloatArray | None = None
+) -> FloatArray:
     """Mean of ``x`` over ``[t - width/2, t + width/2]`` (irregular sampling allowed),
-    ``t`` in increasing order; computed a block of rows at a time."""
+    ``t`` in increasing order; computed a block of rows at a time, into ``out`` when
+    given (which may be ``x`` itself: the means are made from ``x``'s running sum)."""
     c = np.empty(len(x) + 1, np.float64)
     c[0] = 0.0
     np.cumsum(x, out=c[1:])
-    out = np.empty(len(t), np.float64)
+    if out is None:
+        out = np.empty(len(t), np.float64)
     for i in range(0, len(t), BLOCK):  # (c[hi] - c[lo]) / max(hi - lo, 1), in place
         tb, ob = t[i : i + BLOCK], out[i : i + BLOCK]
         lo = np.searchsorted(t, tb - width / 2, side="left")

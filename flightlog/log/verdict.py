@@ -37,12 +37,11 @@ import numpy as np
 import numpy.typing as npt
 
 from controller import MIN_FREE_FALL
-from flightlog.log.columns import column, moving_mean, row_norm
+from flightlog.log.columns import ACC, GYRO, column, moving_mean, row_norm
 from flightlog.log.types import MOTOR_COMMANDS, FlightLog
 
 FloatArray = npt.NDArray[np.float64]
 
-ACC, GYRO = ("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")
 
 KINDS = ("throw", "drop", "powered flight", "handling", "bench", "none")
 """Every verdict: a hand launch (motors off, then on); a fall with the motors off that
@@ -383,17 +382,22 @@ def _imu_motion(log: FlightLog) -> tuple[float, float, float] | None:
         return None
     imu = log["imu"]
     t = column(imu, "t")
-    a, w = row_norm(imu, ACC), row_norm(imu, GYRO)
     # a sample that is not finite (a damaged log) weighs as rest, not as an infinite shake
-    a[~np.isfinite(a)], w[~np.isfinite(w)] = G, 0.0
+    a = row_norm(imu, ACC)
+    a[~np.isfinite(a)] = G
     rate = (len(t) - 1) / max(float(t[-1] - t[0]), 1e-9)
     vib = float("nan")
     if rate >= 50.0:  # in place: one temporary at a time on a long log
         hp = moving_mean(t, a, 0.1)
         np.subtract(a, hp, out=hp)
-        win = moving_mean(t, np.multiply(hp, hp, out=hp), 1.0)
-        del hp
+        del a
+        win = moving_mean(t, np.multiply(hp, hp, out=hp), 1.0, out=hp)
         vib = float(np.median(np.sqrt(win, out=win), overwrite_input=True))
+        del hp, win
+    else:
+        del a
+    w = row_norm(imu, GYRO)
+    w[~np.isfinite(w)] = 0.0
     return vib, _total(t, w > HANDLING_RATE), float(np.mean(w < STILL_RATE))
 
 

@@ -236,3 +236,64 @@ def test_a_vibrating_rad_per_s_gyro_is_not_called_deg_per_s(real_logs: Path) -> 
     assert np.linalg.norm(imu[["gyro_x", "gyro_y", "gyro_z"]], axis=1).max() > 40
     res = gravity_self_test(shaken)
     assert not any("gyro" in w for w in res.warnings), res.warnings
+
+
+def test_windows_a_column_at_a_time_equal_the_n_by_3_reduction() -> None:
+    """Issue 27: the still windows' means and spreads, reduced a column at a time, are the
+    bits of the (N, 3) reduction they replace, on C and F layouts, with inf samples."""
+    from flightlog.importers.sanity import ACC_STEADY, _sorted_windows
+
+    rng = np.random.default_rng(11)
+    n = 5000
+    acc = rng.normal(0.0, 0.05, (n, 3)) + np.array([0.1, -0.2, 9.81])
+    acc[rng.integers(0, n, 40)] *= rng.uniform(0.5, 3.0, (40, 1))  # some shaken samples
+    acc[123, 1] = np.inf
+    bins = np.sort(rng.integers(0, 300, n))
+    bins[-1] = 400  # a window of one sample
+    gyro = np.abs(rng.normal(size=n))
+    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+    count = np.diff(np.r_[starts, n])
+    for layout in (np.ascontiguousarray(acc), np.asfortranarray(acc)):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.add.reduceat(layout, starts, axis=0) / count[:, None]
+            dev = layout - np.repeat(mean, count, axis=0)
+            std = np.sqrt(np.add.reduceat(dev * dev, starts, axis=0) / (count - 1)[:, None])
+        std[count < 2] = np.nan
+        norm = np.sqrt(mean[:, 0] ** 2 + mean[:, 1] ** 2 + mean[:, 2] ** 2)
+        spread = np.fmax(np.fmax(std[:, 0], std[:, 1]), std[:, 2])
+        want = (count >= 5) & (spread < ACC_STEADY * norm)
+        got = _sorted_windows(bins, [layout[:, j] for j in range(3)], gyro)
+        np.testing.assert_array_equal(got.steady.to_numpy(), want)
+        np.testing.assert_array_equal(got.gyro_max.to_numpy(), np.fmax.reduceat(gyro, starts))
+        assert 0 < want.sum() < len(want)  # both kinds of window
+
+
+def test_orientations_at_some_samples_are_those_of_every_sample() -> None:
+    """Issue 27: the gyro-unit check integrates the turn once and keeps only the samples it
+    asks for; those rows are the bits of the whole integration, repeats and sample 0 too."""
+    from flightlog.importers.gyro_unit import _kernel_column, _orientations_at
+
+    rng = np.random.default_rng(12)
+    n = 400
+    t = np.cumsum(rng.uniform(0.001, 0.02, n))
+    t[50] = t[49]  # a repeated time: no turn
+    g = [_kernel_column(rng.normal(0.0, 2.0, n)) for _ in range(3)]
+    assert not any(c.flags.writeable for c in g)
+    tt = _kernel_column(t)
+    every = _orientations_at(tt, g[0], g[1], g[2], 1.0, np.arange(n, dtype=np.int64))
+    assert every.shape == (n, 4)
+    np.testing.assert_array_equal(every[0], [1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(every, axis=1), 1.0, atol=1e-12)
+    # against scipy: the same increments composed as rotation vectors
+    from scipy.spatial.transform import Rotation
+
+    w = np.column_stack(g)
+    inc = 0.5 * (w[1:] + w[:-1]) * np.diff(t)[:, None]
+    r = Rotation.identity()
+    for k in range(1, n):
+        r = r * Rotation.from_rotvec(inc[k - 1])
+    assert Rotation.from_quat(every[-1], scalar_first=True).approx_equal(r, atol=1e-9)
+    at = np.array([0, 0, 3, 50, 50, 51, 399], dtype=np.int64)
+    some = _orientations_at(tt, g[0], g[1], g[2], 1.0, at)
+    np.testing.assert_array_equal(some, every[at], strict=True)
+    assert _orientations_at(tt, g[0], g[1], g[2], 1.0, np.zeros(0, np.int64)).shape == (0, 4)

@@ -8,7 +8,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 from typing import Any
+
+SERIAL_ABOVE = 256 << 20
+"""[bytes] Files larger than this are parsed on one thread.  pandas 3.1 parses a file in
+parallel by mapping all of it: the mapped pages count as the process's memory, and each
+thread's columns live beside the joined result.  On the 10 M-row log of issue 27 (684 MB)
+that read peaks at 1.83 GB against 1.19 GB on one thread (6.0 s against 3.6 s): the
+largest share of a long replay's peak, for 2.4 s.  Smaller files keep the threads."""
 
 
 def read_csv(path: Any, **kwargs: Any) -> Any:
@@ -18,9 +27,29 @@ def read_csv(path: Any, **kwargs: Any) -> Any:
     the last place for about a third of 17-digit values (a Trace or a log written with
     ``%.17g`` did not read back equal); ``float_precision="round_trip"`` is exact there
     (2.5x slower to parse).  pandas 3 parses exactly by default and deprecates the option.
+    A file larger than :data:`SERIAL_ABOVE` is parsed on one thread (the same values).
     """
     import pandas as pd
 
     if int(pd.__version__.split(".")[0]) < 3:
         kwargs.setdefault("float_precision", "round_trip")
-    return pd.read_csv(path, **kwargs)
+    with _one_thread_if_large(path):
+        return pd.read_csv(path, **kwargs)
+
+
+def _one_thread_if_large(path: Any) -> contextlib.AbstractContextManager[Any]:
+    """pandas' ``mode.max_threads`` at 1 while ``path`` (a file larger than
+    :data:`SERIAL_ABOVE`) is read, where pandas has the option (3.1 on)."""
+    import pandas as pd
+
+    try:
+        large = os.path.getsize(path) > SERIAL_ABOVE
+    except (OSError, TypeError, ValueError):  # not a path: pandas reads it as it is
+        large = False
+    if not large:
+        return contextlib.nullcontext()
+    try:
+        pd.get_option("mode.max_threads")
+    except pd.errors.OptionError:  # pandas before 3.1 parses on one thread anyway
+        return contextlib.nullcontext()
+    return pd.option_context("mode.max_threads", 1)
