@@ -100,16 +100,18 @@ def attitude_jumps(log: FlightLog) -> tuple[Anomaly, ...]:
     found: list[tuple[npt.NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray]] = []
     for i, w in _gyro_bounds(t_att, t_imu, rate):
         rows = slice(i, i + len(w) + 1)
-        angle = _turn_angles([x[rows] for x in quat])
-        dt = np.diff(t_att[rows])
-        allowed = w * dt
-        k = np.flatnonzero(np.isfinite(angle) & (angle > JUMP_FACTOR * allowed + JUMP_MARGIN))
-        found.append((k + i, angle[k], dt[k], w[k], allowed[k]))
+        turn = _turn_angles([x[rows] for x in quat])
+        step = np.diff(t_att[rows])
+        bound = w * step
+        k = np.flatnonzero(np.isfinite(turn) & (turn > JUMP_FACTOR * bound + JUMP_MARGIN))
+        found.append((k + i, turn[k], step[k], w[k], bound[k]))
     del rate
-    bad, angle, dt, w_max, allowed = (np.concatenate([f[c] for f in found]) for c in range(5))
+    bad = np.concatenate([f[0] for f in found])
+    angle, dt, w_max, allowed = (np.concatenate([f[c] for f in found]) for c in range(1, 5))
     if len(bad) > SHOWN_JUMPS:  # (bad increases: its positions sort as its values)
         keep = np.sort(np.argsort(-angle)[:SHOWN_JUMPS])
-        bad, angle, dt, w_max, allowed = (x[keep] for x in (bad, angle, dt, w_max, allowed))
+        bad = bad[keep]
+        angle, dt, w_max, allowed = (x[keep] for x in (angle, dt, w_max, allowed))
     gap = dt > GAP_FACTOR * median
     return tuple(
         Anomaly(
