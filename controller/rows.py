@@ -17,12 +17,14 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def sum_of_products(pairs: Iterable[tuple[FloatArray, FloatArray]]) -> FloatArray:
-    """``a_0 * b_0 + a_1 * b_1 + ...`` of equal-length 1-D arrays, summed in that order
-    (the order numpy's row reduction sums a row in), one temporary column at a time."""
+    """``0 + a_0 * b_0 + a_1 * b_1 + ...`` of equal-length 1-D arrays, summed in that
+    order (the order numpy's row reduction sums a row in, from its identity: a zero sum
+    is +0.0 as there), one temporary column at a time."""
     out: FloatArray | None = None
     for a, b in pairs:
         if out is None:
             out = np.multiply(a, b, dtype=np.float64)
+            out += 0.0  # -0.0 -> +0.0; every other value unchanged
         else:
             out += a * b
     if out is None:

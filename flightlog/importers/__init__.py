@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from flightlog.errors import LogFormatError
 from flightlog.fileio import check_input
+from flightlog.log.columns import VECTOR_COLUMNS, packed
 from flightlog.log.types import FlightLog
 
 if TYPE_CHECKING:
@@ -142,6 +143,11 @@ def open_log(
         from flightlog.log.window import crop_log
 
         crop_log(log, opts.window)
+    # acc and gyro held as the (N, 3) arrays the controller reads from the start: a
+    # replay takes them as they are, and the stream a user holds stays the log's
+    for role, groups in VECTOR_COLUMNS.items():
+        if role in log.streams:
+            log.streams[role] = packed(log.streams[role], groups)
     from flightlog.importers.sanity import check_log
 
     check_log(log)  # gravity self-test: frame/unit warnings into the metadata

@@ -129,6 +129,13 @@ def _angle(a: F64, b: F64) -> F64:
     return out
 
 
+def column_means(cols: Sequence[F64], lo: int, hi: int) -> F64:
+    """The mean of each column over rows ``lo:hi``, as numpy reduces a column (the bits of
+    ``mean(axis=0)`` over those rows of a column-major ``(N, k)`` array, as the importers'
+    frames gave; a row-major one sums in another order)."""
+    return np.array([c[lo:hi].mean() for c in cols])
+
+
 def still_pairs(
     t: F64, acc: Sequence[F64], gyro: Sequence[F64], still: npt.NDArray[np.bool_]
 ) -> tuple[int, int]:
@@ -146,12 +153,8 @@ def still_pairs(
     ends = np.array([b - 1 for _, b in runs[:-1]])
     starts = np.array([a for a, _ in runs[1:]])
 
-    def mean_acc(lo: int, hi: int) -> F64:  # rows lo:hi as an (n, 3) array, as they were
-        rows: F64 = np.column_stack([c[lo:hi] for c in acc]).mean(axis=0)
-        return rows
-
-    up_a = np.array([mean_acc(max(a, b - k), b) for a, b in runs[:-1]])
-    up_b = np.array([mean_acc(a, min(b, a + k)) for a, b in runs[1:]])
+    up_a = np.array([column_means(acc, max(a, b - k), b) for a, b in runs[:-1]])
+    up_b = np.array([column_means(acc, a, min(b, a + k)) for a, b in runs[1:]])
     at = np.concatenate([ends, starts]).astype(np.int64)
     order = np.argsort(at, kind="stable")
     where = np.empty(len(at), np.intp)

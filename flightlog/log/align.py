@@ -19,7 +19,7 @@ import pandas as pd
 
 from controller import ControllerInputs
 from flightlog.errors import MissingStreamError
-from flightlog.log.columns import VECTOR_COLUMNS, packed, stacked
+from flightlog.log.columns import stacked
 from flightlog.log.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]
@@ -187,9 +187,7 @@ def controller_inputs(
     if "imu" not in log:
         why = log.metadata.extra.get("missing_streams", {}).get("imu")  # the importer's reason
         raise MissingStreamError(log.metadata.source, "imu", why or "the log has no IMU stream")
-    # acc and gyro held as the (N, 3) arrays the controller reads (stacked takes them
-    # as they are): the stream's copy of them is the replay's
-    imu = log.streams["imu"] = packed(log["imu"], VECTOR_COLUMNS["imu"])
+    imu = log["imu"]
     t_imu = imu["t"].to_numpy(dtype=np.float64)
     if "attitude" not in log:
         from flightlog.log.attitude import estimate_attitude

@@ -76,9 +76,12 @@ def stacked(frame: Any, names: Sequence[str]) -> FloatArray:
 
 def _columns_of_one_array(arrays: list[FloatArray]) -> FloatArray | None:
     """The C-contiguous ``(N, k)`` array whose columns 0..k-1 ``arrays`` are (by address
-    and stride), as a read-only view; None when they are not."""
+    and stride), as a read-only view; None when they are not, or when the memory they
+    view can be written (through its owner: a user's array a frame was built on)."""
     k, n, item = len(arrays), len(arrays[0]), 8
     if n < 2 or any(a.dtype != np.float64 or a.ndim != 1 or len(a) != n for a in arrays):
+        return None
+    if any(_owner(a).flags.writeable for a in arrays):
         return None
     start = arrays[0].__array_interface__["data"][0]
     for j, a in enumerate(arrays):
@@ -92,6 +95,14 @@ def _columns_of_one_array(arrays: list[FloatArray]) -> FloatArray | None:
 
 ACC, GYRO = ("acc_x", "acc_y", "acc_z"), ("gyro_x", "gyro_y", "gyro_z")
 """The IMU stream's specific force and rate columns."""
+
+
+def _owner(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    """The array that owns ``a``'s memory (``a`` itself, or the last array of its bases)."""
+    while isinstance(a.base, np.ndarray):
+        a = a.base
+    return a
+
 
 VECTOR_COLUMNS: dict[str, tuple[tuple[str, ...], ...]] = {"imu": (ACC, GYRO)}
 """Columns of a role that :func:`packed` keeps as the columns of one ``(N, 3)`` array."""
@@ -110,12 +121,8 @@ def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataF
     todo = [g for g in groups if all(c in frame.columns for c in g)]
     if not todo or frame.columns.duplicated().any():
         return frame
-    arrays = {g: [column(frame, c) for c in g] for g in todo}
-    if all(  # packed already (read-only: nothing writes through the frame)
-        _columns_of_one_array(a) is not None and not any(x.flags.writeable for x in a)
-        for a in arrays.values()
-    ):
-        return frame
+    if all(_columns_of_one_array([column(frame, c) for c in g]) is not None for g in todo):
+        return frame  # packed already
     # every other column copied: a view would keep the whole of the frame's 2-D block
     # (read_csv's, with the old acc and gyro in it) alive beside the new arrays
     grouped = {c for g in todo for c in g}
@@ -123,7 +130,7 @@ def packed(frame: pd.DataFrame, groups: tuple[tuple[str, ...], ...]) -> pd.DataF
         c: None if c in grouped else frame[c].copy(deep=True) for c in frame.columns
     }
     for group in todo:
-        block = stacked(frame, group)
+        block = stacked(frame, group)  # (a view of a group that is packed already)
         block.flags.writeable = False
         columns.update({c: block[:, j] for j, c in enumerate(group)})
     return pd.DataFrame(columns, index=frame.index, copy=False)

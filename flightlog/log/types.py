@@ -110,9 +110,9 @@ class LogMetadata:
 class FlightLog:
     """Named canonical streams plus metadata (see the module docstring).
 
-    A stream's values may be read-only (a replayed log's acc and gyro are two
-    ``(N, 3)`` arrays shared with the controller, :func:`flightlog.log.columns.packed`;
-    an estimated attitude is the filter's array):
+    A stream's values may be read-only (an opened log's acc and gyro are two shared
+    ``(N, 3)`` arrays, :func:`flightlog.log.columns.packed`; an estimated attitude is the
+    filter's array):
     to edit one, assign whole columns (``imu["acc_z"] = ...``) or work on a ``.copy()``.
     """
 

@@ -44,5 +44,9 @@ def test_sum_of_products_sums_in_order_and_needs_a_pair():
     np.testing.assert_array_equal(sum_of_products(zip(a, b, strict=True)), want, strict=True)
     rows = np.sum((a * b).T, axis=1)  # numpy's row reduction: the same order, the same bits
     np.testing.assert_array_equal(sum_of_products(zip(a, b, strict=True)), rows, strict=True)
+    z = np.array([[-0.0, 1.0], [0.0, -0.0], [-0.0, -0.0]])  # signed zeros: numpy's +0.0
+    for k in (1, 2):
+        got = sum_of_products((z[:, j], np.ones(3)) for j in range(k))
+        np.testing.assert_array_equal(np.signbit(got), np.signbit(np.sum(z[:, :k], axis=1)))
     with pytest.raises(ValueError, match="at least one pair"):
         sum_of_products([])

@@ -209,6 +209,8 @@ def test_columns_that_are_not_one_arrays_are_copied() -> None:
 
     base = np.random.default_rng(5).normal(size=(50, 4))
     cols = [base[:, j] for j in range(4)]
+    assert _columns_of_one_array(cols) is None  # its owner can be written: not shared
+    base.flags.writeable = False
     whole = _columns_of_one_array(cols)
     assert whole is not None and np.shares_memory(whole, base) and not whole.flags.writeable
     np.testing.assert_array_equal(whole, base)
@@ -228,24 +230,21 @@ def test_columns_that_are_not_one_arrays_are_copied() -> None:
 
 
 def test_the_imu_reaches_the_controller_without_a_copy() -> None:
-    """Issue 27: a replay packs the log's acc and gyro into two read-only (N, 3) arrays,
-    which the controller takes as they are; opening a log leaves them as they were."""
-    from flightlog.log.columns import VECTOR_COLUMNS, _columns_of_one_array, packed
+    """Issue 27: an opened log holds acc and gyro as two read-only (N, 3) arrays, which the
+    controller takes as they are; the stream a user holds stays the log's after a replay."""
+    from flightlog.importers import ImportOptions, open_log
+    from flightlog.log.columns import ACC, GYRO, VECTOR_COLUMNS, packed
 
-    t = np.arange(300) / 64.0
-    rng = np.random.default_rng(7)
-    axes = {f"{v}_{a}": rng.normal(size=len(t)) for v in ("acc", "gyro") for a in "xyz"}
-    imu = make_stream(t, **axes, temperature=np.full(len(t), 20.0))
-    log = FlightLog({"imu": imu, "attitude": _level(t)})  # type: ignore[dict-item]
-    before = log["imu"].copy()
-    acc = ["acc_x", "acc_y", "acc_z"]
-    assert _columns_of_one_array([log["imu"][c].to_numpy() for c in acc]) is None  # not yet
-    inputs, _ = controller_inputs(log)
+    sample = Path(__file__).resolve().parents[2] / "sample_logs" / "paper-test-1.mcap"
+    log = open_log(sample, ImportOptions(progress=False))
     imu = log["imu"]
+    before = imu.copy()
+    assert packed(imu, VECTOR_COLUMNS["imu"]) is imu or not VIEWS_KEPT  # packed once
+    inputs, _ = controller_inputs(log)
+    assert log["imu"] is imu  # a replay replaces no stream a user may hold
     pd.testing.assert_frame_equal(imu, before)  # the same values, columns and order
-    np.testing.assert_array_equal(inputs.acc, before[["acc_x", "acc_y", "acc_z"]].to_numpy())
-    np.testing.assert_array_equal(inputs.gyro, before[["gyro_x", "gyro_y", "gyro_z"]].to_numpy())
-    assert packed(imu, VECTOR_COLUMNS["imu"]) is imu  # packed once: a second replay reuses it
+    np.testing.assert_array_equal(inputs.acc, before[list(ACC)].to_numpy())
+    np.testing.assert_array_equal(inputs.gyro, before[list(GYRO)].to_numpy())
     if not VIEWS_KEPT:
         return
     for name, got in (("acc", inputs.acc), ("gyro", inputs.gyro)):
@@ -256,6 +255,33 @@ def test_the_imu_reaches_the_controller_without_a_copy() -> None:
     except ValueError as err:
         assert "read-only" in str(err)
     assert inputs.acc[0, 0] == before.loc[0, "acc_x"]
+
+
+def test_a_users_writable_array_is_copied_not_shared() -> None:
+    """Columns that view a writable array (a frame built on a user's (N, 3) array without a
+    copy) are packed into a new array and stacked as a copy: writing into the user's
+    array never reaches a replay's inputs."""
+    from flightlog.log.columns import ACC, GYRO, VECTOR_COLUMNS, packed, stacked
+
+    t = np.arange(300) / 64.0
+    rng = np.random.default_rng(7)
+    a, w = rng.normal(size=(len(t), 3)), rng.normal(size=(len(t), 3))
+    frame = pd.DataFrame({"t": t, **dict(zip(ACC, a.T, strict=True))}, copy=False)
+    frame = pd.DataFrame(
+        {**{c: frame[c] for c in frame}, **{c: w[:, j] for j, c in enumerate(GYRO)}}, copy=False
+    )
+    got = stacked(frame, GYRO)
+    assert not np.shares_memory(got, w) and got.flags.writeable
+    imu = packed(frame, VECTOR_COLUMNS["imu"])
+    assert imu is not frame
+    for c in (GYRO[0], ACC[1]):
+        assert not np.shares_memory(imu[c].to_numpy(), w) and not np.shares_memory(
+            imu[c].to_numpy(), a
+        )
+    log = FlightLog({"imu": imu, "attitude": _level(t)})  # type: ignore[dict-item]
+    inputs, _ = controller_inputs(log)
+    w[1, 0] = 42.0
+    assert inputs.gyro[1, 0] != 42.0
 
 
 def test_packing_refuses_nothing_it_cannot_pack() -> None:

@@ -297,3 +297,18 @@ def test_orientations_at_some_samples_are_those_of_every_sample() -> None:
     some = _orientations_at(tt, g[0], g[1], g[2], 1.0, at)
     np.testing.assert_array_equal(some, every[at], strict=True)
     assert _orientations_at(tt, g[0], g[1], g[2], 1.0, np.zeros(0, np.int64)).shape == (0, 4)
+
+
+def test_column_means_are_the_column_major_means() -> None:
+    """The gyro-unit check's segment means, a column at a time, are the bits of
+    ``mean(axis=0)`` of a column-major (N, 3) array's rows, whatever the columns' strides."""
+    from flightlog.importers.gyro_unit import column_means
+
+    rng = np.random.default_rng(13)
+    a = rng.normal(9.81, 3.0, (2000, 3)) * 10.0 ** rng.integers(-3, 3, (1, 3))
+    f = np.asfortranarray(a)
+    strided = [a[:, j] for j in range(3)]  # views of a row-major array
+    for lo, hi in ((0, 10), (5, 12), (100, 1100), (1990, 2000), (7, 8)):
+        want = f[lo:hi].mean(axis=0)
+        np.testing.assert_array_equal(column_means(strided, lo, hi), want, strict=True)
+        np.testing.assert_array_equal(column_means([f[:, j] for j in range(3)], lo, hi), want)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
 from typing import Any
 
 SERIAL_ABOVE = 256 << 20
@@ -39,17 +40,27 @@ def read_csv(path: Any, **kwargs: Any) -> Any:
 
 def _one_thread_if_large(path: Any) -> contextlib.AbstractContextManager[Any]:
     """pandas' ``mode.max_threads`` at 1 while ``path`` (a file larger than
-    :data:`SERIAL_ABOVE`) is read, where pandas has the option (3.1 on)."""
+    :data:`SERIAL_ABOVE`) is read, where pandas has the option (3.1 on) and the user has
+    not set it.  The option is the process's: such reads take :data:`_SERIAL` in turn, so
+    that two threads never leave it set."""
     import pandas as pd
 
     try:
-        large = os.path.getsize(path) > SERIAL_ABOVE
+        large = os.path.getsize(os.path.expanduser(path)) > SERIAL_ABOVE
     except (OSError, TypeError, ValueError):  # not a path: pandas reads it as it is
         large = False
     if not large:
         return contextlib.nullcontext()
     try:
-        pd.get_option("mode.max_threads")
+        if pd.get_option("mode.max_threads") is not None:  # the user's choice
+            return contextlib.nullcontext()
     except pd.errors.OptionError:  # pandas before 3.1 parses on one thread anyway
         return contextlib.nullcontext()
-    return pd.option_context("mode.max_threads", 1)
+    stack = contextlib.ExitStack()
+    stack.enter_context(_SERIAL)
+    stack.enter_context(pd.option_context("mode.max_threads", 1))
+    return stack
+
+
+_SERIAL = threading.Lock()
+"""Held while a large file is read on one thread (see :func:`_one_thread_if_large`)."""
