@@ -152,17 +152,16 @@ def still_pairs(
     k = 10  # samples averaged at each end of a segment
     ends = np.array([b - 1 for _, b in runs[:-1]])
     starts = np.array([a for a, _ in runs[1:]])
-
     up_a = np.array([column_means(acc, max(a, b - k), b) for a, b in runs[:-1]])
     up_b = np.array([column_means(acc, a, min(b, a + k)) for a, b in runs[1:]])
     at = np.concatenate([ends, starts]).astype(np.int64)
     order = np.argsort(at, kind="stable")
     where = np.empty(len(at), np.intp)
     where[order] = np.arange(len(at))  # row of each of ends, starts in the kernel's output
-    g = [_kernel_column(c) for c in gyro]
+    tk, gx, gy, gz = (_kernel_column(c) for c in (t, *gyro))
     errs, turns = [], [_angle(up_a, up_b)]
     for scale in (1.0, DEG):
-        q = _orientations_at(_kernel_column(t), g[0], g[1], g[2], scale, at[order])
+        q = _orientations_at(tk, gx, gy, gz, scale, at[order])
         pred = _predicted_up(q[where[: len(ends)]], q[where[len(ends) :]], up_a)
         errs.append(_angle(pred, up_b))
         turns.append(_angle(pred, up_a))

@@ -19,7 +19,7 @@ import pandas as pd
 
 from controller import ControllerInputs
 from flightlog.errors import MissingStreamError
-from flightlog.log.columns import stacked
+from flightlog.log.columns import ACC, GYRO, stacked
 from flightlog.log.types import FlightLog
 
 FloatArray = npt.NDArray[np.float64]
@@ -243,8 +243,8 @@ def controller_inputs(
             zu = np.where(np.isnan(zz), z_usr, zz)
     inputs = ControllerInputs.from_arrays(
         fr["t"].to_numpy(),
-        stacked(fr, ["acc_x", "acc_y", "acc_z"]),
-        stacked(fr, ["gyro_x", "gyro_y", "gyro_z"]),
+        stacked(fr, ACC),
+        stacked(fr, GYRO),
         stacked(fr, ["q_w", "q_x", "q_y", "q_z"]),
         z=z,
         z_dot=z_dot,

@@ -112,8 +112,8 @@ class FlightLog:
 
     A stream's values may be read-only (an opened log's acc and gyro are two shared
     ``(N, 3)`` arrays, :func:`flightlog.log.columns.packed`; an estimated attitude is the
-    filter's array):
-    to edit one, assign whole columns (``imu["acc_z"] = ...``) or work on a ``.copy()``.
+    filter's array): to edit one, assign whole columns (``imu["acc_z"] = ...``) or work
+    on a ``.copy()``.
     """
 
     streams: dict[str, pd.DataFrame] = field(default_factory=dict)

@@ -382,23 +382,23 @@ def _imu_motion(log: FlightLog) -> tuple[float, float, float] | None:
         return None
     imu = log["imu"]
     t = column(imu, "t")
-    # a sample that is not finite (a damaged log) weighs as rest, not as an infinite shake
-    a = row_norm(imu, ACC)
-    a[~np.isfinite(a)] = G
-    rate = (len(t) - 1) / max(float(t[-1] - t[0]), 1e-9)
-    vib = float("nan")
-    if rate >= 50.0:  # in place: one temporary at a time on a long log
-        hp = moving_mean(t, a, 0.1)
-        np.subtract(a, hp, out=hp)
-        del a
-        win = moving_mean(t, np.multiply(hp, hp, out=hp), 1.0, out=hp)
-        vib = float(np.median(np.sqrt(win, out=win), overwrite_input=True))
-        del hp, win
-    else:
-        del a
+    vib = _vibration(t, row_norm(imu, ACC))  # (its arrays freed before the gyro's)
     w = row_norm(imu, GYRO)
-    w[~np.isfinite(w)] = 0.0
+    w[~np.isfinite(w)] = 0.0  # a sample that is not finite (a damaged log) weighs as rest
     return vib, _total(t, w > HANDLING_RATE), float(np.mean(w < STILL_RATE))
+
+
+def _vibration(t: FloatArray, a: FloatArray) -> float:
+    """Median of the 1 s moving RMS of |a| minus its 0.1 s moving mean [m/s^2] (NaN when
+    sampled below 50 Hz); ``a``, the samples' |a|, is overwritten."""
+    a[~np.isfinite(a)] = G  # a damaged sample weighs as rest, not as an infinite shake
+    if (len(t) - 1) / max(float(t[-1] - t[0]), 1e-9) < 50.0:
+        return float("nan")
+    hp = moving_mean(t, a, 0.1)  # in place: one temporary at a time on a long log
+    np.subtract(a, hp, out=hp)
+    del a
+    win = moving_mean(t, np.multiply(hp, hp, out=hp), 1.0, out=hp)
+    return float(np.median(np.sqrt(win, out=win), overwrite_input=True))
 
 
 @dataclass(frozen=True, slots=True)
