@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+import gc
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,6 +17,26 @@ from flightlog.fileio import Output, check_input
 if TYPE_CHECKING:  # imported when used: the parsers load no pandas
     from flightlog.importers import ImportOptions
     from flightlog.log.window import TimeWindow
+
+
+@contextmanager
+def loading() -> Iterator[None]:
+    """Import a command's libraries with no collection meanwhile, then freeze what they made.
+
+    numba, pandas and matplotlib make some 200 k objects that live as long as the
+    command; the collector would traverse them in each full collection while they
+    load and after (some 0.1-0.4 s a time on a 2-core machine).  Frozen
+    (:func:`gc.freeze`), they stay out of every later collection of this process.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
+
 
 WINDOW_HELP = (
     "seconds from the log's start (its first sample), or an absolute time: ISO 8601 "

@@ -22,6 +22,7 @@ import warnings
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 
+from cli.common import loading
 from controller.errors import FlightlogError, FlightlogWarning
 from flightlog.claims import release_all
 
@@ -115,8 +116,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 1
-    from controller.jit import set_compile_listener  # numba: once a command runs, not for --help
-    from flightlog.progress import CompileNotice
+    with loading():
+        from controller.jit import set_compile_listener  # numba: once a command runs, not --help
+        from flightlog.progress import CompileNotice
 
     # rerun's native log lines would be extra, unformatted stderr lines; its errors reach us
     os.environ.setdefault("RUST_LOG", "off")

@@ -21,6 +21,7 @@ from cli.common import (
     checked_inputs,
     controller_params,
     import_options,
+    loading,
     report_formats,
     trace_output,
 )
@@ -125,11 +126,15 @@ def is_batch(target: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
-    from flightlog.log.verdict import log_verdict
-    from flightlog.report.sources import replay_run
-    from flightlog.run.outcome import OPEN_LOOP_OUTCOME
-    from flightlog.run.replay import replay
-    from flightlog.run.trace_io import write_trace
+    with loading():
+        from flightlog.log.verdict import log_verdict
+        from flightlog.report.sources import replay_run
+        from flightlog.run.outcome import OPEN_LOOP_OUTCOME
+        from flightlog.run.replay import replay
+        from flightlog.run.trace_io import write_trace
+
+        if args.report is not None or args.rerun is not None:
+            import flightlog.report.views  # noqa: F401  (matplotlib)
 
     if is_batch(args.log):
         return _run_batch(args)

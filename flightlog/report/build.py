@@ -31,6 +31,7 @@ import matplotlib
 from flightlog.fileio import atomic_dir
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.figures import catalog as figures
+from flightlog.report.forked import frozen
 from flightlog.report.html import FigureEntry, render_html
 from flightlog.report.interactive.job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
@@ -142,7 +143,9 @@ def render_figures(
             with warnings.catch_warnings():
                 warnings.filterwarnings("ignore", ".*fork.*", DeprecationWarning)
                 with ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
-                    done = dict(zip(todo, pool.map(_render_in_worker, todo), strict=True))
+                    with frozen():  # forks every worker at the first submit
+                        drawn = pool.map(_render_in_worker, todo)
+                    done = dict(zip(todo, drawn, strict=True))
         finally:
             _JOB = None
     else:
@@ -184,9 +187,9 @@ def write_report(
     not empty and ``force`` is false; nothing is written then.
     """
     ctx = ReportContext(tuple(runs))
-    prepare(ctx)
     target = Path(out)
-    with atomic_dir(target, force) as tmp:
+    with frozen(), atomic_dir(target, force) as tmp:  # collections skip the caller's objects
+        prepare(ctx)
         interactive = InteractiveJob(ctx, tmp, title or default_title(runs))  # interactive.html
         try:
             entries, timings = render_figures(ctx, tmp, formats, workers)

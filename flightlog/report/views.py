@@ -24,13 +24,16 @@ from pathlib import Path
 from flightlog.errors import OutputError
 from flightlog.report.build import FORMATS, write_report
 from flightlog.report.context import Run
-from flightlog.report.forked import child_result
+from flightlog.report.forked import child_result, frozen, loaded
 from flightlog.report.rerun_export import export_rerun
 
 
 def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
     """Child process: write the recording, send back None or the error's text."""
     try:
+        import rerun  # noqa: F401
+
+        loaded()
         export_rerun(run.trace, path, run.trajectory)
         conn.send(None)
     except BaseException as err:
@@ -58,7 +61,8 @@ class _Recording:
             self._proc: mp.process.BaseProcess | None = ctx.Process(
                 target=_record_in_child, args=(child, run, path), name="flightlog-rerun"
             )
-            self._proc.start()
+            with frozen():
+                self._proc.start()
             child.close()
             self._thread: threading.Thread | None = None
         else:
@@ -124,12 +128,13 @@ def write_views(
             written["rerun"] = _record_here(run, rerun)
         return written
     run.trace.store.resolve()  # once, before the recording's process forks
-    recording = _Recording(run, rerun) if rerun is not None else None
-    try:
-        written["report"] = write_report([run], report, force=force, formats=formats).index
-    finally:
-        if recording is not None:
-            recording.wait()
+    with frozen():
+        recording = _Recording(run, rerun) if rerun is not None else None
+        try:
+            written["report"] = write_report([run], report, force=force, formats=formats).index
+        finally:
+            if recording is not None:
+                recording.wait()
     if rerun is not None:
         written["rerun"] = rerun
     return written

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from flightlog.errors import OutputError
 from flightlog.report.context import ReportContext
-from flightlog.report.forked import child_result
+from flightlog.report.forked import child_result, frozen, loaded
 
 FORK_MIN_TICKS = 2_000
 """Pages of runs this long are written by a forked child while the figures are drawn
@@ -30,6 +30,9 @@ def _write(ctx: ReportContext, directory: Path, title: str) -> Path:
 
 def _write_in_child(conn: Connection, ctx: ReportContext, directory: Path, title: str) -> None:
     try:
+        import flightlog.report.interactive.render  # noqa: F401  (bokeh)
+
+        loaded()
         _write(ctx, directory, title)
         conn.send(None)
     except BaseException as err:
@@ -63,7 +66,8 @@ class InteractiveJob:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", ".*fork.*", DeprecationWarning)
             self._proc = mpc.Process(target=_write_in_child, args=(child, ctx, directory, title))
-            self._proc.start()
+            with frozen():
+                self._proc.start()
         child.close()
 
     def wait(self) -> None:
