@@ -25,6 +25,7 @@ from cli.common import (
     checked_inputs,
     controller_params,
     import_options,
+    loading,
     report_formats,
 )
 from controller import VARIANTS, ControllerParams
@@ -113,10 +114,11 @@ def _label(args: argparse.Namespace, side: str, path: Path, other: Path, run: Ru
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
-    from flightlog.report import Run, unique_labels, write_report
-    from flightlog.report.metrics import run_metrics
-    from flightlog.report.sources import load_run
-    from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
+    with loading():
+        from flightlog.report import Run, unique_labels, write_report
+        from flightlog.report.metrics import run_metrics
+        from flightlog.report.sources import load_run
+        from flightlog.run.outcome import OPEN_LOOP_OUTCOME, command_differences
 
     a: Path = args.a
     b: Path = args.b if args.b is not None else args.a

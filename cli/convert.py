@@ -12,6 +12,7 @@ from cli.common import (
     add_window_options,
     checked_inputs,
     import_options,
+    loading,
     log_output,
 )
 from flightlog.errors import OutputError
@@ -87,7 +88,8 @@ def summary(log: FlightLog, out: Path, fmt: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``convert``."""
-    from flightlog.importers import open_log
+    with loading():
+        from flightlog.importers import open_log
 
     if args.input.suffix.lower() == ".parquet" and args.input.is_file():
         return _convert_trace(args)

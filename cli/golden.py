@@ -13,6 +13,7 @@ from cli.common import (
     checked_inputs,
     controller_params,
     import_options,
+    loading,
 )
 from controller import ControllerParams
 from controller.errors import ParameterError
@@ -80,7 +81,8 @@ def _explicit(args: argparse.Namespace) -> tuple[ControllerParams | None, Import
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``golden``."""
-    from flightlog.run import golden
+    with loading():
+        from flightlog.run import golden
 
     if not args.directory.is_dir():
         raise ParameterError("directory", f"{args.directory} is not a directory")

@@ -7,7 +7,13 @@ import json
 import sys
 from pathlib import Path
 
-from cli.common import add_import_options, add_window_options, checked_inputs, import_options
+from cli.common import (
+    add_import_options,
+    add_window_options,
+    checked_inputs,
+    import_options,
+    loading,
+)
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -36,8 +42,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``info``."""
-    from flightlog.importers import open_log  # pandas: when a log is read
-    from flightlog.run.info import describe, format_text, render_rich
+    with loading():
+        from flightlog.importers import open_log  # pandas: when a log is read
+        from flightlog.run.info import describe, format_text, render_rich
 
     checked_inputs(args, [args.log])
     log = open_log(args.log, import_options(args, sys.stderr.isatty()))

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from cli.common import add_svg_option, add_window_options, report_formats, window
+from cli.common import add_svg_option, add_window_options, loading, report_formats, window
 from flightlog.fileio import Output, check_input, check_outputs
 
 
@@ -41,8 +41,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``report``."""
-    from flightlog.report import write_report  # matplotlib: not for the parser
-    from flightlog.report.sources import trace_file_run
+    with loading():
+        from flightlog.report import write_report  # matplotlib: not for the parser
+        from flightlog.report.sources import trace_file_run
 
     out: Path = args.out if args.out is not None else Path(f"{args.trace.stem}-report")
     inputs = [check_input(args.trace, "Trace file")]

@@ -21,6 +21,7 @@ from cli.common import (
     add_svg_option,
     checked_inputs,
     controller_params,
+    loading,
     log_output,
     report_formats,
     trace_output,
@@ -97,12 +98,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``simulate``."""
-    from flightlog.report import Run, Trajectory, paper_check
-    from flightlog.report.views import write_views
-    from flightlog.run import sensitivity
-    from flightlog.run.to_log import result_to_log
-    from flightlog.run.trace_io import write_trace
-    from sim import simulate
+    with loading():
+        from flightlog.report import Run, Trajectory, paper_check
+        from flightlog.report.views import write_views
+        from flightlog.run import sensitivity
+        from flightlog.run.to_log import result_to_log
+        from flightlog.run.trace_io import write_trace
+        from sim import simulate
 
     fmt = _check_paths(args)
     params = controller_params(args)

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from cli.common import loading
 from flightlog.fileio import (
     MARKER,
     MARKER_TEXT,
@@ -59,10 +60,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``sweep``."""
-    from flightlog.sweep.chunk import run_chunk
-    from flightlog.sweep.load import load_spec
-    from flightlog.sweep.report import summary_table, write_report
-    from flightlog.sweep.runner import run_sweep
+    with loading():
+        from flightlog.sweep.chunk import run_chunk
+        from flightlog.sweep.load import load_spec
+        from flightlog.sweep.report import summary_table, write_report
+        from flightlog.sweep.runner import run_sweep
 
     inputs = [check_input(args.sweep, "sweep file")]
     if not args.resume:

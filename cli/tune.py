@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from cli.common import loading
 from flightlog.fileio import Output, check_input, check_outputs, ensure_not_input
 
 
@@ -49,7 +50,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``tune``."""
-    from flightlog.tune.run import run_tune
+    with loading():
+        from flightlog.tune.run import run_tune
 
     inputs = [check_input(args.tune, "tune file")]
     if args.resume:

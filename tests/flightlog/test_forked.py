@@ -36,11 +36,15 @@ class _Node:
 
 @pytest.fixture(autouse=True)
 def _nothing_frozen() -> Iterator[None]:
-    """Each test starts and ends with nothing frozen (as a fresh process)."""
+    """Each test starts and ends with nothing frozen (as a fresh process); what the test
+    process had frozen (``tests/conftest.py``) is frozen again after."""
+    was = gc.get_freeze_count()
     gc.unfreeze()
     yield
     assert forked._OUTER == []
     gc.unfreeze()
+    if was:
+        gc.freeze()
 
 
 def test_the_callers_objects_are_frozen_inside_and_unfrozen_after() -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import gc
 import io
 import json
 import os
@@ -121,6 +122,7 @@ def serve(sock: socket.socket) -> None:
 def main() -> None:
     sock = socket.socket(fileno=int(sys.argv[1]))
     preload()
+    gc.freeze()  # each child's collections skip what it inherits (as cli.common.loading)
     sock.send(b'{"ready": true}')
     serve(sock)
 
