@@ -125,10 +125,23 @@ def stale_to_prune(
     return [f for f in stale[keep:] if t - f.last_used > GRACE]
 
 
+def _may_be_stale(folder: Path, now: float) -> bool:
+    """Whether ``folder`` could be past :data:`GRACE`: its marker is older, or missing (then
+    only a scan of its files tells).  One ``stat``."""
+    try:
+        return now - (folder / MARKER).stat().st_mtime > GRACE
+    except OSError:
+        return True
+
+
 def prune(root: Path, current: Path) -> list[KernelFolder]:
     """Remove the stale folders of :func:`stale_to_prune` under ``root``; what was removed.
 
-    Cheap when there is nothing to do: one directory listing.
+    Cheap when there is nothing to do: one directory listing, and one ``stat`` per digest
+    folder when there are more than a few.  Only when one of them may be past
+    :data:`GRACE` are the folders' files scanned (:func:`kernel_folders`): on a
+    developer's machine, with a folder per checkout used today, that scan was some
+    80 ms of every command.
     """
     try:
         names = [n for n in os.listdir(root) if _DIGEST.fullmatch(n)]
@@ -136,4 +149,7 @@ def prune(root: Path, current: Path) -> list[KernelFolder]:
         return []
     if len(names) <= KEEP_STALE + 1:
         return []
-    return remove(stale_to_prune(kernel_folders(root, current)))
+    now = time.time()
+    if not any(_may_be_stale(root / n, now) for n in names if root / n != current):
+        return []
+    return remove(stale_to_prune(kernel_folders(root, current), now))

@@ -13,6 +13,9 @@ import os
 import time
 from pathlib import Path
 
+import pytest
+
+from controller import kernel_cache
 from controller.kernel_cache import GRACE, KEEP_STALE, MARKER
 from tests.hostile.harness import run_cli
 
@@ -111,3 +114,19 @@ def test_cache_without_an_action_is_a_usage_error(tmp_path: Path) -> None:
     result = run_cli(["cache"], cwd=tmp_path, env=_env(tmp_path))
     assert result.code == 2 and "Traceback" not in result.stderr
     assert "info" in run_cli(["cache", "--help"], cwd=tmp_path).stdout
+
+
+def test_folders_used_within_the_grace_are_not_scanned(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Many folders all used today: nothing can go, and no folder's files are read."""
+    root = _root(tmp_path)
+    for k in range(KEEP_STALE + 4):
+        _folder(root, f"{k:016x}", age=GRACE / 2)
+    scanned: list[Path] = []
+    monkeypatch.setattr(kernel_cache, "_ours", lambda folder: scanned.append(folder))
+    current = _folder(root, "00000000000000cc", age=0.0)
+    assert kernel_cache.prune(root, current) == [] and scanned == []
+    old = _folder(root, "00000000000000dd", age=GRACE * 2)  # one may be stale: now a scan
+    os.remove(old / MARKER)  # and without a marker only its files tell its age
+    assert kernel_cache.prune(root, current) == [] and len(scanned) == KEEP_STALE + 6
