@@ -1,9 +1,10 @@
 """A Trace as a rerun recording (``.rrd``): the vehicle in 3-D and every signal as a series.
 
 Written with rerun's columnar API (:func:`rerun.RecordingStream.send_columns`
-with one :class:`rerun.TimeColumn`), one call per entity for the whole log,
-so a 10-minute 1 kHz Trace takes a couple of seconds, not the minutes of one
-``log`` call per tick.  Entities (:data:`SERIES` for the scalar groups):
+with one :class:`rerun.TimeColumn`), one call per entity and block of
+:data:`BLOCK_TICKS` ticks, so a 10-minute 1 kHz Trace takes a couple of seconds,
+not the minutes of one ``log`` call per tick.  Entities (:data:`SERIES` for the
+scalar groups):
 
 * ``world``: ENU, z up (static ``ViewCoordinates``); ``world/vehicle``: a
   ``Transform3D`` per tick, the attitude ``q`` (rerun wants ``xyzw``) and, in
@@ -36,6 +37,16 @@ from flightlog.report.decimate import envelope
 from flightlog.report.style import COMPONENT, MOTOR, SIGNAL
 
 FloatArray = npt.NDArray[np.float64]
+
+BLOCK_TICKS = 100_000
+"""Ticks per ``send_columns`` call (one chunk of the recording).
+
+Sent whole, a long Trace's columns become chunks of hundreds of megabytes that rerun
+copies and encodes in buffers it maps fresh from the system each time: 10 minutes at
+1 kHz took 600 k page faults and 3.5 s of system time.  In blocks of 100 k ticks it
+takes 270 k and 2 s, and the export 1.6 s less in all (measured for issue 27).  A log
+shorter than a block is sent in one call per entity, as before.
+"""
 
 TIMELINE = "time"
 """The recording's timeline: seconds from the Trace's first tick (a rerun duration)."""
@@ -185,21 +196,26 @@ def export_rerun(
         # OSError of this process (one line naming the file), not a log line of rerun's thread
         stream = rec.binary_stream()  # type: ignore[misc]
         with rec:
-            time_col = rr.TimeColumn(TIMELINE, duration=t)
+            blocks = [slice(i, i + BLOCK_TICKS) for i in range(0, len(t), BLOCK_TICKS)]
+            times = [rr.TimeColumn(TIMELINE, duration=t[b]) for b in blocks]
             _static_scene(rec, rr, trace, trajectory)
             _series_styles(rec, rr, chosen)
-            rec.send_columns(
-                "world/vehicle",
-                indexes=[time_col],
-                columns=rr.Transform3D.columns(translation=position, quaternion=q),
-            )
+            for b, time_col in zip(blocks, times, strict=True):
+                rec.send_columns(
+                    "world/vehicle",
+                    indexes=[time_col],
+                    columns=rr.Transform3D.columns(
+                        translation=None if position is None else position[b], quaternion=q[b]
+                    ),
+                )
             for group in chosen:
                 values = _columns(trace, SERIES[group][0])
-                rec.send_columns(
-                    f"signals/{group}",
-                    indexes=[time_col],
-                    columns=rr.Scalars.columns(scalars=values),
-                )
+                for b, time_col in zip(blocks, times, strict=True):
+                    rec.send_columns(
+                        f"signals/{group}",
+                        indexes=[time_col],
+                        columns=rr.Scalars.columns(scalars=values[b]),
+                    )
             _events(rec, rr, trace)
         tmp.write_bytes(stream.read(flush=True) or b"")
         rec.disconnect()

@@ -115,3 +115,23 @@ def test_events_of_a_log_that_is_not_a_throw_are_not_called_a_throw(
     assert any(
         t[0].startswith("a: tossing detected") for t in _column(batches["/events"], "TextLog:text")
     )
+
+
+def test_a_trace_sent_in_blocks_records_the_same_rows(
+    tmp_path: Path, trace: Trace, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 27: long Traces go to rerun a block of ticks at a time; every entity's
+    times and values are those of the Trace sent whole, and a block ends nowhere special
+    (997 does not divide the Trace's length)."""
+    from flightlog.report import rerun_export
+
+    assert len(trace) % 997 != 0 and len(trace) > 2 * 997
+    _, whole = _read(export_rerun(trace, tmp_path / "whole.rrd"))
+    monkeypatch.setattr(rerun_export, "BLOCK_TICKS", 997)
+    _, blocked = _read(export_rerun(trace, tmp_path / "blocked.rrd"))
+    assert set(blocked) == set(whole)
+    for entity, batches in whole.items():
+        for name in batches[0].schema.names:
+            if name.startswith(("Scalars:", "Transform3D:")) or name == "time":
+                assert _column(blocked[entity], name) == _column(batches, name), (entity, name)
+    assert len(blocked["/signals/switches"]) > len(whole["/signals/switches"])  # it did block
