@@ -25,8 +25,11 @@ def loading() -> Iterator[None]:
 
     numba, pandas and matplotlib make some 200 k objects that live as long as the
     command; the collector would traverse them in each full collection while they
-    load and after (some 0.1-0.4 s a time on a 2-core machine).  Frozen
-    (:func:`gc.freeze`), they stay out of every later collection of this process.
+    load and after (0.1-0.4 s each on a 2-core machine).  Frozen (:func:`gc.freeze`),
+    they stay out of every later collection of this process.  What is frozen is all
+    that lives at the end, so also the import machinery's few garbage cycles (some
+    1.6 k objects, never freed): a price paid once, as this runs once or twice per
+    command.
     """
     enabled = gc.isenabled()
     gc.disable()

@@ -133,9 +133,6 @@ def run(args: argparse.Namespace) -> int:
         from flightlog.run.replay import replay
         from flightlog.run.trace_io import write_trace
 
-        if args.report is not None or args.rerun is not None:
-            import flightlog.report.views  # noqa: F401  (matplotlib)
-
     if is_batch(args.log):
         return _run_batch(args)
     if args.summary is not None:
@@ -158,6 +155,9 @@ def run(args: argparse.Namespace) -> int:
         ),
     ]
     check_outputs(outputs, inputs)  # before the replay, not after
+    if args.report is not None or args.rerun is not None:
+        with loading():
+            import flightlog.report.views  # noqa: F401  (matplotlib)
     params = controller_params(args)
     options = import_options(args, sys.stderr.isatty())
     if args.closed_loop:

@@ -22,6 +22,7 @@ import contextlib
 import os
 import re
 import shutil
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,12 +127,15 @@ def stale_to_prune(
 
 
 def _may_be_stale(folder: Path, now: float) -> bool:
-    """Whether ``folder`` could be past :data:`GRACE`: its marker is older, or missing (then
-    only a scan of its files tells).  One ``stat``."""
+    """Whether ``folder`` may be past :data:`GRACE`, from one ``stat`` of its marker.
+
+    True when the marker is older, or is not a file (then only the files tell its age).
+    """
     try:
-        return now - (folder / MARKER).stat().st_mtime > GRACE
+        st = (folder / MARKER).stat()
     except OSError:
         return True
+    return not stat.S_ISREG(st.st_mode) or now - st.st_mtime > GRACE
 
 
 def prune(root: Path, current: Path) -> list[KernelFolder]:

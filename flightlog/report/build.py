@@ -169,6 +169,29 @@ def default_title(runs: Sequence[Run]) -> str:
     return "flightlog comparison: " + " vs ".join(r.label for r in runs)
 
 
+def _write_into(
+    tmp: Path, ctx: ReportContext, title: str, formats: Sequence[str], workers: int | None
+) -> tuple[list[FigureEntry], dict[str, float]]:
+    """The report's files into the staging folder ``tmp``: the figures, and meanwhile
+    ``interactive.html``; then ``index.html`` and ``metrics.json``."""
+    interactive = InteractiveJob(ctx, tmp, title)  # interactive.html
+    try:
+        entries, timings = render_figures(ctx, tmp, formats, workers)
+    finally:
+        interactive.wait()
+    metrics = [run_metrics(r.trace) for r in ctx.runs]
+    (tmp / "index.html").write_text(render_html(ctx, entries, metrics, title), encoding="utf-8")
+    payload = {
+        "runs": [
+            {"label": r.label, "events": r.trace.events.to_dict(), "metrics": metrics_dict(m)}
+            for r, m in zip(ctx.runs, metrics, strict=True)
+        ],
+        "figures": {e.name: (list(e.files) if e.skipped is None else e.skipped) for e in entries},
+    }
+    (tmp / "metrics.json").write_text(json.dumps(payload, indent=1), encoding="utf-8")
+    return entries, timings
+
+
 def write_report(
     runs: Sequence[Run],
     out: str | Path,
@@ -188,24 +211,8 @@ def write_report(
     """
     ctx = ReportContext(tuple(runs))
     target = Path(out)
-    with frozen(), atomic_dir(target, force) as tmp:  # collections skip the caller's objects
+    with frozen():  # the collector skips the caller's objects, here and in the forks
         prepare(ctx)
-        interactive = InteractiveJob(ctx, tmp, title or default_title(runs))  # interactive.html
-        try:
-            entries, timings = render_figures(ctx, tmp, formats, workers)
-        finally:
-            interactive.wait()
-        metrics = [run_metrics(r.trace) for r in ctx.runs]
-        page = render_html(ctx, entries, metrics, title or default_title(runs))
-        (tmp / "index.html").write_text(page, encoding="utf-8")
-        payload = {
-            "runs": [
-                {"label": r.label, "events": r.trace.events.to_dict(), "metrics": metrics_dict(m)}
-                for r, m in zip(ctx.runs, metrics, strict=True)
-            ],
-            "figures": {
-                e.name: (list(e.files) if e.skipped is None else e.skipped) for e in entries
-            },
-        }
-        (tmp / "metrics.json").write_text(json.dumps(payload, indent=1), encoding="utf-8")
+        with atomic_dir(target, force) as tmp:
+            entries, timings = _write_into(tmp, ctx, title or default_title(runs), formats, workers)
     return ReportResult(target, entries, timings)

@@ -4,40 +4,53 @@ from __future__ import annotations
 
 import gc
 import multiprocessing as mp
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from multiprocessing.connection import Connection
 
-_OUTER: list[bool] = []
-"""Per open :func:`frozen` block, outermost first: whether it unfreezes on leaving."""
+_LOCK = threading.Lock()
+_depth = 0
+"""How many :func:`frozen` blocks are open in this process."""
+_unfreeze = False
+"""Whether the outermost open block unfreezes on leaving (the caller had frozen nothing)."""
 
 
 @contextmanager
 def frozen() -> Iterator[None]:
-    """Inside: the garbage collector traverses only objects made inside, here and in forks.
+    """Inside, the garbage collector skips what existed on entry, here and in forks.
 
     A report is written by a process that holds some 200 k objects from its imports
-    (numba, pandas, matplotlib) and the replay; each full collection while the figures
-    are drawn would traverse them all again (0.2-0.4 s a time on this 2-core machine).
-    :func:`gc.freeze` moves them out of the collections, and a child forked inside
-    inherits them frozen, so that its collections neither traverse them nor copy
-    their pages (what Python's documentation advises before a fork).  On leaving
-    the outermost block they are unfrozen, so nothing of the caller's is kept from
-    collection longer than the block, unless the caller had frozen objects itself
-    (then what is frozen stays so, as the caller chose).  What the block makes is
-    collected as it would be otherwise, except that an inner block (a fork's) freezes
-    what was made before it until the outermost one ends.
+    (numba, pandas, matplotlib) and the replay; every full collection while the
+    figures are drawn would traverse them all again (0.2-0.4 s each on a 2-core
+    machine).  :func:`gc.freeze` moves them out of the collections, and a child forked
+    inside inherits them frozen, so its collections neither traverse them nor copy
+    their pages (what Python's documentation advises before a fork).
+
+    Each block first collects what is not frozen yet (the outermost, the caller's
+    objects; an inner one, before a fork, what was made since), so that no garbage is
+    frozen with the rest and never freed (a batch of reports in one process, a
+    notebook).  Leaving the outermost block unfreezes everything, unless the caller
+    had frozen objects itself (:func:`cli.common.loading`): then what was frozen stays
+    frozen.  Safe to enter from several threads; the freezing is the process's.
     """
-    _OUTER.append(not _OUTER and gc.get_freeze_count() == 0)
-    gc.freeze()  # again in an inner block: what was made since, before its fork
+    global _depth, _unfreeze
+    with _LOCK:
+        if _depth == 0:
+            _unfreeze = gc.get_freeze_count() == 0
+        _depth += 1
+        gc.collect()  # only what is not frozen: the frozen objects are not traversed
+        gc.freeze()
     try:
         yield
     finally:
-        if _OUTER.pop():
-            gc.unfreeze()
+        with _LOCK:
+            _depth -= 1
+            if _depth == 0 and _unfreeze:
+                gc.unfreeze()
 
 
-def loaded() -> None:
+def freeze_child_imports() -> None:
     """In a forked child, after its own imports: freeze them too (the child ends soon)."""
     gc.freeze()
 

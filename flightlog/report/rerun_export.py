@@ -42,10 +42,10 @@ BLOCK_TICKS = 100_000
 """Ticks per ``send_columns`` call (one chunk of the recording).
 
 Sent whole, a long Trace's columns become chunks of hundreds of megabytes that rerun
-copies and encodes in buffers it maps fresh from the system each time: 10 minutes at
-1 kHz took 600 k page faults and 3.5 s of system time.  In blocks of 100 k ticks it
-takes 270 k and 2 s, and the export 1.6 s less in all (measured for issue 27).  A log
-shorter than a block is sent in one call per entity, as before.
+copies and encodes in buffers it maps fresh from the system each time.  For 10 minutes
+at 1 kHz, ``flightlog replay LOG --rerun F.rrd`` took 681 k page faults, 3.9 s of
+system time and 11.7 s; in blocks of 100 k ticks, 241 k, 2.0 s and 6.7 s (issue 27).
+A log shorter than a block is sent in one call per entity, as before.
 """
 
 TIMELINE = "time"
@@ -196,7 +196,9 @@ def export_rerun(
         # OSError of this process (one line naming the file), not a log line of rerun's thread
         stream = rec.binary_stream()  # type: ignore[misc]
         with rec:
-            blocks = [slice(i, i + BLOCK_TICKS) for i in range(0, len(t), BLOCK_TICKS)]
+            # at least one block: a Trace without ticks still declares its columns
+            ticks = range(0, max(len(t), 1), BLOCK_TICKS)
+            blocks = [slice(i, i + BLOCK_TICKS) for i in ticks]
             times = [rr.TimeColumn(TIMELINE, duration=t[b]) for b in blocks]
             _static_scene(rec, rr, trace, trajectory)
             _series_styles(rec, rr, chosen)

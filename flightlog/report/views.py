@@ -24,7 +24,7 @@ from pathlib import Path
 from flightlog.errors import OutputError
 from flightlog.report.build import FORMATS, write_report
 from flightlog.report.context import Run
-from flightlog.report.forked import child_result, frozen, loaded
+from flightlog.report.forked import child_result, freeze_child_imports, frozen
 from flightlog.report.rerun_export import export_rerun
 
 
@@ -33,7 +33,7 @@ def _record_in_child(conn: Connection, run: Run, path: Path) -> None:
     try:
         import rerun  # noqa: F401
 
-        loaded()
+        freeze_child_imports()
         export_rerun(run.trace, path, run.trajectory)
         conn.send(None)
     except BaseException as err:

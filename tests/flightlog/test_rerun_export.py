@@ -126,12 +126,20 @@ def test_a_trace_sent_in_blocks_records_the_same_rows(
     from flightlog.report import rerun_export
 
     assert len(trace) % 997 != 0 and len(trace) > 2 * 997
-    _, whole = _read(export_rerun(trace, tmp_path / "whole.rrd"))
-    monkeypatch.setattr(rerun_export, "BLOCK_TICKS", 997)
-    _, blocked = _read(export_rerun(trace, tmp_path / "blocked.rrd"))
-    assert set(blocked) == set(whole)
-    for entity, batches in whole.items():
-        for name in batches[0].schema.names:
-            if name.startswith(("Scalars:", "Transform3D:")) or name == "time":
-                assert _column(blocked[entity], name) == _column(batches, name), (entity, name)
-    assert len(blocked["/signals/switches"]) > len(whole["/signals/switches"])  # it did block
+    t = trace.time
+    path = Trajectory(t, np.stack([t, 2 * t, 3 + 0 * t], axis=1), trace.quaternion("q"))
+    for trajectory in (None, path):
+        _, whole = _read(export_rerun(trace, tmp_path / "whole.rrd", trajectory))
+        with monkeypatch.context() as m:
+            m.setattr(rerun_export, "BLOCK_TICKS", 997)
+            _, blocked = _read(export_rerun(trace, tmp_path / "blocked.rrd", trajectory))
+        assert set(blocked) == set(whole)
+        compared = set()
+        for entity, batches in whole.items():
+            for name in batches[0].schema.names:
+                if name.startswith(("Scalars:", "Transform3D:")) or name == "time":
+                    assert _column(blocked[entity], name) == _column(batches, name), (entity, name)
+                    compared.add(name)
+        assert {"time", "Scalars:scalars", "Transform3D:quaternion"} <= compared
+        assert ("Transform3D:translation" in compared) is (trajectory is not None)
+        assert len(blocked["/signals/switches"]) > len(whole["/signals/switches"])  # blocks

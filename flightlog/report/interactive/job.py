@@ -15,7 +15,7 @@ from pathlib import Path
 
 from flightlog.errors import OutputError
 from flightlog.report.context import ReportContext
-from flightlog.report.forked import child_result, frozen, loaded
+from flightlog.report.forked import child_result, freeze_child_imports, frozen
 
 FORK_MIN_TICKS = 2_000
 """Pages of runs this long are written by a forked child while the figures are drawn
@@ -32,7 +32,7 @@ def _write_in_child(conn: Connection, ctx: ReportContext, directory: Path, title
     try:
         import flightlog.report.interactive.render  # noqa: F401  (bokeh)
 
-        loaded()
+        freeze_child_imports()
         _write(ctx, directory, title)
         conn.send(None)
     except BaseException as err:
