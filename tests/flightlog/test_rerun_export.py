@@ -143,3 +143,17 @@ def test_a_trace_sent_in_blocks_records_the_same_rows(
         assert {"time", "Scalars:scalars", "Transform3D:quaternion"} <= compared
         assert ("Transform3D:translation" in compared) is (trajectory is not None)
         assert len(blocked["/signals/switches"]) > len(whole["/signals/switches"])  # blocks
+
+
+def test_a_trace_without_ticks_still_declares_its_columns(tmp_path: Path) -> None:
+    """Sent in blocks, a Trace of 0 ticks is still one (empty) call per entity, as it was
+    sent whole: its chunks declare the timeline and the columns."""
+    from controller.trace import TRACE_COLUMNS
+
+    empty = Trace.from_array(np.empty((0, len(TRACE_COLUMNS))))
+    _, batches = _read(export_rerun(empty, tmp_path / "empty.rrd"))
+    for entity, column in [("/world/vehicle", "Transform3D:quaternion")] + [
+        (f"/signals/{g}", "Scalars:scalars") for g in SERIES if g != "altitude"
+    ]:
+        names = {n for rb in batches[entity] for n in rb.schema.names}
+        assert {"time", column} <= names, entity
