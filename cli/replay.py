@@ -114,7 +114,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def is_batch(target: Path) -> bool:
-    """A glob, or a directory of logs (not itself a ROS 2 bag, which has a metadata.yaml)."""
+    """A glob, or a directory of logs (not itself a ROS 2 bag, which has a metadata.yaml).
+
+    A file is one log, whatever its name (decided before the batch runner's pandas loads).
+    """
+    if target.is_file():
+        return False
     from flightlog.batch.runner import find_logs, is_glob
 
     if is_glob(target):
@@ -126,13 +131,6 @@ def is_batch(target: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``replay``."""
-    with loading():
-        from flightlog.log.verdict import log_verdict
-        from flightlog.report.sources import replay_run
-        from flightlog.run.outcome import OPEN_LOOP_OUTCOME
-        from flightlog.run.replay import replay
-        from flightlog.run.trace_io import write_trace
-
     if is_batch(args.log):
         return _run_batch(args)
     if args.summary is not None:
@@ -155,8 +153,27 @@ def run(args: argparse.Namespace) -> int:
         ),
     ]
     check_outputs(outputs, inputs)  # before the replay, not after
-    if args.report is not None or args.rerun is not None:
-        with loading():
+    if args.report is None:
+        return _run_one(args)
+    from flightlog.report.interactive.job import cancel_early, start_early
+
+    start_early()  # the page's writer imports bokeh on the other core meanwhile
+    try:
+        return _run_one(args)
+    finally:
+        cancel_early()  # where no report took it (an error on the way)
+
+
+def _run_one(args: argparse.Namespace) -> int:
+    """One log, its outputs checked: replay it, write what was asked, print the summary."""
+    with loading():
+        from flightlog.log.verdict import log_verdict
+        from flightlog.report.sources import replay_run
+        from flightlog.run.outcome import OPEN_LOOP_OUTCOME
+        from flightlog.run.replay import replay
+        from flightlog.run.trace_io import write_trace
+
+        if args.report is not None or args.rerun is not None:
             import flightlog.report.views  # noqa: F401  (matplotlib)
     params = controller_params(args)
     options = import_options(args, sys.stderr.isatty())

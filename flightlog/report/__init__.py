@@ -19,12 +19,20 @@ The figure set mirrors the paper's Figs. 5-23
   (:mod:`.forked`: a writer in a child process);
 - :mod:`.style`, :mod:`.marks`, :mod:`.decimate` -- the shared look, the event marks of every
   output, long logs drawn fast.
+
+The names are imported on first use (:mod:`controller.lazy_exports`): importing a light
+submodule (:mod:`.forked`, :mod:`.interactive.job`) loads no matplotlib.
 """
 
-from flightlog.report.build import ReportResult, write_report
-from flightlog.report.context import ReportContext, Run, Trajectory, unique_labels
-from flightlog.report.figures.catalog import FIGURES, FigureSpec
-from flightlog.report.metrics import Metric, run_metrics
+from typing import TYPE_CHECKING
+
+from controller.lazy_exports import install
+
+if TYPE_CHECKING:
+    from flightlog.report.build import ReportResult, write_report
+    from flightlog.report.context import ReportContext, Run, Trajectory, unique_labels
+    from flightlog.report.figures.catalog import FIGURES, FigureSpec
+    from flightlog.report.metrics import Metric, run_metrics
 
 __all__ = [
     "FIGURES",
@@ -38,3 +46,19 @@ __all__ = [
     "unique_labels",
     "write_report",
 ]
+
+install(
+    __name__,
+    {
+        "FIGURES": "flightlog.report.figures.catalog",
+        "FigureSpec": "flightlog.report.figures.catalog",
+        "Metric": "flightlog.report.metrics",
+        "ReportContext": "flightlog.report.context",
+        "ReportResult": "flightlog.report.build",
+        "Run": "flightlog.report.context",
+        "Trajectory": "flightlog.report.context",
+        "run_metrics": "flightlog.report.metrics",
+        "unique_labels": "flightlog.report.context",
+        "write_report": "flightlog.report.build",
+    },
+)

@@ -365,7 +365,12 @@ def save_figure(fig: Figure, directory: Path, name: str, formats: Sequence[str])
         engine = fig.get_layout_engine()
         if engine is not None:
             engine.execute(fig)
-            fig.set_layout_engine("none")
+            # No engine at all, not "none": matplotlib's placeholder for "none" still makes
+            # savefig draw the whole figure once without rendering before it renders it
+            # (a third of a figure's time); with None it renders once.
+            fig.set_layout_engine(None)
+            if fig.get_layout_engine() is not None:  # an rc asks for a layout: keep it off
+                fig.set_layout_engine("none")
         for fmt in formats:
             path = directory / f"{name}.{fmt}"
             extra: dict[str, Any] = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}

@@ -307,3 +307,39 @@ def test_ardrone_free_fall_is_zoomed_on(real_logs: Path) -> None:
     assert span is not None and span[0] < 21.3 and 21.9 < span[1] < 23.5
     letters = [(m.letter, m.t) for m in ctx.marks if m.letter == "b"]
     assert any(abs(t - 21.40) < 0.05 for _, t in letters)
+
+
+def test_each_figure_is_drawn_once_per_file_and_as_matplotlib_saves_it(
+    tmp_path: Path, trace: Trace, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 27: ``save_figure`` lays a figure out once and renders each file once (a "none"
+    layout engine made savefig draw it a second time, unseen); the PNG is the one
+    matplotlib's own ``savefig`` writes with the constrained layout left on."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    from flightlog.report.context import ReportContext
+    from flightlog.report.style import DPI, RC, save_figure
+
+    ctx = ReportContext((Run("paper", trace),))
+    spec = next(s for s in report_figures.FIGURES if s.name == "switching")
+    draws = []
+    draw = Figure.draw
+
+    def counted(self: Figure, renderer: object) -> None:
+        draws.append(self)
+        draw(self, renderer)
+
+    with matplotlib.rc_context(RC):
+        monkeypatch.setattr(Figure, "draw", counted)
+        (ours,) = save_figure(spec.draw(ctx), tmp_path, "ours", ("png",))
+        assert len(draws) == 1
+        save_figure(spec.draw(ctx), tmp_path, "both", ("png", "svg"))
+        assert len(draws) == 3
+        monkeypatch.setattr(Figure, "draw", draw)
+        fig = spec.draw(ctx)
+        theirs = tmp_path / "theirs.png"
+        fig.savefig(
+            theirs, dpi=DPI, metadata={"Software": "flightlog"}, pil_kwargs={"compress_level": 3}
+        )
+    assert ours.read_bytes() == theirs.read_bytes()

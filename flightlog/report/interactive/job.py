@@ -3,23 +3,41 @@
 Kept apart from :mod:`flightlog.report.interactive.render` so that the process drawing the figures
 never imports bokeh: the child imports it on the other core (bench_replay.py,
 10 min at 1 kHz: bokeh's import is about 0.6 s of the command's serial part).
+
+A command that knows it will write a report can start the page's writer before it
+reads the log (:func:`start_early`): that child imports bokeh on the idle core while
+this process imports its own libraries and runs the replay, and later receives the
+runs by pipe (pickled: about 1.3 MB for the README's 18 s sample).  Runs too long to
+send cheaply (:data:`EARLY_MAX_TICKS`) send it away, and a child forked after the
+replay shares them instead, as before.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import threading
 import warnings
 from multiprocessing.connection import Connection
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from flightlog.errors import OutputError
-from flightlog.report.context import ReportContext
 from flightlog.report.forked import child_result, freeze_child_imports, frozen
+
+if TYPE_CHECKING:  # this module loads no matplotlib: a command starts the early writer first
+    from flightlog.report.context import ReportContext
 
 FORK_MIN_TICKS = 2_000
 """Pages of runs this long are written by a forked child while the figures are drawn
 (bokeh's import and the page's models take about a second even for a short log)."""
+
+EARLY_MAX_TICKS = 100_000
+"""Runs of at most this many ticks are sent to an early writer (:func:`start_early`):
+some 36 MB pickled, tens of milliseconds; longer ones are shared by a fork instead."""
+
+_early: _EarlyWriter | None = None
+"""This process's writer started by :func:`start_early`, until a report takes it."""
 
 
 def _write(ctx: ReportContext, directory: Path, title: str) -> Path:
@@ -41,6 +59,90 @@ def _write_in_child(conn: Connection, ctx: ReportContext, directory: Path, title
         conn.close()
 
 
+def _can_fork() -> bool:
+    return (
+        "fork" in mp.get_all_start_methods()
+        and threading.active_count() == 1
+        and not mp.current_process().daemon  # a pool or Dask worker may not have children
+    )
+
+
+def _early_child(jobs: Connection, parents_end: Connection, result: Connection) -> None:
+    """The early writer: import bokeh now; later write the page it is sent, or nothing."""
+    parents_end.close()  # else this process would hold its own pipe open
+    try:
+        import flightlog.report.interactive.render  # noqa: F401  (bokeh)
+
+        freeze_child_imports()
+        try:
+            job = jobs.recv()
+        except EOFError:  # the command ended (or failed) without a report
+            return
+        if job is None:  # sent away: the runs were too long to send
+            return
+        _write(*job)
+        result.send(None)
+    except BaseException as err:
+        result.send(f"{type(err).__name__}: {err}")
+    finally:
+        result.close()
+
+
+class _EarlyWriter:
+    """A forked child importing bokeh before the runs exist (:func:`start_early`)."""
+
+    def __init__(self) -> None:
+        mpc = mp.get_context("fork")
+        jobs, self._jobs = mpc.Pipe(duplex=False)
+        self.result, child_result_end = mpc.Pipe(duplex=False)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", ".*fork.*", DeprecationWarning)
+            # daemon: ended with this process if it never sends a job (no join at exit)
+            self.proc = mpc.Process(
+                target=_early_child, args=(jobs, self._jobs, child_result_end), daemon=True,
+                name="flightlog-interactive",
+            )  # fmt: skip
+            with frozen():
+                self.proc.start()
+        jobs.close()
+        child_result_end.close()
+
+    def take(self, ctx: ReportContext, directory: Path, title: str) -> bool:
+        """Hand the child its page; False (the child sent away) where it could not be sent."""
+        try:
+            self._jobs.send((ctx, directory, title))  # pickled whole before a byte is sent
+        except Exception:  # a run that does not pickle, a child that died: write it as without
+            self.stop()
+            return False
+        self._jobs.close()
+        return True
+
+    def stop(self) -> None:
+        """Send the child away without a page."""
+        if not self._jobs.closed:
+            with contextlib.suppress(OSError):
+                self._jobs.send(None)
+            self._jobs.close()
+        self.proc.join()
+        self.result.close()
+
+
+def start_early() -> None:
+    """Start the writer of this process's next ``interactive.html`` now (bokeh's import),
+    where fork exists; a no-op elsewhere, or when one is waiting already."""
+    global _early
+    if _early is None and _can_fork():
+        _early = _EarlyWriter()
+
+
+def cancel_early() -> None:
+    """Send away the writer :func:`start_early` started, if no report took it."""
+    global _early
+    early, _early = _early, None
+    if early is not None:
+        early.stop()
+
+
 class InteractiveJob:
     """``interactive.html`` being written: by a forked child for long runs, else at once.
 
@@ -50,14 +152,17 @@ class InteractiveJob:
     """
 
     def __init__(self, ctx: ReportContext, directory: Path, title: str) -> None:
+        global _early
         self.path = directory / "interactive.html"
         self._proc: mp.process.BaseProcess | None = None
         ticks = sum(len(r.trace) for r in ctx.runs)
-        fork = (
-            "fork" in mp.get_all_start_methods()
-            and threading.active_count() == 1
-            and not mp.current_process().daemon  # a pool or Dask worker may not have children
-        )
+        if _early is not None and ticks <= EARLY_MAX_TICKS:
+            early, _early = _early, None
+            if early.take(ctx, directory, title):
+                self._proc, self._conn = early.proc, early.result
+                return
+        cancel_early()
+        fork = _can_fork()
         if ticks < FORK_MIN_TICKS or not fork:
             _write(ctx, directory, title)
             return

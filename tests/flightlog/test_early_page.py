@@ -1,0 +1,128 @@
+"""The interactive page's early writer (:func:`flightlog.report.interactive.job.start_early`).
+
+Issue 27: ``flightlog replay LOG --report DIR`` starts the page's writer before it reads
+the log, so that bokeh's import runs on the other core during the replay; the report
+then sends it the runs.  These tests pin that the page it writes is the page written
+without it, that the writer started early is the one that writes it, that runs too
+long to send, a writer that died and a command that ends without a report all still
+end well (the page written the usual way, no process left behind).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import re
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from flightlog.log.synthetic import synthetic_throw
+from flightlog.report import Run, write_report
+from flightlog.report.context import ReportContext
+from flightlog.report.interactive import job
+from flightlog.report.interactive.render import render_interactive
+from flightlog.run.replay import replay
+
+pytestmark = pytest.mark.skipif(
+    "fork" not in mp.get_all_start_methods(), reason="fork is not available on this platform"
+)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> Run:
+    path = tmp_path_factory.mktemp("log") / "throw.csv"
+    synthetic_throw(rate=400.0).to_csv(path, index=False)
+    return Run("throw", replay(path).trace)
+
+
+@pytest.fixture(autouse=True)
+def _pid_stamped(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Each page's writer leaves its process id beside the page (``writer.pid``); no early
+    writer is left over by a test."""
+    write = job._write
+
+    def stamped(ctx: ReportContext, directory: Path, title: str) -> Path:
+        (directory / "writer.pid").write_text(str(os.getpid()))
+        return write(ctx, directory, title)
+
+    monkeypatch.setattr(job, "_write", stamped)
+    yield
+    job.cancel_early()
+
+
+def _masked(page: str) -> str:
+    """The page without what differs from one process to the next: bokeh's element ids
+    (uuid4) and model ids (a per-process counter)."""
+    page = re.sub(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", "U", page)
+    return re.sub(r"\bp\d{4,}\b", "P", page)
+
+
+def _writer(report: Path) -> int:
+    return int((report / "writer.pid").read_text())
+
+
+def test_the_writer_started_early_writes_the_page_without_it(tmp_path: Path, run: Run) -> None:
+    job.start_early()
+    early = job._early
+    assert early is not None and early.proc.is_alive()
+    result = write_report([run], tmp_path / "r")
+    assert job._early is None  # taken
+    assert _writer(result.directory) == early.proc.pid != os.getpid()
+    early.proc.join(timeout=10)
+    assert early.proc.exitcode == 0
+    page = (result.directory / "interactive.html").read_text(encoding="utf-8")
+    title = result.index.read_text(encoding="utf-8").split("<title>")[1].split("</title>")[0]
+    assert _masked(page) == _masked(render_interactive(ReportContext((run,)), title))
+
+
+def test_runs_too_long_to_send_send_it_away_and_are_written_as_before(
+    tmp_path: Path, run: Run, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(job, "EARLY_MAX_TICKS", len(run.trace) - 1)
+    job.start_early()
+    early = job._early
+    assert early is not None
+    result = write_report([run], tmp_path / "r")
+    early.proc.join(timeout=10)
+    assert early.proc.exitcode == 0 and job._early is None
+    writer = _writer(result.directory)
+    assert writer != early.proc.pid  # the usual writer: a child forked now, or this process
+    assert (result.directory / "interactive.html").stat().st_size > 100_000
+
+
+def test_a_writer_that_died_leaves_the_page_to_the_usual_writer(tmp_path: Path, run: Run) -> None:
+    job.start_early()
+    early = job._early
+    assert early is not None
+    early.proc.kill()
+    early.proc.join(timeout=10)
+    result = write_report([run], tmp_path / "r")
+    assert job._early is None
+    assert _writer(result.directory) != early.proc.pid
+    assert (result.directory / "interactive.html").stat().st_size > 100_000
+
+
+def test_a_command_without_a_report_sends_it_away() -> None:
+    job.start_early()
+    early = job._early
+    assert early is not None
+    job.cancel_early()
+    assert job._early is None
+    early.proc.join(timeout=10)
+    assert early.proc.exitcode == 0
+    job.cancel_early()  # twice: nothing to do
+
+
+def test_no_early_writer_while_threads_run() -> None:
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait)
+    thread.start()
+    try:
+        job.start_early()
+        assert job._early is None  # a fork now could copy a held lock
+    finally:
+        stop.set()
+        thread.join()
