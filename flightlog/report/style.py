@@ -21,6 +21,7 @@ from typing import Any, cast
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
@@ -362,6 +363,10 @@ def save_figure(fig: Figure, directory: Path, name: str, formats: Sequence[str])
     out = []
     try:
         fig.set_dpi(DPI)
+        if not isinstance(fig.canvas, FigureCanvasAgg):
+            # The layout then measures the text with the renderer that draws the PNG, so
+            # the PNG finds every text's size in matplotlib's cache (it is keyed by renderer).
+            FigureCanvasAgg(fig)
         engine = fig.get_layout_engine()
         if engine is not None:
             engine.execute(fig)

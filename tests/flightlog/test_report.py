@@ -313,9 +313,12 @@ def test_each_figure_is_drawn_once_per_file_and_as_matplotlib_saves_it(
     tmp_path: Path, trace: Trace, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Issue 27: ``save_figure`` lays a figure out once and renders each file once (a "none"
-    layout engine made savefig draw it a second time, unseen); the PNG is the one
-    matplotlib's own ``savefig`` writes with the constrained layout left on."""
+    layout engine made savefig draw it a second time, unseen), with the one renderer that
+    measured its text for the layout (so the PNG finds every size in matplotlib's cache);
+    the PNG is the one matplotlib's own ``savefig`` writes with the constrained layout
+    left on."""
     import matplotlib
+    from matplotlib.backends.backend_agg import RendererAgg
     from matplotlib.figure import Figure
 
     from flightlog.report.context import ReportContext
@@ -330,10 +333,18 @@ def test_each_figure_is_drawn_once_per_file_and_as_matplotlib_saves_it(
         draws.append(self)
         draw(self, renderer)
 
+    renderers = []
+    init = RendererAgg.__init__
+
+    def counted_renderer(self: RendererAgg, *args: object) -> None:
+        renderers.append(self)
+        init(self, *args)
+
     with matplotlib.rc_context(RC):
         monkeypatch.setattr(Figure, "draw", counted)
+        monkeypatch.setattr(RendererAgg, "__init__", counted_renderer)
         (ours,) = save_figure(spec.draw(ctx), tmp_path, "ours", ("png",))
-        assert len(draws) == 1
+        assert len(draws) == 1 and len(renderers) == 1
         save_figure(spec.draw(ctx), tmp_path, "both", ("png", "svg"))
         assert len(draws) == 3
         monkeypatch.setattr(Figure, "draw", draw)
