@@ -31,7 +31,7 @@ import matplotlib
 from flightlog.fileio import atomic_dir
 from flightlog.report.context import ReportContext, Run
 from flightlog.report.figures import catalog as figures
-from flightlog.report.forked import frozen
+from flightlog.report.forked import frozen, runnable_elsewhere
 from flightlog.report.html import FigureEntry, render_html
 from flightlog.report.interactive.job import InteractiveJob
 from flightlog.report.metrics import metrics_dict, run_metrics
@@ -91,9 +91,9 @@ def _workers(ctx: ReportContext, n_figures: int) -> int:
     """Processes to draw with: 2+ for long logs when a core is idle, else 1.
 
     Forked workers share the Trace without copying it.  Fork is used only
-    while this process runs no other Python thread, and only when the load
-    average leaves a core free (on a busy machine extra processes only
-    compete for the same cores and the memory bus).
+    while this process runs no other Python thread, and only onto cores no one
+    else wants now (:func:`~flightlog.report.forked.runnable_elsewhere`: on a busy
+    machine extra processes only compete for the same cores and the memory bus).
     """
     ticks = sum(len(r.trace) for r in ctx.runs)
     cpus = os.cpu_count() or 1
@@ -101,23 +101,24 @@ def _workers(ctx: ReportContext, n_figures: int) -> int:
         return 1
     if threading.active_count() > 1:
         return 1
-    # the 1-minute load average counts this process too
-    free = cpus + 1.0 - os.getloadavg()[0] if hasattr(os, "getloadavg") else 1.0
+    free = cpus - runnable_elsewhere()
     return max(1, min(int(free + 0.5), cpus, n_figures, 4))
 
 
 def prepare(ctx: ReportContext) -> None:
     """Compute what several figures (and the processes drawing them) read, once, here.
 
-    The Traces' derived columns, each run's decimated table, data gaps and the
-    attitude quaternions: forked workers inherit them instead of each computing them.
+    The Traces' derived columns, each run's decimated table, data gaps, the
+    attitude quaternions and their Euler angles: forked workers inherit them instead of
+    each computing them (and loading the compiled conversion: numba's start-up, some
+    0.4 s of CPU, in the page's writer started before the replay).
     """
     for k, run in enumerate(ctx.runs):
         run.trace.store.resolve()
         ctx.decimated(k)
         ctx.gaps(k)
         for prefix in ("q", "q_d"):
-            ctx.quaternion(k, prefix)
+            ctx.euler(k, prefix)  # and the quaternion it is made of
 
 
 def render_figures(

@@ -19,6 +19,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 
 from controller import Trace
+from controller.quaternion import euler_zyx_array
 from flightlog.log.align import stream_gaps
 from flightlog.log.types import LogEvent
 from flightlog.report.decimate import envelope, window
@@ -127,6 +128,7 @@ class ReportContext:
     marks: list[EventMark] = field(default_factory=list)
     _decimated: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, repr=False)
     _quaternions: dict[tuple[int, str], FloatArray] = field(default_factory=dict, repr=False)
+    _euler: dict[tuple[int, str], FloatArray] = field(default_factory=dict, repr=False)
     _gaps: dict[int, list[tuple[float, float]]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -205,6 +207,16 @@ class ReportContext:
                 q = tr.quaternion(prefix)
             self._quaternions[key] = q
         return self._quaternions[key]
+
+    def euler(self, run: int, prefix: str) -> FloatArray:
+        """``(N, 3)`` ZYX Euler angles [rad] (roll, pitch, yaw; wrapped) of quaternion
+        ``prefix`` of a run, cached: read, not written, by the figures and the page."""
+        key = (run, prefix)
+        if key not in self._euler:
+            angles = euler_zyx_array(self.quaternion(run, prefix))
+            angles.flags.writeable = False
+            self._euler[key] = angles
+        return self._euler[key]
 
     def line(
         self,

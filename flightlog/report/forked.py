@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import multiprocessing as mp
+import os
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -64,3 +65,31 @@ def child_result(conn: Connection, proc: mp.process.BaseProcess) -> str | None:
     proc.join()
     conn.close()
     return message
+
+
+def runnable_elsewhere() -> float:
+    """How many threads want a core now besides this process and its children.
+
+    Linux: the instantaneous count of runnable threads (``/proc/loadavg``) less this
+    thread and the children running now (the interactive page's writer, the rerun
+    recording).  Not the 1-minute load average: that still counts a command that ended
+    seconds ago (the previous replay of a batch of commands), and would keep this one
+    on one core.  Elsewhere: the 1-minute load average less this process, or 0.
+    """
+    try:
+        with open("/proc/loadavg", encoding="ascii") as f:
+            running = int(f.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 1.0
+        return max(0.0, load - 1.0)
+    ours = 1 + sum(_running(p.pid) for p in mp.active_children())
+    return float(max(0, running - ours))
+
+
+def _running(pid: int | None) -> bool:
+    """Whether process ``pid`` is running or runnable now (state R in ``/proc``)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
+            return f.read().rpartition(")")[2].split()[0] == "R"
+    except (OSError, IndexError):
+        return False

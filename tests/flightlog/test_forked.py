@@ -195,3 +195,48 @@ def test_loading_freezes_what_it_imports_and_restores_the_collector() -> None:
             gc.enable()
             gc.unfreeze()
             gc.collect()
+
+
+@pytest.mark.skipif(not Path("/proc/loadavg").is_file(), reason="needs Linux's /proc")
+def test_threads_wanting_a_core_are_counted_now_and_this_processs_children_are_not() -> None:
+    """The figure workers' count reads who wants a core now (issue 27: the 1-minute
+    load average still counted the previous command of a batch and kept the next one
+    on one core)."""
+    import subprocess
+    import sys
+    import time
+
+    spin = [sys.executable, "-c", "while True: pass"]
+    others = [subprocess.Popen(spin) for _ in range(2)]
+    try:
+        time.sleep(0.3)
+        assert all(forked._running(p.pid) for p in others)
+        assert forked.runnable_elsewhere() >= 2
+    finally:
+        for p in others:
+            p.kill()
+            p.wait()
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        time.sleep(0.3)
+        assert not forked._running(sleeper.pid)
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+@fork_only
+def test_figure_workers_take_the_cores_no_one_else_wants(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import os
+
+    from flightlog.report.context import ReportContext
+
+    path = tmp_path / "throw.csv"
+    synthetic_throw(rate=500.0, t_hover=1.0).to_csv(path, index=False)
+    ctx = ReportContext((Run("throw", replay(path).trace),))
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    for elsewhere, workers in ((0.0, 2), (1.0, 1), (3.0, 1)):
+        monkeypatch.setattr(build, "runnable_elsewhere", lambda e=elsewhere: e)
+        assert build._workers(ctx, 10) == workers

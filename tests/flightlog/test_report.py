@@ -354,3 +354,23 @@ def test_each_figure_is_drawn_once_per_file_and_as_matplotlib_saves_it(
             theirs, dpi=DPI, metadata={"Software": "flightlog"}, pil_kwargs={"compress_level": 3}
         )
     assert ours.read_bytes() == theirs.read_bytes()
+
+
+def test_prepare_leaves_the_euler_angles_for_the_figures_and_the_page(trace: Trace) -> None:
+    """Issue 27: the angles are converted once, before any worker forks (the page's writer,
+    started before the replay, would otherwise load the compiled conversion itself); they
+    are scipy's ZYX angles of the attitude, and read-only, being shared."""
+    from scipy.spatial.transform import Rotation
+
+    from flightlog.report.build import prepare
+    from flightlog.report.context import ReportContext
+
+    ctx = ReportContext((Run("paper", trace),))
+    prepare(ctx)
+    assert set(ctx._euler) == {(0, "q"), (0, "q_d")}
+    for prefix in ("q", "q_d"):
+        angles = ctx.euler(0, prefix)
+        assert angles is ctx._euler[(0, prefix)] and not angles.flags.writeable
+        q = trace.quaternion(prefix)
+        yaw_pitch_roll = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler("ZYX")
+        np.testing.assert_allclose(angles, yaw_pitch_roll[:, ::-1], atol=1e-9)

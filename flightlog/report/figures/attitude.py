@@ -27,7 +27,6 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, MultipleLocator
 
-from controller.quaternion import euler_zyx_array
 from flightlog.report.context import ReportContext
 from flightlog.report.style import (
     COMPONENT,
@@ -189,7 +188,7 @@ def _euler_series(
 
     def angles(k: int, prefix: str) -> FloatArray:
         if (k, prefix) not in wrapped:
-            wrapped[(k, prefix)] = np.degrees(euler_zyx_array(ctx.quaternion(k, prefix)))
+            wrapped[(k, prefix)] = np.degrees(ctx.euler(k, prefix))
         ang = wrapped[(k, prefix)]
         if not unwrap or len(ang) < 2:
             return ang

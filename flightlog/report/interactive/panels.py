@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from controller.quaternion import euler_zyx_array
 from flightlog.report.context import ReportContext
 from flightlog.report.figures import actuation as fig_actuation
 from flightlog.report.figures import catalog as figures
@@ -140,7 +139,7 @@ def _euler_angles(
     """
     if (prefix, unwrap) not in done:
         if (prefix, False) not in done:
-            done[(prefix, False)] = euler_zyx_array(ctx.quaternion(run, prefix))
+            done[(prefix, False)] = ctx.euler(run, prefix)
         if unwrap:
             ang = done[(prefix, False)].copy()
             if len(ang) > 1:
