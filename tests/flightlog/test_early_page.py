@@ -38,11 +38,16 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Run:
     return Run("throw", replay(path).trace)
 
 
+REAL_CAN_FORK = job._can_fork
+
+
 @pytest.fixture(autouse=True)
 def _pid_stamped(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """Each page's writer leaves its process id beside the page (``writer.pid``); no early
-    writer is left over by a test."""
+    writer is left over by a test.  A thread an earlier test of this process left running
+    (the suite's processes run many) does not keep these tests from forking."""
     write = job._write
+    monkeypatch.setattr(job, "_can_fork", lambda: True)
 
     def stamped(ctx: ReportContext, directory: Path, title: str) -> Path:
         (directory / "writer.pid").write_text(str(os.getpid()))
@@ -116,7 +121,8 @@ def test_a_command_without_a_report_sends_it_away() -> None:
     job.cancel_early()  # twice: nothing to do
 
 
-def test_no_early_writer_while_threads_run() -> None:
+def test_no_early_writer_while_threads_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(job, "_can_fork", REAL_CAN_FORK)
     stop = threading.Event()
     thread = threading.Thread(target=stop.wait)
     thread.start()

@@ -237,6 +237,7 @@ def test_figure_workers_take_the_cores_no_one_else_wants(
     synthetic_throw(rate=500.0, t_hover=1.0).to_csv(path, index=False)
     ctx = ReportContext((Run("throw", replay(path).trace),))
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(build.threading, "active_count", lambda: 1)  # an earlier test's thread
     for elsewhere, workers in ((0.0, 2), (1.0, 1), (3.0, 1)):
         monkeypatch.setattr(build, "runnable_elsewhere", lambda e=elsewhere: e)
         assert build._workers(ctx, 10) == workers
