@@ -157,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_one(args)
     from flightlog.report.interactive.job import cancel_early, start_early
 
-    start_early()  # the page's writer imports bokeh on the other core meanwhile
+    start_early(args.log)  # the page's writer imports bokeh on the other core meanwhile
     try:
         return _run_one(args)
     finally:

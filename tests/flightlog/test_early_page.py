@@ -132,3 +132,20 @@ def test_no_early_writer_while_threads_run(monkeypatch: pytest.MonkeyPatch) -> N
     finally:
         stop.set()
         thread.join()
+
+
+def test_a_long_log_starts_no_early_writer(tmp_path: Path) -> None:
+    big, small = tmp_path / "big.mcap", tmp_path / "small.mcap"
+    with open(big, "wb") as f:
+        f.truncate(job.EARLY_MAX_INPUT_BYTES + 1)  # sparse: no disk used
+    small.write_bytes(b"x")
+    job.start_early(big)
+    assert job._early is None
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "a.db3").write_bytes(b"x")
+    job.start_early(bag)
+    assert job._early is not None
+    job.cancel_early()
+    job.start_early(small)
+    assert job._early is not None

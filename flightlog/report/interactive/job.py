@@ -36,6 +36,11 @@ EARLY_MAX_TICKS = 100_000
 """Runs of at most this many ticks are sent to an early writer (:func:`start_early`):
 some 36 MB pickled, tens of milliseconds; longer ones are shared by a fork instead."""
 
+EARLY_MAX_INPUT_BYTES = 16_000_000
+"""Commands start an early writer only for logs of at most this size: longer ones make
+runs too long to send (the README's 18 s sample is 0.4 MB for 3 601 ticks), and a
+writer sent away has imported bokeh for nothing."""
+
 _early: _EarlyWriter | None = None
 """This process's writer started by :func:`start_early`, until a report takes it."""
 
@@ -127,12 +132,26 @@ class _EarlyWriter:
         self.result.close()
 
 
-def start_early() -> None:
+def start_early(log: Path | None = None) -> None:
     """Start the writer of this process's next ``interactive.html`` now (bokeh's import),
-    where fork exists; a no-op elsewhere, or when one is waiting already."""
+    where fork exists; a no-op elsewhere, when one is waiting already, or when the
+    ``log`` it will show (a file or a bag's folder) is longer than
+    :data:`EARLY_MAX_INPUT_BYTES`."""
     global _early
+    if log is not None and _input_bytes(log) > EARLY_MAX_INPUT_BYTES:
+        return
     if _early is None and _can_fork():
         _early = _EarlyWriter()
+
+
+def _input_bytes(log: Path) -> int:
+    """Size of a log file, or of the files directly in a log folder (a ROS 2 bag)."""
+    try:
+        if log.is_dir():
+            return sum(p.stat().st_size for p in log.iterdir() if p.is_file())
+        return log.stat().st_size
+    except OSError:
+        return 0
 
 
 def cancel_early() -> None:
