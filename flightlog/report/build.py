@@ -178,8 +178,10 @@ def _write_into(
     interactive = InteractiveJob(ctx, tmp, title)  # interactive.html
     try:
         entries, timings = render_figures(ctx, tmp, formats, workers)
-    finally:
-        interactive.wait()
+    except BaseException:
+        interactive.abandon()
+        raise
+    interactive.wait()
     metrics = [run_metrics(r.trace) for r in ctx.runs]
     (tmp / "index.html").write_text(render_html(ctx, entries, metrics, title), encoding="utf-8")
     payload = {

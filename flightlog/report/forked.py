@@ -57,14 +57,27 @@ def freeze_child_imports() -> None:
 
 
 def child_result(conn: Connection, proc: mp.process.BaseProcess) -> str | None:
-    """What a forked writer sent back (None: done, else its error's text), once it ended."""
+    """What a forked writer sent back (None: done, else its error's text), once it ended.
+
+    A writer interrupted (Ctrl-C reaches the whole process group) raises
+    :class:`KeyboardInterrupt` here: the command was interrupted, no output failed.
+    """
     try:
         message: str | None = conn.recv()
     except EOFError:
         message = "the process writing it ended without a word"
     proc.join()
     conn.close()
+    if message is not None and message.startswith(f"{KeyboardInterrupt.__name__}:"):
+        raise KeyboardInterrupt
     return message
+
+
+def end_child(conn: Connection, proc: mp.process.BaseProcess) -> None:
+    """End a forked writer whose work is no longer wanted (the command failed meanwhile)."""
+    proc.terminate()
+    proc.join()
+    conn.close()
 
 
 def runnable_elsewhere() -> float:

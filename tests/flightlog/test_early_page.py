@@ -91,8 +91,7 @@ def test_runs_too_long_to_send_send_it_away_and_are_written_as_before(
     early = job._early
     assert early is not None
     result = write_report([run], tmp_path / "r")
-    early.proc.join(timeout=10)
-    assert early.proc.exitcode == 0 and job._early is None
+    assert not early.proc.is_alive() and job._early is None  # ended, before the page
     writer = _writer(result.directory)
     assert writer != early.proc.pid  # the usual writer: a child forked now, or this process
     assert (result.directory / "interactive.html").stat().st_size > 100_000
@@ -116,8 +115,7 @@ def test_a_command_without_a_report_sends_it_away() -> None:
     assert early is not None
     job.cancel_early()
     assert job._early is None
-    early.proc.join(timeout=10)
-    assert early.proc.exitcode == 0
+    assert not early.proc.is_alive()  # ended at once, not after bokeh's import
     job.cancel_early()  # twice: nothing to do
 
 
@@ -149,3 +147,40 @@ def test_a_long_log_starts_no_early_writer(tmp_path: Path) -> None:
     job.cancel_early()
     job.start_early(small)
     assert job._early is not None
+
+
+@pytest.mark.parametrize("early", [True, False], ids=["early writer", "forked after"])
+def test_an_interrupted_writer_is_an_interrupt_not_a_failed_page(
+    tmp_path: Path, run: Run, monkeypatch: pytest.MonkeyPatch, early: bool
+) -> None:
+    """Ctrl-C reaches every process of the command: the page's writer's interrupt is the
+    command's (exit 130, "interrupted"), not an error naming a page in a staging folder."""
+
+    def interrupted(ctx: ReportContext, directory: Path, title: str) -> Path:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(job, "_write", interrupted)  # before the fork: the child has it
+    monkeypatch.setattr(job, "FORK_MIN_TICKS", 1)
+    if early:
+        job.start_early()
+        assert job._early is not None
+    with pytest.raises(KeyboardInterrupt):
+        write_report([run], tmp_path / "r")
+    assert not (tmp_path / "r").exists()  # nothing half written
+
+
+def test_a_report_that_fails_ends_the_writer_and_raises_its_own_error(
+    tmp_path: Path, run: Run, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from flightlog.report import build
+
+    def failing(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("a figure failed")
+
+    monkeypatch.setattr(build, "render_figures", failing)
+    job.start_early()
+    early = job._early
+    assert early is not None
+    with pytest.raises(RuntimeError, match="a figure failed"):
+        write_report([run], tmp_path / "r")
+    assert not early.proc.is_alive()

@@ -216,9 +216,11 @@ def test_threads_wanting_a_core_are_counted_now_and_this_processs_children_are_n
         for p in others:
             p.kill()
             p.wait()
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
-        time.sleep(0.3)
+        deadline = time.monotonic() + 30.0  # its interpreter starts (running) first
+        while forked._running(sleeper.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert not forked._running(sleeper.pid)
     finally:
         sleeper.kill()

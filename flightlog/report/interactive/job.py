@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from flightlog.errors import OutputError
-from flightlog.report.forked import child_result, freeze_child_imports, frozen
+from flightlog.report.forked import child_result, end_child, freeze_child_imports, frozen
 
 if TYPE_CHECKING:  # this module loads no matplotlib: a command starts the early writer first
     from flightlog.report.context import ReportContext
@@ -123,13 +123,9 @@ class _EarlyWriter:
         return True
 
     def stop(self) -> None:
-        """Send the child away without a page."""
-        if not self._jobs.closed:
-            with contextlib.suppress(OSError):
-                self._jobs.send(None)
-            self._jobs.close()
-        self.proc.join()
-        self.result.close()
+        """Send the child away without a page (at once: it holds nothing but imports)."""
+        self._jobs.close()
+        end_child(self.result, self.proc)
 
 
 def start_early(log: Path | None = None) -> None:
@@ -141,7 +137,8 @@ def start_early(log: Path | None = None) -> None:
     if log is not None and _input_bytes(log) > EARLY_MAX_INPUT_BYTES:
         return
     if _early is None and _can_fork():
-        _early = _EarlyWriter()
+        with contextlib.suppress(OSError):  # no fork now (no memory, no processes left)
+            _early = _EarlyWriter()
 
 
 def _input_bytes(log: Path) -> int:
@@ -202,3 +199,10 @@ class InteractiveJob:
         self._proc = None
         if message is not None:
             raise OutputError(self.path, f"interactive page not written: {message}")
+
+    def abandon(self) -> None:
+        """End the child, if any, without its page (the report failed meanwhile: its
+        error, not the child's, is the one to raise)."""
+        if self._proc is not None:
+            end_child(self._conn, self._proc)
+            self._proc = None
