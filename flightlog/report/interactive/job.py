@@ -83,8 +83,6 @@ def _early_child(jobs: Connection, parents_end: Connection, result: Connection) 
             job = jobs.recv()
         except EOFError:  # the command ended (or failed) without a report
             return
-        if job is None:  # sent away: the runs were too long to send
-            return
         _write(*job)
         result.send(None)
     except BaseException as err:

@@ -132,21 +132,21 @@ def _euler_angles(
     unwrap: bool,
     done: dict[tuple[str, bool], FloatArray],
 ) -> FloatArray:
-    """ZYX angles [rad] of ``prefix``, wrapped or unwrapped, each conversion made once.
+    """ZYX angles [rad] of ``prefix``, wrapped (:meth:`ReportContext.euler`) or unwrapped
+    (``done`` keeps those: each unwrapping made once).
 
     The unwrapped angles are the wrapped ones with roll and yaw unwrapped, as
     :func:`~controller.quaternion.euler_zyx_array` makes them with ``unwrap=True``.
     """
-    if (prefix, unwrap) not in done:
-        if (prefix, False) not in done:
-            done[(prefix, False)] = ctx.euler(run, prefix)
-        if unwrap:
-            ang = done[(prefix, False)].copy()
-            if len(ang) > 1:
-                ang[:, 0] = np.unwrap(ang[:, 0])
-                ang[:, 2] = np.unwrap(ang[:, 2])
-            done[(prefix, True)] = ang
-    return done[(prefix, unwrap)]
+    if not unwrap:
+        return ctx.euler(run, prefix)
+    if (prefix, True) not in done:
+        ang = ctx.euler(run, prefix).copy()
+        if len(ang) > 1:
+            ang[:, 0] = np.unwrap(ang[:, 0])
+            ang[:, 2] = np.unwrap(ang[:, 2])
+        done[(prefix, True)] = ang
+    return done[(prefix, True)]
 
 
 def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
